@@ -1,0 +1,293 @@
+"""Configuration: frozen dataclasses with units in the field names, one YAML loader.
+
+Every section validates its own fields in ``__post_init__``; :func:`load_config` adds
+the file name and the dotted field path to any error, and rejects unknown fields.
+Later pipeline stages add their own sections here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import ConfigError
+
+__all__ = [
+    "VehicleConfig",
+    "SegmentationConfig",
+    "TerrainConfig",
+    "LidarConfig",
+    "DepthCameraConfig",
+    "WorldConfig",
+    "TacticalConfig",
+    "load_config",
+    "config_from_dict",
+    "SEGMENTATION_MODES",
+]
+
+SEGMENTATION_MODES = ("whole-map", "per-scan", "single-plane")
+
+
+def _require(cond: bool, name: str, expected: str, value: Any) -> None:
+    if not cond:
+        raise ConfigError(f"`{name}` must be {expected}, got {value!r}")
+
+
+def _positive(obj: Any, *names: str) -> None:
+    for n in names:
+        v = getattr(obj, n)
+        _require(isinstance(v, (int, float)) and math.isfinite(v) and v > 0, n, "> 0", v)
+
+
+@dataclass(frozen=True)
+class VehicleConfig:
+    """The UGV's box and limits; the voxel map's resolution follows from it (eq. 1)."""
+
+    length_m: float = 3.0
+    width_m: float = 2.0
+    height_m: float = 1.8
+    max_slope_deg: float = 30.0
+    ground_clearance_m: float = 0.25
+
+    def __post_init__(self) -> None:
+        _positive(self, "length_m", "width_m", "height_m", "ground_clearance_m")
+        _require(0 < self.max_slope_deg < 90, "max_slope_deg", "in (0, 90)", self.max_slope_deg)
+        _require(
+            self.ground_clearance_m < self.height_m,
+            "ground_clearance_m",
+            f"below height_m ({self.height_m})",
+            self.ground_clearance_m,
+        )
+
+
+@dataclass(frozen=True)
+class SegmentationConfig:
+    r"""RANSAC terrain/obstacle segmentation (Algorithm 1) and its whole-map extension.
+
+    ``distance_threshold_m`` is the paper's :math:`\epsilon`, ``cone_angle_deg`` its
+    :math:`\epsilon_\phi`; ``iterations`` is the number of plane hypotheses per tile
+    (whole-map) or per scan (per-scan, single-plane).
+    """
+
+    mode: str = "whole-map"
+    distance_threshold_m: float = 0.3
+    cone_angle_deg: float = 25.0
+    iterations: int = 64
+    tile_size_m: float = 8.0
+    min_tile_points: int = 12
+    below_penalty: float = 4.0
+    max_step_m: float = 1.5
+    refine_cell_m: float = 1.0
+    refine_threshold_m: float = 0.3
+
+    def __post_init__(self) -> None:
+        _require(self.mode in SEGMENTATION_MODES, "mode", f"one of {SEGMENTATION_MODES}", self.mode)
+        _positive(self, "distance_threshold_m", "tile_size_m", "max_step_m", "refine_cell_m",
+                  "refine_threshold_m")
+        _require(0 < self.cone_angle_deg < 90, "cone_angle_deg", "in (0, 90)", self.cone_angle_deg)
+        _require(isinstance(self.iterations, int) and self.iterations >= 1, "iterations",
+                 "an integer >= 1", self.iterations)
+        _require(isinstance(self.min_tile_points, int) and self.min_tile_points >= 3,
+                 "min_tile_points", "an integer >= 3", self.min_tile_points)
+        _require(self.below_penalty >= 0, "below_penalty", ">= 0", self.below_penalty)
+
+
+@dataclass(frozen=True)
+class TerrainConfig:
+    """Voxel map (eq. 1), Delaunay refinement and the obstacle distance field.
+
+    ``cell_size_m`` of ``None`` means half the vehicle's width, so that the vehicle's
+    footprint always spans at least two cells across.
+    """
+
+    cell_size_m: float | None = None
+    obstacle_distance_cap_m: float = 50.0
+    obstacle_voxel_m: float = 0.25
+
+    def __post_init__(self) -> None:
+        if self.cell_size_m is not None:
+            _positive(self, "cell_size_m")
+        _positive(self, "obstacle_distance_cap_m", "obstacle_voxel_m")
+
+
+@dataclass(frozen=True)
+class LidarConfig:
+    """A spinning multi-beam LiDAR (VLP-16-like by default)."""
+
+    channels: int = 16
+    vertical_fov_deg: tuple[float, float] = (-15.0, 15.0)
+    horizontal_resolution_deg: float = 0.5
+    max_range_m: float = 100.0
+    min_range_m: float = 0.5
+    range_noise_m: float = 0.02
+    mount_height_m: float = 1.9
+
+    def __post_init__(self) -> None:
+        _require(isinstance(self.channels, int) and self.channels >= 1, "channels", "an integer >= 1",
+                 self.channels)
+        lo, hi = self.vertical_fov_deg
+        _require(-90 <= lo < hi <= 90, "vertical_fov_deg", "(low, high) within [-90, 90]",
+                 self.vertical_fov_deg)
+        _positive(self, "horizontal_resolution_deg", "max_range_m", "min_range_m", "mount_height_m")
+        _require(self.min_range_m < self.max_range_m, "min_range_m", "below max_range_m",
+                 self.min_range_m)
+        _require(self.range_noise_m >= 0, "range_noise_m", ">= 0", self.range_noise_m)
+
+
+@dataclass(frozen=True)
+class DepthCameraConfig:
+    """A forward-looking stereo depth camera (RealSense-like): noise grows as range squared."""
+
+    width_px: int = 80
+    height_px: int = 50
+    horizontal_fov_deg: float = 87.0
+    vertical_fov_deg: float = 58.0
+    max_range_m: float = 8.0
+    min_range_m: float = 0.3
+    noise_coefficient_per_m: float = 0.0015
+    mount_height_m: float = 1.2
+    pitch_down_deg: float = 12.0
+
+    def __post_init__(self) -> None:
+        _positive(self, "width_px", "height_px", "horizontal_fov_deg", "vertical_fov_deg",
+                  "max_range_m", "min_range_m", "mount_height_m")
+        _require(self.min_range_m < self.max_range_m, "min_range_m", "below max_range_m",
+                 self.min_range_m)
+        _require(self.noise_coefficient_per_m >= 0, "noise_coefficient_per_m", ">= 0",
+                 self.noise_coefficient_per_m)
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """The built-in procedural world (Section V's 500 m x 500 m off-road map)."""
+
+    seed: int = 0
+    size_m: float = 500.0
+    start_xy_m: tuple[float, float] = (60.0, 150.0)
+    goal_offset_m: tuple[float, float] = (376.0, 184.0)
+    goal_radius_m: float = 5.0
+    drive_line_spacing_m: float = 55.0
+    scan_spacing_m: float = 20.0
+    lidar: LidarConfig = field(default_factory=LidarConfig)
+    camera: DepthCameraConfig = field(default_factory=DepthCameraConfig)
+
+    def __post_init__(self) -> None:
+        _require(isinstance(self.seed, int) and self.seed >= 0, "seed", "an integer >= 0", self.seed)
+        _require(self.size_m >= 100, "size_m", ">= 100", self.size_m)
+        _positive(self, "goal_radius_m", "drive_line_spacing_m", "scan_spacing_m")
+        gx = self.start_xy_m[0] + self.goal_offset_m[0]
+        gy = self.start_xy_m[1] + self.goal_offset_m[1]
+        for name, (x, y) in (("start_xy_m", self.start_xy_m), ("goal_offset_m", (gx, gy))):
+            _require(0 <= x <= self.size_m and 0 <= y <= self.size_m, name,
+                     f"inside the {self.size_m} m world", (x, y))
+
+    @property
+    def goal_xy_m(self) -> tuple[float, float]:
+        return (self.start_xy_m[0] + self.goal_offset_m[0], self.start_xy_m[1] + self.goal_offset_m[1])
+
+
+@dataclass(frozen=True)
+class TacticalConfig:
+    """The whole configuration: one section per pipeline stage."""
+
+    vehicle: VehicleConfig = field(default_factory=VehicleConfig)
+    segmentation: SegmentationConfig = field(default_factory=SegmentationConfig)
+    terrain: TerrainConfig = field(default_factory=TerrainConfig)
+    world: WorldConfig = field(default_factory=WorldConfig)
+
+    @property
+    def cell_size_m(self) -> float:
+        """The voxel map's resolution: the configured one, else half the vehicle width."""
+        if self.terrain.cell_size_m is not None:
+            return float(self.terrain.cell_size_m)
+        return self.vehicle.width_m / 2.0
+
+
+def _coerce(value: Any, tp: Any, path: str) -> Any:
+    """Convert a YAML value to the annotated type ``tp``, or raise naming ``path``."""
+    origin = typing.get_origin(tp)
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise ConfigError(f"`{path}` must be a mapping, got {value!r}")
+        return _build(tp, value, path)
+    if origin in (typing.Union, types.UnionType):
+        args = typing.get_args(tp)
+        if value is None and type(None) in args:
+            return None
+        inner = [a for a in args if a is not type(None)]
+        return _coerce(value, inner[0], path)
+    if origin is tuple:
+        args = typing.get_args(tp)
+        if not isinstance(value, (list, tuple)) or len(value) != len(args):
+            raise ConfigError(f"`{path}` must be a list of {len(args)} numbers, got {value!r}")
+        return tuple(_coerce(v, a, f"{path}[{i}]") for i, (v, a) in enumerate(zip(value, args)))
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"`{path}` must be a number, got {value!r}")
+        return float(value)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"`{path}` must be an integer, got {value!r}")
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"`{path}` must be true or false, got {value!r}")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"`{path}` must be a string, got {value!r}")
+        return value
+    raise ConfigError(f"`{path}`: unsupported field type {tp!r}")  # pragma: no cover
+
+
+def _build(cls: type, data: dict, prefix: str) -> Any:
+    hints = typing.get_type_hints(cls)
+    known = {f.name for f in dataclasses.fields(cls) if f.init}
+    for key in data:
+        if key not in known:
+            name = f"{prefix}.{key}" if prefix else str(key)
+            raise ConfigError(f"unknown field `{name}` (expected one of: {', '.join(sorted(known))})")
+    kwargs = {}
+    for key, value in data.items():
+        name = f"{prefix}.{key}" if prefix else key
+        kwargs[key] = _coerce(value, hints[key], name)
+    try:
+        return cls(**kwargs)
+    except ConfigError as exc:
+        msg = str(exc)
+        if prefix and msg.startswith("`"):
+            msg = f"`{prefix}." + msg[1:]
+        raise ConfigError(msg) from None
+
+
+def config_from_dict(data: dict | None, source: str = "<dict>") -> TacticalConfig:
+    """Build a validated :class:`TacticalConfig` from a nested mapping."""
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: the top level must be a mapping of sections, got {type(data).__name__}")
+    try:
+        return _build(TacticalConfig, data, "")
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
+
+
+def load_config(path: str | Path | None = None) -> TacticalConfig:
+    """Load and validate a YAML configuration; ``None`` gives the defaults."""
+    if path is None:
+        return TacticalConfig()
+    import yaml
+
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: configuration file not found")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    return config_from_dict(data, str(path))

@@ -1,0 +1,46 @@
+"""The library's exception hierarchy.
+
+Every error a user can cause derives from :class:`TacticalError`; each subclass also
+inherits the builtin exception it refines, so ``except ValueError`` keeps working.
+Messages name the file, field or value and what was expected.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "TacticalError",
+    "ConfigError",
+    "CloudFileNotFoundError",
+    "CloudFormatError",
+    "CloudContentError",
+    "SegmentationError",
+    "TerrainError",
+]
+
+
+class TacticalError(Exception):
+    """Base class of every error raised by ompl_tactical for bad input or misuse."""
+
+
+class ConfigError(TacticalError, ValueError):
+    """A configuration field is missing, unknown or out of range."""
+
+
+class CloudFileNotFoundError(TacticalError, FileNotFoundError):
+    """A point-cloud file does not exist."""
+
+
+class CloudFormatError(TacticalError, ValueError):
+    """A point-cloud file has an unknown extension or cannot be parsed."""
+
+
+class CloudContentError(TacticalError, ValueError):
+    """A point cloud was read but its points cannot be used (empty, degenerate, ...)."""
+
+
+class SegmentationError(TacticalError, RuntimeError):
+    """Terrain/obstacle segmentation found no admissible ground plane."""
+
+
+class TerrainError(TacticalError, ValueError):
+    """The terrain map cannot be built from the segmented cloud."""

@@ -1,0 +1,281 @@
+"""Read PLY, PCD, XYZ/TXT/CSV, NPY and LAS/LAZ files into a :class:`PointCloud`.
+
+Every reader ends in :func:`prepare_cloud`, which drops non-finite rows, rejects clouds
+that cannot hold terrain (empty, a single point, collinear, a vertical plane), converts
+to metres and recentres coordinates far from the origin.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import CloudContentError, CloudFileNotFoundError, CloudFormatError
+from .cloud import OBSTACLE, TERRAIN, UNLABELLED, PointCloud
+from .units import las_declared_units, parse_units
+
+__all__ = ["read_cloud", "prepare_cloud", "SUPPORTED_EXTENSIONS", "RECENTRE_THRESHOLD"]
+
+log = logging.getLogger(__name__)
+
+SUPPORTED_EXTENSIONS = (".ply", ".pcd", ".xyz", ".txt", ".csv", ".npy", ".las", ".laz")
+
+#: Inputs whose coordinates exceed this magnitude (native units) are recentred.
+RECENTRE_THRESHOLD = 1.0e4
+
+#: ASPRS classification codes read as terrain; every other class is an obstacle.
+LAS_TERRAIN_CLASSES = (2,)
+
+
+def read_cloud(path: str | Path, units: str | None = None) -> PointCloud:
+    """Read a point cloud file.
+
+    Parameters
+    ----------
+    path : path-like
+        A ``.ply``, ``.pcd``, ``.xyz``, ``.txt``, ``.csv``, ``.npy``, ``.las`` or ``.laz`` file.
+    units : str, optional
+        Override of the file's linear unit (``m``, ``ft``, ``us-ft`` or metres per unit).
+        By default LAS/LAZ files use the unit their CRS declares, other formats metres.
+
+    Returns
+    -------
+    PointCloud
+        In metres, recentred when far from the origin; ``notes`` says what was done.
+    """
+    path = Path(path)
+    ext = path.suffix.lower()
+    if ext not in SUPPORTED_EXTENSIONS:
+        raise CloudFormatError(
+            f"{path}: unknown point-cloud extension {ext or '(none)'!r}; expected one of "
+            f"{', '.join(SUPPORTED_EXTENSIONS)}"
+        )
+    if not path.exists():
+        raise CloudFileNotFoundError(f"{path}: no such file")
+    if not path.is_file():
+        raise CloudFormatError(f"{path}: not a regular file")
+    override = parse_units(units) if units else None
+    header = None
+    declared: tuple[float, str] | None = None
+    if ext in (".las", ".laz"):
+        xyz, labels, header = _read_las(path)
+        declared = las_declared_units(header)
+    elif ext in (".ply", ".pcd"):
+        xyz, labels = _read_open3d(path, ext)
+    elif ext == ".npy":
+        xyz, labels = _read_npy(path)
+    else:
+        xyz, labels = _read_text(path)
+    notes: list[str] = []
+    if override is not None:
+        scale = override
+        notes.append(f"units set by --units: {scale:g} m per unit")
+    elif declared is not None:
+        scale = declared[0]
+        notes.append(f"units from the file ({declared[1]}): x{scale:g} to metres")
+    else:
+        scale = 1.0
+        if ext in (".las", ".laz"):
+            notes.append("no linear unit declared in the file: assuming metres")
+    return prepare_cloud(xyz, labels, unit_scale=scale, source=str(path), notes=notes,
+                         las_header=header)
+
+
+def prepare_cloud(
+    xyz: np.ndarray,
+    labels: np.ndarray | None = None,
+    *,
+    unit_scale: float = 1.0,
+    source: str = "<memory>",
+    notes: list[str] | None = None,
+    las_header=None,
+    recentre: bool = True,
+) -> PointCloud:
+    """Validate raw native coordinates and build a metric, recentred :class:`PointCloud`."""
+    notes = list(notes or [])
+    xyz = np.asarray(xyz, dtype=np.float64)
+    if xyz.ndim != 2 or xyz.shape[1] != 3:
+        raise CloudFormatError(f"{source}: expected (N, 3) coordinates, got shape {xyz.shape}")
+    if xyz.shape[0] == 0:
+        raise CloudContentError(f"{source}: the cloud is empty (0 points)")
+    finite = np.isfinite(xyz).all(axis=1)
+    n_bad = int((~finite).sum())
+    if n_bad:
+        if n_bad == xyz.shape[0]:
+            raise CloudContentError(f"{source}: all {n_bad} points have NaN or infinite coordinates")
+        xyz = xyz[finite]
+        labels = None if labels is None else labels[finite]
+        notes.append(f"dropped {n_bad} points with NaN or infinite coordinates")
+        log.warning("%s: dropped %d non-finite points", source, n_bad)
+    _check_geometry(xyz, source)
+    offset = np.zeros(3)
+    if recentre and np.abs(xyz).max() > RECENTRE_THRESHOLD:
+        lo, hi = xyz.min(axis=0), xyz.max(axis=0)
+        offset = np.round((lo + hi) / 2.0)
+        notes.append(
+            "recentred: subtracted offset (%.0f, %.0f, %.0f) in native units" % tuple(offset)
+        )
+    points = (xyz - offset) * unit_scale
+    return PointCloud(points=points, labels=labels, offset=offset, unit_scale=float(unit_scale),
+                      source=source, notes=tuple(notes), las_header=las_header)
+
+
+def _check_geometry(xyz: np.ndarray, source: str) -> None:
+    """Reject clouds that cannot describe terrain: one point, a line, a vertical plane."""
+    n = xyz.shape[0]
+    if n < 3:
+        raise CloudContentError(f"{source}: {n} point(s) is too few; at least 3 are needed for a surface")
+    centred = xyz - xyz.mean(axis=0)
+    cov = centred.T @ centred / n
+    evals, evecs = np.linalg.eigh(cov)  # ascending
+    span = float(np.sqrt(max(evals[2], 0.0)))
+    if span == 0.0:
+        raise CloudContentError(f"{source}: all {n} points are identical")
+    if np.sqrt(max(evals[1], 0.0)) < 1e-6 * span:
+        raise CloudContentError(f"{source}: all {n} points are collinear; no surface to plan on")
+    if np.sqrt(max(evals[0], 0.0)) < 1e-6 * span:
+        normal = evecs[:, 0]
+        if abs(normal[2]) < 0.1:  # plane within ~6 degrees of vertical
+            raise CloudContentError(
+                f"{source}: all points lie in one vertical plane (normal "
+                f"{normal[0]:.2f}, {normal[1]:.2f}, {normal[2]:.2f}); no terrain can be seen"
+            )
+
+
+def _read_las(path: Path):
+    import laspy
+
+    try:
+        las = laspy.read(str(path))
+    except Exception as exc:  # laspy raises several types for bad files
+        raise CloudFormatError(f"{path}: cannot read as LAS/LAZ ({_first_line(exc)})") from None
+    hdr = las.header
+    xyz = np.column_stack([
+        np.asarray(las.X, dtype=np.float64) * hdr.scales[0] + hdr.offsets[0],
+        np.asarray(las.Y, dtype=np.float64) * hdr.scales[1] + hdr.offsets[1],
+        np.asarray(las.Z, dtype=np.float64) * hdr.scales[2] + hdr.offsets[2],
+    ])
+    cls = np.asarray(las.classification, dtype=np.int16)
+    labels = None
+    if np.isin(cls, LAS_TERRAIN_CLASSES).any():
+        labels = np.where(np.isin(cls, LAS_TERRAIN_CLASSES), TERRAIN, OBSTACLE).astype(np.int8)
+    return xyz, labels, hdr
+
+
+def _read_open3d(path: Path, ext: str):
+    import open3d as o3d
+
+    magic = path.open("rb").read(64)
+    if ext == ".ply" and not magic.startswith(b"ply"):
+        raise CloudFormatError(f"{path}: not a PLY file (missing 'ply' magic line)")
+    if ext == ".pcd" and not any(k in magic for k in (b"VERSION", b"FIELDS", b"# .PCD")):
+        raise CloudFormatError(f"{path}: not a PCD file (missing PCD header)")
+    from .._quiet import open3d_quiet
+
+    with open3d_quiet():
+        pc = o3d.t.io.read_point_cloud(str(path))
+    if "positions" not in pc.point or pc.point["positions"].shape[0] == 0:
+        raise CloudFormatError(f"{path}: Open3D read no points (corrupt, truncated or empty {ext[1:].upper()})")
+    xyz = pc.point["positions"].numpy().astype(np.float64)
+    labels = None
+    for key in ("label", "labels", "classification"):
+        if key in pc.point:
+            raw = pc.point[key].numpy().reshape(-1)
+            labels = _labels_from_values(raw, path, key)
+            break
+    return xyz, labels
+
+
+def _labels_from_values(raw: np.ndarray, path: Path, column: str) -> np.ndarray:
+    vals = np.asarray(raw)
+    if not np.all(np.isfinite(vals)):
+        vals = np.where(np.isfinite(vals), vals, UNLABELLED)
+    vals = vals.astype(np.int64)
+    bad = ~np.isin(vals, (TERRAIN, OBSTACLE, UNLABELLED))
+    if bad.any():
+        raise CloudFormatError(
+            f"{path}: column `{column}` must hold 0 (terrain), 1 (obstacle) or -1, "
+            f"got {int(vals[bad][0])}"
+        )
+    return vals.astype(np.int8)
+
+
+def _read_npy(path: Path):
+    try:
+        arr = np.load(path, allow_pickle=False)
+    except Exception as exc:
+        raise CloudFormatError(f"{path}: cannot read as NPY ({_first_line(exc)})") from None
+    if arr.dtype.names:
+        names = arr.dtype.names
+        if not {"x", "y", "z"} <= set(names):
+            raise CloudFormatError(f"{path}: structured NPY needs fields x, y, z, got {names}")
+        xyz = np.column_stack([arr["x"], arr["y"], arr["z"]]).astype(np.float64)
+        labels = _labels_from_values(arr["label"], path, "label") if "label" in names else None
+        return xyz, labels
+    if arr.ndim != 2 or arr.shape[1] not in (3, 4):
+        raise CloudFormatError(f"{path}: NPY array must have shape (N, 3) or (N, 4) [x, y, z, label], "
+                               f"got {arr.shape}")
+    if not np.issubdtype(arr.dtype, np.number):
+        raise CloudFormatError(f"{path}: NPY array must be numeric, got dtype {arr.dtype}")
+    arr = arr.astype(np.float64)
+    labels = _labels_from_values(arr[:, 3], path, "column 4") if arr.shape[1] == 4 else None
+    return arr[:, :3], labels
+
+
+def _read_text(path: Path):
+    """XYZ/TXT/CSV: whitespace or comma separated; an optional header row names the columns.
+
+    Columns are x, y, z and, only when a header names it ``label`` or ``classification``,
+    a label column; other columns are ignored.
+    """
+    try:
+        with path.open("r", encoding="utf-8") as fh:
+            first = ""
+            for line in fh:
+                if line.strip() and not line.lstrip().startswith("#"):
+                    first = line
+                    break
+    except UnicodeDecodeError:
+        raise CloudFormatError(f"{path}: not a text point cloud (binary content)") from None
+    if not first:
+        raise CloudContentError(f"{path}: the cloud is empty (0 points)")
+    delimiter = "," if "," in first else None
+    tokens = [t.strip().lower() for t in (first.split(",") if delimiter else first.split())]
+    header = not _is_number(tokens[0])
+    label_col = None
+    cols = (0, 1, 2)
+    if header:
+        try:
+            cols = tuple(tokens.index(c) for c in ("x", "y", "z"))
+        except ValueError:
+            raise CloudFormatError(f"{path}: header must name columns x, y, z, got {tokens}") from None
+        for name in ("label", "classification"):
+            if name in tokens:
+                label_col = tokens.index(name)
+    elif len(tokens) < 3:
+        raise CloudFormatError(f"{path}: each row needs at least 3 numbers (x y z), got {len(tokens)}")
+    usecols = cols + ((label_col,) if label_col is not None else ())
+    try:
+        data = np.loadtxt(path, delimiter=delimiter, skiprows=1 if header else 0, usecols=usecols,
+                          comments="#", ndmin=2, dtype=np.float64)
+    except ValueError as exc:
+        raise CloudFormatError(f"{path}: unreadable row ({_first_line(exc)})") from None
+    if data.shape[0] == 0:
+        raise CloudContentError(f"{path}: the cloud is empty (0 points)")
+    labels = _labels_from_values(data[:, 3], path, "label") if label_col is not None else None
+    return data[:, :3], labels
+
+
+def _is_number(tok: str) -> bool:
+    try:
+        float(tok)
+        return True
+    except ValueError:
+        return False
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip() or type(exc).__name__
+    return text.splitlines()[0][:200]

@@ -1,0 +1,74 @@
+"""Write labelled point clouds back in the input's frame and units, atomically.
+
+LAS/LAZ: ASPRS classification 2 = terrain, 1 = obstacle (unlabelled points get 0);
+the input's CRS VLRs, scales and offsets are kept when the cloud came from a LAS file.
+PLY: vertex property ``label`` (int32: 0 terrain, 1 obstacle, -1 unlabelled).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..atomic_write import atomic_path
+from ..errors import CloudFormatError
+from .cloud import OBSTACLE, TERRAIN, PointCloud
+
+__all__ = ["write_cloud", "WRITABLE_EXTENSIONS"]
+
+WRITABLE_EXTENSIONS = (".las", ".laz", ".ply")
+
+
+def write_cloud(path: str | Path, cloud: PointCloud, labels: np.ndarray | None = None) -> Path:
+    """Write ``cloud`` (with ``labels``, default its own) to ``path`` in its native frame."""
+    path = Path(path)
+    ext = path.suffix.lower()
+    if ext not in WRITABLE_EXTENSIONS:
+        raise CloudFormatError(
+            f"{path}: cannot write extension {ext or '(none)'!r}; expected one of "
+            f"{', '.join(WRITABLE_EXTENSIONS)}"
+        )
+    labels = cloud.labels if labels is None else np.asarray(labels, dtype=np.int8)
+    native = cloud.to_native()
+    with atomic_path(path) as tmp:
+        if ext == ".ply":
+            _write_ply(tmp, native, labels)
+        else:
+            _write_las(tmp, native, labels, cloud.las_header)
+    return path
+
+
+def _write_ply(path: Path, native: np.ndarray, labels: np.ndarray | None) -> None:
+    import open3d as o3d
+
+    pc = o3d.t.geometry.PointCloud(o3d.core.Tensor(native))
+    if labels is not None:
+        pc.point["label"] = o3d.core.Tensor(labels.astype(np.int32).reshape(-1, 1))
+    if not o3d.t.io.write_point_cloud(str(path), pc):
+        raise OSError(f"Open3D failed to write {path}")
+
+
+def _write_las(path: Path, native: np.ndarray, labels: np.ndarray | None, source_header) -> None:
+    import laspy
+
+    if source_header is not None:
+        header = laspy.LasHeader(point_format=source_header.point_format.id,
+                                 version=str(source_header.version))
+        header.scales = np.array(source_header.scales)
+        header.offsets = np.array(source_header.offsets)
+        header.vlrs = list(source_header.vlrs)
+    else:
+        header = laspy.LasHeader(point_format=3, version="1.2")
+        header.scales = np.array([0.001, 0.001, 0.001])
+        header.offsets = np.floor(native.min(axis=0))
+    las = laspy.LasData(header)
+    las.x = native[:, 0]
+    las.y = native[:, 1]
+    las.z = native[:, 2]
+    if labels is not None:
+        cls = np.zeros(len(labels), dtype=np.uint8)
+        cls[labels == TERRAIN] = 2
+        cls[labels == OBSTACLE] = 1
+        las.classification = cls
+    las.write(str(path))
