@@ -76,7 +76,7 @@ class SegmentationConfig:
 
     mode: str = "whole-map"
     distance_threshold_m: float = 0.3
-    cone_angle_deg: float = 25.0
+    cone_angle_deg: float = 40.0
     iterations: int = 64
     tile_size_m: float = 8.0
     min_tile_points: int = 12
@@ -84,11 +84,15 @@ class SegmentationConfig:
     max_step_m: float = 1.5
     refine_cell_m: float = 1.0
     refine_threshold_m: float = 0.3
+    cell_step_m: float = 0.5
+    foot_cell_m: float = 0.5
+    foot_height_m: float = 1.2
+    foot_min_points: int = 2
 
     def __post_init__(self) -> None:
         _require(self.mode in SEGMENTATION_MODES, "mode", f"one of {SEGMENTATION_MODES}", self.mode)
         _positive(self, "distance_threshold_m", "tile_size_m", "max_step_m", "refine_cell_m",
-                  "refine_threshold_m")
+                  "refine_threshold_m", "cell_step_m")
         _require(0 < self.cone_angle_deg < 90, "cone_angle_deg", "in (0, 90)", self.cone_angle_deg)
         _require(isinstance(self.iterations, int) and self.iterations >= 1, "iterations",
                  "an integer >= 1", self.iterations)

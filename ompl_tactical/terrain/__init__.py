@@ -1,0 +1,37 @@
+"""Terrain: segmentation (Algorithm 1), voxel map (eq. 1), Delaunay mesh, obstacle distance."""
+
+from .mesh import TerrainMesh, incenters
+from .obstacle_distance import ObstacleDistance
+from .ransac import Plane, fit_plane_ransac
+from .scoring import segmentation_scores
+from .segmentation import (
+    PerScanSegmenter,
+    Segmenter,
+    SinglePlaneSegmenter,
+    WholeMapSegmenter,
+    make_segmenter,
+    segment_cloud,
+)
+from .terrain_map import NODE_INCENTER, NODE_TERRAIN, NODE_UNEXPLORED, TerrainMap, build_terrain_map
+from .voxel_map import VoxelMap
+
+__all__ = [
+    "Plane",
+    "fit_plane_ransac",
+    "Segmenter",
+    "SinglePlaneSegmenter",
+    "PerScanSegmenter",
+    "WholeMapSegmenter",
+    "make_segmenter",
+    "segment_cloud",
+    "segmentation_scores",
+    "VoxelMap",
+    "TerrainMesh",
+    "incenters",
+    "ObstacleDistance",
+    "TerrainMap",
+    "build_terrain_map",
+    "NODE_TERRAIN",
+    "NODE_UNEXPLORED",
+    "NODE_INCENTER",
+]

@@ -1,0 +1,51 @@
+r"""The distance to the obstacle set, :math:`d_2(r, \mathcal{O})`, for batches of points.
+
+A KD-tree (scipy's ``cKDTree``) over the obstacle points, thinned first on a voxel
+grid (Open3D's ``voxel_down_sample``, ``obstacle_voxel_m``). Why a KD-tree: the
+queries are 3-D points anywhere (terrain nodes, incenters, spline samples), so an
+exact Euclidean distance to the points is wanted rather than a grid approximation;
+each query is O(log n) and batches run on all cores. Distances are capped at
+``cap_m``: kappa (eq. 5) is flat far from obstacles, so the cap both bounds the search
+radius (a large speed-up) and changes nothing the planner sees.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+__all__ = ["ObstacleDistance"]
+
+
+@dataclass(eq=False)
+class ObstacleDistance:
+    """Distance queries against a fixed obstacle point set (metres)."""
+
+    points: np.ndarray  # (M, 3), the thinned obstacle points
+    cap_m: float = 50.0
+    _tree: Any = field(default=None, repr=False)
+
+    @classmethod
+    def from_points(cls, obstacle_points: np.ndarray, voxel_m: float = 0.25, cap_m: float = 50.0
+                    ) -> ObstacleDistance:
+        pts = np.asarray(obstacle_points, dtype=np.float64).reshape(-1, 3)
+        if len(pts) and voxel_m > 0:
+            import open3d as o3d
+
+            pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
+            pts = np.asarray(pc.voxel_down_sample(voxel_m).points)
+        return cls(pts, float(cap_m))
+
+    def __call__(self, query: np.ndarray) -> np.ndarray:
+        """(N,) distance from each (N, 3) query point to the nearest obstacle, <= ``cap_m``."""
+        query = np.asarray(query, dtype=np.float64).reshape(-1, 3)
+        if len(self.points) == 0:
+            return np.full(len(query), self.cap_m)
+        if self._tree is None:
+            from scipy.spatial import cKDTree
+
+            self._tree = cKDTree(self.points)
+        d, _ = self._tree.query(query, k=1, distance_upper_bound=self.cap_m, workers=-1)
+        return np.minimum(d, self.cap_m)

@@ -1,0 +1,417 @@
+r"""Terrain/obstacle segmentation: Algorithm 1 per scan, on the whole map, and tiled.
+
+Three segmenters share one interface (:class:`Segmenter`): ``segment(cloud, rng)``
+returns per-point labels (0 terrain, 1 obstacle).
+
+``single-plane``
+    Algorithm 1 once on the whole cloud, Z' = world Z. Right for a small, flat scan.
+``per-scan``
+    The paper's mode: Algorithm 1 on each scan in its sensor frame J (before the scans
+    are aligned into I), Z' = the vehicle's body z axis from the scan's pose.
+``whole-map``
+    A 500 m map is not one plane. The map is cut into square tiles
+    (``tile_size_m``); in every tile Algorithm 1 runs with a *lowest-surface prior*
+    (a hypothesis loses ``below_penalty`` per point lying more than epsilon below it, so
+    a roof or a canopy never beats the ground beneath it). Each tile plane is then
+    *checked against its neighbours*: a tile whose plane, at its centre, lies more
+    than ``max_step_m`` above the median of what its neighbours' planes predict there
+    is rejected (a roof larger than a tile, a dense crown). Finally the inliers of the
+    accepted planes give a ground elevation grid (``refine_cell_m``; empty cells take
+    the tile plane, or the nearest ground cell), and every point within
+    ``refine_threshold_m`` of that surface is terrain. The last step follows the
+    curvature of hills that a plane per tile cannot.
+
+Parameters a user tunes: ``distance_threshold_m`` and ``refine_threshold_m`` (sensor
+noise and ground roughness), ``cone_angle_deg`` (the steepest ground to accept),
+``tile_size_m`` (smaller on rough relief, larger where obstacles are big), and
+``max_step_m`` (the highest ground step between neighbouring tiles).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from ..config import SegmentationConfig
+from ..errors import SegmentationError
+from ..pointcloud.cloud import OBSTACLE, TERRAIN, PointCloud
+from .ransac import fit_plane_ransac
+
+__all__ = [
+    "Segmenter",
+    "SinglePlaneSegmenter",
+    "PerScanSegmenter",
+    "WholeMapSegmenter",
+    "make_segmenter",
+    "segment_cloud",
+]
+
+log = logging.getLogger(__name__)
+
+
+class Segmenter(Protocol):
+    """Anything that labels a cloud's points as terrain (0) or obstacle (1)."""
+
+    name: str
+
+    def segment(self, cloud: PointCloud, rng: np.random.Generator) -> np.ndarray:
+        """(N,) int8 labels for ``cloud.points``."""
+        ...
+
+
+def _labels_from_mask(terrain: np.ndarray) -> np.ndarray:
+    return np.where(terrain, TERRAIN, OBSTACLE).astype(np.int8)
+
+
+@dataclass(frozen=True)
+class SinglePlaneSegmenter:
+    """Algorithm 1 on the whole cloud."""
+
+    config: SegmentationConfig
+    name: str = "single-plane"
+
+    def segment(self, cloud: PointCloud, rng: np.random.Generator) -> np.ndarray:
+        c = self.config
+        _, inliers = fit_plane_ransac(cloud.points, c.distance_threshold_m, c.cone_angle_deg,
+                                      max(c.iterations, 200), rng)
+        return _labels_from_mask(inliers)
+
+
+@dataclass(frozen=True)
+class PerScanSegmenter:
+    """Algorithm 1 on every scan, in its sensor frame J (Section II-B).
+
+    Needs ``cloud.scan_ids`` and ``cloud.scan_poses``. A scan with no admissible plane
+    (the sensor saw only obstacles) is labelled obstacle throughout.
+    """
+
+    config: SegmentationConfig
+    name: str = "per-scan"
+
+    def segment(self, cloud: PointCloud, rng: np.random.Generator) -> np.ndarray:
+        if cloud.scan_ids is None or cloud.scan_poses is None:
+            raise SegmentationError(
+                f"{cloud.source}: per-scan segmentation needs scan ids and sensor poses; "
+                "this cloud has none (use mode whole-map)"
+            )
+        c = self.config
+        terrain = np.zeros(len(cloud), dtype=bool)
+        order = np.argsort(cloud.scan_ids, kind="stable")
+        ids = cloud.scan_ids[order]
+        bounds = np.flatnonzero(np.diff(ids)) + 1
+        failed = 0
+        for idx in np.split(order, bounds):
+            if len(idx) < 3:
+                continue
+            pose = cloud.scan_poses[cloud.scan_ids[idx[0]]]
+            local = (cloud.points[idx] - pose[:3, 3]) @ pose[:3, :3]  # into J
+            try:
+                _, inl = fit_plane_ransac(local, c.distance_threshold_m, c.cone_angle_deg,
+                                          max(c.iterations, 100), rng)
+            except SegmentationError:
+                failed += 1
+                continue
+            terrain[idx[inl]] = True
+        if failed:
+            log.warning("%d scans had no admissible ground plane", failed)
+        return _labels_from_mask(terrain)
+
+
+@dataclass(frozen=True)
+class WholeMapSegmenter:
+    """Tiled Algorithm 1 with a lowest-surface prior, a neighbour check and a refit surface."""
+
+    config: SegmentationConfig
+    name: str = "whole-map"
+    hypotheses_chunk: int = 256
+    score_points: int = 64
+
+    def segment(self, cloud: PointCloud, rng: np.random.Generator) -> np.ndarray:
+        pts = cloud.points
+        c = self.config
+        lo = pts[:, :2].min(axis=0)
+        tiles = TileGrid.covering(pts[:, :2], lo, c.tile_size_m)
+        planes = self._tile_planes(pts, tiles, rng)
+        accepted = self._neighbour_check(planes, tiles)
+        if not accepted.any():
+            raise SegmentationError(
+                f"{cloud.source}: no tile of {c.tile_size_m:g} m has a ground plane within "
+                f"cone_angle_deg = {c.cone_angle_deg:g}"
+            )
+        # Stage 3: a ground surface from the accepted planes' inliers, then reclassify.
+        tile_of_point = tiles.tile_index(pts[:, :2])
+        a, b, z0 = planes[:, 0], planes[:, 1], planes[:, 2]
+        centre = tiles.centres()[tile_of_point]
+        pred = z0[tile_of_point] + a[tile_of_point] * (pts[:, 0] - centre[:, 0]) \
+            + b[tile_of_point] * (pts[:, 1] - centre[:, 1])
+        inlier = accepted[tile_of_point] & (np.abs(pts[:, 2] - pred) <= c.distance_threshold_m)
+        # the lowest-band statistic is taken on residuals to the tile plane, so that a
+        # steep slope across a cell does not bias it low
+        resid = pts[inlier, 2] - pred[inlier]
+        surface = GroundSurface.lowest(np.column_stack([pts[inlier, :2], resid]), lo, c.refine_cell_m,
+                                       pts[:, :2].max(axis=0), c.distance_threshold_m)
+        surface.add_planes(tiles, planes)
+        surface.reject_bumps(c.cell_step_m)
+        surface.fill_holes()
+        height = pts[:, 2] - surface.height_at(pts[:, :2])
+        terrain = np.abs(height) <= c.refine_threshold_m
+        if c.foot_cell_m > 0:
+            terrain &= ~_feet_of_obstacles(pts[:, :2], height, lo, c.foot_cell_m,
+                                           c.refine_threshold_m, c.foot_height_m, c.foot_min_points)
+        return _labels_from_mask(terrain)
+
+    def _tile_planes(self, pts: np.ndarray, tiles: TileGrid, rng: np.random.Generator) -> np.ndarray:
+        """Per tile (a, b, z_centre, score) of the best admissible plane z = z0 + a dx + b dy.
+
+        Tiles with too few points, or no admissible hypothesis, get NaN.
+        """
+        c = self.config
+        tid = tiles.tile_index(pts[:, :2])
+        order = np.argsort(tid, kind="stable")
+        counts = np.bincount(tid, minlength=tiles.size)
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        out = np.full((tiles.size, 4), np.nan)
+        good = np.flatnonzero(counts >= c.min_tile_points)
+        cos_cone = np.cos(np.deg2rad(c.cone_angle_deg))
+        centres = tiles.centres()
+        h, m = c.iterations, self.score_points
+        for chunk in np.array_split(good, max(1, int(np.ceil(len(good) / self.hypotheses_chunk)))):
+            if len(chunk) == 0:
+                continue
+            st, ct = starts[chunk], counts[chunk]
+            pick = st[:, None, None] + (rng.random((len(chunk), h, 3)) * ct[:, None, None]).astype(np.int64)
+            tri = pts[order[pick]]  # (T, H, 3, 3)
+            nrm = np.cross(tri[:, :, 1] - tri[:, :, 0], tri[:, :, 2] - tri[:, :, 0])
+            ln = np.linalg.norm(nrm, axis=-1)
+            nrm = nrm / np.where(ln > 1e-12, ln, 1.0)[..., None]
+            nrm *= np.where(nrm[..., 2] < 0, -1.0, 1.0)[..., None]
+            admissible = (ln > 1e-12) & (nrm[..., 2] >= cos_cone)
+            off = -np.einsum("thk,thk->th", nrm, tri[:, :, 0])
+            sp = st[:, None] + (rng.random((len(chunk), m)) * ct[:, None]).astype(np.int64)
+            q = pts[order[sp]]  # (T, M, 3)
+            r = np.einsum("thk,tmk->thm", nrm, q) + off[..., None]
+            eps = c.distance_threshold_m
+            score = (np.abs(r) <= eps).sum(-1) - c.below_penalty * (r < -eps).sum(-1)
+            score = np.where(admissible, score, -np.inf)
+            best = np.argmax(score, axis=1)
+            ar = np.arange(len(chunk))
+            n_b, d_b, s_b = nrm[ar, best], off[ar, best], score[ar, best]
+            ok = np.isfinite(s_b)
+            cx, cy = centres[chunk, 0], centres[chunk, 1]
+            # z = -(n_x x + n_y y + d) / n_z
+            a = -n_b[:, 0] / n_b[:, 2]
+            b = -n_b[:, 1] / n_b[:, 2]
+            z0 = -(n_b[:, 0] * cx + n_b[:, 1] * cy + d_b) / n_b[:, 2]
+            out[chunk[ok]] = np.column_stack([a, b, z0, s_b])[ok]
+        return out
+
+    def _neighbour_check(self, planes: np.ndarray, tiles: TileGrid) -> np.ndarray:
+        """Reject tiles whose plane stands above what its neighbours predict (roofs, crowns)."""
+        c = self.config
+        ny, nx = tiles.shape
+        a = planes[:, 0].reshape(ny, nx)
+        b = planes[:, 1].reshape(ny, nx)
+        z = planes[:, 2].reshape(ny, nx)
+        accepted = np.isfinite(z)
+        s = c.tile_size_m
+        for _ in range(2):
+            preds = []
+            for dy in (-1, 0, 1):
+                for dx in (-1, 0, 1):
+                    if dx == 0 and dy == 0:
+                        continue
+                    zz = np.where(accepted, z, np.nan)
+                    pz = _shift(zz, dy, dx) + _shift(a, dy, dx) * (-dx * s) + _shift(b, dy, dx) * (-dy * s)
+                    preds.append(pz)
+            stack = np.stack(preds)
+            have = np.isfinite(stack).sum(axis=0)
+            med = np.where(have >= 2, _nanmedian0(stack), np.nan)
+            too_high = np.isfinite(med) & (z - med > c.max_step_m)
+            if not (too_high & accepted).any():
+                break
+            accepted &= ~too_high
+        return accepted.reshape(-1)
+
+
+def _feet_of_obstacles(xy: np.ndarray, height: np.ndarray, origin: np.ndarray, cell_m: float,
+                       low_m: float, high_m: float, min_points: int) -> np.ndarray:
+    """Points in a fine column that also holds points ``low_m``..``high_m`` above the ground.
+
+    The foot of a trunk, a wall or a rock lies within the ground threshold, but the
+    same column rises above it: those near-ground points belong to the obstacle.
+    A canopy (higher than ``high_m``) does not mark the ground beneath it.
+    """
+    ij = np.floor((xy - origin) / cell_m).astype(np.int64)
+    nx = int(ij[:, 0].max()) + 1
+    flat = ij[:, 1] * nx + ij[:, 0]
+    rising = (height > low_m) & (height <= high_m)
+    counts = np.bincount(flat[rising], minlength=int(flat.max()) + 1)
+    return counts[flat] >= min_points
+
+
+def _nanmedian0(stack: np.ndarray) -> np.ndarray:
+    """NaN-ignoring median over axis 0; NaN where every entry is NaN (no warning)."""
+    with np.errstate(all="ignore"):
+        srt = np.sort(stack, axis=0)  # NaNs sort last
+    n = np.isfinite(stack).sum(axis=0)
+    lo = np.clip((n - 1) // 2, 0, None)
+    hi = np.clip(n // 2, 0, None)
+    a = np.take_along_axis(srt, lo[None], 0)[0]
+    b = np.take_along_axis(srt, hi[None], 0)[0]
+    out = 0.5 * (a + b)
+    out[n == 0] = np.nan
+    return out
+
+
+def _shift(arr: np.ndarray, dy: int, dx: int) -> np.ndarray:
+    """out[i, j] = arr[i + dy, j + dx] (NaN outside)."""
+    out = np.full(arr.shape, np.nan)
+    ny, nx = arr.shape
+    ys = slice(max(0, -dy), ny - max(0, dy))
+    xs = slice(max(0, -dx), nx - max(0, dx))
+    ys2 = slice(max(0, dy), ny - max(0, -dy))
+    xs2 = slice(max(0, dx), nx - max(0, -dx))
+    out[ys, xs] = arr[ys2, xs2]
+    return out
+
+
+@dataclass(frozen=True)
+class TileGrid:
+    """A regular grid of square tiles over the XY plane (row-major, y rows)."""
+
+    origin: np.ndarray  # (2,) metres
+    tile_m: float
+    shape: tuple[int, int]  # (ny, nx)
+
+    @classmethod
+    def covering(cls, xy: np.ndarray, origin: np.ndarray, tile_m: float) -> TileGrid:
+        span = xy.max(axis=0) - origin
+        nx, ny = (np.floor(span / tile_m).astype(int) + 1).tolist()
+        return cls(np.asarray(origin, float), float(tile_m), (ny, nx))
+
+    @property
+    def size(self) -> int:
+        return self.shape[0] * self.shape[1]
+
+    def tile_index(self, xy: np.ndarray) -> np.ndarray:
+        ij = np.floor((xy - self.origin) / self.tile_m).astype(np.int64)
+        ix = np.clip(ij[:, 0], 0, self.shape[1] - 1)
+        iy = np.clip(ij[:, 1], 0, self.shape[0] - 1)
+        return iy * self.shape[1] + ix
+
+    def centres(self) -> np.ndarray:
+        ny, nx = self.shape
+        iy, ix = np.divmod(np.arange(self.size), nx)
+        return self.origin + (np.column_stack([ix, iy]) + 0.5) * self.tile_m
+
+
+@dataclass
+class GroundSurface:
+    """A ground elevation grid (cell means of ground points), bilinearly interpolated."""
+
+    origin: np.ndarray
+    cell_m: float
+    z: np.ndarray  # (ny, nx), NaN where no ground point fell
+
+    @classmethod
+    def lowest(cls, pts: np.ndarray, origin: np.ndarray, cell_m: float, hi: np.ndarray,
+               band_m: float) -> GroundSurface:
+        """Per cell, the mean height of the points within ``band_m`` of the cell's lowest point.
+
+        The lowest-surface statistic: a wall foot or a rock flank that reaches into a
+        cell does not lift its ground height, as a plain mean would.
+        """
+        nx, ny = (np.floor((hi - origin) / cell_m).astype(int) + 1).tolist()
+        z = np.full(nx * ny, np.nan)
+        if len(pts):
+            ij = np.floor((pts[:, :2] - origin) / cell_m).astype(np.int64)
+            flat = np.clip(ij[:, 1], 0, ny - 1) * nx + np.clip(ij[:, 0], 0, nx - 1)
+            order = np.argsort(flat, kind="stable")
+            fs = flat[order]
+            first = np.flatnonzero(np.r_[True, fs[1:] != fs[:-1]])
+            cell_min = np.minimum.reduceat(pts[order, 2], first)
+            low = np.full(nx * ny, np.inf)
+            low[fs[first]] = cell_min
+            keep = pts[:, 2] <= low[flat] + band_m
+            cnt = np.bincount(flat[keep], minlength=nx * ny)
+            tot = np.bincount(flat[keep], weights=pts[keep, 2], minlength=nx * ny)
+            has = cnt > 0
+            z[has] = tot[has] / cnt[has]
+        return cls(np.asarray(origin, float), float(cell_m), z.reshape(ny, nx))
+
+    def cell_centres(self) -> np.ndarray:
+        ny, nx = self.z.shape
+        iy, ix = np.divmod(np.arange(nx * ny), nx)
+        return self.origin + (np.column_stack([ix, iy]) + 0.5) * self.cell_m
+
+    def add_planes(self, tiles: TileGrid, planes: np.ndarray) -> None:
+        """Turn residual heights into heights: add each cell's tile plane at its centre."""
+        xy = self.cell_centres()
+        t = tiles.tile_index(xy)
+        c = tiles.centres()[t]
+        pz = planes[t, 2] + planes[t, 0] * (xy[:, 0] - c[:, 0]) + planes[t, 1] * (xy[:, 1] - c[:, 1])
+        self.z = self.z + pz.reshape(self.z.shape)
+
+    def reject_bumps(self, step_m: float) -> None:
+        """Clear cells standing more than ``step_m`` above the median of their 8 neighbours."""
+        neigh = np.stack([_shift(self.z, dy, dx) for dy in (-1, 0, 1) for dx in (-1, 0, 1)
+                          if dx or dy])
+        have = np.isfinite(neigh).sum(axis=0)
+        med = _nanmedian0(neigh)
+        bump = (have >= 3) & np.isfinite(self.z) & (self.z - med > step_m)
+        self.z[bump] = np.nan
+
+    def fill_holes(self) -> None:
+        """Fill empty cells by normalised Gaussian convolution of the known cells.
+
+        Widths double (1, 2, 4, ... cells) until every hole is filled, so small holes
+        take their close neighbours and large ones a smooth blend of their rims.
+        """
+        from scipy import ndimage
+
+        known = np.isfinite(self.z)
+        if known.all() or not known.any():
+            return
+        z0 = np.where(known, self.z, 0.0)
+        w0 = known.astype(np.float64)
+        out = self.z.copy()
+        sigma = 1.0
+        while True:
+            num = ndimage.gaussian_filter(z0, sigma, mode="nearest", truncate=3.0)
+            den = ndimage.gaussian_filter(w0, sigma, mode="nearest", truncate=3.0)
+            fill = ~np.isfinite(out) & (den > 1e-3)
+            out[fill] = num[fill] / den[fill]
+            if np.isfinite(out).all() or sigma > max(self.z.shape):
+                break
+            sigma *= 2.0
+        out[~np.isfinite(out)] = np.nanmean(self.z)
+        self.z = out
+
+    def height_at(self, xy: np.ndarray) -> np.ndarray:
+        """Bilinear ground height at (N, 2) points (clamped at the grid edge)."""
+        from scipy import ndimage
+
+        f = (xy - self.origin) / self.cell_m - 0.5
+        return ndimage.map_coordinates(self.z, [f[:, 1], f[:, 0]], order=1, mode="nearest")
+
+
+_SEGMENTERS = {"single-plane": SinglePlaneSegmenter, "per-scan": PerScanSegmenter,
+               "whole-map": WholeMapSegmenter}
+
+
+def make_segmenter(config: SegmentationConfig, mode: str | None = None) -> Segmenter:
+    """The segmenter for ``mode`` (default ``config.mode``)."""
+    mode = mode or config.mode
+    if mode not in _SEGMENTERS:
+        raise SegmentationError(f"`mode` must be one of {tuple(_SEGMENTERS)}, got {mode!r}")
+    return _SEGMENTERS[mode](config)
+
+
+def segment_cloud(cloud: PointCloud, config: SegmentationConfig | None = None, seed: int = 0,
+                  mode: str | None = None) -> np.ndarray:
+    """Label ``cloud`` with the configured segmenter; deterministic in ``seed``."""
+    config = config or SegmentationConfig()
+    return make_segmenter(config, mode).segment(cloud, np.random.default_rng(seed))

@@ -1,0 +1,167 @@
+r"""The terrain map :math:`\mathcal{M}_\mathcal{T}`: voxel map, Delaunay mesh, incenters and
+obstacle distances, built from a segmented cloud in one call.
+
+Nodes of the map, in this order: terrain cells (kind 0), unexplored cells (kind 1),
+triangle incenters (kind 2). Every node has a 3-D position on the terrain and its
+distance to the obstacle set, :math:`d_2(\cdot, \mathcal{O})`, which the planner's
+kappa (eq. 5) weighs.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..atomic_write import atomic_path
+from ..config import TacticalConfig
+from ..errors import TerrainError
+from ..pointcloud.cloud import OBSTACLE, PointCloud
+from .mesh import TerrainMesh
+from .obstacle_distance import ObstacleDistance
+from .voxel_map import VoxelMap
+
+__all__ = ["TerrainMap", "build_terrain_map", "NODE_TERRAIN", "NODE_UNEXPLORED", "NODE_INCENTER"]
+
+NODE_TERRAIN = 0
+NODE_UNEXPLORED = 1
+NODE_INCENTER = 2
+
+#: Triangles with an edge longer than this many cells bridge a hole and are dropped.
+MAX_EDGE_CELLS = 2.5
+
+
+@dataclass(eq=False)
+class TerrainMap:
+    """Everything the planner needs about the terrain, in the cloud's local metric frame.
+
+    Attributes
+    ----------
+    voxels : VoxelMap
+    mesh : TerrainMesh
+    nodes : (K, 3) float64, metres — terrain cells, unexplored cells, then incenters
+    node_kind : (K,) int8 — NODE_TERRAIN, NODE_UNEXPLORED or NODE_INCENTER
+    node_vertex : (K,) int64 — mesh vertex of a cell node, -1 for incenters
+    node_triangle : (K,) int64 — mesh triangle of an incenter node, -1 for cells
+    obstacle_distance : (K,) float64, metres — :math:`d_2(node, \\mathcal{O})`, capped
+    distance : ObstacleDistance — for queries anywhere
+    offset, unit_scale — to go back to the input's frame (see :class:`PointCloud`)
+    timings_s : dict — seconds per build stage
+    """
+
+    voxels: VoxelMap
+    mesh: TerrainMesh
+    nodes: np.ndarray
+    node_kind: np.ndarray
+    node_vertex: np.ndarray
+    node_triangle: np.ndarray
+    obstacle_distance: np.ndarray
+    distance: ObstacleDistance
+    offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    unit_scale: float = 1.0
+    timings_s: dict = field(default_factory=dict)
+
+    def summary(self) -> dict:
+        v = self.voxels
+        ny, nx = v.shape
+        return {
+            "cell_size_m": v.cell_m,
+            "grid": [nx, ny],
+            "extent_m": [round(e, 3) for e in v.extent],
+            "terrain_cells": int(v.terrain_cells.sum()),
+            "occupied_cells": int(v.occupied.sum()),
+            "unexplored_cells": int(v.unexplored.sum()),
+            "mesh_vertices": int(len(self.mesh.vertices)),
+            "mesh_triangles": int(len(self.mesh.triangles)),
+            "incenters": int((self.node_kind == NODE_INCENTER).sum()),
+            "nodes": int(len(self.nodes)),
+            "obstacle_points": int(len(self.distance.points)),
+            "timings_s": {k: round(t, 4) for k, t in self.timings_s.items()},
+        }
+
+    def save(self, directory: str | Path) -> dict[str, Path]:
+        """Write ``terrain_map.npz`` (grid and nodes), ``terrain_mesh.ply`` and ``terrain.json``.
+
+        Coordinates are in the local metric frame; ``offset`` and ``unit_scale`` in the
+        files give the input frame back: native = local / unit_scale + offset.
+        """
+        import open3d as o3d
+
+        directory = Path(directory)
+        directory.mkdir(parents=True, exist_ok=True)
+        out = {"map": directory / "terrain_map.npz", "mesh": directory / "terrain_mesh.ply",
+               "summary": directory / "terrain.json"}
+        v = self.voxels
+        with atomic_path(out["map"]) as tmp:
+            np.savez_compressed(
+                tmp, origin=v.origin, cell_m=v.cell_m, height=v.height, ground=v.ground,
+                occupied=v.occupied, unexplored=v.unexplored, terrain_count=v.terrain_count,
+                nodes=self.nodes, node_kind=self.node_kind, obstacle_distance=self.obstacle_distance,
+                triangles=self.mesh.triangles, offset=self.offset, unit_scale=self.unit_scale)
+        m = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(self.mesh.vertices),
+                                      o3d.utility.Vector3iVector(self.mesh.triangles.astype(np.int32)))
+        m.compute_vertex_normals()
+        with atomic_path(out["mesh"]) as tmp:
+            if not o3d.io.write_triangle_mesh(str(tmp), m):
+                raise OSError(f"Open3D failed to write {out['mesh']}")
+        meta = dict(self.summary(), offset_native=self.offset.tolist(), unit_scale=self.unit_scale,
+                    frame="local metres; native = local / unit_scale + offset_native")
+        with atomic_path(out["summary"]) as tmp:
+            tmp.write_text(json.dumps(meta, indent=2))
+        return out
+
+
+def build_terrain_map(cloud: PointCloud, labels: np.ndarray, config: TacticalConfig | None = None
+                      ) -> TerrainMap:
+    """Voxel map (eq. 1) -> Delaunay mesh with incenters -> obstacle distances.
+
+    Parameters
+    ----------
+    cloud : PointCloud
+        The points, in metres.
+    labels : (N,) int8
+        0 terrain, 1 obstacle (a segmentation result or ground truth).
+    """
+    config = config or TacticalConfig()
+    labels = np.asarray(labels)
+    if labels.shape != (len(cloud),):
+        raise TerrainError(f"`labels` must have {len(cloud)} entries, got {labels.shape}")
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    vox = VoxelMap.build(cloud.points, labels, config.cell_size_m, config.vehicle)
+    timings["voxel_map"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    terrain_cells = vox.terrain_cells
+    unexplored = vox.unexplored & ~vox.occupied
+    # Unexplored cells sit at their centres, jittered by up to a quarter cell (fixed
+    # seed): a regular grid is co-circular everywhere, which slows Qhull down ~2x.
+    jitter = np.random.default_rng(0).uniform(-0.25, 0.25, (int(unexplored.sum()), 2)) * vox.cell_m
+    cell_nodes = np.concatenate([
+        np.column_stack([vox.terrain_xy[terrain_cells], vox.height[terrain_cells]]),
+        np.column_stack([vox.terrain_xy[unexplored] + jitter, vox.ground[unexplored]]),
+    ])
+    cell_kind = np.concatenate([np.full(int(terrain_cells.sum()), NODE_TERRAIN, np.int8),
+                                np.full(int(unexplored.sum()), NODE_UNEXPLORED, np.int8)])
+    mesh = TerrainMesh.triangulate(cell_nodes, max_edge_m=MAX_EDGE_CELLS * vox.cell_m)
+    timings["delaunay_incenters"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    distance = ObstacleDistance.from_points(cloud.points[labels == OBSTACLE],
+                                            voxel_m=config.terrain.obstacle_voxel_m,
+                                            cap_m=config.terrain.obstacle_distance_cap_m)
+    nodes = np.concatenate([cell_nodes, mesh.incenters])
+    node_dist = distance(nodes)
+    timings["obstacle_distance"] = time.perf_counter() - t0
+    n_cells, n_tri = len(cell_nodes), len(mesh.incenters)
+    return TerrainMap(
+        voxels=vox, mesh=mesh, nodes=nodes,
+        node_kind=np.concatenate([cell_kind, np.full(n_tri, NODE_INCENTER, np.int8)]),
+        node_vertex=np.concatenate([np.arange(n_cells), np.full(n_tri, -1)]).astype(np.int64),
+        node_triangle=np.concatenate([np.full(n_cells, -1), np.arange(n_tri)]).astype(np.int64),
+        obstacle_distance=node_dist, distance=distance, offset=cloud.offset,
+        unit_scale=cloud.unit_scale, timings_s=timings,
+    )

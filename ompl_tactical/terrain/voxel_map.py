@@ -1,0 +1,139 @@
+r"""The voxel map of eq. (1): terrain height, occupied and unexplored flags per cell.
+
+The map is a 2.5-D grid in the global frame I with resolution matched to the vehicle
+(by default half its width). Per cell :math:`(i, j)`:
+
+- ``height[j, i]``: mean height of the terrain points in the cell (NaN if none);
+- ``occupied[j, i]`` (:math:`v_{i,j} = 1`): an obstacle point lies in the band the
+  vehicle sweeps, higher than ``ground_clearance_m`` and at most ``height_m`` above the
+  ground, or something was seen in a cell where no ground was (a roof, a wall top);
+  a canopy higher than the vehicle over visible ground leaves the cell free;
+- ``unexplored[j, i]``: no point at all fell in the cell. Unexplored cells count as
+  traversable, as in the paper (Section II-A).
+
+The terrain map :math:`\mathcal{M}_\mathcal{T}` of eq. (1) is the set of cells with
+terrain points that are not occupied.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..config import VehicleConfig
+from ..errors import TerrainError
+from ..pointcloud.cloud import OBSTACLE, TERRAIN
+from .segmentation import GroundSurface
+
+__all__ = ["VoxelMap"]
+
+
+@dataclass(frozen=True, eq=False)
+class VoxelMap:
+    """A row-major grid (rows along y) over the XY plane; see the module docstring.
+
+    Attributes
+    ----------
+    origin : (2,) float64, metres — the lower-left corner of cell (0, 0)
+    cell_m : float, metres
+    height : (ny, nx) float64, metres — mean terrain height, NaN where none was seen
+    ground : (ny, nx) float64, metres — ``height`` with holes filled (for every cell)
+    occupied, unexplored : (ny, nx) bool
+    terrain_count : (ny, nx) int32 — terrain points per cell
+    terrain_xy : (ny, nx, 2) float64 — mean XY of the terrain points (cell centre if none)
+    """
+
+    origin: np.ndarray
+    cell_m: float
+    height: np.ndarray
+    ground: np.ndarray
+    occupied: np.ndarray
+    unexplored: np.ndarray
+    terrain_count: np.ndarray
+    terrain_xy: np.ndarray
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.height.shape
+
+    @property
+    def terrain_cells(self) -> np.ndarray:
+        """(ny, nx) bool: the cells of :math:`\\mathcal{M}_\\mathcal{T}` (eq. 1, v = 0)."""
+        return (self.terrain_count > 0) & ~self.occupied
+
+    def cell_index(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(row, col, inside) for (N, 2) points; row/col are clipped to the grid."""
+        f = np.floor((np.asarray(xy, float) - self.origin) / self.cell_m).astype(np.int64)
+        ny, nx = self.shape
+        inside = (f[:, 0] >= 0) & (f[:, 0] < nx) & (f[:, 1] >= 0) & (f[:, 1] < ny)
+        return np.clip(f[:, 1], 0, ny - 1), np.clip(f[:, 0], 0, nx - 1), inside
+
+    def cell_centres(self) -> np.ndarray:
+        """(ny, nx, 2) cell centre coordinates."""
+        ny, nx = self.shape
+        ix, iy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="xy")
+        return self.origin + (np.stack([ix, iy], -1) + 0.5) * self.cell_m
+
+    @property
+    def extent(self) -> tuple[float, float, float, float]:
+        """(xmin, xmax, ymin, ymax) in metres."""
+        ny, nx = self.shape
+        return (float(self.origin[0]), float(self.origin[0] + nx * self.cell_m),
+                float(self.origin[1]), float(self.origin[1] + ny * self.cell_m))
+
+    @classmethod
+    def build(cls, points: np.ndarray, labels: np.ndarray, cell_m: float, vehicle: VehicleConfig,
+              origin: np.ndarray | None = None, shape: tuple[int, int] | None = None) -> VoxelMap:
+        """Register labelled points (N, 3) into a map with ``cell_m`` cells.
+
+        ``origin``/``shape`` default to the points' XY bounding box.
+        """
+        points = np.asarray(points, dtype=np.float64)
+        labels = np.asarray(labels)
+        if not (cell_m > 0):
+            raise TerrainError(f"`cell_size_m` must be > 0, got {cell_m!r}")
+        is_t = labels == TERRAIN
+        if not is_t.any():
+            raise TerrainError("no terrain points: the segmentation labelled every point an obstacle")
+        if origin is None:
+            origin = np.floor(points[:, :2].min(axis=0) / cell_m) * cell_m
+        origin = np.asarray(origin, dtype=np.float64)
+        if shape is None:
+            span = points[:, :2].max(axis=0) - origin
+            nx, ny = (np.floor(span / cell_m).astype(int) + 1).tolist()
+            shape = (ny, nx)
+        ny, nx = shape
+        if ny * nx > 50_000_000:
+            raise TerrainError(f"a {nx} x {ny} map at {cell_m:g} m cells is too large; raise `cell_size_m`")
+        f = np.floor((points[:, :2] - origin) / cell_m).astype(np.int64)
+        inside = (f[:, 0] >= 0) & (f[:, 0] < nx) & (f[:, 1] >= 0) & (f[:, 1] < ny)
+        flat = f[:, 1] * nx + f[:, 0]
+        size = nx * ny
+        any_count = np.bincount(flat[inside], minlength=size)
+        t_sel = inside & is_t
+        tf = flat[t_sel]
+        t_count = np.bincount(tf, minlength=size)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            denom = np.maximum(t_count, 1)
+            mean_z = np.where(t_count > 0, np.bincount(tf, points[t_sel, 2], size) / denom, np.nan)
+            mx = np.bincount(tf, points[t_sel, 0], size) / denom
+            my = np.bincount(tf, points[t_sel, 1], size) / denom
+        height = mean_z.reshape(ny, nx)
+        surface = GroundSurface(origin, float(cell_m), height.copy())
+        surface.fill_holes()
+        ground = surface.z
+        # occupancy: obstacle points in the band the vehicle sweeps (or over unseen ground)
+        o_sel = inside & (labels == OBSTACLE)
+        of = flat[o_sel]
+        h_above = points[o_sel, 2] - ground.reshape(-1)[of]
+        no_ground = t_count[of] == 0
+        hit = (h_above > vehicle.ground_clearance_m) & ((h_above <= vehicle.height_m) | no_ground)
+        occupied = (np.bincount(of[hit], minlength=size) > 0).reshape(ny, nx)
+        centres = origin + (np.stack(np.meshgrid(np.arange(nx), np.arange(ny), indexing="xy"), -1)
+                            + 0.5) * cell_m
+        txy = np.where((t_count > 0).reshape(ny, nx, 1),
+                       np.stack([mx, my], -1).reshape(ny, nx, 2), centres)
+        return cls(origin=origin, cell_m=float(cell_m), height=height, ground=ground,
+                   occupied=occupied, unexplored=(any_count == 0).reshape(ny, nx),
+                   terrain_count=t_count.reshape(ny, nx).astype(np.int32), terrain_xy=txy)
