@@ -3,7 +3,7 @@
 from .cloud import OBSTACLE, TERRAIN, UNLABELLED, PointCloud
 from .readers import SUPPORTED_EXTENSIONS, prepare_cloud, read_cloud
 from .units import parse_units
-from .writers import WRITABLE_EXTENSIONS, write_cloud
+from .writers import WRITABLE_EXTENSIONS, check_writable, write_cloud
 
 __all__ = [
     "PointCloud",
@@ -13,6 +13,7 @@ __all__ = [
     "read_cloud",
     "prepare_cloud",
     "write_cloud",
+    "check_writable",
     "parse_units",
     "SUPPORTED_EXTENSIONS",
     "WRITABLE_EXTENSIONS",

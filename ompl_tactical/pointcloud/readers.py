@@ -167,14 +167,17 @@ def _read_las(path: Path):
 def _read_open3d(path: Path, ext: str):
     import open3d as o3d
 
-    magic = path.open("rb").read(64)
+    with path.open("rb") as fh:
+        magic = fh.read(64)
     if ext == ".ply" and not magic.startswith(b"ply"):
         raise CloudFormatError(f"{path}: not a PLY file (missing 'ply' magic line)")
     if ext == ".pcd" and not any(k in magic for k in (b"VERSION", b"FIELDS", b"# .PCD")):
         raise CloudFormatError(f"{path}: not a PCD file (missing PCD header)")
-    from .._quiet import open3d_quiet
+    if ext == ".ply":
+        _check_ply_layout(path)
+    from .._quiet import open3d_quiet, silence_stderr_fd
 
-    with open3d_quiet():
+    with open3d_quiet(), silence_stderr_fd():
         pc = o3d.t.io.read_point_cloud(str(path))
     if "positions" not in pc.point or pc.point["positions"].shape[0] == 0:
         raise CloudFormatError(f"{path}: Open3D read no points (corrupt, truncated or empty {ext[1:].upper()})")
@@ -186,6 +189,61 @@ def _read_open3d(path: Path, ext: str):
             labels = _labels_from_values(raw, path, key)
             break
     return xyz, labels
+
+
+_PLY_SIZES = {"char": 1, "uchar": 1, "int8": 1, "uint8": 1, "short": 2, "ushort": 2, "int16": 2,
+              "uint16": 2, "int": 4, "uint": 4, "int32": 4, "uint32": 4, "float": 4, "float32": 4,
+              "double": 8, "float64": 8}
+
+
+def _check_ply_layout(path: Path) -> None:
+    """Check a PLY header names x, y, z and the body holds every vertex it declares.
+
+    Open3D returns garbage coordinates, not an error, for a truncated PLY file.
+    """
+    with path.open("rb") as fh:
+        head = fh.read(65536)
+    end = head.find(b"end_header")
+    if end < 0:
+        raise CloudFormatError(f"{path}: PLY header has no end_header line (corrupt or truncated)")
+    body_start = head.index(b"\n", end) + 1 if b"\n" in head[end:] else len(head)
+    lines = head[:end].decode("ascii", errors="replace").splitlines()
+    fmt, n_vertex, props, in_vertex, first_element = "", 0, [], False, None
+    for line in lines:
+        tok = line.split()
+        if not tok:
+            continue
+        if tok[0] == "format" and len(tok) > 1:
+            fmt = tok[1]
+        elif tok[0] == "element" and len(tok) >= 3:
+            in_vertex = tok[1] == "vertex"
+            first_element = first_element or tok[1]
+            if in_vertex:
+                n_vertex = int(tok[2]) if tok[2].isdigit() else -1
+        elif tok[0] == "property" and in_vertex:
+            if tok[1] == "list":
+                props.append((tok[-1], None))
+            else:
+                props.append((tok[-1], _PLY_SIZES.get(tok[1])))
+    names = [n for n, _ in props]
+    missing = [c for c in ("x", "y", "z") if c not in names]
+    if n_vertex < 0 or missing:
+        raise CloudFormatError(f"{path}: PLY vertices must have properties x, y, z; missing {missing}")
+    if n_vertex == 0:
+        raise CloudContentError(f"{path}: the cloud is empty (0 points)")
+    size = path.stat().st_size
+    if fmt.startswith("binary") and first_element == "vertex" and all(s for _, s in props):
+        need = body_start + n_vertex * sum(s for _, s in props)
+        if size < need:
+            raise CloudFormatError(f"{path}: truncated PLY: the header declares {n_vertex} vertices "
+                                   f"({need} bytes) but the file has {size} bytes")
+    elif fmt == "ascii" and first_element == "vertex":
+        with path.open("rb") as fh:
+            fh.seek(body_start)
+            rows = sum(1 for line in fh if line.strip())
+        if rows < n_vertex:
+            raise CloudFormatError(f"{path}: truncated PLY: the header declares {n_vertex} vertices, "
+                                   f"the body has {rows} rows")
 
 
 def _labels_from_values(raw: np.ndarray, path: Path, column: str) -> np.ndarray:

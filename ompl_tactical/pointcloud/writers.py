@@ -15,13 +15,13 @@ from ..atomic_write import atomic_path
 from ..errors import CloudFormatError
 from .cloud import OBSTACLE, TERRAIN, PointCloud
 
-__all__ = ["write_cloud", "WRITABLE_EXTENSIONS"]
+__all__ = ["write_cloud", "check_writable", "WRITABLE_EXTENSIONS"]
 
 WRITABLE_EXTENSIONS = (".las", ".laz", ".ply")
 
 
-def write_cloud(path: str | Path, cloud: PointCloud, labels: np.ndarray | None = None) -> Path:
-    """Write ``cloud`` (with ``labels``, default its own) to ``path`` in its native frame."""
+def check_writable(path: str | Path) -> Path:
+    """Raise :class:`CloudFormatError` unless ``path`` has a writable point-cloud extension."""
     path = Path(path)
     ext = path.suffix.lower()
     if ext not in WRITABLE_EXTENSIONS:
@@ -29,6 +29,13 @@ def write_cloud(path: str | Path, cloud: PointCloud, labels: np.ndarray | None =
             f"{path}: cannot write extension {ext or '(none)'!r}; expected one of "
             f"{', '.join(WRITABLE_EXTENSIONS)}"
         )
+    return path
+
+
+def write_cloud(path: str | Path, cloud: PointCloud, labels: np.ndarray | None = None) -> Path:
+    """Write ``cloud`` (with ``labels``, default its own) to ``path`` in its native frame."""
+    path = check_writable(path)
+    ext = path.suffix.lower()
     labels = cloud.labels if labels is None else np.asarray(labels, dtype=np.int8)
     native = cloud.to_native()
     with atomic_path(path) as tmp:

@@ -1,0 +1,56 @@
+# ompl_tactical default configuration: every field, with its default value.
+# Units are in the field names. Load with `--config configs/default.yaml`.
+vehicle:
+  length_m: 3.0
+  width_m: 2.0              # the voxel map's cells are half this wide unless terrain.cell_size_m is set
+  height_m: 1.8             # obstacles higher than this above seen ground (canopies) do not block
+  max_slope_deg: 30.0
+  ground_clearance_m: 0.25  # obstacles lower than this do not block
+
+segmentation:
+  mode: whole-map           # whole-map | per-scan | single-plane
+  distance_threshold_m: 0.3 # epsilon of Algorithm 1
+  cone_angle_deg: 40.0      # epsilon_phi of Algorithm 1: steepest admissible ground plane
+  iterations: 64            # plane hypotheses per tile (whole-map) or per scan
+  tile_size_m: 8.0          # whole-map: tile side
+  min_tile_points: 12
+  below_penalty: 4.0        # lowest-surface prior: score lost per point below a hypothesis
+  max_step_m: 1.5           # neighbour check: largest step between neighbouring tile planes
+  refine_cell_m: 1.0        # ground surface grid
+  refine_threshold_m: 0.3   # final terrain band around the ground surface
+  cell_step_m: 0.5          # ground cells this far above their neighbours' median are bumps
+  foot_cell_m: 0.5          # columns holding points 0.3..foot_height_m above ground are obstacle feet
+  foot_height_m: 1.2
+  foot_min_points: 2
+
+terrain:
+  cell_size_m: null         # null: vehicle.width_m / 2
+  obstacle_distance_cap_m: 50.0
+  obstacle_voxel_m: 0.25    # obstacle points are thinned on this grid before the KD-tree
+
+world:
+  seed: 0
+  size_m: 500.0
+  start_xy_m: [60.0, 150.0]
+  goal_offset_m: [376.0, 184.0]   # Section V: the goal disk's centre relative to r0
+  goal_radius_m: 5.0
+  drive_line_spacing_m: 55.0
+  scan_spacing_m: 20.0
+  lidar:
+    channels: 16
+    vertical_fov_deg: [-15.0, 15.0]
+    horizontal_resolution_deg: 0.5
+    max_range_m: 100.0
+    min_range_m: 0.5
+    range_noise_m: 0.02
+    mount_height_m: 1.9
+  camera:
+    width_px: 80
+    height_px: 50
+    horizontal_fov_deg: 87.0
+    vertical_fov_deg: 58.0
+    max_range_m: 8.0
+    min_range_m: 0.3
+    noise_coefficient_per_m: 0.0015
+    mount_height_m: 1.2
+    pitch_down_deg: 12.0

@@ -1,0 +1,1 @@
+"""The ``ompl-tactical`` command line: a thin layer over the library."""

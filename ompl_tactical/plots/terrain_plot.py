@@ -1,0 +1,100 @@
+"""Top-down picture of a terrain map: height shading, obstacles, unexplored cells, and a
+zoomed inset with the Delaunay triangles and their incenters."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..atomic_write import atomic_path
+from ..terrain.terrain_map import NODE_INCENTER, TerrainMap
+
+__all__ = ["plot_terrain_map"]
+
+
+def plot_terrain_map(tmap: TerrainMap, path: str | Path, title: str = "Terrain map",
+                     start_xy=None, goal_xy=None, goal_radius_m: float | None = None,
+                     inset_centre=None, inset_half_m: float = 6.0) -> Path:
+    """Write a PNG of ``tmap`` to ``path`` (atomically) and return the path."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LightSource, ListedColormap
+    from matplotlib.patches import Circle, Patch, Rectangle
+
+    v = tmap.voxels
+    ext = v.extent
+    fig, ax = plt.subplots(figsize=(10, 9), dpi=110)
+    ls = LightSource(azdeg=315, altdeg=45)
+    z = v.ground
+    rgb = ls.shade(z, cmap=plt.get_cmap("terrain"), vert_exag=2.0, blend_mode="soft",
+                   dx=v.cell_m, dy=v.cell_m, vmin=np.nanmin(z) - 0.3 * np.ptp(z), vmax=np.nanmax(z))
+    ax.imshow(rgb, origin="lower", extent=ext, interpolation="nearest")
+    ax.imshow(np.where(v.unexplored, 1.0, np.nan), origin="lower", extent=ext, alpha=0.45,
+              cmap=ListedColormap(["#7f7f7f"]), interpolation="nearest")
+    ax.imshow(np.where(v.occupied, 1.0, np.nan), origin="lower", extent=ext,
+              cmap=ListedColormap(["#c0392b"]), interpolation="nearest")
+    handles = [Patch(color="#c0392b", label="occupied (obstacle)"),
+               Patch(color="#7f7f7f", alpha=0.45, label="unexplored (traversable)")]
+    if start_xy is not None:
+        ax.plot(*start_xy, "o", color="white", mec="black", ms=9, label="start")
+    if goal_xy is not None:
+        ax.add_patch(Circle(goal_xy, goal_radius_m or 5.0, fc="gold", ec="black", lw=1.0, zorder=5))
+        ax.plot([], [], "o", color="gold", mec="black", label="goal disk")
+    ax.set_xlim(ext[0], ext[1])
+    ax.set_ylim(ext[2], ext[3])
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(title)
+    sm = plt.cm.ScalarMappable(cmap="terrain", norm=plt.Normalize(np.nanmin(z), np.nanmax(z)))
+    fig.colorbar(sm, ax=ax, shrink=0.7, label="terrain height [m]")
+
+    # inset: triangles and incenters around a spot with an obstacle edge
+    if inset_centre is None:
+        inset_centre = _interesting_spot(tmap)
+    cx, cy = inset_centre
+    h = inset_half_m
+    ins = ax.inset_axes([0.02, 0.62, 0.36, 0.36])
+    m = tmap.mesh
+    tri_c = m.vertices[m.triangles].mean(axis=1)
+    sel = (np.abs(tri_c[:, 0] - cx) < h) & (np.abs(tri_c[:, 1] - cy) < h)
+    for t in m.triangles[sel]:
+        p = m.vertices[np.r_[t, t[0]]]
+        ins.plot(p[:, 0], p[:, 1], "-", color="#34495e", lw=0.5)
+    ins.imshow(np.where(v.occupied, 1.0, np.nan), origin="lower", extent=ext,
+               cmap=ListedColormap(["#c0392b"]), alpha=0.6, interpolation="nearest")
+    vert = m.vertices
+    vs = (np.abs(vert[:, 0] - cx) < h) & (np.abs(vert[:, 1] - cy) < h)
+    ins.plot(vert[vs, 0], vert[vs, 1], ".", color="#2c3e50", ms=4, label="cell nodes")
+    inc = tmap.nodes[tmap.node_kind == NODE_INCENTER]
+    isel = (np.abs(inc[:, 0] - cx) < h) & (np.abs(inc[:, 1] - cy) < h)
+    ins.plot(inc[isel, 0], inc[isel, 1], "x", color="#e67e22", ms=3, label="incenters")
+    ins.set_xlim(cx - h, cx + h)
+    ins.set_ylim(cy - h, cy + h)
+    ins.set_xticks([])
+    ins.set_yticks([])
+    ins.set_title("Delaunay + incenters", fontsize=8)
+    ins.legend(fontsize=6, loc="lower right")
+    ax.add_patch(Rectangle((cx - h, cy - h), 2 * h, 2 * h, fill=False, ec="white", lw=1.0))
+    ax.legend(handles=handles + ax.get_legend_handles_labels()[0], loc="lower right", fontsize=8)
+    fig.tight_layout()
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp)
+    plt.close(fig)
+    return path
+
+
+def _interesting_spot(tmap: TerrainMap) -> tuple[float, float]:
+    """A cell next to an obstacle, near the map's centre (deterministic)."""
+    v = tmap.voxels
+    occ = np.argwhere(v.occupied)
+    centre = v.cell_centres()
+    if len(occ) == 0:
+        ny, nx = v.shape
+        return tuple(centre[ny // 2, nx // 2])
+    mid = np.array(v.shape) / 2
+    r, c = occ[np.argmin(((occ - mid) ** 2).sum(axis=1))]
+    return float(centre[r, c, 0]), float(centre[r, c, 1])

@@ -1,0 +1,204 @@
+import numpy as np
+import pytest
+
+from conftest import shared_file
+from ompl_tactical.errors import CloudContentError, CloudFileNotFoundError, CloudFormatError
+from ompl_tactical.pointcloud import parse_units, prepare_cloud, read_cloud, write_cloud
+from ompl_tactical.pointcloud.cloud import PointCloud
+
+
+def _ground(n=200, seed=0):
+    r = np.random.default_rng(seed)
+    xyz = np.column_stack([r.uniform(0, 20, n), r.uniform(0, 20, n), r.normal(0, 0.05, n)])
+    labels = (r.random(n) < 0.3).astype(np.int8)
+    return xyz, labels
+
+
+@pytest.mark.parametrize("ext", [".ply", ".las", ".laz"])
+def test_round_trip_with_labels(tmp_path, ext):
+    xyz, labels = _ground()
+    cloud = prepare_cloud(xyz, labels)
+    path = write_cloud(tmp_path / f"c{ext}", cloud)
+    back = read_cloud(path)
+    np.testing.assert_allclose(back.points, xyz, atol=1e-3)
+    np.testing.assert_array_equal(back.labels, labels)
+
+
+def test_pcd_xyz_txt_csv_npy(tmp_path):
+    xyz, labels = _ground()
+    import open3d as o3d
+
+    pc = o3d.t.geometry.PointCloud(o3d.core.Tensor(xyz))
+    o3d.t.io.write_point_cloud(str(tmp_path / "c.pcd"), pc)
+    np.savetxt(tmp_path / "c.xyz", xyz)
+    np.savetxt(tmp_path / "c.txt", np.column_stack([xyz, np.ones(len(xyz))]))  # 4th column ignored
+    np.savetxt(tmp_path / "c.csv", np.column_stack([xyz, labels]), delimiter=",", header="x,y,z,label",
+               comments="")
+    np.save(tmp_path / "c.npy", xyz)
+    np.save(tmp_path / "l.npy", np.column_stack([xyz, labels]))
+    for name in ("c.pcd", "c.xyz", "c.txt", "c.csv", "c.npy", "l.npy"):
+        cloud = read_cloud(tmp_path / name)
+        np.testing.assert_allclose(cloud.points, xyz, atol=1e-6, err_msg=name)
+    assert read_cloud(tmp_path / "c.txt").labels is None
+    np.testing.assert_array_equal(read_cloud(tmp_path / "c.csv").labels, labels)
+    np.testing.assert_array_equal(read_cloud(tmp_path / "l.npy").labels, labels)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(CloudFileNotFoundError, match=r"nope\.las: no such file"):
+        read_cloud(tmp_path / "nope.las")
+
+
+def test_unknown_extension(tmp_path):
+    (tmp_path / "c.obj").write_text("v 0 0 0\n")
+    with pytest.raises(CloudFormatError, match=r"unknown point-cloud extension '\.obj'; expected one of"):
+        read_cloud(tmp_path / "c.obj")
+
+
+@pytest.mark.parametrize(
+    "name, content, message",
+    [
+        ("c.las", b"not a las file at all" * 10, r"cannot read as LAS/LAZ"),
+        ("c.laz", b"LASF" + b"\x00" * 50, r"cannot read as LAS/LAZ"),
+        ("c.ply", b"hello\n", r"not a PLY file"),
+        ("c.ply", b"ply\nformat ascii 1.0\nelement vertex 5\nproperty float x\nproperty float y\n"
+                  b"property float z\nend_header\n1 2 3\n",
+         r"truncated PLY: the header declares 5 vertices, the body has 1 rows"),
+        ("c.ply", b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n1\n",
+         r"must have properties x, y, z; missing \[.y., .z.\]"),
+        ("c.pcd", b"garbage", r"not a PCD file"),
+        ("c.npy", b"\x93NUMPY garbage", r"cannot read as NPY"),
+        ("c.xyz", b"1 2 3\n4 five 6\n", r"unreadable row"),
+        ("c.csv", b"\x00\xff\xfe\x00binary", r"not a text point cloud|unreadable row"),
+    ],
+)
+def test_corrupt_files(tmp_path, name, content, message):
+    path = tmp_path / name
+    path.write_bytes(content)
+    with pytest.raises(CloudFormatError, match=message):
+        read_cloud(path)
+
+
+def test_truncated_las(tmp_path):
+    xyz, labels = _ground(500)
+    path = write_cloud(tmp_path / "c.las", prepare_cloud(xyz, labels))
+    data = path.read_bytes()
+    cut = tmp_path / "cut.las"
+    cut.write_bytes(data[: len(data) // 2])
+    with pytest.raises(CloudFormatError, match=r"cut\.las: cannot read as LAS/LAZ"):
+        read_cloud(cut)
+
+
+def test_empty_clouds(tmp_path):
+    (tmp_path / "e.xyz").write_text("# only a comment\n")
+    with pytest.raises(CloudContentError, match=r"the cloud is empty \(0 points\)"):
+        read_cloud(tmp_path / "e.xyz")
+    np.save(tmp_path / "e.npy", np.zeros((0, 3)))
+    with pytest.raises(CloudContentError, match=r"the cloud is empty"):
+        read_cloud(tmp_path / "e.npy")
+
+
+def test_nan_rows_dropped_with_count(tmp_path):
+    xyz, _ = _ground(100)
+    xyz[[3, 10, 50], 1] = np.nan
+    xyz[7, 2] = np.inf
+    np.save(tmp_path / "n.npy", xyz)
+    cloud = read_cloud(tmp_path / "n.npy")
+    assert len(cloud) == 96
+    assert any("dropped 4 points with NaN or infinite coordinates" in n for n in cloud.notes)
+
+
+def test_all_nan_is_an_error():
+    with pytest.raises(CloudContentError, match=r"all 5 points have NaN or infinite coordinates"):
+        prepare_cloud(np.full((5, 3), np.nan))
+
+
+@pytest.mark.parametrize(
+    "xyz, message",
+    [
+        (np.array([[1.0, 2.0, 3.0]]), r"1 point\(s\) is too few"),
+        (np.array([[1.0, 2.0, 3.0], [2.0, 2.0, 3.0]]), r"2 point\(s\) is too few"),
+        (np.ones((10, 3)), r"all 10 points are identical"),
+        (np.column_stack([np.arange(10.0), 2 * np.arange(10.0), np.zeros(10)]), r"collinear"),
+        (np.column_stack([np.arange(20.0) % 5, np.zeros(20), np.arange(20.0) // 5]), r"vertical plane"),
+    ],
+)
+def test_degenerate_geometry(xyz, message):
+    with pytest.raises(CloudContentError, match=message):
+        prepare_cloud(xyz)
+
+
+def test_flat_ground_is_fine():
+    xyz = np.column_stack([np.arange(20.0) % 5, np.arange(20.0) // 5, np.zeros(20)])
+    assert len(prepare_cloud(xyz)) == 20
+
+
+def test_recentring_keeps_offset_and_precision(tmp_path):
+    xyz, labels = _ground()
+    far = xyz + [1.6e6, 1.45e6, 7000.0]
+    cloud = prepare_cloud(far, labels, unit_scale=0.3048)
+    assert np.abs(cloud.points).max() < 100
+    assert any("recentred" in n for n in cloud.notes)
+    np.testing.assert_allclose(cloud.to_native(), far, atol=1e-6)
+    out = write_cloud(tmp_path / "far.las", cloud)
+    back = read_cloud(out, units="ft")
+    np.testing.assert_allclose(back.to_native(), far, atol=2e-3)
+
+
+def test_parse_units():
+    assert parse_units("ft") == 0.3048
+    assert parse_units("us-ft") == pytest.approx(1200 / 3937)
+    assert parse_units("0.5") == 0.5
+    with pytest.raises(CloudFormatError, match=r"`units` must be one of"):
+        parse_units("furlong")
+    with pytest.raises(CloudFormatError, match=r"positive number"):
+        parse_units("-2")
+
+
+def test_shared_las_units_and_labels():
+    cloud = read_cloud(shared_file("4_6_crop.las"))
+    assert cloud.unit_scale == pytest.approx(1200 / 3937)
+    assert any("GeoTIFF key 3076 = EPSG 9003" in n for n in cloud.notes)
+    assert int((cloud.labels == 0).sum()) == 9003
+    extent = cloud.points.max(axis=0) - cloud.points.min(axis=0)
+    assert extent[0] == pytest.approx(200 * 1200 / 3937, rel=0.01)
+    autzen = read_cloud(shared_file("autzen_trim.las"))
+    assert autzen.unit_scale == 0.3048
+    assert any('WKT UNIT["foot",0.3048]' in n for n in autzen.notes)
+    ext = autzen.points.max(axis=0) - autzen.points.min(axis=0)
+    assert ext[0] == pytest.approx(359, abs=2) and ext[1] == pytest.approx(172, abs=2)
+    overridden = read_cloud(shared_file("4_6_crop.las"), units="m")
+    assert overridden.unit_scale == 1.0 and any("--units" in n for n in overridden.notes)
+
+
+def test_atomic_write_leaves_nothing_on_failure(tmp_path, monkeypatch):
+    from ompl_tactical.pointcloud import writers
+
+    xyz, labels = _ground()
+    cloud = prepare_cloud(xyz, labels)
+
+    def boom(path, *a, **k):
+        path.write_bytes(b"half")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(writers, "_write_las", boom)
+    with pytest.raises(OSError, match="disk full"):
+        write_cloud(tmp_path / "out.las", cloud)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_pointcloud_validates_shapes():
+    with pytest.raises(ValueError, match=r"`points` must have shape \(N, 3\)"):
+        PointCloud(points=np.zeros((4, 2)))
+    with pytest.raises(ValueError, match=r"`labels` must have 4 entries, got 3"):
+        PointCloud(points=np.zeros((4, 3)), labels=np.zeros(3))
+
+
+def test_truncated_binary_ply(tmp_path):
+    xyz, labels = _ground(300)
+    path = write_cloud(tmp_path / "c.ply", prepare_cloud(xyz, labels))
+    data = path.read_bytes()
+    cut = tmp_path / "cut.ply"
+    cut.write_bytes(data[: len(data) - 100])
+    with pytest.raises(CloudFormatError, match=r"cut\.ply: truncated PLY: the header declares 300 vertices"):
+        read_cloud(cut)

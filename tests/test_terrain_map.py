@@ -1,0 +1,140 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from ompl_tactical.config import TacticalConfig, VehicleConfig
+from ompl_tactical.errors import TerrainError
+from ompl_tactical.pointcloud import prepare_cloud
+from ompl_tactical.terrain import ObstacleDistance, TerrainMesh, VoxelMap, build_terrain_map, incenters
+from ompl_tactical.terrain.terrain_map import NODE_INCENTER, NODE_TERRAIN, NODE_UNEXPLORED
+
+VEHICLE = VehicleConfig()
+
+
+def _scene():
+    """Flat ground 0..20 m with a 1 m rock, a canopy and a roof-only patch, and a hole."""
+    rng = np.random.default_rng(0)
+    g = rng.uniform(0, 20, (20000, 2))
+    hole = (g[:, 0] > 14) & (g[:, 0] < 17) & (g[:, 1] > 14) & (g[:, 1] < 17)
+    roof_area = (g[:, 0] > 2) & (g[:, 0] < 5) & (g[:, 1] > 14) & (g[:, 1] < 17)
+    g = g[~hole & ~roof_area]
+    ground = np.column_stack([g, np.zeros(len(g))])
+    rock = np.column_stack([rng.uniform(5, 6, (300, 2)), rng.uniform(0.3, 1.0, 300)])
+    canopy = np.column_stack([rng.uniform(10, 12, (300, 2)), rng.uniform(3.0, 4.0, 300)])
+    roof = np.column_stack([rng.uniform([2, 14], [5, 17], (300, 2)), np.full(300, 4.0)])
+    pts = np.vstack([ground, rock, canopy, roof])
+    labels = np.r_[np.zeros(len(ground)), np.ones(900)].astype(np.int8)
+    return pts, labels
+
+
+def test_voxel_flags():
+    pts, labels = _scene()
+    vox = VoxelMap.build(pts, labels, 1.0, VEHICLE, origin=np.zeros(2), shape=(20, 20))
+    assert vox.occupied[5, 5]  # the rock, inside the band the vehicle sweeps
+    assert not vox.occupied[10, 10] and not vox.occupied[11, 11]  # canopy above seen ground
+    assert vox.occupied[15, 3]  # roof over unseen ground
+    assert vox.unexplored[15, 15] and vox.unexplored[15, 16]
+    assert not vox.unexplored[0, 0]
+    assert np.nanmax(np.abs(vox.height)) < 0.05
+    assert np.isfinite(vox.ground).all()
+    assert vox.terrain_cells[0, 0] and not vox.terrain_cells[5, 5] and not vox.terrain_cells[15, 15]
+
+
+def test_voxel_map_needs_terrain():
+    with pytest.raises(TerrainError, match="no terrain points"):
+        VoxelMap.build(np.zeros((5, 3)), np.ones(5), 1.0, VEHICLE)
+
+
+@settings(max_examples=50, deadline=None)
+@given(arrays(np.float64, (3, 3), elements=st.floats(-50, 50)))
+def test_incenter_is_equidistant_from_the_three_edges(tri):
+    a, b, c = tri
+    area2 = np.linalg.norm(np.cross(b - a, c - a))
+    edges = [np.linalg.norm(b - c), np.linalg.norm(c - a), np.linalg.norm(a - b)]
+    if max(edges) == 0 or area2 < 1e-3 * max(edges) ** 2:  # skip near-degenerate slivers
+        return
+    i = incenters(tri, np.array([[0, 1, 2]]))[0]
+
+    def dist_to_line(p, q, r):
+        return np.linalg.norm(np.cross(r - q, p - q)) / np.linalg.norm(r - q)
+
+    d = [dist_to_line(i, b, c), dist_to_line(i, c, a), dist_to_line(i, a, b)]
+    inradius = area2 / sum(edges)
+    np.testing.assert_allclose(d, inradius, rtol=1e-6, atol=1e-9)
+    # inside the triangle: barycentric weights are the edge lengths, all positive
+    assert np.allclose(i, (edges[0] * a + edges[1] * b + edges[2] * c) / sum(edges))
+
+
+def test_triangulation_matches_scipy_and_queries_are_exact():
+    from scipy.spatial import Delaunay
+
+    rng = np.random.default_rng(2)
+    xy = rng.uniform(0, 30, (400, 2))
+    z = 0.3 * xy[:, 0] - 0.1 * xy[:, 1] + 2.0  # a plane
+    mesh = TerrainMesh.triangulate(np.column_stack([xy, z]))
+    ref = Delaunay(xy, qhull_options="Qbb Qc Qz Q12")
+    ours = {tuple(sorted(t)) for t in mesh.triangles.tolist()}
+    theirs = {tuple(sorted(t)) for t in ref.simplices.tolist()}
+    assert ours == theirs
+    q = rng.uniform(5, 25, (1000, 2))
+    np.testing.assert_allclose(mesh.height_at(q), 0.3 * q[:, 0] - 0.1 * q[:, 1] + 2.0, atol=1e-9)
+    n = mesh.normal_at(q)
+    expected = np.array([-0.3, 0.1, 1.0]) / np.linalg.norm([-0.3, 0.1, 1.0])
+    np.testing.assert_allclose(n, np.broadcast_to(expected, n.shape), atol=1e-9)
+    np.testing.assert_allclose(mesh.slope_deg_at(q[:3]), np.rad2deg(np.arccos(expected[2])), atol=1e-6)
+    assert np.isnan(mesh.height_at(np.array([[100.0, 100.0]]))).all()
+
+
+def test_obstacle_distance_matches_brute_force():
+    rng = np.random.default_rng(3)
+    obs = rng.uniform(0, 50, (2000, 3))
+    q = rng.uniform(-10, 60, (300, 3))
+    dist = ObstacleDistance.from_points(obs, voxel_m=0.0, cap_m=1e9)
+    brute = np.linalg.norm(q[:, None] - obs[None], axis=2).min(axis=1)
+    np.testing.assert_allclose(dist(q), brute, rtol=1e-12)
+    capped = ObstacleDistance.from_points(obs, voxel_m=0.0, cap_m=3.0)
+    np.testing.assert_allclose(capped(q), np.minimum(brute, 3.0))
+    assert (ObstacleDistance.from_points(np.zeros((0, 3)), cap_m=7.0)(q) == 7.0).all()
+
+
+def test_build_terrain_map_nodes():
+    pts, labels = _scene()
+    cloud = prepare_cloud(pts, labels)
+    tmap = build_terrain_map(cloud, labels, TacticalConfig())
+    kinds = set(np.unique(tmap.node_kind).tolist())
+    assert kinds == {NODE_TERRAIN, NODE_UNEXPLORED, NODE_INCENTER}
+    assert len(tmap.nodes) == len(tmap.obstacle_distance)
+    assert (tmap.obstacle_distance >= 0).all()
+    # no node stands on an occupied cell
+    r, c, _ = tmap.voxels.cell_index(tmap.nodes[tmap.node_kind != NODE_INCENTER, :2])
+    assert not tmap.voxels.occupied[r, c].any()
+    # incenters lie on the mesh
+    inc = tmap.nodes[tmap.node_kind == NODE_INCENTER]
+    np.testing.assert_allclose(tmap.mesh.height_at(inc[:, :2]), inc[:, 2], atol=1e-6)
+
+
+def test_terrain_map_save(tmp_path):
+    pts, labels = _scene()
+    cloud = prepare_cloud(pts, labels)
+    tmap = build_terrain_map(cloud, labels)
+    files = tmap.save(tmp_path / "out")
+    with np.load(files["map"]) as z:
+        assert z["occupied"].shape == tmap.voxels.shape
+        assert len(z["nodes"]) == len(tmap.nodes)
+    import open3d as o3d
+
+    m = o3d.io.read_triangle_mesh(str(files["mesh"]))
+    assert len(m.triangles) == len(tmap.mesh.triangles)
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["terrain.json", "terrain_map.npz",
+                                                                    "terrain_mesh.ply"]
+
+
+def test_builtin_terrain_map(builtin, builtin_segmented):
+    _, cloud = builtin
+    tmap = build_terrain_map(cloud, builtin_segmented)
+    s = tmap.summary()
+    assert s["grid"] == [500, 500]
+    assert s["occupied_cells"] > 1000 and s["unexplored_cells"] > 1000
+    assert s["incenters"] == s["mesh_triangles"]

@@ -1,0 +1,54 @@
+import numpy as np
+
+from ompl_tactical.config import WorldConfig
+from ompl_tactical.world import build_world, sense_world, survey_poses
+
+
+def test_goal_is_offset_as_in_section_v():
+    w = build_world()
+    np.testing.assert_allclose(w.goal_xyz[:2] - w.start_xyz[:2], [376.0, 184.0])
+    assert w.config.goal_radius_m == 5.0
+
+
+def test_world_is_deterministic_and_seeded():
+    a, b, c = build_world(WorldConfig(seed=3)), build_world(WorldConfig(seed=3)), build_world(WorldConfig(seed=4))
+    np.testing.assert_array_equal(a.obstacle_vertices, b.obstacle_vertices)
+    np.testing.assert_array_equal(a.terrain_vertices, b.terrain_vertices)
+    assert a.obstacle_vertices.shape != c.obstacle_vertices.shape or \
+        not np.array_equal(a.obstacle_vertices, c.obstacle_vertices)
+    poses = survey_poses(a)[:3]
+    p1, p2 = sense_world(a, poses), sense_world(b, poses)
+    np.testing.assert_array_equal(p1.points, p2.points)
+    np.testing.assert_array_equal(p1.labels, p2.labels)
+
+
+def test_world_mix_and_relief():
+    w = build_world()
+    kinds = w.summary()["obstacles"]
+    for k in ("trunk", "crown", "rock", "building", "wall"):
+        assert kinds.get(k, 0) > 0, kinds
+    x, y = np.meshgrid(np.linspace(0, 500, 251), np.linspace(0, 500, 251))
+    slope = np.rad2deg(np.arccos(w.relief.normal(x, y)[..., 2]))
+    assert slope.max() > 30.0  # some steep slopes
+    assert np.median(slope) < 10.0  # mostly rolling
+    # the start and the goal are clear of obstacles
+    centres = np.array([o.center[:2] for o in w.obstacles])
+    for p in (w.start_xyz[:2], w.goal_xyz[:2]):
+        assert np.linalg.norm(centres - p, axis=1).min() > 10.0
+
+
+def test_sensed_cloud_density_falls_with_range_and_keeps_labels(builtin):
+    world, cloud = builtin
+    assert 500_000 < len(cloud) < 5_000_000
+    assert set(np.unique(cloud.labels).tolist()) == {0, 1}
+    assert cloud.scan_poses.shape[1:] == (4, 4) and cloud.scan_ids.max() == len(cloud.scan_poses) - 1
+    # points of scan 0: many more within 20 m of the sensor than in the 40-60 m ring (per area)
+    sel = cloud.scan_ids == 0
+    r = np.linalg.norm(cloud.points[sel, :2] - cloud.scan_poses[0][:2, 3], axis=1)
+    near = (r < 20).sum() / (np.pi * 20 ** 2)
+    far = ((r > 40) & (r < 60)).sum() / (np.pi * (60 ** 2 - 40 ** 2))
+    assert near > 5 * far
+    # ground-truth labels agree with the relief: terrain points lie on it
+    t = cloud.labels == 0
+    dz = cloud.points[t, 2] - world.relief.height(cloud.points[t, 0], cloud.points[t, 1])
+    assert np.percentile(np.abs(dz), 99) < 0.3
