@@ -54,3 +54,26 @@ world:
     noise_coefficient_per_m: 0.0015
     mount_height_m: 1.2
     pitch_down_deg: 12.0
+
+planner:                    # tactical A* (Section II-C); mission files set mu1..mu3
+  mu1: 2.0
+  mu2: 0.0
+  mu3: 2.0
+  goal_radius_m: 5.0
+  snap_radius_m: 5.0        # a start in an obstacle snaps to the nearest valid node this close
+  footprint_margin_m: 0.0   # extra clearance beyond half the vehicle width
+
+speed:                      # eq. (17), used by the trajectory stage
+  eta_per_s: 0.5
+  v_min_mps: 1.0
+  v_max_mps: 5.0
+  timing: paper             # paper (piecewise-constant speed) | toppra
+  a_long_max_mps2: 1.5
+  a_lat_max_mps2: 2.0
+
+attitude:
+  frame: rmf                # rmf | frenet | terrain
+  wheelbase_m: 2.0
+  sample_dt_s: 0.05
+
+name: ""

@@ -13,6 +13,7 @@ from .errors import (
     CloudFileNotFoundError,
     CloudFormatError,
     ConfigError,
+    PlanningError,
     SegmentationError,
     TacticalError,
     TerrainError,
@@ -31,4 +32,5 @@ __all__ = [
     "CloudContentError",
     "SegmentationError",
     "TerrainError",
+    "PlanningError",
 ]

@@ -24,6 +24,9 @@ __all__ = [
     "LidarConfig",
     "DepthCameraConfig",
     "WorldConfig",
+    "PlannerConfig",
+    "SpeedConfig",
+    "AttitudeConfig",
     "TacticalConfig",
     "load_config",
     "config_from_dict",
@@ -196,6 +199,62 @@ class WorldConfig:
 
 
 @dataclass(frozen=True)
+class PlannerConfig:
+    r"""Tactical A* (Section II-C): kappa's parameters (eq. 5) and the goal set.
+
+    ``mu1 > 0``, ``mu3 > 0``, ``0 <= mu2 <= 1``. With ``mu2 = 1`` kappa's minimum is 0
+    and the heuristic (eq. 4) vanishes: allowed, but the search degrades to Dijkstra's
+    and a warning is logged.
+    """
+
+    mu1: float = 2.0
+    mu2: float = 0.0
+    mu3: float = 2.0
+    goal_radius_m: float = 5.0
+    snap_radius_m: float = 5.0
+    footprint_margin_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        _positive(self, "mu1", "mu3", "goal_radius_m")
+        _require(isinstance(self.mu2, (int, float)) and 0.0 <= self.mu2 <= 1.0, "mu2", "in [0, 1]",
+                 self.mu2)
+        _require(self.snap_radius_m >= 0, "snap_radius_m", ">= 0", self.snap_radius_m)
+        _require(self.footprint_margin_m >= 0, "footprint_margin_m", ">= 0", self.footprint_margin_m)
+
+
+@dataclass(frozen=True)
+class SpeedConfig:
+    """Speed along the trajectory (eq. 17): V = sat(eta * d2, Vmin, Vmax)."""
+
+    eta_per_s: float = 0.5
+    v_min_mps: float = 1.0
+    v_max_mps: float = 5.0
+    timing: str = "paper"
+    a_long_max_mps2: float = 1.5
+    a_lat_max_mps2: float = 2.0
+
+    def __post_init__(self) -> None:
+        _positive(self, "eta_per_s", "v_min_mps", "v_max_mps", "a_long_max_mps2", "a_lat_max_mps2")
+        _require(self.v_max_mps >= self.v_min_mps, "v_max_mps", f">= v_min_mps ({self.v_min_mps})",
+                 self.v_max_mps)
+        _require(self.timing in ("paper", "toppra"), "timing", "'paper' or 'toppra'", self.timing)
+
+
+@dataclass(frozen=True)
+class AttitudeConfig:
+    """Attitude along the trajectory (Section IV)."""
+
+    frame: str = "rmf"
+    wheelbase_m: float = 2.0
+    sample_dt_s: float = 0.05
+
+    def __post_init__(self) -> None:
+        _require(self.frame in ("rmf", "frenet", "terrain"), "frame", "'rmf', 'frenet' or 'terrain'",
+                 self.frame)
+        _positive(self, "wheelbase_m", "sample_dt_s")
+
+
+@dataclass(frozen=True)
 class TacticalConfig:
     """The whole configuration: one section per pipeline stage."""
 
@@ -203,6 +262,10 @@ class TacticalConfig:
     segmentation: SegmentationConfig = field(default_factory=SegmentationConfig)
     terrain: TerrainConfig = field(default_factory=TerrainConfig)
     world: WorldConfig = field(default_factory=WorldConfig)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    speed: SpeedConfig = field(default_factory=SpeedConfig)
+    attitude: AttitudeConfig = field(default_factory=AttitudeConfig)
+    name: str = ""
 
     @property
     def cell_size_m(self) -> float:

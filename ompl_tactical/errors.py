@@ -15,6 +15,7 @@ __all__ = [
     "CloudContentError",
     "SegmentationError",
     "TerrainError",
+    "PlanningError",
 ]
 
 
@@ -44,3 +45,7 @@ class SegmentationError(TacticalError, RuntimeError):
 
 class TerrainError(TacticalError, ValueError):
     """The terrain map cannot be built from the segmented cloud."""
+
+
+class PlanningError(TacticalError, ValueError):
+    """A plan could not be made: start or goal invalid, or the goal unreachable."""

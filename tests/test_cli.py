@@ -97,17 +97,74 @@ def test_terrain_command_outputs(tmp_path, capsys):
         assert z["occupied"][10:12, 10:12].all()
 
 
-def test_demo(builtin, tmp_path, capsys):
+def test_demo_table_i(builtin, tmp_path, capsys):
     code, out, _ = _run(capsys, "demo", "--out", str(tmp_path / "demo"))
-    assert code == 0
+    assert code == 0, out
     summary = json.loads((tmp_path / "demo" / "summary.json").read_text())
-    assert summary["segmentation"]["scores"]["terrain"]["f1"] >= 0.97
-    assert summary["segmentation"]["scores"]["obstacle"]["f1"] >= 0.97
-    assert (tmp_path / "demo" / "terrain.png").stat().st_size > 10_000
+    assert summary["world"]["segmentation"]["scores"]["terrain"]["f1"] >= 0.97
+    assert summary["world"]["segmentation"]["scores"]["obstacle"]["f1"] >= 0.97
+    rows = {m["name"]: m for m in summary["missions"]}
+    assert list(rows) == ["mission1", "mission2", "mission3", "mission4", "mission5"]
+    keys = {"name", "mu1", "mu2", "mu3", "reached_goal", "path_length_m", "mean_obstacle_distance_m",
+            "share_within_3m", "planning_time_s", "expanded_nodes"}
+    for m in rows.values():
+        assert keys <= set(m) and m["reached_goal"]
+    lengths = {k: m["path_length_m"] for k, m in rows.items()}
+    assert min(lengths, key=lengths.get) == "mission1"  # mu2 = 0: the shortest path on the graph
+    assert rows["mission5"]["share_within_3m"] > rows["mission1"]["share_within_3m"]
+    assert rows["mission5"]["mean_obstacle_distance_m"] < rows["mission1"]["mean_obstacle_distance_m"]
+    spread = max(lengths.values()) / min(lengths.values())
+    assert 1.03 < spread < 1.3  # Table I: 516 / 456 = 1.13
+    for name in ("fig1_paths_3d.png", "fig2_paths_top.png", "terrain.png"):
+        assert (tmp_path / "demo" / name).stat().st_size > 10_000
+    assert "mission5" in out and "paper" in out
+
+
+def test_plan_in_the_cloud_frame_and_units(tmp_path, capsys):
+    """A cloud in feet, far from the origin: start, goal and path.csv stay in its frame."""
+    r = np.random.default_rng(4)
+    ft = 0.3048
+    g = r.uniform([0, 0], [60, 40], (30000, 2))
+    ground = np.column_stack([g, np.zeros(len(g))])
+    wall = np.column_stack([r.uniform(29.5, 30.5, 3000), r.uniform(0, 28, 3000), r.uniform(0.3, 1.5, 3000)])
+    metres = np.vstack([ground, wall])
+    native = metres / ft + [2.0e6, 5.0e5, 1000.0]
+    src = prepare_cloud(native, np.r_[np.zeros(len(ground)), np.ones(len(wall))], unit_scale=ft)
+    write_cloud(tmp_path / "c.las", src)
+    start = (np.array([10.0, 10.0]) / ft + [2.0e6, 5.0e5]).tolist()
+    goal = (np.array([50.0, 10.0]) / ft + [2.0e6, 5.0e5]).tolist()
+    code, out, err = _run(capsys, "plan", str(tmp_path / "c.las"), "--units", "ft", "--start", *map(str, start),
+                          "--goal", *map(str, goal), "--goal-radius", str(3 / ft), "--mission", "mission1",
+                          "--out", str(tmp_path / "p"), "--ground-truth")
+    assert code == 0, err
+    path = np.loadtxt(tmp_path / "p" / "path.csv", delimiter=",", skiprows=1)
+    assert np.hypot(*(path[0, :2] - start)) < 2.0 / ft
+    assert np.hypot(*(path[-1, :2] - goal)) <= 3 / ft + 1e-6
+    assert ((path[:, 1] - 5.0e5) * ft).max() > 28  # round the wall, in feet on disk
+    summary = json.loads((tmp_path / "p" / "summary.json").read_text())
+    assert summary["reached_goal"] and summary["name"] == "mission1"
+    assert 45 < summary["path_length_m"] < 80  # metres: round the wall, not through it (37 m)
+    assert (tmp_path / "p" / "path_top.png").exists()
+
+
+def test_plan_errors(tmp_path, capsys):
+    r = np.random.default_rng(0)
+    np.save(tmp_path / "c.npy", np.column_stack([r.uniform(0, 30, (5000, 2)), r.normal(0, 0.02, 5000)]))
+    base = ["plan", str(tmp_path / "c.npy"), "--mission", "mission1", "--out", str(tmp_path / "p")]
+    code, _, err = _run(capsys, *base, "--start", "-50", "5", "--goal", "20", "20")
+    assert code == 2 and "start (-50.00, 5.00) m is outside the map" in err
+    code, _, err = _run(capsys, *base, "--start", "5", "5", "--goal", "20", "90")
+    assert code == 2 and "goal (20.00, 90.00) m is outside the map" in err
+    code, _, err = _run(capsys, "plan", str(tmp_path / "c.npy"), "--start", "5", "5", "--goal", "9", "9",
+                        "--mission", "nope", "--out", str(tmp_path / "p"))
+    assert code == 2 and "`mission` must be a YAML file or one of" in err
+    code, _, err = _run(capsys, *base)
+    assert code == 2 and "--start X Y and --goal X Y are required" in err
+    assert not (tmp_path / "p").exists()
 
 
 def test_help_for_every_command(capsys):
-    for cmd in ("world", "segment", "terrain", "demo"):
+    for cmd in ("world", "segment", "terrain", "plan", "demo"):
         with pytest.raises(SystemExit) as e:
             main([cmd, "--help"])
         assert e.value.code == 0

@@ -1,4 +1,4 @@
-"""``ompl-tactical``: subcommands ``world``, ``segment``, ``terrain`` and ``demo``.
+"""``ompl-tactical``: subcommands ``world``, ``segment``, ``terrain``, ``plan`` and ``demo``.
 
 A user error (bad file, bad field, bad value) prints one line and exits with status 2;
 outputs are written atomically, so a failure leaves no partial file.
@@ -69,10 +69,30 @@ def build_parser() -> argparse.ArgumentParser:
                    help="use the cloud's own labels instead of segmenting")
     _common(p)
 
-    p = sub.add_parser("demo", help="the main job on the built-in world (what `make demo` runs)",
-                       description="Build the built-in world, segment it, build the terrain map, score the "
-                                   "segmentation against the ground truth, and write the terrain picture "
-                                   "and summary.json into DIR.")
+    p = sub.add_parser("plan", help="plan a tactical path on a cloud (A*, eqs. 2-5)",
+                       description="Segment the cloud, build the terrain map and plan with kappa-weighted A* "
+                                   "from START to the goal disk. Coordinates and --goal-radius are in the "
+                                   "cloud's own frame and units. Writes DIR/path.csv (x, y, z in the cloud's "
+                                   "frame), DIR/summary.json and DIR/path_top.png.")
+    _cloud_args(p)
+    p.add_argument("--start", nargs=2, type=float, metavar=("X", "Y"),
+                   help="start (default for 'builtin': the world's r0)")
+    p.add_argument("--goal", nargs=2, type=float, metavar=("X", "Y"),
+                   help="goal disk centre (default for 'builtin': r0 + [376, 184])")
+    p.add_argument("--goal-radius", type=float, help="goal disk radius (default: planner.goal_radius_m, 5 m)")
+    p.add_argument("--mission", required=True,
+                   help="mission YAML (configs/missions/mission1.yaml ...) or a name: mission1..mission5, "
+                        "reckless, tactical")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--mode", choices=("whole-map", "per-scan", "single-plane"),
+                   help="segmentation mode (default: the configuration's)")
+    p.add_argument("--ground-truth", action="store_true", help="use the cloud's own labels")
+    _common(p)
+
+    p = sub.add_parser("demo", help="Table I on the built-in world (what `make demo` runs)",
+                       description="Build the built-in world, segment it, build the terrain map and plan "
+                                   "missions 1-5 of Table I; print the table and write summary.json, "
+                                   "fig1_paths_3d.png, fig2_paths_top.png and terrain.png into DIR.")
     p.add_argument("--out", default="out/demo", help="output directory (default out/demo)")
     p.add_argument("--config", help="YAML configuration")
     _common(p)
@@ -163,19 +183,13 @@ def cmd_segment(args) -> int:
 
 
 def cmd_terrain(args) -> int:
+    from ..pipeline import terrain_from_cloud
     from ..plots import plot_terrain_map
-    from ..terrain import build_terrain_map, segment_cloud
 
     config = _load(args)
     cloud, world = _read(args, config)
     _say_notes(cloud)
-    if args.ground_truth:
-        if not cloud.has_labels:
-            raise TacticalError(f"{cloud.source}: --ground-truth needs a labelled cloud; this one has no labels")
-        labels = cloud.labels
-    else:
-        labels = segment_cloud(cloud, config.segmentation, seed=args.seed, mode=args.mode)
-    tmap = build_terrain_map(cloud, labels, config)
+    tmap = terrain_from_cloud(cloud, config, args.seed, args.mode, args.ground_truth).tmap
     out = Path(args.out)
     tmap.save(out)
     kw = {}
@@ -191,44 +205,139 @@ def cmd_terrain(args) -> int:
     return 0
 
 
+def _path_csv(path: Path, native_xyz) -> None:
+    from ..atomic_write import atomic_path
+
+    with atomic_path(path) as tmp:
+        with tmp.open("w") as fh:
+            fh.write("x,y,z\n")
+            for x, y, z in native_xyz:
+                fh.write(f"{x:.4f},{y:.4f},{z:.4f}\n")
+
+
+def _write_json(path: Path, data) -> None:
+    from ..atomic_write import atomic_path
+
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(data, indent=2))
+
+
+def cmd_plan(args) -> int:
+    import numpy as np
+
+    from ..pipeline import mission_summary, terrain_from_cloud
+    from ..planning import TacticalCost, TacticalPlanner, mission_config
+    from ..plots import plot_paths_top
+
+    config = mission_config(args.mission, _load(args))
+    cost = TacticalCost.from_config(config.planner)
+    cloud, world = _read(args, config)
+    _say_notes(cloud)
+    if world is not None:
+        start = np.array(args.start if args.start else world.config.start_xy_m, float)
+        goal = np.array(args.goal if args.goal else world.config.goal_xy_m, float)
+    else:
+        if args.start is None or args.goal is None:
+            raise TacticalError("--start X Y and --goal X Y are required for a cloud file")
+        start, goal = cloud.from_native(np.array(args.start)), cloud.from_native(np.array(args.goal))
+    radius = config.planner.goal_radius_m if args.goal_radius is None else args.goal_radius * cloud.unit_scale
+    if not radius > 0:
+        raise TacticalError(f"`--goal-radius` must be > 0, got {args.goal_radius}")
+    stage = terrain_from_cloud(cloud, config, args.seed, args.mode, args.ground_truth)
+    from ..planning import compile_astar
+
+    compile_astar()
+    planner = TacticalPlanner(stage.tmap, config.vehicle, config.planner)
+    result = planner.plan(start, goal, radius, cost).raise_for_status()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    _path_csv(out / "path.csv", cloud.to_native(result.waypoints))
+    summary = mission_summary(config.name, cost, result)
+    summary.update(cloud=cloud.source, units_to_m=cloud.unit_scale, start_snapped_m=round(result.start_snapped_m, 3),
+                   segmentation_s=round(stage.segmentation_s, 3), terrain_build_s=round(stage.terrain_s, 3),
+                   graph_build_s=round(planner.graph_time_s, 3))
+    _write_json(out / "summary.json", summary)
+    plot_paths_top(stage.tmap, [(config.name, result.waypoints)], out / "path_top.png", start, goal, radius,
+                   title=f"{config.name} on {cloud.source}")
+    m = result.metrics
+    _say(f"{config.name}: reached the goal; {m.path_length_m:.1f} m, mean distance to obstacles "
+         f"{m.mean_obstacle_distance_m:.2f} m, {100 * m.share_within_3m:.1f} % within 3 m; "
+         f"A* {result.planning_time_s:.3f} s, {result.expanded_nodes:,} nodes expanded -> {out}/")
+    return 0
+
+
 def cmd_demo(args) -> int:
-    from ..plots import plot_terrain_map
-    from ..terrain import build_terrain_map, segment_cloud, segmentation_scores
+    import numpy as np
+
+    from ..pipeline import mission_summary, plan_missions, terrain_from_cloud
+    from ..planning import TABLE_I, TacticalPlanner, compile_astar, mission_config
+    from ..planning.missions import TABLE_I_LENGTHS_M
+    from ..plots import plot_paths_3d, plot_paths_top, plot_terrain_map
+    from ..terrain import segmentation_scores
     from ..world import builtin_cloud
 
     config = _load(args)
     out = Path(args.out)
     t0 = time.perf_counter()
     world, cloud = builtin_cloud(config.world, progress=sys.stderr.isatty())
-    t_world = time.perf_counter() - t0
-    _say(f"built-in world seed {config.world.seed}: {len(cloud):,} points from {len(cloud.scan_poses)} "
-         f"scans ({t_world:.1f} s)")
-    t0 = time.perf_counter()
-    labels = segment_cloud(cloud, config.segmentation, seed=args.seed)
-    t_seg = time.perf_counter() - t0
-    scores = segmentation_scores(labels, cloud.labels)
-    _say(_scores_line(f"segmentation ({config.segmentation.mode}, {t_seg:.2f} s)", scores))
-    tmap = build_terrain_map(cloud, labels, config)
-    tmap.save(out)
-    plot_terrain_map(tmap, out / "terrain.png", title="Built-in world: terrain map",
-                     start_xy=world.config.start_xy_m, goal_xy=world.config.goal_xy_m,
-                     goal_radius_m=world.config.goal_radius_m)
-    summary = {"world": dict(world.summary(), points=len(cloud), scans=int(len(cloud.scan_poses))),
-               "segmentation": {"mode": config.segmentation.mode, "seconds": t_seg, "scores": scores},
-               "terrain": tmap.summary()}
-    from ..atomic_write import atomic_path
-
-    with atomic_path(out / "summary.json") as tmp:
-        tmp.write_text(json.dumps(summary, indent=2))
+    _say(f"built-in world seed {config.world.seed}: {len(cloud):,} points from {len(cloud.scan_poses)} scans "
+         f"({time.perf_counter() - t0:.1f} s)")
+    stage = terrain_from_cloud(cloud, config, args.seed)
+    scores = segmentation_scores(stage.labels, cloud.labels)
+    _say(_scores_line(f"segmentation ({config.segmentation.mode}, {stage.segmentation_s:.2f} s)", scores))
+    tmap = stage.tmap
     s = tmap.summary()
     _say(f"terrain map: {s['terrain_cells']:,} terrain / {s['occupied_cells']:,} occupied / "
          f"{s['unexplored_cells']:,} unexplored cells, {s['mesh_triangles']:,} triangles "
-         f"({sum(tmap.timings_s.values()):.2f} s)")
-    _say(f"wrote {out}/terrain.png, {out}/summary.json, {out}/terrain_map.npz, {out}/terrain_mesh.ply")
+         f"({stage.terrain_s:.2f} s)")
+    jit_s = compile_astar()
+    planner = TacticalPlanner(tmap, config.vehicle, config.planner)
+    _say(f"search graph: {planner.graph.n_nodes:,} nodes, {planner.graph.n_edges:,} directed edges "
+         f"({planner.graph_time_s:.2f} s); A* JIT load {jit_s:.2f} s")
+    missions = {name: mission_config(name, config) for name in TABLE_I}
+    start, goal, radius = world.config.start_xy_m, world.config.goal_xy_m, world.config.goal_radius_m
+    results = plan_missions(planner, missions, start, goal, radius)
+    rows = [mission_summary(name, cost, res) for name, cost, res in results]
+    _say("")
+    _say(f"{'mission':9s} {'mu1':>5s} {'mu2':>5s} {'mu3':>5s} {'length':>8s} {'paper':>6s} {'mean d2':>8s} "
+         f"{'<3 m':>6s} {'time':>7s} {'expanded':>9s}")
+    for r in rows:
+        if r["reached_goal"]:
+            _say(f"{r['name']:9s} {r['mu1']:5.2f} {r['mu2']:5.2f} {r['mu3']:5.2f} {r['path_length_m']:7.1f}m "
+                 f"{TABLE_I_LENGTHS_M[r['name']]:5.0f}m {r['mean_obstacle_distance_m']:7.2f}m "
+                 f"{100 * r['share_within_3m']:5.1f}% {r['planning_time_s']:6.3f}s {r['expanded_nodes']:9,d}")
+        else:
+            _say(f"{r['name']:9s} did not reach the goal")
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [(f"{name} ($\\mu$ = {cost.mu1:g}, {cost.mu2:g}, {cost.mu3:g})", res.waypoints)
+             for name, cost, res in results if res]
+    plot_paths_top(tmap, paths, out / "fig2_paths_top.png", start, goal, radius,
+                   title="Built-in world: Table I missions, top-down (cf. Fig. 2)")
+    plot_paths_3d(tmap, paths, out / "fig1_paths_3d.png", cloud.points[stage.labels == 1],
+                  title="Built-in world: Table I missions (cf. Fig. 1)")
+    plot_terrain_map(tmap, out / "terrain.png", title="Built-in world: terrain map", start_xy=start,
+                     goal_xy=goal, goal_radius_m=radius)
+    tmap.save(out)
+    summary = {
+        "world": dict(world.summary(), points=len(cloud), scans=int(len(cloud.scan_poses)),
+                      segmentation={"mode": config.segmentation.mode, "seconds": round(stage.segmentation_s, 3),
+                                    "scores": scores},
+                      terrain=s, graph_nodes=planner.graph.n_nodes, graph_edges=planner.graph.n_edges,
+                      graph_build_s=round(planner.graph_time_s, 3), astar_jit_s=round(jit_s, 3)),
+        "missions": rows,
+    }
+    _write_json(out / "summary.json", summary)
+    for name, _, res in results:
+        if res:
+            _path_csv(out / name / "path.csv", res.waypoints)
+    _say(f"\nwrote {out}/summary.json, fig1_paths_3d.png, fig2_paths_top.png, terrain.png, <mission>/path.csv")
+    if not all(r["reached_goal"] for r in rows):
+        raise TacticalError("not every mission reached the goal disk")
     return 0
 
 
-COMMANDS = {"world": cmd_world, "segment": cmd_segment, "terrain": cmd_terrain, "demo": cmd_demo}
+COMMANDS = {"world": cmd_world, "segment": cmd_segment, "terrain": cmd_terrain, "plan": cmd_plan,
+            "demo": cmd_demo}
 
 
 def main(argv: list[str] | None = None) -> int:

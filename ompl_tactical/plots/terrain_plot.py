@@ -10,7 +10,49 @@ import numpy as np
 from ..atomic_write import atomic_path
 from ..terrain.terrain_map import NODE_INCENTER, TerrainMap
 
-__all__ = ["plot_terrain_map"]
+__all__ = ["plot_terrain_map", "draw_map", "save_figure"]
+
+
+def draw_map(ax, tmap: TerrainMap, unexplored: bool = True):
+    """Hill-shaded ground height, unexplored cells (grey) and occupied cells (red) on ``ax``.
+
+    Returns the legend handles and the colour-bar mappable.
+    """
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LightSource, ListedColormap
+    from matplotlib.patches import Patch
+
+    v = tmap.voxels
+    ext = v.extent
+    z = v.ground
+    ls = LightSource(azdeg=315, altdeg=45)
+    rgb = ls.shade(z, cmap=plt.get_cmap("terrain"), vert_exag=2.0, blend_mode="soft",
+                   dx=v.cell_m, dy=v.cell_m, vmin=np.nanmin(z) - 0.3 * np.ptp(z), vmax=np.nanmax(z))
+    ax.imshow(rgb, origin="lower", extent=ext, interpolation="nearest")
+    handles = [Patch(color="#c0392b", label="occupied (obstacle)")]
+    if unexplored:
+        ax.imshow(np.where(v.unexplored, 1.0, np.nan), origin="lower", extent=ext, alpha=0.45,
+                  cmap=ListedColormap(["#7f7f7f"]), interpolation="nearest")
+        handles.append(Patch(color="#7f7f7f", alpha=0.45, label="unexplored (traversable)"))
+    ax.imshow(np.where(v.occupied, 1.0, np.nan), origin="lower", extent=ext,
+              cmap=ListedColormap(["#c0392b"]), interpolation="nearest")
+    ax.set_xlim(ext[0], ext[1])
+    ax.set_ylim(ext[2], ext[3])
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    sm = plt.cm.ScalarMappable(cmap="terrain", norm=plt.Normalize(np.nanmin(z), np.nanmax(z)))
+    return handles, sm
+
+
+def save_figure(fig, path: str | Path) -> Path:
+    """Save ``fig`` to ``path`` atomically and close it."""
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp)
+    plt.close(fig)
+    return path
 
 
 def plot_terrain_map(tmap: TerrainMap, path: str | Path, title: str = "Terrain map",
@@ -21,34 +63,19 @@ def plot_terrain_map(tmap: TerrainMap, path: str | Path, title: str = "Terrain m
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.colors import LightSource, ListedColormap
-    from matplotlib.patches import Circle, Patch, Rectangle
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Circle, Rectangle
 
     v = tmap.voxels
     ext = v.extent
     fig, ax = plt.subplots(figsize=(10, 9), dpi=110)
-    ls = LightSource(azdeg=315, altdeg=45)
-    z = v.ground
-    rgb = ls.shade(z, cmap=plt.get_cmap("terrain"), vert_exag=2.0, blend_mode="soft",
-                   dx=v.cell_m, dy=v.cell_m, vmin=np.nanmin(z) - 0.3 * np.ptp(z), vmax=np.nanmax(z))
-    ax.imshow(rgb, origin="lower", extent=ext, interpolation="nearest")
-    ax.imshow(np.where(v.unexplored, 1.0, np.nan), origin="lower", extent=ext, alpha=0.45,
-              cmap=ListedColormap(["#7f7f7f"]), interpolation="nearest")
-    ax.imshow(np.where(v.occupied, 1.0, np.nan), origin="lower", extent=ext,
-              cmap=ListedColormap(["#c0392b"]), interpolation="nearest")
-    handles = [Patch(color="#c0392b", label="occupied (obstacle)"),
-               Patch(color="#7f7f7f", alpha=0.45, label="unexplored (traversable)")]
+    handles, sm = draw_map(ax, tmap)
     if start_xy is not None:
         ax.plot(*start_xy, "o", color="white", mec="black", ms=9, label="start")
     if goal_xy is not None:
         ax.add_patch(Circle(goal_xy, goal_radius_m or 5.0, fc="gold", ec="black", lw=1.0, zorder=5))
         ax.plot([], [], "o", color="gold", mec="black", label="goal disk")
-    ax.set_xlim(ext[0], ext[1])
-    ax.set_ylim(ext[2], ext[3])
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
     ax.set_title(title)
-    sm = plt.cm.ScalarMappable(cmap="terrain", norm=plt.Normalize(np.nanmin(z), np.nanmax(z)))
     fig.colorbar(sm, ax=ax, shrink=0.7, label="terrain height [m]")
 
     # inset: triangles and incenters around a spot with an obstacle edge
@@ -80,11 +107,7 @@ def plot_terrain_map(tmap: TerrainMap, path: str | Path, title: str = "Terrain m
     ax.add_patch(Rectangle((cx - h, cy - h), 2 * h, 2 * h, fill=False, ec="white", lw=1.0))
     ax.legend(handles=handles + ax.get_legend_handles_labels()[0], loc="lower right", fontsize=8)
     fig.tight_layout()
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def _interesting_spot(tmap: TerrainMap) -> tuple[float, float]:

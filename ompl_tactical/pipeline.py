@@ -1,0 +1,72 @@
+"""The pipeline stages strung together, as the CLI and the benchmarks use them.
+
+Cloud -> segmentation (Algorithm 1) -> terrain map (eq. 1, Delaunay, incenters,
+d2) -> planner (eqs. 2-5) -> per-mission summaries.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import TacticalConfig
+from .errors import TacticalError
+from .planning import PlanResult, TacticalCost, TacticalPlanner
+from .pointcloud.cloud import PointCloud
+from .terrain import TerrainMap, build_terrain_map, segment_cloud
+
+__all__ = ["TerrainStage", "terrain_from_cloud", "mission_summary", "plan_missions"]
+
+
+@dataclass(eq=False)
+class TerrainStage:
+    labels: np.ndarray
+    tmap: TerrainMap
+    segmentation_s: float
+    terrain_s: float
+
+
+def terrain_from_cloud(cloud: PointCloud, config: TacticalConfig, seed: int = 0, mode: str | None = None,
+                       ground_truth: bool = False) -> TerrainStage:
+    """Segment ``cloud`` (or take its own labels) and build its terrain map."""
+    t0 = time.perf_counter()
+    if ground_truth:
+        if not cloud.has_labels:
+            raise TacticalError(f"{cloud.source}: --ground-truth needs a labelled cloud; this one has no labels")
+        labels = cloud.labels
+    else:
+        labels = segment_cloud(cloud, config.segmentation, seed=seed, mode=mode)
+    t1 = time.perf_counter()
+    tmap = build_terrain_map(cloud, labels, config)
+    return TerrainStage(labels, tmap, t1 - t0, time.perf_counter() - t1)
+
+
+def mission_summary(name: str, cost: TacticalCost, result: PlanResult) -> dict:
+    """The per-mission record of ``summary.json``."""
+    m = result.metrics
+    return {
+        "name": name,
+        "mu1": cost.mu1,
+        "mu2": cost.mu2,
+        "mu3": cost.mu3,
+        "reached_goal": result.reached_goal,
+        "path_length_m": None if m is None else round(m.path_length_m, 3),
+        "mean_obstacle_distance_m": None if m is None else round(m.mean_obstacle_distance_m, 3),
+        "share_within_3m": None if m is None else round(m.share_within_3m, 4),
+        "planning_time_s": round(result.planning_time_s, 4),
+        "expanded_nodes": result.expanded_nodes,
+        "cost": None if not result else round(result.cost, 3),
+        "waypoints": int(len(result.waypoints)),
+    }
+
+
+def plan_missions(planner: TacticalPlanner, missions: dict[str, TacticalConfig], start_xy, goal_xy,
+                  goal_radius_m: float) -> list[tuple[str, TacticalCost, PlanResult]]:
+    """Plan every mission on one planner (one graph, per-mission kappa and heuristic)."""
+    out = []
+    for name, cfg in missions.items():
+        cost = TacticalCost.from_config(cfg.planner)
+        out.append((name, cost, planner.plan(start_xy, goal_xy, goal_radius_m, cost)))
+    return out

@@ -1,0 +1,71 @@
+r"""A* over a CSR graph, compiled with numba (no per-node Python).
+
+The search expands nodes by :math:`f = g + h` (eq. 2), relaxes edges with the cost of
+eq. (3) — the kappa of the edge's end node times the edge's 3-D length — and stops
+when it pops a goal node. With a consistent heuristic a closed node is never
+reopened, so the result is optimal on the graph. The heap is a binary heap with lazy
+deletion over growable NumPy arrays.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["astar_csr", "AStarResult", "compile_astar"]
+
+def _kernel():
+    from ._astar_kernel import astar_kernel
+
+    return astar_kernel
+
+
+def compile_astar() -> float:
+    """Compile (or load from numba's cache) the kernel; return the seconds it took."""
+    t0 = time.perf_counter()
+    k = _kernel()
+    indptr = np.array([0, 1, 1], np.int64)
+    k(indptr, np.array([1], np.int32), np.array([1.0]), np.ones(2), np.zeros(2), np.array([False, True]), 0)
+    return time.perf_counter() - t0
+
+
+@dataclass(frozen=True)
+class AStarResult:
+    """Outcome of one search: ``goal`` is -1 when no goal node is reachable."""
+
+    goal: int
+    cost: float
+    path: np.ndarray  # (K,) node indices, start first; empty when goal == -1
+    expanded: int
+    g: np.ndarray  # (N,) cost-to-come of every reached node (inf elsewhere)
+    seconds: float
+
+
+def astar_csr(indptr: np.ndarray, indices: np.ndarray, lengths: np.ndarray, node_kappa: np.ndarray,
+              heuristic: np.ndarray, is_goal: np.ndarray, start: int) -> AStarResult:
+    """A* from ``start`` to the nearest (in cost) node with ``is_goal``.
+
+    Parameters
+    ----------
+    indptr, indices, lengths : CSR arrays; ``lengths`` (E,) metres
+    node_kappa : (N,) float64 — kappa(d2(node, O)), the weight of entering each node (eq. 3)
+    heuristic : (N,) float64 — h of eq. (4); must be consistent for optimality
+    is_goal : (N,) bool
+    start : int
+    """
+    k = _kernel()
+    t0 = time.perf_counter()
+    goal, g, parent, expanded = k(np.ascontiguousarray(indptr, np.int64), np.ascontiguousarray(indices, np.int32),
+                                  np.ascontiguousarray(lengths, np.float64),
+                                  np.ascontiguousarray(node_kappa, np.float64),
+                                  np.ascontiguousarray(heuristic, np.float64),
+                                  np.ascontiguousarray(is_goal, np.bool_), int(start))
+    seconds = time.perf_counter() - t0
+    if goal < 0:
+        return AStarResult(-1, float("inf"), np.zeros(0, np.int64), int(expanded), g, seconds)
+    path = [goal]
+    while path[-1] != start:
+        path.append(int(parent[path[-1]]))
+    return AStarResult(int(goal), float(g[goal]), np.array(path[::-1], np.int64), int(expanded), g, seconds)

@@ -1,0 +1,64 @@
+"""The paper's Table I missions and the Section II-C presets, as planner configurations.
+
+``configs/missions/*.yaml`` hold the same values (a test checks they agree); a name
+given to ``--mission`` resolves here, a path is loaded as a YAML configuration.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+from ..config import TacticalConfig, load_config
+from ..errors import ConfigError
+
+__all__ = ["TABLE_I", "PRESETS", "mission_config", "TABLE_I_LENGTHS_M"]
+
+#: Table I: (mu1, mu2, mu3) per mission.
+TABLE_I: dict[str, tuple[float, float, float]] = {
+    "mission1": (2.00, 0.00, 2.00),
+    "mission2": (1.50, 0.25, 1.00),
+    "mission3": (0.10, 0.50, 0.50),
+    "mission4": (0.50, 0.60, 0.10),
+    "mission5": (1.00, 0.90, 0.70),
+}
+
+#: The path lengths Table I reports, metres.
+TABLE_I_LENGTHS_M = {"mission1": 456.0, "mission2": 507.0, "mission3": 492.0, "mission4": 509.0,
+                     "mission5": 516.0}
+
+#: Named presets inside the ranges of Section II-C.
+PRESETS: dict[str, tuple[float, float, float]] = {
+    "reckless": (2.0, 0.2, 1.5),  # mu1 in (1, inf), mu2 in [0, 0.5], mu3 in (0.7, inf)
+    "tactical": (0.5, 0.8, 0.3),  # mu1 in (0, 1), mu2 in (0.5, 1], mu3 in (0, 0.7)
+}
+
+
+def mission_config(mission: str | Path, base: TacticalConfig | None = None) -> TacticalConfig:
+    """A full configuration for a mission name (``mission1``..``mission5``, ``reckless``,
+    ``tactical``) or a YAML file; names keep ``base``'s other sections."""
+    base = base or TacticalConfig()
+    key = str(mission)
+    table = {**TABLE_I, **PRESETS}
+    if key in table:
+        mu1, mu2, mu3 = table[key]
+        return replace(base, name=key, planner=replace(base.planner, mu1=mu1, mu2=mu2, mu3=mu3))
+    path = Path(mission)
+    if path.suffix.lower() not in (".yaml", ".yml"):
+        raise ConfigError(f"`mission` must be a YAML file or one of {', '.join(table)}, got {key!r}")
+    cfg = load_config(path)
+    _require_mu(path)
+    return cfg if cfg.name else replace(cfg, name=path.stem)
+
+
+def _require_mu(path: Path) -> None:
+    """A mission file must set kappa's three parameters itself, not inherit defaults."""
+    import yaml
+
+    data = yaml.safe_load(path.read_text()) or {}
+    planner = data.get("planner") if isinstance(data, dict) else None
+    missing = [k for k in ("mu1", "mu2", "mu3") if not isinstance(planner, dict) or k not in planner]
+    if missing:
+        raise ConfigError(f"{path}: mission files must set {', '.join('planner.' + k for k in missing)}")
+
+

@@ -1,0 +1,153 @@
+"""The tactical planner: snapping, goal set, A*, and the result object.
+
+A planning outcome is a :class:`PlanResult` whose ``status`` mirrors OMPL's
+``PlannerStatus``; :meth:`PlanResult.raise_for_status` turns a failure into a
+:class:`PlanningError` with a message saying what went wrong (start outside the map or
+in an obstacle, goal blocked or cut off, and how far the search got).
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..config import PlannerConfig, VehicleConfig
+from ..errors import PlanningError
+from ..terrain.terrain_map import TerrainMap
+from .astar import astar_csr
+from .cost import GoalDisk, TacticalCost
+from .graph import SearchGraph, build_search_graph
+from .path_metrics import PathMetrics, path_metrics
+
+__all__ = ["TacticalPlanner", "PlanResult", "PlanStatus"]
+
+log = logging.getLogger(__name__)
+
+
+class PlanStatus(enum.Enum):
+    """Mirrors ``ompl.base.PlannerStatus``."""
+
+    EXACT_SOLUTION = "Exact solution"
+    INVALID_START = "Invalid start"
+    INVALID_GOAL = "Invalid goal"
+    INFEASIBLE = "Infeasible"
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """One plan: waypoints on the terrain (local metres) and what it cost."""
+
+    status: PlanStatus
+    message: str = ""
+    waypoints: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    nodes: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    cost: float = float("inf")
+    expanded_nodes: int = 0
+    planning_time_s: float = 0.0
+    metrics: PathMetrics | None = None
+    start_snapped_m: float = 0.0
+
+    def __bool__(self) -> bool:
+        return self.status is PlanStatus.EXACT_SOLUTION
+
+    @property
+    def reached_goal(self) -> bool:
+        return bool(self)
+
+    def raise_for_status(self) -> PlanResult:
+        if not self:
+            raise PlanningError(self.message)
+        return self
+
+
+class TacticalPlanner:
+    """Kappa-weighted A* (eqs. 2-5) on a terrain map's search graph.
+
+    The graph is built once per terrain map and vehicle; each :meth:`plan` call only
+    computes the per-node kappa and heuristic for its parameters and searches.
+    """
+
+    def __init__(self, tmap: TerrainMap, vehicle: VehicleConfig, planner: PlannerConfig | None = None,
+                 graph: SearchGraph | None = None) -> None:
+        self.tmap = tmap
+        self.vehicle = vehicle
+        self.planner_config = planner or PlannerConfig()
+        t0 = time.perf_counter()
+        self.graph = graph if graph is not None else build_search_graph(tmap, vehicle, self.planner_config)
+        self.graph_time_s = time.perf_counter() - t0
+        degree = np.diff(self.graph.indptr)
+        self._usable = np.flatnonzero(self.graph.node_valid & (degree > 0))
+        from scipy.spatial import cKDTree
+
+        self._tree = cKDTree(self.graph.positions[self._usable, :2])
+
+    def _inside(self, xy) -> bool:
+        x0, x1, y0, y1 = self.tmap.voxels.extent
+        return x0 <= xy[0] <= x1 and y0 <= xy[1] <= y1
+
+    def snap_start(self, start_xy) -> tuple[int, float] | PlanResult:
+        """The usable node nearest to ``start_xy`` within ``snap_radius_m``, or a failed result."""
+        start_xy = np.asarray(start_xy, float)[:2]
+        if not self._inside(start_xy):
+            x0, x1, y0, y1 = self.tmap.voxels.extent
+            return PlanResult(PlanStatus.INVALID_START,
+                              f"start ({start_xy[0]:.2f}, {start_xy[1]:.2f}) m is outside the map "
+                              f"[{x0:.1f}, {x1:.1f}] x [{y0:.1f}, {y1:.1f}] m")
+        d, i = self._tree.query(start_xy)
+        radius = self.planner_config.snap_radius_m
+        if not np.isfinite(d) or d > max(radius, 0.75 * self.tmap.voxels.cell_m):
+            r, c, _ = self.tmap.voxels.cell_index(start_xy[None])
+            why = "in an obstacle" if self.tmap.voxels.occupied[r[0], c[0]] else "too close to obstacles or too steep"
+            return PlanResult(PlanStatus.INVALID_START,
+                              f"start ({start_xy[0]:.2f}, {start_xy[1]:.2f}) m is {why}, and no valid node lies "
+                              f"within snap_radius_m = {radius:g} m (nearest: {d:.1f} m)")
+        return int(self._usable[i]), float(d)
+
+    def plan(self, start_xy, goal_xy, goal_radius_m: float | None = None,
+             cost: TacticalCost | None = None) -> PlanResult:
+        """Plan from ``start_xy`` to the goal disk around ``goal_xy`` (local metres)."""
+        cost = cost or TacticalCost.from_config(self.planner_config)
+        goal = GoalDisk(tuple(float(v) for v in np.asarray(goal_xy, float)[:2]),
+                        float(goal_radius_m or self.planner_config.goal_radius_m))
+        snapped = self.snap_start(start_xy)
+        if isinstance(snapped, PlanResult):
+            return snapped
+        start, snap_d = snapped
+        if not self._inside(goal.centre_xy):
+            x0, x1, y0, y1 = self.tmap.voxels.extent
+            return PlanResult(PlanStatus.INVALID_GOAL,
+                              f"goal ({goal.centre_xy[0]:.2f}, {goal.centre_xy[1]:.2f}) m is outside the map "
+                              f"[{x0:.1f}, {x1:.1f}] x [{y0:.1f}, {y1:.1f}] m")
+        g = self.graph
+        in_disk = goal.contains(g.positions)
+        is_goal = in_disk & g.node_valid & (np.diff(g.indptr) > 0)
+        if not is_goal.any():
+            n = int(in_disk.sum())
+            v = self.tmap.voxels
+            n_occ = int((v.occupied & goal.contains(v.cell_centres().reshape(-1, 2)).reshape(v.shape)).sum())
+            if n:
+                detail = f"all {n} terrain nodes in it are too close to obstacles or too steep"
+            elif n_occ:
+                detail = f"it lies in an obstacle ({n_occ} occupied cells, no terrain node)"
+            else:
+                detail = "it holds no terrain node"
+            return PlanResult(PlanStatus.INVALID_GOAL,
+                              f"goal disk (r = {goal.radius_m:g} m at {goal.centre_xy[0]:.2f}, "
+                              f"{goal.centre_xy[1]:.2f}) is blocked: {detail}")
+        node_kappa = cost.kappa(g.obstacle_distance)
+        h = cost.heuristic(g.positions, goal)
+        res = astar_csr(g.indptr, g.indices, g.lengths, node_kappa, h, is_goal, start)
+        if res.goal < 0:
+            reached = np.isfinite(res.g)
+            closest = float(goal.distance(g.positions[reached]).min())
+            return PlanResult(PlanStatus.INFEASIBLE,
+                              f"goal disk is cut off from the start: the search expanded all {res.expanded:,} "
+                              f"reachable nodes and got within {closest:.1f} m of the goal disk",
+                              expanded_nodes=res.expanded, planning_time_s=res.seconds)
+        waypoints = g.positions[res.path]
+        return PlanResult(PlanStatus.EXACT_SOLUTION, "", waypoints, res.path, res.cost, res.expanded,
+                          res.seconds, path_metrics(waypoints, self.tmap.distance), snap_d)

@@ -1,0 +1,201 @@
+import re
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ompl_tactical.config import PlannerConfig, VehicleConfig, config_from_dict
+from ompl_tactical.errors import ConfigError, PlanningError
+from ompl_tactical.planning import (
+    GoalDisk,
+    PlanStatus,
+    SearchGraph,
+    TacticalCost,
+    TacticalPlanner,
+    astar_csr,
+    kappa,
+    mission_config,
+)
+from ompl_tactical.planning.missions import PRESETS, TABLE_I
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+mus = st.tuples(st.floats(0.01, 5), st.floats(0, 1), st.floats(0.01, 5))
+
+
+@settings(max_examples=200, deadline=None)
+@given(mu=mus, alpha=st.floats(1e-3, 1e3))
+def test_kappa_range_and_minimiser(mu, alpha):
+    mu1, mu2, mu3 = mu
+    k = float(kappa(alpha, mu1, mu2, mu3))
+    assert 1 - mu2 - 1e-12 <= k <= 1.0 + 1e-12
+    if mu2 < 1:  # strictly below 1 for finite alpha, up to rounding of the exponential
+        assert k < 1.0 or np.exp(4 * mu1 * mu3 - (mu3 * alpha + mu1 / alpha) ** 2) * mu2 < 1e-15
+    best = np.sqrt(mu1 / mu3)
+    assert float(kappa(best, mu1, mu2, mu3)) == pytest.approx(1 - mu2, abs=1e-12)
+    assert float(kappa(best, mu1, mu2, mu3)) <= k + 1e-12
+
+
+def test_cost_validation():
+    with pytest.raises(ConfigError, match=r"`mu1` must be > 0, got 0"):
+        TacticalCost(0, 0.5, 1)
+    with pytest.raises(ConfigError, match=r"`mu2` must be in \[0, 1\], got 1.5"):
+        TacticalCost(1, 1.5, 1)
+    with pytest.raises(ConfigError, match=r"`mu3` must be > 0"):
+        TacticalCost(1, 0.5, -1)
+    with pytest.raises(ConfigError, match=r"`planner.mu2` must be in \[0, 1\]"):
+        config_from_dict({"planner": {"mu2": -0.1}})
+
+
+def test_mu2_one_warns(caplog):
+    import logging
+
+    with caplog.at_level(logging.WARNING):
+        c = TacticalCost(1, 1.0, 1)
+    assert "heuristic vanishes" in caplog.text
+    assert c.kappa_min == 0.0
+
+
+def _random_graph(rng, n, p_edge):
+    pos = np.column_stack([rng.uniform(0, 50, (n, 2)), rng.uniform(0, 5, n)])
+    from scipy.spatial import Delaunay
+
+    tri = Delaunay(pos[:, :2]).simplices
+    e = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+    e.sort(axis=1)
+    e = np.unique(e, axis=0)
+    e = e[rng.random(len(e)) < p_edge]
+    return SearchGraph.from_edges(pos, e, rng.uniform(0.2, 20, n))
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), mu=mus, n=st.integers(5, 300), p=st.floats(0.5, 1.0),
+       radius=st.floats(0.5, 15))
+def test_astar_cost_equals_dijkstra(seed, mu, n, p, radius):
+    from scipy.sparse.csgraph import dijkstra
+
+    rng = np.random.default_rng(seed)
+    g = _random_graph(rng, n, p)
+    cost = TacticalCost(*mu)
+    goal = GoalDisk(tuple(rng.uniform(0, 50, 2)), radius)
+    is_goal = goal.contains(g.positions)
+    kap = cost.kappa(g.obstacle_distance)
+    h = cost.heuristic(g.positions, goal)
+    start = int(rng.integers(0, n))
+    res = astar_csr(g.indptr, g.indices, g.lengths, kap, h, is_goal, start)
+    w = kap[g.indices] * g.lengths
+    ref = dijkstra(g.to_scipy(w), indices=start)
+    best = ref[is_goal].min() if is_goal.any() else np.inf
+    if np.isinf(best):
+        assert res.goal == -1
+    else:
+        assert res.cost == pytest.approx(best, rel=1e-9, abs=1e-9)
+        # the path's own cost (eq. 3) is the reported cost
+        assert cost.path_cost(g.positions[res.path], g.obstacle_distance[res.path]) == pytest.approx(res.cost)
+        # admissible: h(start) <= true cost to the goal set
+        assert h[start] <= best + 1e-9
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 10_000), mu=mus, radius=st.floats(0.5, 15))
+def test_heuristic_is_consistent(seed, mu, radius):
+    rng = np.random.default_rng(seed)
+    g = _random_graph(rng, 200, 1.0)
+    cost = TacticalCost(*mu)
+    goal = GoalDisk(tuple(rng.uniform(0, 50, 2)), radius)
+    h = cost.heuristic(g.positions, goal)
+    src = g.edge_sources()
+    w = cost.kappa(g.obstacle_distance)[g.indices] * g.lengths
+    assert np.all(h[src] <= w + h[g.indices] + 1e-9)
+    assert np.all(h[goal.contains(g.positions)] == 0)
+
+
+def test_mission_files_match_table_i():
+    for name, mu in {**TABLE_I, **PRESETS}.items():
+        cfg = mission_config(ROOT / "configs" / "missions" / f"{name}.yaml")
+        assert (cfg.planner.mu1, cfg.planner.mu2, cfg.planner.mu3) == mu
+        assert cfg.name == name
+        assert mission_config(name).planner == cfg.planner
+    lo, hi = PRESETS["reckless"], PRESETS["tactical"]
+    assert lo[0] > 1 and 0 <= lo[1] <= 0.5 and lo[2] > 0.7
+    assert 0 < hi[0] < 1 and 0.5 < hi[1] <= 1 and 0 < hi[2] < 0.7
+
+
+def test_mission_file_errors(tmp_path):
+    bad = tmp_path / "m.yaml"
+    bad.write_text("planner:\n  mu1: 1\n  mu2: 0.5\n  mu3: 1\n  speed: 3\n")
+    with pytest.raises(ConfigError, match=r"unknown field `planner.speed`"):
+        mission_config(bad)
+    missing = tmp_path / "n.yaml"
+    missing.write_text("planner:\n  mu1: 1\n  mu3: 1\n")
+    with pytest.raises(ConfigError, match=r"n\.yaml: mission files must set planner.mu2"):
+        mission_config(missing)
+    with pytest.raises(ConfigError, match=r"`mission` must be a YAML file or one of"):
+        mission_config("mission9")
+
+
+@pytest.fixture(scope="module")
+def small_map():
+    """A 60 m x 40 m flat field with a wall across x = 30 that leaves a gap at y in [30, 40]."""
+    from ompl_tactical.pointcloud import prepare_cloud
+    from ompl_tactical.terrain import build_terrain_map
+
+    rng = np.random.default_rng(0)
+    g = rng.uniform([0, 0], [60, 40], (40000, 2))
+    ground = np.column_stack([g, np.zeros(len(g))])
+    wall = np.column_stack([rng.uniform(29.5, 30.5, 3000), rng.uniform(0, 28, 3000), rng.uniform(0.3, 1.5, 3000)])
+    box = np.column_stack([rng.uniform(50, 58, 3000), rng.uniform(2, 10, 3000), rng.uniform(0.3, 1.5, 3000)])
+    pts = np.vstack([ground, wall, box])
+    labels = np.r_[np.zeros(len(ground)), np.ones(6000)].astype(np.int8)
+    cloud = prepare_cloud(pts, labels)
+    return build_terrain_map(cloud, labels)
+
+
+def test_planner_goes_round_the_wall(small_map):
+    planner = TacticalPlanner(small_map, VehicleConfig())
+    res = planner.plan((10, 10), (45, 10), 3.0, TacticalCost(2, 0, 2)).raise_for_status()
+    assert res.status is PlanStatus.EXACT_SOLUTION
+    assert res.waypoints[:, 1].max() > 28  # through the gap
+    assert np.hypot(*(res.waypoints[-1, :2] - (45, 10))) <= 3.0
+    d = small_map.distance(res.waypoints)
+    assert d.min() >= 1.0 - 0.5  # half the vehicle width, within a cell
+    # a tactical mission hugs the wall more than the reckless one
+    tac = planner.plan((10, 10), (45, 10), 3.0, TacticalCost(1, 0.9, 0.7)).raise_for_status()
+    assert tac.metrics.mean_obstacle_distance_m < res.metrics.mean_obstacle_distance_m
+    assert tac.metrics.path_length_m >= res.metrics.path_length_m - 1e-6
+
+
+def test_planner_errors(small_map):
+    planner = TacticalPlanner(small_map, VehicleConfig(), PlannerConfig(snap_radius_m=1.0))
+    r = planner.plan((-20, 10), (45, 10))
+    assert r.status is PlanStatus.INVALID_START and "outside the map" in r.message
+    with pytest.raises(PlanningError, match=r"start \(30.00, 10.00\) m is in an obstacle"):
+        planner.plan((30, 10), (45, 10)).raise_for_status()
+    snapping = TacticalPlanner(small_map, VehicleConfig(), PlannerConfig(snap_radius_m=5.0))
+    ok = snapping.plan((30, 10), (45, 10))
+    assert ok and 1.0 <= ok.start_snapped_m <= 5.0
+    r = planner.plan((10, 10), (54, 6), 2.0)
+    assert r.status is PlanStatus.INVALID_GOAL and "blocked: it lies in an obstacle" in r.message
+    r = planner.plan((10, 10), (49.5, 6.5), 0.5)
+    assert r.status is PlanStatus.INVALID_GOAL and "too close to obstacles" in r.message
+    r = planner.plan((10, 10), (45, 200))
+    assert r.status is PlanStatus.INVALID_GOAL and "outside the map" in r.message
+
+
+def test_goal_cut_off():
+    from ompl_tactical.pointcloud import prepare_cloud
+    from ompl_tactical.terrain import build_terrain_map
+
+    rng = np.random.default_rng(1)
+    g = rng.uniform([0, 0], [60, 40], (30000, 2))
+    ground = np.column_stack([g, np.zeros(len(g))])
+    wall = np.column_stack([rng.uniform(29.5, 30.5, 4000), rng.uniform(-1, 41, 4000), rng.uniform(0.3, 1.5, 4000)])
+    labels = np.r_[np.zeros(len(ground)), np.ones(len(wall))].astype(np.int8)
+    tmap = build_terrain_map(prepare_cloud(np.vstack([ground, wall]), labels), labels)
+    r = TacticalPlanner(tmap, VehicleConfig()).plan((10, 20), (50, 20), 3.0)
+    assert r.status is PlanStatus.INFEASIBLE
+    assert re.search(r"goal disk is cut off from the start: the search expanded all [\d,]+ reachable nodes "
+                     r"and got within 1\d\.\d m of the goal disk", r.message), r.message
+    with pytest.raises(PlanningError, match="cut off"):
+        r.raise_for_status()
