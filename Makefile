@@ -29,6 +29,7 @@ test: setup
 
 bench: setup
 	$(PY) benchmarks/terrain_build.py
+	$(PY) benchmarks/astar.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .hypothesis

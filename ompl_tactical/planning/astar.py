@@ -3,14 +3,14 @@ r"""A* over a CSR graph, compiled with numba (no per-node Python).
 The search expands nodes by :math:`f = g + h` (eq. 2), relaxes edges with the cost of
 eq. (3) — the kappa of the edge's end node times the edge's 3-D length — and stops
 when it pops a goal node. With a consistent heuristic a closed node is never
-reopened, so the result is optimal on the graph. The heap is a binary heap with lazy
-deletion over growable NumPy arrays.
+reopened, so the result is optimal on the graph. The open list is an indexed 4-ary
+heap with decrease-key (``_astar_kernel.py``).
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -39,8 +39,19 @@ class AStarResult:
     cost: float
     path: np.ndarray  # (K,) node indices, start first; empty when goal == -1
     expanded: int
-    g: np.ndarray  # (N,) cost-to-come of every reached node (inf elsewhere)
     seconds: float
+    _g_raw: np.ndarray = field(repr=False, default=None)
+    _reached: np.ndarray = field(repr=False, default=None)
+
+    @property
+    def g(self) -> np.ndarray:
+        """(N,) cost-to-come of every reached node, inf elsewhere."""
+        return np.where(self._reached, self._g_raw, np.inf)
+
+    @property
+    def reached(self) -> np.ndarray:
+        """(N,) bool: nodes the search reached (opened or closed)."""
+        return self._reached
 
 
 def astar_csr(indptr: np.ndarray, indices: np.ndarray, lengths: np.ndarray, node_kappa: np.ndarray,
@@ -57,15 +68,17 @@ def astar_csr(indptr: np.ndarray, indices: np.ndarray, lengths: np.ndarray, node
     """
     k = _kernel()
     t0 = time.perf_counter()
-    goal, g, parent, expanded = k(np.ascontiguousarray(indptr, np.int64), np.ascontiguousarray(indices, np.int32),
+    goal, g, parent, pos, expanded = k(np.ascontiguousarray(indptr, np.int64), np.ascontiguousarray(indices, np.int32),
                                   np.ascontiguousarray(lengths, np.float64),
                                   np.ascontiguousarray(node_kappa, np.float64),
                                   np.ascontiguousarray(heuristic, np.float64),
                                   np.ascontiguousarray(is_goal, np.bool_), int(start))
     seconds = time.perf_counter() - t0
+    reached = pos != -1
     if goal < 0:
-        return AStarResult(-1, float("inf"), np.zeros(0, np.int64), int(expanded), g, seconds)
-    path = [goal]
+        return AStarResult(-1, float("inf"), np.zeros(0, np.int64), int(expanded), seconds, g, reached)
+    path = [int(goal)]
     while path[-1] != start:
         path.append(int(parent[path[-1]]))
-    return AStarResult(int(goal), float(g[goal]), np.array(path[::-1], np.int64), int(expanded), g, seconds)
+    return AStarResult(int(goal), float(g[goal]), np.array(path[::-1], np.int64), int(expanded), seconds, g,
+                       reached)

@@ -142,7 +142,7 @@ class TacticalPlanner:
         h = cost.heuristic(g.positions, goal)
         res = astar_csr(g.indptr, g.indices, g.lengths, node_kappa, h, is_goal, start)
         if res.goal < 0:
-            reached = np.isfinite(res.g)
+            reached = res.reached
             closest = float(goal.distance(g.positions[reached]).min())
             return PlanResult(PlanStatus.INFEASIBLE,
                               f"goal disk is cut off from the start: the search expanded all {res.expanded:,} "
