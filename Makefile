@@ -30,6 +30,7 @@ test: setup
 bench: setup
 	$(PY) benchmarks/terrain_build.py
 	$(PY) benchmarks/astar.py
+	$(PY) benchmarks/trajectory.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .hypothesis

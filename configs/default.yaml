@@ -62,6 +62,8 @@ planner:                    # tactical A* (Section II-C); mission files set mu1.
   goal_radius_m: 5.0
   snap_radius_m: 5.0        # a start in an obstacle snaps to the nearest valid node this close
   footprint_margin_m: 0.0   # extra clearance beyond half the vehicle width
+  waypoint_tolerance_m: 0.3 # the spline's waypoints: a subsequence of the path within this of it
+  max_waypoint_spacing_m: 8.0
 
 speed:                      # eq. (17), used by the trajectory stage
   eta_per_s: 0.5

@@ -213,9 +213,11 @@ class PlannerConfig:
     goal_radius_m: float = 5.0
     snap_radius_m: float = 5.0
     footprint_margin_m: float = 0.0
+    waypoint_tolerance_m: float = 0.3
+    max_waypoint_spacing_m: float = 8.0
 
     def __post_init__(self) -> None:
-        _positive(self, "mu1", "mu3", "goal_radius_m")
+        _positive(self, "mu1", "mu3", "goal_radius_m", "waypoint_tolerance_m", "max_waypoint_spacing_m")
         _require(isinstance(self.mu2, (int, float)) and 0.0 <= self.mu2 <= 1.0, "mu2", "in [0, 1]",
                  self.mu2)
         _require(self.snap_radius_m >= 0, "snap_radius_m", ">= 0", self.snap_radius_m)

@@ -16,6 +16,7 @@ __all__ = [
     "SegmentationError",
     "TerrainError",
     "PlanningError",
+    "TrajectoryError",
 ]
 
 
@@ -49,3 +50,7 @@ class TerrainError(TacticalError, ValueError):
 
 class PlanningError(TacticalError, ValueError):
     """A plan could not be made: start or goal invalid, or the goal unreachable."""
+
+
+class TrajectoryError(TacticalError, ValueError):
+    """A trajectory cannot be made from the given waypoints or limits."""

@@ -16,8 +16,10 @@ from .errors import TacticalError
 from .planning import PlanResult, TacticalCost, TacticalPlanner
 from .pointcloud.cloud import PointCloud
 from .terrain import TerrainMap, build_terrain_map, segment_cloud
+from .trajectory import Trajectory, build_trajectory
 
-__all__ = ["TerrainStage", "terrain_from_cloud", "mission_summary", "plan_missions"]
+__all__ = ["TerrainStage", "terrain_from_cloud", "mission_summary", "plan_missions", "trajectory_for",
+           "trajectory_summary"]
 
 
 @dataclass(eq=False)
@@ -70,3 +72,23 @@ def plan_missions(planner: TacticalPlanner, missions: dict[str, TacticalConfig],
         cost = TacticalCost.from_config(cfg.planner)
         out.append((name, cost, planner.plan(start_xy, goal_xy, goal_radius_m, cost)))
     return out
+
+
+def trajectory_for(result: PlanResult, tmap: TerrainMap, config: TacticalConfig,
+                   timing: str | None = None) -> Trajectory:
+    """The reference trajectory (Sections III-IV) along a plan's waypoints."""
+    return build_trajectory(result.reference_waypoints, tmap.distance, config.speed, config.attitude,
+                            terrain_normal=tmap.mesh.normal_at, timing=timing)
+
+
+def trajectory_summary(result: PlanResult, tmap: TerrainMap, config: TacticalConfig
+                       ) -> tuple[Trajectory, dict]:
+    """The configured trajectory and the summary fields of both timings, side by side."""
+    chosen = trajectory_for(result, tmap, config)
+    other_name = "toppra" if config.speed.timing == "paper" else "paper"
+    other = trajectory_for(result, tmap, config, timing=other_name)
+    s = chosen.summary()
+    fields = {k: s[k] for k in ("duration_s", "max_speed_mps", "min_speed_mps", "max_accel_mps2")}
+    fields["timing"] = s["timing"]
+    fields["timings"] = {s["timing"]: s, other_name: other.summary()}
+    return chosen, fields

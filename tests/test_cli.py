@@ -115,8 +115,17 @@ def test_demo_table_i(builtin, tmp_path, capsys):
     assert rows["mission5"]["mean_obstacle_distance_m"] < rows["mission1"]["mean_obstacle_distance_m"]
     spread = max(lengths.values()) / min(lengths.values())
     assert 1.03 < spread < 1.3  # Table I: 516 / 456 = 1.13
-    for name in ("fig1_paths_3d.png", "fig2_paths_top.png", "terrain.png"):
+    for name in ("fig1_paths_3d.png", "fig2_paths_top.png", "fig3_frames.png", "terrain.png"):
         assert (tmp_path / "demo" / name).stat().st_size > 10_000
+    for name, m in rows.items():
+        for key in ("duration_s", "max_speed_mps", "min_speed_mps", "max_accel_mps2"):
+            assert m[key] > 0 or key == "min_speed_mps", (name, key)
+        assert set(m["timings"]) == {"paper", "toppra"}
+        assert m["timings"]["toppra"]["duration_s"] > m["timings"]["paper"]["duration_s"] * 0.9
+        data = np.loadtxt(tmp_path / "demo" / name / "trajectory.csv", delimiter=",", skiprows=1)
+        assert data.shape[1] == 14 and np.isfinite(data).all()
+        assert data[-1, 0] == pytest.approx(m["duration_s"], abs=1e-3)
+        assert 1.0 - 1e-6 <= data[:, 7].min() and data[:, 7].max() <= 5.0 + 1e-6  # Vmin..Vmax
     assert "mission5" in out and "paper" in out
 
 
@@ -145,6 +154,10 @@ def test_plan_in_the_cloud_frame_and_units(tmp_path, capsys):
     assert summary["reached_goal"] and summary["name"] == "mission1"
     assert 45 < summary["path_length_m"] < 80  # metres: round the wall, not through it (37 m)
     assert (tmp_path / "p" / "path_top.png").exists()
+    traj = np.loadtxt(tmp_path / "p" / "trajectory.csv", delimiter=",", skiprows=1)
+    # trajectory.csv is SI: the cloud's frame expressed in metres
+    assert np.hypot(traj[0, 1] - start[0] * ft, traj[0, 2] - start[1] * ft) < 2.0
+    assert summary["duration_s"] == pytest.approx(traj[-1, 0], abs=1e-3)
 
 
 def test_plan_errors(tmp_path, capsys):

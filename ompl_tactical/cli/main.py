@@ -225,7 +225,7 @@ def _write_json(path: Path, data) -> None:
 def cmd_plan(args) -> int:
     import numpy as np
 
-    from ..pipeline import mission_summary, terrain_from_cloud
+    from ..pipeline import mission_summary, terrain_from_cloud, trajectory_summary
     from ..planning import TacticalCost, TacticalPlanner, mission_config
     from ..plots import plot_paths_top
 
@@ -252,7 +252,10 @@ def cmd_plan(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     _path_csv(out / "path.csv", cloud.to_native(result.waypoints))
+    traj, tsum = trajectory_summary(result, stage.tmap, config)
+    traj.to_csv(out / "trajectory.csv", offset_m=cloud.offset * cloud.unit_scale)
     summary = mission_summary(config.name, cost, result)
+    summary.update(tsum)
     summary.update(cloud=cloud.source, units_to_m=cloud.unit_scale, start_snapped_m=round(result.start_snapped_m, 3),
                    segmentation_s=round(stage.segmentation_s, 3), terrain_build_s=round(stage.terrain_s, 3),
                    graph_build_s=round(planner.graph_time_s, 3))
@@ -262,17 +265,18 @@ def cmd_plan(args) -> int:
     m = result.metrics
     _say(f"{config.name}: reached the goal; {m.path_length_m:.1f} m, mean distance to obstacles "
          f"{m.mean_obstacle_distance_m:.2f} m, {100 * m.share_within_3m:.1f} % within 3 m; "
-         f"A* {result.planning_time_s:.3f} s, {result.expanded_nodes:,} nodes expanded -> {out}/")
+         f"A* {result.planning_time_s:.3f} s, {result.expanded_nodes:,} nodes expanded; trajectory "
+         f"{tsum['duration_s']:.1f} s ({tsum['timing']}) -> {out}/")
     return 0
 
 
 def cmd_demo(args) -> int:
     import numpy as np
 
-    from ..pipeline import mission_summary, plan_missions, terrain_from_cloud
+    from ..pipeline import mission_summary, plan_missions, terrain_from_cloud, trajectory_summary
     from ..planning import TABLE_I, TacticalPlanner, compile_astar, mission_config
     from ..planning.missions import TABLE_I_LENGTHS_M
-    from ..plots import plot_paths_3d, plot_paths_top, plot_terrain_map
+    from ..plots import plot_frames, plot_paths_3d, plot_paths_top, plot_terrain_map
     from ..terrain import segmentation_scores
     from ..world import builtin_cloud
 
@@ -297,15 +301,22 @@ def cmd_demo(args) -> int:
     missions = {name: mission_config(name, config) for name in TABLE_I}
     start, goal, radius = world.config.start_xy_m, world.config.goal_xy_m, world.config.goal_radius_m
     results = plan_missions(planner, missions, start, goal, radius)
-    rows = [mission_summary(name, cost, res) for name, cost, res in results]
+    rows, trajectories = [], {}
+    for name, cost, res in results:
+        row = mission_summary(name, cost, res)
+        if res:
+            trajectories[name], tsum = trajectory_summary(res, tmap, missions[name])
+            row.update(tsum)
+        rows.append(row)
     _say("")
     _say(f"{'mission':9s} {'mu1':>5s} {'mu2':>5s} {'mu3':>5s} {'length':>8s} {'paper':>6s} {'mean d2':>8s} "
-         f"{'<3 m':>6s} {'time':>7s} {'expanded':>9s}")
+         f"{'<3 m':>6s} {'time':>7s} {'expanded':>9s} {'duration':>9s} {'toppra':>8s}")
     for r in rows:
         if r["reached_goal"]:
             _say(f"{r['name']:9s} {r['mu1']:5.2f} {r['mu2']:5.2f} {r['mu3']:5.2f} {r['path_length_m']:7.1f}m "
                  f"{TABLE_I_LENGTHS_M[r['name']]:5.0f}m {r['mean_obstacle_distance_m']:7.2f}m "
-                 f"{100 * r['share_within_3m']:5.1f}% {r['planning_time_s']:6.3f}s {r['expanded_nodes']:9,d}")
+                 f"{100 * r['share_within_3m']:5.1f}% {r['planning_time_s']:6.3f}s {r['expanded_nodes']:9,d} "
+                 f"{r['timings']['paper']['duration_s']:8.1f}s {r['timings']['toppra']['duration_s']:7.1f}s")
         else:
             _say(f"{r['name']:9s} did not reach the goal")
     out.mkdir(parents=True, exist_ok=True)
@@ -330,7 +341,12 @@ def cmd_demo(args) -> int:
     for name, _, res in results:
         if res:
             _path_csv(out / name / "path.csv", res.waypoints)
-    _say(f"\nwrote {out}/summary.json, fig1_paths_3d.png, fig2_paths_top.png, terrain.png, <mission>/path.csv")
+            trajectories[name].to_csv(out / name / "trajectory.csv")
+    if "mission5" in trajectories:
+        plot_frames(trajectories["mission5"], out / "fig3_frames.png",
+                    title="Mission 5: Frenet-Serret vs rotation-minimizing frame (cf. Fig. 3)")
+    _say(f"\nwrote {out}/summary.json, fig1_paths_3d.png, fig2_paths_top.png, fig3_frames.png, terrain.png, "
+         f"<mission>/path.csv, <mission>/trajectory.csv")
     if not all(r["reached_goal"] for r in rows):
         raise TacticalError("not every mission reached the goal disk")
     return 0

@@ -22,6 +22,7 @@ from .astar import astar_csr
 from .cost import GoalDisk, TacticalCost
 from .graph import SearchGraph, build_search_graph
 from .path_metrics import PathMetrics, path_metrics
+from .simplify import simplify_path
 
 __all__ = ["TacticalPlanner", "PlanResult", "PlanStatus"]
 
@@ -50,6 +51,12 @@ class PlanResult:
     planning_time_s: float = 0.0
     metrics: PathMetrics | None = None
     start_snapped_m: float = 0.0
+    reference: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+
+    @property
+    def reference_waypoints(self) -> np.ndarray:
+        """The subsequence of ``waypoints`` the trajectory interpolates (see ``simplify.py``)."""
+        return self.waypoints[self.reference] if len(self.reference) else self.waypoints
 
     def __bool__(self) -> bool:
         return self.status is PlanStatus.EXACT_SOLUTION
@@ -149,5 +156,7 @@ class TacticalPlanner:
                               f"reachable nodes and got within {closest:.1f} m of the goal disk",
                               expanded_nodes=res.expanded, planning_time_s=res.seconds)
         waypoints = g.positions[res.path]
+        ref = simplify_path(waypoints, self.planner_config.waypoint_tolerance_m,
+                            self.planner_config.max_waypoint_spacing_m)
         return PlanResult(PlanStatus.EXACT_SOLUTION, "", waypoints, res.path, res.cost, res.expanded,
-                          res.seconds, path_metrics(waypoints, self.tmap.distance), snap_d)
+                          res.seconds, path_metrics(waypoints, self.tmap.distance), snap_d, ref)

@@ -1,0 +1,60 @@
+"""A subsequence of the planned waypoints for the spline (Section III-A).
+
+The A* path steps from mesh node to mesh node every half metre or so and zig-zags at
+that scale; a cubic spline through every node inherits the zig-zag as curvature no
+vehicle can follow. The trajectory interpolates a *subsequence* of the path instead:
+Ramer-Douglas-Peucker in 3-D keeps every waypoint needed to stay within
+``tolerance_m`` of the path (so the path's coasting of obstacles is kept), and long
+stretches are split so that consecutive kept waypoints are at most ``max_spacing_m``
+apart (the speed of eq. 17 is set per segment).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["simplify_path"]
+
+
+def _point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    ab = b - a
+    L2 = float(ab @ ab)
+    if L2 == 0.0:
+        return np.linalg.norm(p - a, axis=1)
+    t = np.clip((p - a) @ ab / L2, 0.0, 1.0)
+    return np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
+
+
+def simplify_path(points: np.ndarray, tolerance_m: float, max_spacing_m: float) -> np.ndarray:
+    """Indices (M,) of the kept waypoints of ``points`` (K, 3), first and last included."""
+    points = np.asarray(points, dtype=np.float64)
+    k = len(points)
+    if k <= 2:
+        return np.arange(k)
+    keep = np.zeros(k, dtype=bool)
+    keep[0] = keep[-1] = True
+    stack = [(0, k - 1)]
+    while stack:
+        i, j = stack.pop()
+        if j - i < 2:
+            continue
+        d = _point_segment_distance(points[i + 1:j], points[i], points[j])
+        m = int(np.argmax(d))
+        if d[m] > tolerance_m:
+            mid = i + 1 + m
+            keep[mid] = True
+            stack.append((i, mid))
+            stack.append((mid, j))
+    idx = np.flatnonzero(keep)
+    # split long stretches: add intermediate original waypoints every max_spacing_m of arc
+    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
+    out = [idx[0]]
+    for a, b in zip(idx[:-1], idx[1:]):
+        span = s[b] - s[a]
+        if span > max_spacing_m:
+            n = int(np.ceil(span / max_spacing_m))
+            targets = s[a] + span * np.arange(1, n) / n
+            extra = np.searchsorted(s, targets)
+            out.extend(int(e) for e in np.unique(np.clip(extra, a + 1, b - 1)) if a < e < b)
+        out.append(b)
+    return np.unique(np.array(out, dtype=np.int64))

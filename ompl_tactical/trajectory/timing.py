@@ -1,0 +1,111 @@
+r"""Timing along the spline: the paper's constant speed per segment, or toppra.
+
+Paper timing (eqs. 12-17). On segment i, starting at knot :math:`\bar\xi_i`, the speed is
+:math:`V_i = \mathrm{sat}(\eta\, d_2(r(\bar\xi_i), \mathcal{O}), V_{min}, V_{max})` (eq. 17);
+the segment takes :math:`L_i / V_i`; within it :math:`L(\xi(t)) = L(\bar\xi_i) + V_i (t - t_i)`,
+which is eq. (16) integrated, and :math:`\xi(t)` follows by inverting the arc length.
+The speed jumps at the joints, which asks for an unbounded acceleration.
+
+toppra timing. The same eq. (17) speed becomes a path-dependent bound on the speed along
+the arc length s, tightened by the lateral limit :math:`v^2 \kappa(s) \le a_{lat}`
+(:math:`v \le \sqrt{a_{lat}/\kappa}`); the longitudinal acceleration :math:`\ddot s` is
+bounded by :math:`a_{long}`. toppra (time-optimal path parametrisation by reachability
+analysis) solves this one-degree-of-freedom problem, the "joint" being s itself.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..config import SpeedConfig
+from ..errors import TrajectoryError
+from .spline import WaypointSpline
+
+__all__ = ["ArcTiming", "segment_speeds", "paper_timing", "toppra_timing"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class ArcTiming:
+    """Arc length, speed and tangential acceleration sampled in time."""
+
+    method: str
+    t: np.ndarray  # (n,) s
+    s: np.ndarray  # (n,) m
+    v: np.ndarray  # (n,) m/s, along the path
+    a_tangential: np.ndarray  # (n,) m/s^2 (0 inside a paper-timing segment)
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.t[-1])
+
+
+def segment_speeds(spline: WaypointSpline, distance: Callable[[np.ndarray], np.ndarray],
+                   cfg: SpeedConfig) -> np.ndarray:
+    """Eq. (17) per segment: sat(eta * d2(r(xi_i), O), Vmin, Vmax), (K-1,) m/s."""
+    d = distance(spline(spline.knots[:-1]))
+    return np.clip(cfg.eta_per_s * d, cfg.v_min_mps, cfg.v_max_mps)
+
+
+def paper_timing(spline: WaypointSpline, speeds: np.ndarray, dt: float) -> ArcTiming:
+    """Constant speed ``speeds[i]`` on segment i, sampled every ``dt`` seconds (and at the end)."""
+    speeds = np.asarray(speeds, float)
+    if speeds.shape != spline.segment_lengths.shape or not (speeds > 0).all():
+        raise TrajectoryError(f"`speeds` must be {len(spline.segment_lengths)} positive values")
+    seg_t = spline.segment_lengths / speeds
+    t_knot = np.r_[0.0, np.cumsum(seg_t)]
+    t = np.arange(0.0, t_knot[-1], dt)
+    t = np.r_[t, t_knot[-1]] if t_knot[-1] - t[-1] > 1e-9 else t
+    seg = np.clip(np.searchsorted(t_knot, t, side="right") - 1, 0, len(speeds) - 1)
+    s = spline.cumulative[seg] + speeds[seg] * (t - t_knot[seg])
+    return ArcTiming("paper", t, np.minimum(s, spline.length), speeds[seg], np.zeros_like(t))
+
+
+def _curvature_at(spline: WaypointSpline, xi: np.ndarray) -> np.ndarray:
+    d1, d2 = spline(xi, 1), spline(xi, 2)
+    return np.linalg.norm(np.cross(d1, d2), axis=1) / np.maximum(np.linalg.norm(d1, axis=1), 1e-12) ** 3
+
+
+def toppra_timing(spline: WaypointSpline, speeds: np.ndarray, cfg: SpeedConfig, dt: float,
+                  grid_step_m: float = 1.0) -> ArcTiming:
+    """Time-optimal timing under the eq. (17) speed bound and acceleration limits (toppra)."""
+    import toppra as ta
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+
+    logging.getLogger("toppra").setLevel(logging.ERROR)
+    length = spline.length
+    # grid: every knot and its segment's midpoint, and at most grid_step_m apart
+    n_grid = max(int(np.ceil(length / grid_step_m)), 2) + 1
+    mids = 0.5 * (spline.cumulative[:-1] + spline.cumulative[1:])
+    ss = np.unique(np.r_[np.linspace(0.0, length, n_grid), spline.cumulative, mids])
+    ss = ss[np.r_[True, np.diff(ss) > 1e-6]]
+    xi = spline.xi_at(ss)
+    kappa = _curvature_at(spline, xi)
+    seg = spline.segment_of(xi)
+    v_bound = np.minimum(np.asarray(speeds)[seg], np.sqrt(cfg.a_lat_max_mps2 / np.maximum(kappa, 1e-9)))
+    v_bound = np.maximum(v_bound, 1e-3)
+
+    def vlim(s):
+        v = float(np.interp(s, ss, v_bound))
+        return np.array([[-v, v]])
+
+    path = ta.SplineInterpolator(ss, ss.reshape(-1, 1))
+    cons = [constraint.JointVelocityConstraintVarying(vlim),
+            constraint.JointAccelerationConstraint(np.array([[-cfg.a_long_max_mps2, cfg.a_long_max_mps2]]))]
+    instance = algo.TOPPRA(cons, path, gridpoints=ss, parametrizer="ParametrizeConstAccel")
+    traj = instance.compute_trajectory(0.0, 0.0)
+    if traj is None:
+        raise TrajectoryError("toppra found no feasible timing for the speed and acceleration limits")
+    duration = float(traj.duration)
+    t = np.arange(0.0, duration, dt)
+    t = np.r_[t, duration] if duration - t[-1] > 1e-9 else t
+    s = np.clip(traj(t).reshape(-1), 0.0, length)
+    v = traj(t, 1).reshape(-1)
+    a = traj(t, 2).reshape(-1)
+    return ArcTiming("toppra", t, s, v, a)

@@ -1,0 +1,196 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from ompl_tactical.attitude import euler_321, frame_roll_rate, frenet_serret, rotation_minimizing, terrain_aligned
+from ompl_tactical.config import AttitudeConfig, SpeedConfig
+from ompl_tactical.errors import TrajectoryError
+from ompl_tactical.planning.simplify import simplify_path
+from ompl_tactical.trajectory import CSV_COLUMNS, WaypointSpline, build_trajectory, paper_timing, segment_speeds
+
+waypoint_sets = arrays(np.float64, st.tuples(st.integers(3, 25), st.just(3)),
+                       elements=st.floats(-50, 50, allow_nan=False)).map(lambda a: np.cumsum(a, axis=0))
+
+
+def _check_frames(frames, tol=1e-9):
+    eye = np.einsum("nji,njk->nik", frames, frames)
+    assert np.abs(eye - np.eye(3)).max() < tol
+    assert np.abs(np.linalg.det(frames) - 1.0).max() < tol  # right-handed
+
+
+def _distinct(wp):
+    return np.linalg.norm(np.diff(wp, axis=0), axis=1).min() > 1e-3
+
+
+@settings(max_examples=40, deadline=None)
+@given(wp=waypoint_sets)
+def test_frames_orthonormal_right_handed(wp):
+    if not _distinct(wp):
+        return
+    sp = WaypointSpline.through(wp)
+    xi = np.linspace(0, sp.knots[-1], 400)
+    d1, d2, d3 = sp(xi, 1), sp(xi, 2), sp(xi, 3)
+    fs, curv, tors = frenet_serret(d1, d2, d3)
+    _check_frames(fs)
+    rmf = rotation_minimizing(sp(xi), d1 / np.linalg.norm(d1, axis=1, keepdims=True))
+    _check_frames(rmf)
+    normals = np.column_stack([np.sin(xi / 7) * 0.2, np.zeros_like(xi), np.ones_like(xi)])
+    _check_frames(terrain_aligned(d1, normals))
+    assert np.isfinite(curv).all() and np.isfinite(tors).all()
+
+
+@settings(max_examples=40, deadline=None)
+@given(wp=waypoint_sets)
+def test_spline_is_c2_at_knots(wp):
+    if not _distinct(wp):
+        return
+    sp = WaypointSpline.through(wp)
+    c = sp._spline.c  # (4, K-1, 3): cubic pieces, highest power first, in local coordinates
+    h = np.diff(sp.knots)[:-1, None]
+    left = c[:, :-1]  # piece j evaluated at its right end ...
+    right = c[:, 1:]  # ... against piece j + 1 at its left end
+    value = (left[0] * h ** 3 + left[1] * h ** 2 + left[2] * h + left[3], right[3])
+    first = (3 * left[0] * h ** 2 + 2 * left[1] * h + left[2], right[2])
+    second = (6 * left[0] * h + 2 * left[1], 2 * right[1])
+    for lhs, rhs in (value, first, second):
+        scale = 1.0 + np.abs(lhs).max()
+        assert np.abs(lhs - rhs).max() <= 1e-9 * scale
+    np.testing.assert_allclose(sp(sp.knots), sp.waypoints, atol=1e-9 * (1 + np.abs(wp).max()))
+
+
+def test_spline_matches_scipy_and_arc_length_inverts():
+    from scipy.interpolate import CubicSpline
+
+    rng = np.random.default_rng(0)
+    wp = np.cumsum(rng.normal(0, 3, (30, 3)), axis=0)
+    sp = WaypointSpline.through(wp)
+    ref = CubicSpline(sp.knots, wp, bc_type="natural")
+    xi = np.linspace(0, sp.knots[-1], 1000)
+    np.testing.assert_allclose(sp(xi), ref(xi), atol=1e-12)
+    dense = np.linspace(0, sp.knots[-1], 200001)
+    sd = np.linalg.norm(ref(dense, 1), axis=1)
+    trap = np.r_[0, np.cumsum((sd[1:] + sd[:-1]) / 2 * np.diff(dense))]
+    assert sp.length == pytest.approx(trap[-1], rel=1e-6)
+    s = np.linspace(0, sp.length, 777)
+    np.testing.assert_allclose(sp.arc_length(sp.xi_at(s)), s, atol=1e-8)
+
+
+def test_repeated_waypoints_and_straight_lines_give_no_nan():
+    wp = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0], [3, 0, 0.0]])
+    traj = build_trajectory(wp, lambda p: np.full(len(p), 4.0))
+    assert np.isfinite(traj.table()).all()
+    _check_frames(traj.frames)
+    assert np.allclose(traj.euler_ypr, 0.0, atol=1e-9)
+    with pytest.raises(TrajectoryError, match="at least 2 distinct waypoints"):
+        build_trajectory(np.zeros((4, 3)), lambda p: np.ones(len(p)))
+    with pytest.raises(TrajectoryError, match=r"shape \(K, 3\)"):
+        WaypointSpline.through(np.zeros((4, 2)))
+
+
+def _s_curve():
+    """An S: two opposite arcs of radius 20 m joined at an inflection."""
+    a = np.linspace(0, np.pi / 2, 40)
+    first = np.column_stack([20 * np.sin(a), 20 - 20 * np.cos(a), np.zeros_like(a)])
+    second = np.column_stack([40 - 20 * np.cos(a[1:]), 20 + 20 * np.sin(a[1:]), np.zeros_like(a[1:])])
+    return np.vstack([first, second])
+
+
+def test_rmf_does_not_roll_where_frenet_flips():
+    wp = _s_curve()
+    traj = build_trajectory(wp, lambda p: np.full(len(p), 2.0), attitude=AttitudeConfig(frame="rmf"))
+    sp = traj.spline
+    d1, d2, d3 = sp(traj.xi, 1), sp(traj.xi, 2), sp(traj.xi, 3)
+    fs, _, _ = frenet_serret(d1, d2, d3)
+    fs_roll = frame_roll_rate(fs, traj.s)
+    rmf_roll = frame_roll_rate(traj.frames, traj.s)
+    assert np.abs(rmf_roll).max() < 1e-3
+    assert np.abs(fs_roll).max() > 1.0  # the normal flips at the inflection: a jump of pi in roll
+    # the flip is at the inflection, half way along
+    assert abs(traj.s[np.argmax(np.abs(fs_roll))] - traj.s[-1] / 2) < 3.0
+    # a level S: the RMF keeps the vehicle level and its yaw follows the tangent
+    yaw, pitch, roll = traj.euler_ypr.T
+    assert np.abs(roll).max() < 1e-6 and np.abs(pitch).max() < 1e-6
+    tang = d1 / np.linalg.norm(d1, axis=1, keepdims=True)
+    np.testing.assert_allclose(np.cos(yaw), tang[:, 0], atol=1e-9)
+    # steering: left on the first arc (kappa_z = +1/20), right on the second
+    n = len(traj.t)
+    assert traj.steering[n // 8] == pytest.approx(np.arctan(2.0 / 20.0), rel=0.05)
+    assert traj.steering[7 * n // 8] == pytest.approx(-np.arctan(2.0 / 20.0), rel=0.05)
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 1000), eta=st.floats(0.1, 2.0))
+def test_paper_timing_speed_and_duration(seed, eta):
+    rng = np.random.default_rng(seed)
+    wp = np.cumsum(np.column_stack([rng.uniform(2, 8, 12), rng.normal(0, 2, 12), rng.normal(0, 0.3, 12)]), axis=0)
+    cfg = SpeedConfig(eta_per_s=eta, v_min_mps=0.8, v_max_mps=4.0)
+    dist = lambda p: 1.0 + np.abs(p[:, 1])
+    traj = build_trajectory(wp, dist, cfg, AttitudeConfig(sample_dt_s=0.01), timing="paper")
+    sp = traj.spline
+    v = segment_speeds(sp, dist, cfg)
+    np.testing.assert_allclose(v, np.clip(eta * dist(sp(sp.knots[:-1])), 0.8, 4.0))  # eq. (17)
+    assert traj.timing.duration_s == pytest.approx(float(np.sum(sp.segment_lengths / v)), rel=1e-9)
+    # |dr/dt| within 1 % of the commanded V away from the joints
+    t_knot = np.r_[0.0, np.cumsum(sp.segment_lengths / v)]
+    away = np.min(np.abs(traj.t[:, None] - t_knot[None, :]), axis=1) > 0.05
+    seg = np.clip(np.searchsorted(t_knot, traj.t, side="right") - 1, 0, len(v) - 1)
+    pos = traj.position
+    num_speed = np.linalg.norm(np.gradient(pos, traj.t, axis=0), axis=1)
+    ok = away & (np.arange(len(traj.t)) > 0) & (np.arange(len(traj.t)) < len(traj.t) - 1)
+    assert np.all(np.abs(num_speed[ok] / v[seg[ok]] - 1) < 0.01)
+    assert np.all(np.abs(traj.speed / v[seg] - 1) < 1e-6)
+
+
+def test_toppra_respects_limits():
+    wp = _s_curve()
+    cfg = SpeedConfig(eta_per_s=1.0, v_min_mps=1.0, v_max_mps=6.0, a_long_max_mps2=1.0, a_lat_max_mps2=1.0)
+    dist = lambda p: np.full(len(p), 5.0)
+    paper = build_trajectory(wp, dist, cfg, timing="paper")
+    top = build_trajectory(wp, dist, cfg, timing="toppra")
+    assert top.timing.duration_s > paper.timing.duration_s  # starts and stops at rest, slows in turns
+    assert top.speed.max() <= 5.0 * 1.01  # eq. (17): eta * d2 = 5 m/s
+    a_lat = top.speed ** 2 * top.curvature
+    assert a_lat.max() <= 1.0 * 1.05
+    assert np.abs(top.timing.a_tangential).max() <= 1.0 * 1.01
+    assert top.speed[0] < 0.1 and top.speed[-1] < 0.1
+
+
+def test_csv_columns_and_terrain_frame(tmp_path):
+    wp = np.column_stack([np.linspace(0, 30, 10), np.zeros(10), np.linspace(0, 3, 10)])
+    normal = lambda xy: np.tile([-0.1, 0.0, 1.0], (len(xy), 1)) / np.sqrt(1.01)
+    traj = build_trajectory(wp, lambda p: np.full(len(p), 3.0), attitude=AttitudeConfig(frame="terrain"),
+                            terrain_normal=normal)
+    _check_frames(traj.frames)
+    yaw, pitch, roll = traj.euler_ypr.T
+    assert np.allclose(pitch, -np.arctan(0.1), atol=1e-6)  # nose up on a 0.1 grade
+    path = traj.to_csv(tmp_path / "trajectory.csv", offset_m=np.array([1000.0, 0, 0]))
+    header = path.read_text().splitlines()[0]
+    assert header == ",".join(CSV_COLUMNS)
+    data = np.loadtxt(path, delimiter=",", skiprows=1)
+    assert data[0, 1] == pytest.approx(1000.0)
+    with pytest.raises(TrajectoryError, match="needs the terrain mesh"):
+        build_trajectory(wp, lambda p: np.ones(len(p)), attitude=AttitudeConfig(frame="terrain"))
+
+
+def test_simplify_keeps_shape_and_spacing():
+    t = np.linspace(0, 100, 400)
+    pts = np.column_stack([t, 5 * np.sin(t / 10) + 0.05 * (-1) ** np.arange(400), np.zeros(400)])
+    idx = simplify_path(pts, 0.3, 8.0)
+    assert idx[0] == 0 and idx[-1] == 399 and len(idx) < 100
+    kept = pts[idx]
+    from ompl_tactical.planning.simplify import _point_segment_distance
+
+    for a, b, i, j in zip(kept[:-1], kept[1:], idx[:-1], idx[1:]):
+        assert _point_segment_distance(pts[i:j + 1], a, b).max() <= 0.3 + 1e-9
+    s = np.r_[0, np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))]
+    assert np.diff(s[idx]).max() <= 8.0 + 0.5
+
+
+def test_euler_321_round_trip():
+    from scipy.spatial.transform import Rotation
+
+    ypr = np.array([[0.3, -0.2, 0.1], [-2.0, 0.4, -0.5]])
+    frames = Rotation.from_euler("ZYX", ypr).as_matrix()
+    np.testing.assert_allclose(euler_321(frames), ypr, atol=1e-12)
