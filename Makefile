@@ -31,6 +31,7 @@ bench: setup
 	$(PY) benchmarks/terrain_build.py
 	$(PY) benchmarks/astar.py
 	$(PY) benchmarks/trajectory.py
+	$(PY) benchmarks/ompl_callbacks.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .hypothesis

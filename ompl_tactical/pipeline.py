@@ -18,8 +18,18 @@ from .pointcloud.cloud import PointCloud
 from .terrain import TerrainMap, build_terrain_map, segment_cloud
 from .trajectory import Trajectory, build_trajectory
 
-__all__ = ["TerrainStage", "terrain_from_cloud", "mission_summary", "plan_missions", "trajectory_for",
+__all__ = ["progress_bar", "TerrainStage", "terrain_from_cloud", "mission_summary", "plan_missions", "trajectory_for",
            "trajectory_summary"]
+
+
+def progress_bar(total: int, desc: str, unit: str, enabled: bool = True):
+    """A tqdm bar on stderr, shown only when stderr is a terminal and ``enabled``."""
+    import sys
+
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit=unit, leave=False,
+                disable=not (enabled and sys.stderr.isatty()))
 
 
 @dataclass(eq=False)

@@ -89,6 +89,31 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ground-truth", action="store_true", help="use the cloud's own labels")
     _common(p)
 
+    p = sub.add_parser(
+        "benchmark", help="compare A* with OMPL's planners using OMPL's benchmark tooling",
+        description="Run our A* and OMPL's sampling planners on the same tactical problem (terrain state "
+                    "space, terrain validity, the kappa objective, the goal disk) with ompl.tools.Benchmark; "
+                    "write DIR/benchmark.log (OMPL's log format, plus the columns 'solution cost' and 'path "
+                    "length 3d'), DIR/benchmark.db (Planner Arena reads it) and DIR/benchmark.png. "
+                    "PRM and PRM* are not offered: with Python callbacks they deadlock in OMPL 2.0.1's "
+                    "bindings (PRM's second thread waits for the GIL held by the first).")
+    p.add_argument("--world", default="builtin", choices=("builtin",), help="the built-in world (default)")
+    p.add_argument("--cloud", help="a point-cloud file instead of the built-in world")
+    p.add_argument("--units", help="override the cloud's linear unit")
+    p.add_argument("--start", nargs=2, type=float, metavar=("X", "Y"), help="start (cloud frame and units)")
+    p.add_argument("--goal", nargs=2, type=float, metavar=("X", "Y"), help="goal disk centre")
+    p.add_argument("--goal-radius", type=float, help="goal disk radius (default 5 m)")
+    p.add_argument("--mission", required=True, help="mission YAML or name (mission1..mission5, reckless, tactical)")
+    p.add_argument("--planners", default="astar,RRTstar,InformedRRTstar,BITstar,FMT",
+                   help="comma-separated: astar, RRTstar, InformedRRTstar, BITstar, FMT, RRTConnect "
+                        "(default: all but RRTConnect)")
+    p.add_argument("--time", type=float, default=5.0, help="seconds per run (default 5)")
+    p.add_argument("--runs", type=int, default=10, help="runs per planner (default 10)")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--config", help="YAML configuration")
+    p.add_argument("--ground-truth", action="store_true", help="use the cloud's own labels")
+    _common(p)
+
     p = sub.add_parser("demo", help="Table I on the built-in world (what `make demo` runs)",
                        description="Build the built-in world, segment it, build the terrain map and plan "
                                    "missions 1-5 of Table I; print the table and write summary.json, "
@@ -352,7 +377,73 @@ def cmd_demo(args) -> int:
     return 0
 
 
-COMMANDS = {"world": cmd_world, "segment": cmd_segment, "terrain": cmd_terrain, "plan": cmd_plan,
+def cmd_benchmark(args) -> int:
+    import numpy as np
+
+    from ..ompl_plugin.benchmark import parse_planners, read_runs, run_benchmark
+    from ..ompl_plugin.quiet import quiet_ompl, silence_exit_leak_report
+    from ..pipeline import terrain_from_cloud
+    from ..planning import GoalDisk, compile_astar, mission_config
+    from ..plots import plot_benchmark
+
+    planners = parse_planners(args.planners)
+    if args.runs < 1:
+        raise TacticalError(f"`--runs` must be >= 1, got {args.runs}")
+    if not args.time > 0:
+        raise TacticalError(f"`--time` must be > 0, got {args.time}")
+    config = mission_config(args.mission, _load(args))
+    quiet_ompl(args.verbose)
+    if not args.verbose:
+        silence_exit_leak_report()
+    from ompl import util as ou
+
+    ou.RNG.setSeed(int(args.seed) + 1)  # once, before any OMPL object exists (OMPL rejects seed 0)
+    if args.cloud:
+        args.cloud_path = args.cloud
+        from ..pointcloud import read_cloud
+
+        cloud = read_cloud(args.cloud, units=args.units)
+        if args.start is None or args.goal is None:
+            raise TacticalError("--start X Y and --goal X Y are required with --cloud")
+        start, goal = cloud.from_native(np.array(args.start)), cloud.from_native(np.array(args.goal))
+        world = None
+    else:
+        from ..world import builtin_cloud
+
+        world, cloud = builtin_cloud(config.world, progress=sys.stderr.isatty())
+        start = np.array(args.start if args.start else world.config.start_xy_m, float)
+        goal = np.array(args.goal if args.goal else world.config.goal_xy_m, float)
+    radius = config.planner.goal_radius_m if args.goal_radius is None else args.goal_radius * cloud.unit_scale
+    stage = terrain_from_cloud(cloud, config, args.seed, None, args.ground_truth)
+    compile_astar()
+    from ..ompl_plugin.problem import TerrainProblem
+
+    problem = TerrainProblem(stage.tmap, config, tuple(start), GoalDisk(tuple(goal), radius), seed=args.seed)
+    snapped = problem.astar.snap_start(start)
+    if not isinstance(snapped, tuple):
+        raise TacticalError(snapped.message)
+    out = Path(args.out)
+    paths = run_benchmark(problem, planners, args.time, args.runs, out, experiment=f"{config.name or 'mission'}",
+                          progress=True)
+    runs = read_runs(paths["db"])
+    plot_benchmark(runs, out / "benchmark.png",
+                   title=f"{config.name}: {args.runs} runs x {args.time:g} s per planner")
+    _say(f"{'planner':16s} {'success':>8s} {'first sol.':>11s} {'cost med':>9s} {'cost best':>10s} {'length':>8s}")
+    for name in dict.fromkeys(r.planner for r in runs):
+        rr = [r for r in runs if r.planner == name]
+        ok = [r for r in rr if r.solved]
+        if ok:
+            _say(f"{name:16s} {len(ok) / len(rr):8.0%} {np.median([r.first_solution_s for r in ok]):10.3f}s "
+                 f"{np.median([r.cost for r in ok]):9.1f} {min(r.cost for r in ok):10.1f} "
+                 f"{np.median([r.length_m for r in ok]):8.1f}")
+        else:
+            _say(f"{name:16s} {0:8.0%} {'-':>11s} {'-':>9s} {'-':>10s} {'-':>8s}")
+    _say(f"wrote {paths['log']}, {paths['db']}, {out / 'benchmark.png'}")
+    del problem
+    return 0
+
+
+COMMANDS = {"world": cmd_world, "benchmark": cmd_benchmark, "segment": cmd_segment, "terrain": cmd_terrain, "plan": cmd_plan,
             "demo": cmd_demo}
 
 

@@ -1,0 +1,198 @@
+"""Benchmarks with OMPL's own tooling: ``ompl.tools.Benchmark``, its log format and its
+SQLite database (``ompl_benchmark_statistics``), which Planner Arena reads.
+
+The Benchmark cannot add per-run columns itself (edits to a run in a post-run event
+are made on a copy), so the post-run event computes, for every planner alike, the
+kappa objective's cost of the returned path (eq. 3, unscaled) and its 3-D length, and
+:func:`merge_run_columns` writes them into the saved log as two more run properties,
+``solution cost REAL`` and ``path length 3d REAL``, in OMPL's grammar. The log is then
+converted with the bundled ``readBenchmarkLog``; the time to the first solution comes
+from the progress table (the first sample with a finite ``best cost``) where the
+planner reports one, else it is the run's time.
+"""
+
+from __future__ import annotations
+
+import os
+import sqlite3
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..atomic_write import atomic_path
+from ..errors import ConfigError
+from .problem import DEFAULT_PLANNERS, PLANNERS, TerrainProblem
+
+__all__ = ["run_benchmark", "merge_run_columns", "read_runs", "BenchmarkRun", "EXTRA_COLUMNS"]
+
+EXTRA_COLUMNS = ("solution cost REAL", "path length 3d REAL")
+DEADLOCKING = ("PRM", "PRMstar")
+
+
+@dataclass(frozen=True)
+class BenchmarkRun:
+    planner: str
+    solved: bool
+    time_s: float
+    first_solution_s: float
+    cost: float
+    length_m: float
+
+
+def parse_planners(text: str) -> list[str]:
+    names = [p.strip() for p in text.split(",") if p.strip()]
+    for n in names:
+        if n in DEADLOCKING:
+            raise ConfigError(f"`planners`: {n} is not run: PRM and PRM* deadlock with Python callbacks in "
+                              "OMPL 2.0.1's bindings (PRM's second thread waits for the GIL)")
+        if n not in PLANNERS:
+            raise ConfigError(f"`planners` must be a comma-separated subset of {', '.join(DEFAULT_PLANNERS)}"
+                              f" (or RRTConnect), got {n!r}")
+    if not names:
+        raise ConfigError("`planners` is empty")
+    return names
+
+
+def merge_run_columns(log_text: str, extra: dict[str, list[tuple[float, float]]]) -> str:
+    """Insert :data:`EXTRA_COLUMNS` into every planner block of an OMPL benchmark log.
+
+    ``extra[planner name]`` holds (cost, length) per run, in run order.
+    """
+    lines = log_text.splitlines()
+    out: list[str] = []
+    i = 0
+    current = None
+    while i < len(lines):
+        line = lines[i]
+        out.append(line)
+        if line.endswith("common properties") and i > 0:
+            current = _planner_name(lines[i - 1])
+        if line.endswith("properties for each run") and current is not None:
+            n_props = int(line.split()[0])
+            out[-1] = f"{n_props + len(EXTRA_COLUMNS)} properties for each run"
+            out.extend(lines[i + 1:i + 1 + n_props])
+            out.extend(EXTRA_COLUMNS)
+            i += 1 + n_props
+            n_runs = int(lines[i].split()[0])
+            out.append(lines[i])
+            values = extra.get(current, [])
+            for r in range(n_runs):
+                row = lines[i + 1 + r]
+                cost, length = values[r] if r < len(values) else (float("nan"), float("nan"))
+                fmt = [("nan" if not np.isfinite(v) else f"{v:.6f}") for v in (cost, length)]
+                out.append(row + f"{fmt[0]}; {fmt[1]}; ")
+            i += 1 + n_runs
+            current = None
+            continue
+        i += 1
+    return "\n".join(out) + "\n"
+
+
+def _planner_name(block_name: str) -> str:
+    """The planner's own name from a log block name ("geometric_RRTstar" -> "RRTstar")."""
+    return block_name.split("_", 1)[1] if block_name.startswith(("geometric_", "control_")) else block_name
+
+
+def read_runs(db_path: str | Path) -> list[BenchmarkRun]:
+    """Per-run results from a benchmark database (planner, solved, times, cost, length)."""
+    con = sqlite3.connect(str(db_path))
+    try:
+        rows = con.execute(
+            "SELECT runs.id, plannerConfigs.name, runs.solved, runs.time, runs.solution_cost, "
+            "runs.path_length_3d FROM runs JOIN plannerConfigs ON runs.plannerid = plannerConfigs.id "
+            "ORDER BY runs.id").fetchall()
+        cols = [c[1] for c in con.execute("PRAGMA table_info(progress)").fetchall()]
+        first: dict[int, float] = {}
+        if "best_cost" in cols:
+            for rid, t in con.execute("SELECT runid, MIN(time) FROM progress WHERE best_cost IS NOT NULL AND "
+                                      "best_cost < 1e300 GROUP BY runid"):
+                first[rid] = float(t)
+    finally:
+        con.close()
+    out = []
+    for rid, name, solved, t, cost, length in rows:
+        name = _planner_name(name)
+        ok = bool(solved) and cost is not None
+        out.append(BenchmarkRun(name, ok, float(t), min(first.get(rid, float(t)), float(t)),
+                                float(cost) if cost is not None else float("nan"),
+                                float(length) if length is not None else float("nan")))
+    return out
+
+
+def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, runs: int, out_dir: str | Path,
+                  experiment: str = "ompl_tactical", progress: bool = True) -> dict[str, Path]:
+    """Run ``planners`` ``runs`` times each for ``time_s`` seconds on ``problem``.
+
+    Writes ``benchmark.log`` (OMPL's format, with the extra columns) and ``benchmark.db``
+    into ``out_dir``; returns their paths.
+    """
+    from ompl import tools as ot
+
+    from ..pipeline import progress_bar
+
+    if not (time_s > 0):
+        raise ConfigError(f"`time` must be > 0 seconds, got {time_s!r}")
+    if not (isinstance(runs, int) and runs >= 1):
+        raise ConfigError(f"`runs` must be an integer >= 1, got {runs!r}")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    ss = problem.simple_setup()
+    bm = ot.Benchmark(ss, experiment)
+    objs = [problem.make_planner(n) for n in planners]
+    for p in objs:
+        bm.addPlanner(p)
+    extra: dict[str, list[tuple[float, float]]] = {}
+    bar = progress_bar(total=len(planners) * runs, desc="benchmark runs", unit="run", enabled=progress)
+    pdef = ss.getProblemDefinition()
+
+    def pre_run(planner) -> None:
+        pdef.clearSolutionPaths()
+
+    def post_run(planner, run) -> None:
+        name = planner.getName()
+        cost = length = float("nan")
+        if pdef.hasExactSolution():
+            xy = problem.path_xy(ss)
+            if len(xy) >= 2:
+                cost = problem.objective.path_cost(xy)
+                length = problem.path_length_3d(xy)
+        extra.setdefault(name, []).append((cost, length))
+        bar.update(1)
+
+    bm.setPreRunEvent(pre_run)
+    bm.setPostRunEvent(post_run)
+    req = ot.Request(float(time_s), 4096.0, int(runs), 0.05, False, False, False)
+    cwd = os.getcwd()
+    with tempfile.TemporaryDirectory() as tmp:
+        os.chdir(tmp)  # anything the Benchmark writes beside the log stays out of the user's folder
+        try:
+            bm.benchmark(req)
+            raw = Path(tmp) / "raw.log"
+            bm.saveResultsToFile(str(raw))
+            text = raw.read_text()
+        finally:
+            os.chdir(cwd)
+    bar.close()
+    merged = merge_run_columns(text, extra)
+    paths = {"log": out_dir / "benchmark.log", "db": out_dir / "benchmark.db"}
+    with atomic_path(paths["log"]) as tmp_log:
+        tmp_log.write_text(merged)
+    with atomic_path(paths["db"]) as tmp_db:
+        _to_database(paths["log"], tmp_db)
+    del bm, objs
+    return paths
+
+
+def _to_database(log: Path, db: Path) -> None:
+    import contextlib
+    import io
+
+    from ompl import tools as ot
+
+    with contextlib.redirect_stdout(io.StringIO()):  # the converter prints its progress
+        ot.readBenchmarkLog(str(db), [str(log)], False)
+    with contextlib.suppress(Exception), contextlib.redirect_stdout(io.StringIO()):
+        ot.computeViews(str(db), False)

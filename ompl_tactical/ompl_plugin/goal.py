@@ -1,0 +1,38 @@
+"""The goal disk as an ``ob.GoalSampleableRegion``.
+
+``distanceGoal`` is the horizontal distance to the disk (zero inside) and the
+threshold is tiny, so "in the goal" means "in the disk". ``sampleGoal`` fills the
+given state with one of the valid terrain-map nodes inside the disk, drawn with a
+seeded generator. ``maxSampleCount`` stays small, as the informed planners need.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from ompl import base as ob
+
+from ..planning.cost import GoalDisk
+
+__all__ = ["TerrainGoal"]
+
+
+class TerrainGoal(ob.GoalSampleableRegion):
+    def __init__(self, si, disk: GoalDisk, candidates_xy: np.ndarray, seed: int = 0, max_samples: int = 20):
+        super().__init__(si)
+        self.setThreshold(1e-9)
+        self.disk = disk
+        self.candidates = np.asarray(candidates_xy, float).reshape(-1, 2)
+        self._rng = np.random.default_rng(seed)
+        self._max = int(min(max_samples, len(self.candidates)))
+
+    def distanceGoal(self, state) -> float:  # noqa: N802 (OMPL's name)
+        d = np.hypot(state[0] - self.disk.centre_xy[0], state[1] - self.disk.centre_xy[1]) - self.disk.radius_m
+        return float(max(d, 0.0))
+
+    def sampleGoal(self, state) -> None:  # noqa: N802
+        x, y = self.candidates[int(self._rng.integers(len(self.candidates)))]
+        state[0] = float(x)
+        state[1] = float(y)
+
+    def maxSampleCount(self) -> int:  # noqa: N802
+        return self._max

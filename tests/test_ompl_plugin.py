@@ -1,0 +1,264 @@
+"""The OMPL adapters, and a regression test for every binding crash worked around."""
+
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ompl_tactical.config import TacticalConfig, config_from_dict
+from ompl_tactical.errors import ConfigError
+
+pytest.importorskip("ompl")
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _quiet():
+    from ompl_tactical.ompl_plugin.quiet import quiet_ompl
+
+    quiet_ompl(False)
+
+
+@pytest.fixture(scope="module")
+def field_map():
+    """60 m x 40 m flat field, a wall across x = 30 with a gap at y in [30, 40]."""
+    from ompl_tactical.pointcloud import prepare_cloud
+    from ompl_tactical.terrain import build_terrain_map
+
+    rng = np.random.default_rng(0)
+    g = rng.uniform([0, 0], [60, 40], (40000, 2))
+    ground = np.column_stack([g, np.zeros(len(g))])
+    wall = np.column_stack([rng.uniform(29.5, 30.5, 3000), rng.uniform(0, 28, 3000), rng.uniform(0.3, 1.5, 3000)])
+    labels = np.r_[np.zeros(len(ground)), np.ones(len(wall))].astype(np.int8)
+    return build_terrain_map(prepare_cloud(np.vstack([ground, wall]), labels), labels)
+
+
+def _problem(tmap, mission=(2.0, 0.0, 2.0)):
+    from ompl_tactical.ompl_plugin.problem import TerrainProblem
+    from ompl_tactical.planning import GoalDisk
+
+    cfg = config_from_dict({"planner": dict(zip(("mu1", "mu2", "mu3"), mission))})
+    return TerrainProblem(tmap, cfg, (10.0, 10.0), GoalDisk((50.0, 10.0), 3.0))
+
+
+def _iterations(n):
+    from ompl import base as ob
+
+    count = [0]
+
+    def stop():
+        count[0] += 1
+        return count[0] > n
+
+    return ob.PlannerTerminationCondition(stop)
+
+
+def test_astar_path_is_valid_for_the_ompl_motion_validator(field_map):
+    prob = _problem(field_map)
+    res = prob.astar.plan((10, 10), (50, 10), 3.0).raise_for_status()
+    mv = prob.motion_validator
+    si = prob.si
+    a, b = si.allocState(), si.allocState()
+    for p, q in zip(res.waypoints[:-1], res.waypoints[1:]):
+        a[0], a[1] = float(p[0]), float(p[1])
+        b[0], b[1] = float(q[0]), float(q[1])
+        assert mv.checkMotion(a, b), (p, q)
+    # and a motion through the wall is not
+    a[0], a[1], b[0], b[1] = 20.0, 10.0, 40.0, 10.0
+    assert not mv.checkMotion(a, b)
+
+
+@settings(max_examples=100, deadline=None)
+@given(x1=st.floats(1, 59), y1=st.floats(1, 39), x2=st.floats(1, 59), y2=st.floats(1, 39),
+       mu=st.tuples(st.floats(0.05, 3), st.floats(0, 0.95), st.floats(0.05, 3)))
+def test_objective_is_admissible_for_the_euclidean_cost_to_go(field_map, x1, y1, x2, y2, mu):
+    from ompl_tactical.ompl_plugin.lookup import TerrainLookup
+    from ompl_tactical.ompl_plugin.objective import KappaObjective
+    from ompl_tactical.planning import TacticalCost
+
+    prob = _objective_problem(field_map)
+    obj = KappaObjective(prob.si, prob.lookup, TacticalCost(*mu))
+    a, b = prob.si.allocState(), prob.si.allocState()
+    a[0], a[1], b[0], b[1] = x1, y1, x2, y2
+    cost = obj.motionCost(a, b).value()
+    euclid = float(np.hypot(x2 - x1, y2 - y1))
+    assert cost >= euclid - 1e-9
+    assert obj.motionCostHeuristic(a, b).value() <= cost + 1e-9
+    # same minimisers: the scaled cost is the eq. (3) cost / (1 - mu2)
+    assert cost == pytest.approx(obj.segment_cost(x1, y1, x2, y2) / (1 - mu[1]))
+    assert isinstance(prob.lookup, TerrainLookup)
+
+
+_PROBLEMS = {}
+
+
+def _objective_problem(tmap):
+    if "p" not in _PROBLEMS:
+        _PROBLEMS["p"] = _problem(tmap)
+    return _PROBLEMS["p"]
+
+
+def test_mu2_one_is_handled(field_map, caplog):
+    import logging
+
+    from ompl_tactical.ompl_plugin.objective import KappaObjective
+    from ompl_tactical.planning import TacticalCost
+
+    prob = _objective_problem(field_map)
+    with caplog.at_level(logging.WARNING):
+        obj = KappaObjective(prob.si, prob.lookup, TacticalCost(1.0, 1.0, 1.0))
+    assert obj.scale == 1.0 and "no admissible cost-to-go" in caplog.text
+
+
+def test_goal_samples_lie_in_the_disk_and_are_valid(field_map):
+    prob = _objective_problem(field_map)
+    s = prob.si.allocState()
+    for _ in range(50):
+        prob.goal_region.sampleGoal(s)
+        assert prob.goal_region.distanceGoal(s) == 0.0
+        assert prob.goal_region.isSatisfied(s)
+        assert prob.checker.isValid(s) is True
+    s[0], s[1] = 10.0, 10.0
+    assert prob.goal_region.distanceGoal(s) == pytest.approx(40.0 - 3.0)
+
+
+@pytest.mark.parametrize("name", ["RRTstar", "InformedRRTstar", "BITstar", "FMT", "RRTConnect"])
+def test_sampling_planners_solve_on_an_iteration_budget(field_map, name):
+    from ompl import util as ou
+
+    ou.RNG.setSeed(7)
+    prob = _objective_problem(field_map)
+    ss = prob.simple_setup()
+    ss.setPlanner(prob.make_planner(name))
+    ss.getProblemDefinition().clearSolutionPaths()
+    status = ss.solve(_iterations(20000 if name != "FMT" else 200000))
+    assert ss.haveExactSolutionPath(), (name, status)
+    xy = prob.path_xy(ss)
+    assert np.hypot(*(xy[-1] - (50.0, 10.0))) <= 3.0 + 1e-6
+    assert xy[:, 1].max() > 27.0  # round the wall
+
+
+def test_validity_checker_returns_python_bool_to_cpp(field_map):
+    """Regression: a numpy.bool_ from isValid gives std::bad_cast inside C++ planners."""
+    from ompl import base as ob
+    from ompl import geometric as og
+
+    from ompl_tactical.ompl_plugin.checkers import TerrainValidityChecker
+
+    prob = _objective_problem(field_map)
+    si = ob.SpaceInformation(prob.space)  # no custom motion validator: C++ calls isValid itself
+    checker = TerrainValidityChecker(si, prob.lookup)
+    si.setStateValidityChecker(checker)
+    si.setup()
+    s = si.allocState()
+    s[0], s[1] = 10.0, 10.0
+    assert type(checker.isValid(s)) is bool
+    ss = og.SimpleSetup(si)
+    start = si.allocState()
+    start[0], start[1] = 10.0, 10.0
+    goal = si.allocState()
+    goal[0], goal[1] = 50.0, 10.0
+    ss.setStartAndGoalStates(start, goal, 2.0)
+    ss.setPlanner(og.RRTConnect(si))
+    ss.solve(_iterations(20000))
+    assert ss.haveExactSolutionPath()
+    assert checker.calls > 50  # C++ called the Python checker, and took its answers
+
+
+def test_astar_planner_status_is_a_plannerstatus(field_map):
+    """Regression: returning a bool or the bare enum from solve() raises std::bad_cast."""
+    from ompl import base as ob
+
+    prob = _objective_problem(field_map)
+    ss = prob.simple_setup()
+    planner = prob.make_planner("astar")
+    ss.setPlanner(planner)
+    status = ss.solve(1.0)
+    assert status == ob.PlannerStatus.EXACT_SOLUTION
+    assert isinstance(planner.solve(_iterations(1)), ob.PlannerStatus)
+    assert planner.last_result.reached_goal
+
+
+BENCH_SCRIPT = textwrap.dedent("""
+    import sys
+    import numpy as np
+    sys.path.insert(0, {tests!r})
+    from test_ompl_plugin import _field, _problem
+    from ompl_tactical.ompl_plugin.benchmark import run_benchmark, read_runs
+    prob = _problem(_field())
+    paths = run_benchmark(prob, ["astar", "RRTstar", "BITstar"], 0.3, 3, {out!r}, progress=False)
+    runs = read_runs(paths["db"])
+    print("RUNS", len(runs), sum(r.solved for r in runs if r.planner == "TacticalAStar"))
+""")
+
+
+def _field():
+    from ompl_tactical.pointcloud import prepare_cloud
+    from ompl_tactical.terrain import build_terrain_map
+
+    rng = np.random.default_rng(0)
+    g = rng.uniform([0, 0], [60, 40], (40000, 2))
+    ground = np.column_stack([g, np.zeros(len(g))])
+    wall = np.column_stack([rng.uniform(29.5, 30.5, 3000), rng.uniform(0, 28, 3000), rng.uniform(0.3, 1.5, 3000)])
+    labels = np.r_[np.zeros(len(ground)), np.ones(len(wall))].astype(np.int8)
+    return build_terrain_map(prepare_cloud(np.vstack([ground, wall]), labels), labels)
+
+
+def test_python_planner_inside_ompl_benchmark_survives_repeated_runs(tmp_path):
+    """Regression: a Python planner in ompl.tools.Benchmark read a freed start state on its second
+    run and segfaulted (getStartState ownership), and got no start at all when clear() skipped
+    super().clear(). In a subprocess, so a crash fails the test instead of the suite."""
+    from pathlib import Path
+
+    code = BENCH_SCRIPT.format(tests=str(Path(__file__).parent), out=str(tmp_path / "bm"))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "RUNS 9 3" in out.stdout, out.stdout  # 3 planners x 3 runs; A* solved all 3
+    import sqlite3
+
+    con = sqlite3.connect(str(tmp_path / "bm" / "benchmark.db"))
+    names = {r[0] for r in con.execute("SELECT name FROM plannerConfigs")}
+    cols = {r[1] for r in con.execute("PRAGMA table_info(runs)")}
+    con.close()
+    assert names == {"geometric_TacticalAStar", "geometric_RRTstar", "geometric_kBITstar"}
+    assert {"solution_cost", "path_length_3d", "time", "solved", "status"} <= cols
+    log = (tmp_path / "bm" / "benchmark.log").read_text()
+    assert log.startswith("OMPL version") and "solution cost REAL" in log and "path length 3d REAL" in log
+
+
+def test_merge_run_columns_keeps_the_grammar():
+    from ompl_tactical.ompl_plugin.benchmark import merge_run_columns
+
+    log = ("geometric_RRTstar\n1 common properties\nrange = 0\n2 properties for each run\ntime REAL\n"
+           "solved BOOLEAN\n2 runs\n0.5; 1; \n0.7; 0; \n.\n")
+    out = merge_run_columns(log, {"RRTstar": [(12.5, 11.0), (float("nan"), float("nan"))]})
+    assert "4 properties for each run" in out
+    assert "0.5; 1; 12.500000; 11.000000; " in out and "0.7; 0; nan; nan; " in out
+
+
+def test_prm_is_refused_with_the_reason():
+    from ompl_tactical.ompl_plugin.benchmark import parse_planners
+
+    with pytest.raises(ConfigError, match=r"PRMstar is not run: PRM and PRM\* deadlock with Python callbacks"):
+        parse_planners("astar,PRMstar")
+    with pytest.raises(ConfigError, match=r"`planners` must be a comma-separated subset"):
+        parse_planners("astar,magic")
+    assert parse_planners("astar, RRTstar") == ["astar", "RRTstar"]
+
+
+def test_cli_benchmark_is_quiet(tmp_path):
+    """No OMPL log lines and no nanobind leak report in normal output."""
+    cfg = tmp_path / "small.yaml"
+    cfg.write_text("world:\n  size_m: 150\n  start_xy_m: [20, 20]\n  goal_offset_m: [100, 90]\n"
+                   "  drive_line_spacing_m: 40\n  scan_spacing_m: 25\n")
+    out = subprocess.run([sys.executable, "-m", "ompl_tactical.cli.main", "benchmark", "--config", str(cfg),
+                          "--mission", "mission1", "--planners", "astar,RRTstar", "--time", "0.2", "--runs", "2",
+                          "--out", str(tmp_path / "b")], capture_output=True, text=True, timeout=600,
+                         env={**__import__("os").environ, "OMPL_TACTICAL_CACHE": str(tmp_path / "cache")})
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "leaked" not in out.stderr and "Info:" not in out.stdout + out.stderr
+    assert "TacticalAStar" in out.stdout
+    assert (tmp_path / "b" / "benchmark.png").stat().st_size > 5000
