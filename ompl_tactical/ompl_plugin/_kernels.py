@@ -35,7 +35,20 @@ def bilinear(grid, ox, oy, cell, x, y):  # pragma: no cover (JIT)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def check_motion(valid, ground, ox, oy, cell, max_grade, x1, y1, x2, y2):  # pragma: no cover (JIT)
+def cell_valid_heading(valid3, ox, oy, cell, x, y, b):  # pragma: no cover (JIT)
+    if x < ox or y < oy:
+        return False
+    c = int((x - ox) / cell)
+    r = int((y - oy) / cell)
+    if r >= valid3.shape[0] or c >= valid3.shape[1]:
+        return False
+    return valid3[r, c, b]
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def check_motion(valid, valid3, ground, ox, oy, cell, max_grade, x1, y1, x2, y2):  # pragma: no cover (JIT)
+    """Both ends valid; grade within the limit; the box, heading along the motion, fits at both
+    ends and every half cell (A*'s edge rule)."""
     if not (cell_valid(valid, ox, oy, cell, x1, y1) and cell_valid(valid, ox, oy, cell, x2, y2)):
         return False
     dx = x2 - x1
@@ -43,13 +56,19 @@ def check_motion(valid, ground, ox, oy, cell, max_grade, x1, y1, x2, y2):  # pra
     horiz = math.sqrt(dx * dx + dy * dy)
     if horiz <= 1e-12:
         return True
+    nb = valid3.shape[2]
+    a = math.atan2(dy, dx) % math.pi
+    b = int(a / math.pi * nb + 0.5) % nb
+    if not (cell_valid_heading(valid3, ox, oy, cell, x1, y1, b)
+            and cell_valid_heading(valid3, ox, oy, cell, x2, y2, b)):
+        return False
     dz = bilinear(ground, ox, oy, cell, x2, y2) - bilinear(ground, ox, oy, cell, x1, y1)
     if abs(dz) > max_grade * horiz:
         return False
     n = int(horiz / (0.5 * cell))
     for k in range(1, n + 1):
         t = k / (n + 1)
-        if not cell_valid(valid, ox, oy, cell, x1 + dx * t, y1 + dy * t):
+        if not cell_valid_heading(valid3, ox, oy, cell, x1 + dx * t, y1 + dy * t, b):
             return False
     return True
 
@@ -75,7 +94,8 @@ def segment_cost(distance, ground, ox, oy, cell, mu1, mu2, mu3, x1, y1, x2, y2):
 def warm_up() -> None:
     """Compile (or load) the kernels once, outside any timed planner run."""
     v = np.ones((2, 2), np.bool_)
+    v3 = np.ones((2, 2, 8), np.bool_)
     g = np.zeros((2, 2))
     cell_valid(v, 0.0, 0.0, 1.0, 0.5, 0.5)
-    check_motion(v, g, 0.0, 0.0, 1.0, 1.0, 0.5, 0.5, 1.5, 1.5)
+    check_motion(v, v3, g, 0.0, 0.0, 1.0, 1.0, 0.5, 0.5, 1.5, 1.5)
     segment_cost(g + 1.0, g, 0.0, 0.0, 1.0, 1.0, 0.5, 1.0, 0.5, 0.5, 1.5, 1.5)

@@ -1,10 +1,11 @@
 """The OMPL extension points for terrain validity: a state validity checker and a
 motion validator, with the rules A*'s graph uses (:mod:`ompl_tactical.planning.graph`).
 
-A state (x, y) is valid when it lies on the map and its cell is valid (clearance,
-slope, on the mesh). A motion is valid when both ends are, its grade
-|dz| / horizontal length is within the vehicle's limit, and the states every half cell
-along it are valid: the vehicle's footprint swept along it stays clear.
+A state (x, y) is valid when it lies on the map and the vehicle's box fits in its cell
+at some heading (FCL table), on the mesh and within the slope limit. A motion is valid
+when both ends are, its grade |dz| / horizontal length is within the vehicle's limit,
+and the box, heading along the motion, fits at both ends and every half cell along it:
+the vehicle's footprint swept along it stays clear.
 """
 
 from __future__ import annotations
@@ -42,5 +43,6 @@ class TerrainMotionValidator(ob.MotionValidator):
     def checkMotion(self, s1, s2) -> bool:  # noqa: N802 (OMPL's name)
         self.calls += 1
         lk = self.lookup
-        return bool(_kernels.check_motion(lk.valid, lk.ground, lk.origin[0], lk.origin[1], lk.cell_m,
+        return bool(_kernels.check_motion(lk.valid, lk.valid_heading, lk.ground, lk.origin[0], lk.origin[1],
+                                          lk.cell_m,
                                           lk.max_grade, s1[0], s1[1], s2[0], s2[1]))

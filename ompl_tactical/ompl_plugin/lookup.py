@@ -4,9 +4,10 @@ OMPL calls the validity checker and the objective hundreds of thousands of times
 second, so they only index these arrays (built once from the terrain map, with the
 same rules as A*'s graph, see :mod:`ompl_tactical.planning.graph`):
 
-- ``valid[r, c]``: the cell's clearance to occupied cells is at least half the
-  vehicle width (plus margin), the terrain slope in the cell is within the limit, and
-  the cell is on the mesh;
+- ``valid_heading[r, c, b]``: the vehicle's box, posed on the terrain at the cell with
+  heading bin b, clears the obstacles (FCL, :mod:`ompl_tactical.terrain.footprint`),
+  the terrain slope in the cell is within the limit, and the cell is on the mesh;
+  ``valid[r, c]``: that holds for some heading;
 - ``ground[r, c]``: terrain height (bilinear between cell centres);
 - ``distance[r, c]``: :math:`d_2(\cdot, \mathcal{O})` at the cell centre on the ground
   (the same KD-tree distance A* uses at its nodes), bilinear in between.
@@ -19,7 +20,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import PlannerConfig, VehicleConfig
-from ..planning.graph import clearance_grid
 from ..terrain.terrain_map import TerrainMap
 
 __all__ = ["TerrainLookup"]
@@ -30,15 +30,19 @@ class TerrainLookup:
     origin: np.ndarray
     cell_m: float
     valid: np.ndarray  # (ny, nx) bool
+    valid_heading: np.ndarray  # (ny, nx, B) bool
     ground: np.ndarray  # (ny, nx) float64, metres
     distance: np.ndarray  # (ny, nx) float64, metres
     max_grade: float  # tan(max slope)
 
     @classmethod
-    def build(cls, tmap: TerrainMap, vehicle: VehicleConfig, planner: PlannerConfig) -> TerrainLookup:
+    def build(cls, tmap: TerrainMap, vehicle: VehicleConfig, planner: PlannerConfig, footprint=None
+              ) -> TerrainLookup:
+        from ..terrain.footprint import FootprintGrid
+
         v = tmap.voxels
-        need = 0.5 * vehicle.width_m + planner.footprint_margin_m
-        clear = clearance_grid(tmap)
+        if footprint is None:
+            footprint = FootprintGrid.build(tmap, vehicle, planner.footprint_margin_m)
         centres = v.cell_centres().reshape(-1, 2)
         prim, z = tmap.mesh.locate(centres)
         on_mesh = (prim >= 0).reshape(v.shape)
@@ -46,8 +50,10 @@ class TerrainLookup:
         slope_ok = cos_slope >= np.cos(np.deg2rad(vehicle.max_slope_deg))
         ground = np.where(np.isfinite(z), z, v.ground.reshape(-1)).reshape(v.shape)
         dist = tmap.distance(np.column_stack([centres, ground.reshape(-1)])).reshape(v.shape)
-        valid = (clear >= need) & slope_ok & on_mesh & ~v.occupied
-        return cls(np.asarray(v.origin, float), float(v.cell_m), valid, ground, dist,
+        cell_ok = slope_ok & on_mesh & ~v.occupied
+        valid_heading = footprint.valid & cell_ok[:, :, None]
+        return cls(np.asarray(v.origin, float), float(v.cell_m), valid_heading.any(axis=2),
+                   np.ascontiguousarray(valid_heading), ground, dist,
                    float(np.tan(np.deg2rad(vehicle.max_slope_deg))))
 
     @property

@@ -66,8 +66,8 @@ class TerrainProblem:
         quiet_ompl(self.verbose)  # OMPL's console stays quiet unless asked for
         warm_up()
         cfg = self.config
-        self.lookup = TerrainLookup.build(self.tmap, cfg.vehicle, cfg.planner)
         self.astar = TacticalPlanner(self.tmap, cfg.vehicle, cfg.planner)
+        self.lookup = TerrainLookup.build(self.tmap, cfg.vehicle, cfg.planner, self.astar.graph.footprint)
         x0, x1, y0, y1 = self.tmap.voxels.extent
         self.space = ob.RealVectorStateSpace(2)
         bounds = ob.RealVectorBounds(2)

@@ -41,6 +41,7 @@ class SearchGraph:
     obstacle_distance : (N,) float64, metres — d2(node, O), for kappa
     node_valid : (N,) bool
     clearance : (N,) float64, metres — horizontal clearance of each node
+    footprint : FootprintGrid or None — the FCL table the validity came from
     """
 
     positions: np.ndarray
@@ -50,6 +51,7 @@ class SearchGraph:
     obstacle_distance: np.ndarray
     node_valid: np.ndarray
     clearance: np.ndarray
+    footprint: object = None
 
     @property
     def n_nodes(self) -> int:
@@ -62,7 +64,7 @@ class SearchGraph:
     @classmethod
     def from_edges(cls, positions: np.ndarray, edges: np.ndarray, obstacle_distance: np.ndarray,
                    node_valid: np.ndarray | None = None, clearance: np.ndarray | None = None,
-                   lengths: np.ndarray | None = None) -> SearchGraph:
+                   lengths: np.ndarray | None = None, footprint=None) -> SearchGraph:
         """CSR graph from undirected (M, 2) edges (each becomes two directed edges)."""
         positions = np.asarray(positions, dtype=np.float64)
         n = len(positions)
@@ -79,7 +81,8 @@ class SearchGraph:
                    lengths=ln[order].astype(np.float64),
                    obstacle_distance=np.asarray(obstacle_distance, dtype=np.float64),
                    node_valid=np.ones(n, bool) if node_valid is None else np.asarray(node_valid, bool),
-                   clearance=np.full(n, np.inf) if clearance is None else np.asarray(clearance, float))
+                   clearance=np.full(n, np.inf) if clearance is None else np.asarray(clearance, float),
+                   footprint=footprint)
 
     def to_scipy(self, weights: np.ndarray):
         """The graph as a scipy CSR matrix with the given per-edge weights."""
@@ -108,6 +111,12 @@ def _sample_clearance(tmap: TerrainMap, grid: np.ndarray, xy: np.ndarray) -> np.
     return np.where(inside, out, np.inf)
 
 
+def _box_fits(tmap: TerrainMap, table: np.ndarray, xy: np.ndarray, bins: np.ndarray) -> np.ndarray:
+    """The FCL table at points (N, 2) and heading bins (N,); points off the map fit."""
+    r, c, inside = tmap.voxels.cell_index(xy)
+    return ~inside | table[r, c, bins]
+
+
 def _mesh_edges(tmap: TerrainMap) -> np.ndarray:
     """Undirected node-index edges: vertex-vertex, incenter-vertex, incenter-incenter."""
     tri = tmap.mesh.triangles
@@ -127,16 +136,19 @@ def _mesh_edges(tmap: TerrainMap) -> np.ndarray:
     return np.concatenate([vv, iv, inc_inc])
 
 
-def build_search_graph(tmap: TerrainMap, vehicle: VehicleConfig, planner: PlannerConfig | None = None
-                       ) -> SearchGraph:
+def build_search_graph(tmap: TerrainMap, vehicle: VehicleConfig, planner: PlannerConfig | None = None,
+                       footprint=None) -> SearchGraph:
     """The valid-edge CSR graph of ``tmap`` for ``vehicle`` (see the module docstring)."""
+    from ..terrain.footprint import FootprintGrid, heading_bin
+
     planner = planner or PlannerConfig()
-    need = 0.5 * vehicle.width_m + planner.footprint_margin_m
+    if footprint is None:
+        footprint = FootprintGrid.build(tmap, vehicle, planner.footprint_margin_m)
+    table = footprint.valid
     max_tan = np.tan(np.deg2rad(vehicle.max_slope_deg))
     pos = tmap.nodes
     n_v = len(tmap.mesh.vertices)
-    grid = clearance_grid(tmap)
-    clear = _sample_clearance(tmap, grid, pos[:, :2])
+    clear = _sample_clearance(tmap, clearance_grid(tmap), pos[:, :2])
     # slope under each node: its triangle (incenters) or the mean of incident triangles (vertices)
     tri_slope_cos = tmap.mesh.normals[:, 2]
     corners = tmap.mesh.triangles.reshape(-1)
@@ -146,20 +158,25 @@ def build_search_graph(tmap: TerrainMap, vehicle: VehicleConfig, planner: Planne
     vert_cos = np.where(ln > 0, vert_normal[:, 2] / np.where(ln > 0, ln, 1.0), 1.0)
     node_cos = np.concatenate([vert_cos, tri_slope_cos])
     cos_max = np.cos(np.deg2rad(vehicle.max_slope_deg))
-    valid = (clear >= need) & (node_cos >= cos_max)
+    r, c, inside = tmap.voxels.cell_index(pos[:, :2])
+    valid = inside & footprint.any_heading[r, c] & (node_cos >= cos_max)
 
     edges = _mesh_edges(tmap)
     a, b = pos[edges[:, 0]], pos[edges[:, 1]]
     keep = valid[edges[:, 0]] & valid[edges[:, 1]]
     horiz = np.linalg.norm(b[:, :2] - a[:, :2], axis=1)
     keep &= np.abs(b[:, 2] - a[:, 2]) <= max_tan * np.maximum(horiz, 1e-9)
-    step = 0.5 * tmap.voxels.cell_m
-    n_samples = int(np.ceil(horiz.max() / step)) if len(horiz) else 0
-    for k in range(1, n_samples):
-        t = k / n_samples
-        kk = keep & (horiz * t > 1e-9)
-        if kk.any():
-            c = _sample_clearance(tmap, grid, a[kk, :2] + (b[kk, :2] - a[kk, :2]) * t)
-            keep[np.flatnonzero(kk)[c < need]] = False
+    bins = heading_bin(b[:, 0] - a[:, 0], b[:, 1] - a[:, 1], table.shape[2])
+    # the samples of the OMPL motion validator: both ends, and n = floor(horiz / half cell)
+    # interior points at t = k / (n + 1)
+    n_inner = (horiz / (0.5 * tmap.voxels.cell_m)).astype(np.int64)
+    for k in range(-1, int(n_inner.max()) + 1 if len(n_inner) else 0):
+        kk = np.flatnonzero(keep & ((n_inner >= k) | (k <= 0)))
+        if not len(kk):
+            continue
+        t = np.full(len(kk), 1.0) if k == 0 else (np.zeros(len(kk)) if k == -1 else k / (n_inner[kk] + 1.0))
+        fits = _box_fits(tmap, table, a[kk, :2] + (b[kk, :2] - a[kk, :2]) * t[:, None], bins[kk])
+        keep[kk[~fits]] = False
     edges = edges[keep]
-    return SearchGraph.from_edges(pos, edges, tmap.obstacle_distance, node_valid=valid, clearance=clear)
+    return SearchGraph.from_edges(pos, edges, tmap.obstacle_distance, node_valid=valid, clearance=clear,
+                                  footprint=footprint)

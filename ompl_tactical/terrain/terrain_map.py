@@ -63,6 +63,7 @@ class TerrainMap:
     offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
     unit_scale: float = 1.0
     timings_s: dict = field(default_factory=dict)
+    obstacle_voxel_m: float = 0.25
 
     def summary(self) -> dict:
         v = self.voxels
@@ -163,5 +164,5 @@ def build_terrain_map(cloud: PointCloud, labels: np.ndarray, config: TacticalCon
         node_vertex=np.concatenate([np.arange(n_cells), np.full(n_tri, -1)]).astype(np.int64),
         node_triangle=np.concatenate([np.full(n_cells, -1), np.arange(n_tri)]).astype(np.int64),
         obstacle_distance=node_dist, distance=distance, offset=cloud.offset,
-        unit_scale=cloud.unit_scale, timings_s=timings,
+        unit_scale=cloud.unit_scale, timings_s=timings, obstacle_voxel_m=config.terrain.obstacle_voxel_m,
     )

@@ -1,0 +1,110 @@
+r"""Footprint validity with FCL: the vehicle's box, posed on the terrain, against the obstacles.
+
+Per cell of the voxel map and per heading bin (``HEADING_BINS`` over :math:`[0, \pi)`;
+the box is symmetric under a half turn), the cell is valid when the vehicle's box —
+``length_m`` x ``width_m``, from ``ground_clearance_m`` to ``height_m`` above the
+ground — centred on the cell, with body z along the terrain normal and body x along
+the heading projected on the terrain (the terrain-aligned attitude), does not collide
+with the obstacle set: the obstacle points thinned to ``obstacle_voxel_m`` voxels, each
+an FCL box, in an FCL dynamic AABB tree (python-fcl).
+
+FCL is only asked where the answer is not already known from the Euclidean distance
+transform of the occupied cells: a cell closer than half the width to an occupied cell
+collides at every heading (the box contains that disc), and a cell farther than half
+the box's diagonal is clear at every heading (the disc contains the box). Everything
+between — a ring about a metre wide around each obstacle — is checked with FCL, once,
+when the map is built. A* (edges use the bin of their heading, nodes any bin) and the
+OMPL validity checker and motion validator read the same table.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..config import VehicleConfig
+
+__all__ = ["FootprintGrid", "HEADING_BINS", "heading_bin"]
+
+HEADING_BINS = 8
+
+
+def heading_bin(dx: np.ndarray, dy: np.ndarray, bins: int = HEADING_BINS) -> np.ndarray:
+    """Bin (int) of the heading atan2(dy, dx), modulo a half turn."""
+    a = np.mod(np.arctan2(dy, dx), np.pi)
+    return np.minimum((a / np.pi * bins + 0.5).astype(np.int64) % bins, bins - 1)
+
+
+@dataclass(eq=False)
+class FootprintGrid:
+    """``valid[r, c, b]``: the box at cell (r, c) with heading bin b is collision-free."""
+
+    valid: np.ndarray  # (ny, nx, B) bool
+    fcl_checks: int
+    band_cells: int
+
+    @property
+    def any_heading(self) -> np.ndarray:
+        """(ny, nx) bool: the vehicle fits in the cell at some heading."""
+        return self.valid.any(axis=2)
+
+    @classmethod
+    def build(cls, tmap, vehicle: VehicleConfig, margin_m: float = 0.0, obstacle_points: np.ndarray | None = None,
+              bins: int = HEADING_BINS) -> FootprintGrid:
+        """FCL checks in the band between the inscribed and the circumscribed radius."""
+        from ..planning.graph import clearance_grid
+
+        v = tmap.voxels
+        clear = clearance_grid(tmap)
+        inner = 0.5 * vehicle.width_m + margin_m
+        outer = float(np.hypot(0.5 * vehicle.length_m, 0.5 * vehicle.width_m)) + margin_m
+        valid = np.repeat((clear >= inner)[:, :, None], bins, axis=2)
+        band = (clear >= inner) & (clear < outer)
+        n_band = int(band.sum())
+        pts = tmap.distance.points if obstacle_points is None else np.asarray(obstacle_points, float)
+        if n_band == 0 or len(pts) == 0:
+            return cls(valid, 0, n_band)
+        import fcl
+
+        rows, cols = np.nonzero(band)
+        centres = v.cell_centres()[rows, cols]
+        normals = tmap.mesh.normal_at(centres)
+        ground = v.ground[rows, cols]
+        # only obstacle voxels near the band can touch a box there
+        near = _near_band(pts, centres, outer + 1.0)
+        voxel = tmap.obstacle_voxel_m
+        objs = [fcl.CollisionObject(fcl.Box(voxel, voxel, voxel), fcl.Transform(p)) for p in pts[near]]
+        manager = fcl.DynamicAABBTreeCollisionManager()
+        manager.registerObjects(objs)
+        manager.setup()
+        h = vehicle.height_m - vehicle.ground_clearance_m
+        box = fcl.CollisionObject(fcl.Box(vehicle.length_m, vehicle.width_m, h), fcl.Transform())
+        request = fcl.CollisionRequest()
+        checks = 0
+        angles = (np.arange(bins) + 0.0) * np.pi / bins
+        for i in range(n_band):
+            n = normals[i]
+            if not np.isfinite(n).all():
+                valid[rows[i], cols[i], :] = False
+                continue
+            centre = np.array([centres[i, 0], centres[i, 1], ground[i]]) + n * (vehicle.ground_clearance_m + 0.5 * h)
+            for b, a in enumerate(angles):
+                fwd = np.array([np.cos(a), np.sin(a), 0.0])
+                x = fwd - n * (fwd @ n)
+                x /= np.linalg.norm(x)
+                rot = np.column_stack([x, np.cross(n, x), n])
+                box.setTransform(fcl.Transform(rot, centre))
+                data = fcl.CollisionData(request=request)
+                manager.collide(box, data, fcl.defaultCollisionCallback)
+                checks += 1
+                valid[rows[i], cols[i], b] = not data.result.is_collision
+        return cls(valid, checks, n_band)
+
+
+def _near_band(points: np.ndarray, centres: np.ndarray, radius: float) -> np.ndarray:
+    from scipy.spatial import cKDTree
+
+    d, _ = cKDTree(centres).query(points[:, :2], k=1, distance_upper_bound=radius, workers=-1)
+    return np.isfinite(d)
+
