@@ -182,3 +182,21 @@ def test_help_for_every_command(capsys):
             main([cmd, "--help"])
         assert e.value.code == 0
         assert "--verbose" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--runs", "0"], r"`--runs` must be >= 1, got 0"),
+        (["--time", "0"], r"`--time` must be > 0, got 0.0"),
+        (["--planners", "astar,PRM"], r"PRM is not run: PRM and PRM\* deadlock"),
+        (["--planners", "astar,Dijkstra"], r"`planners` must be a comma-separated subset"),
+    ],
+)
+def test_benchmark_argument_errors(tmp_path, capsys, extra, message):
+    import re
+
+    code, _, err = _run(capsys, "benchmark", "--mission", "mission1", "--out", str(tmp_path / "b"), *extra)
+    assert code == 2 and re.search(message, err), err
+    assert len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "b").exists()

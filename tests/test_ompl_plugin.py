@@ -262,3 +262,31 @@ def test_cli_benchmark_is_quiet(tmp_path):
     assert "leaked" not in out.stderr and "Info:" not in out.stdout + out.stderr
     assert "TacticalAStar" in out.stdout
     assert (tmp_path / "b" / "benchmark.png").stat().st_size > 5000
+
+
+def test_cli_benchmark_on_a_cloud_file(tmp_path):
+    """`benchmark --cloud` plans between the given points of a user's cloud (its frame and units)."""
+    rng = np.random.default_rng(3)
+    g = rng.uniform([0, 0], [60, 40], (30000, 2))
+    ground = np.column_stack([g, rng.normal(0, 0.02, len(g))])
+    wall = np.column_stack([rng.uniform(29.5, 30.5, 3000), rng.uniform(0, 28, 3000), rng.uniform(0.3, 1.5, 3000)])
+    np.save(tmp_path / "c.npy", np.vstack([ground, wall]) + [5000.0, 0.0, 0.0])
+    out = subprocess.run([sys.executable, "-m", "ompl_tactical.cli.main", "benchmark", "--cloud",
+                          str(tmp_path / "c.npy"), "--start", "5010", "10", "--goal", "5050", "10",
+                          "--goal-radius", "3", "--mission", "mission5", "--planners", "astar,BITstar",
+                          "--time", "0.3", "--runs", "2", "--out", str(tmp_path / "b")],
+                         capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    import sqlite3
+
+    con = sqlite3.connect(str(tmp_path / "b" / "benchmark.db"))
+    rows = con.execute("SELECT plannerConfigs.name, runs.solved, runs.solution_cost FROM runs JOIN plannerConfigs "
+                       "ON runs.plannerid = plannerConfigs.id").fetchall()
+    con.close()
+    astar = [r for r in rows if r[0].endswith("TacticalAStar")]
+    assert len(astar) == 2 and all(r[1] == 1 and r[2] > 40 for r in astar)
+    bad = subprocess.run([sys.executable, "-m", "ompl_tactical.cli.main", "benchmark", "--cloud",
+                          str(tmp_path / "c.npy"), "--mission", "mission5", "--out", str(tmp_path / "x")],
+                         capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 2 and "--start X Y and --goal X Y are required" in bad.stderr
+    assert len(bad.stderr.strip().splitlines()) == 1

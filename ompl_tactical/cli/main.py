@@ -399,7 +399,6 @@ def cmd_benchmark(args) -> int:
 
     ou.RNG.setSeed(int(args.seed) + 1)  # once, before any OMPL object exists (OMPL rejects seed 0)
     if args.cloud:
-        args.cloud_path = args.cloud
         from ..pointcloud import read_cloud
 
         cloud = read_cloud(args.cloud, units=args.units)
