@@ -24,11 +24,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import time
 from dataclasses import replace
 
 import numpy as np
+
+from _common import median_time  # benchmarks/ is on sys.path when run as a script
 
 from ompl_tactical.config import TacticalConfig, TerrainConfig
 from ompl_tactical.planning import TABLE_I, GoalDisk, SearchGraph, TacticalCost, astar_csr, compile_astar
@@ -37,15 +38,6 @@ from ompl_tactical.terrain import build_terrain_map
 from ompl_tactical.world import builtin_cloud
 
 MISSIONS = ("mission1", "mission5")
-
-
-def median_time(fn, repeats):
-    times, out = [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
 
 
 def terrain_graph(cloud, cell_m: float):

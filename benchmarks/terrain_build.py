@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
-import time
 
 import numpy as np
+
+from _common import median_time  # benchmarks/ is on sys.path when run as a script
 
 from ompl_tactical.config import TacticalConfig
 from ompl_tactical.pointcloud.cloud import PointCloud
@@ -48,27 +48,18 @@ def synthetic_cloud(n: int = 2_000_000, size: float = 500.0, seed: int = 0) -> P
     return PointCloud(points=pts, labels=labels, source="synthetic ridge + boxes")
 
 
-def timed(fn, repeats):
-    times, out = [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
-
-
 def run_case(name, cloud, config, repeats, rows):
     n = len(cloud)
-    t_seg, labels = timed(lambda: segment_cloud(cloud, config.segmentation, seed=0), repeats)
+    t_seg, labels = median_time(lambda: segment_cloud(cloud, config.segmentation, seed=0), repeats)
     s = segmentation_scores(labels, cloud.labels) if cloud.has_labels else None
-    t_vox, vox = timed(lambda: VoxelMap.build(cloud.points, labels, config.cell_size_m, config.vehicle),
+    t_vox, vox = median_time(lambda: VoxelMap.build(cloud.points, labels, config.cell_size_m, config.vehicle),
                        repeats)
-    t_build, tmap = timed(lambda: build_terrain_map(cloud, labels, config), repeats)
+    t_build, tmap = median_time(lambda: build_terrain_map(cloud, labels, config), repeats)
     tm = tmap.timings_s
     nodes = tmap.mesh.vertices
-    t_del, mesh = timed(lambda: TerrainMesh.triangulate(nodes, max_edge_m=2.5 * config.cell_size_m), repeats)
+    t_del, mesh = median_time(lambda: TerrainMesh.triangulate(nodes, max_edge_m=2.5 * config.cell_size_m), repeats)
     obs = cloud.points[labels == 1]
-    t_dist, _ = timed(lambda: ObstacleDistance.from_points(obs)(tmap.nodes), repeats)
+    t_dist, _ = median_time(lambda: ObstacleDistance.from_points(obs)(tmap.nodes), repeats)
     stages = [
         ("segmentation (whole-map)", t_seg, n),
         ("voxel map (eq. 1)", t_vox, n),
@@ -82,7 +73,7 @@ def run_case(name, cloud, config, repeats, rows):
         rows.append({"case": name, "stage": stage, "seconds": t, "items": k})
     if s:
         print(f"  scores: terrain F1 {s['terrain']['f1']:.3f}, obstacle F1 {s['obstacle']['f1']:.3f}")
-    print(f"  build stages: " + ", ".join(f"{k} {v:.3f} s" for k, v in tm.items()))
+    print("  build stages: " + ", ".join(f"{k} {v:.3f} s" for k, v in tm.items()))
 
 
 def main() -> None:
@@ -96,7 +87,7 @@ def main() -> None:
     run_case("built-in world", world, config, args.repeats, rows)
     idx = np.random.default_rng(0).choice(len(world), 1_000_000, replace=False)
     sub = world.subset(np.sort(idx))
-    t, _ = timed(lambda: segment_cloud(sub, config.segmentation), args.repeats)
+    t, _ = median_time(lambda: segment_cloud(sub, config.segmentation), args.repeats)
     print(f"\n== 1,000,000 points of the built-in world: segmentation {t:.3f} s (target <= 1.5 s)")
     rows.append({"case": "built-in world, 1 M subset", "stage": "segmentation (whole-map)", "seconds": t,
                  "items": 1_000_000})

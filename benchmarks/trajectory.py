@@ -11,22 +11,13 @@ evaluation at the same number of samples alone. Target (issue 4): <= 0.2 s.
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
 
 import numpy as np
 
+from _common import median_time  # benchmarks/ is on sys.path when run as a script
+
 from ompl_tactical.config import AttitudeConfig, SpeedConfig
 from ompl_tactical.trajectory import build_trajectory
-
-
-def median_time(fn, repeats):
-    times, out = [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
 
 
 def main() -> None:
@@ -40,7 +31,8 @@ def main() -> None:
     wp = np.cumsum(steps, axis=0)
     dist = lambda p: 1.5 + 4 * np.abs(np.sin(p[:, 0] / 25))  # noqa: E731
     speed, att = SpeedConfig(), AttitudeConfig(sample_dt_s=0.05)
-    build_trajectory(wp, dist, speed, att, timing="paper")  # load the numba RMF kernel
+    for timing in ("paper", "toppra"):  # load the numba RMF kernel and import toppra, untimed
+        build_trajectory(wp, dist, speed, att, timing=timing)
     for timing in ("paper", "toppra"):
         t, traj = median_time(lambda: build_trajectory(wp, dist, speed, att, timing=timing), args.repeats)
         n = len(traj.t)

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ompl_tactical.config import TacticalConfig, config_from_dict
+from ompl_tactical.config import config_from_dict
 from ompl_tactical.errors import ConfigError
 
 pytest.importorskip("ompl")
@@ -25,15 +25,7 @@ def _quiet():
 @pytest.fixture(scope="module")
 def field_map():
     """60 m x 40 m flat field, a wall across x = 30 with a gap at y in [30, 40]."""
-    from ompl_tactical.pointcloud import prepare_cloud
-    from ompl_tactical.terrain import build_terrain_map
-
-    rng = np.random.default_rng(0)
-    g = rng.uniform([0, 0], [60, 40], (40000, 2))
-    ground = np.column_stack([g, np.zeros(len(g))])
-    wall = np.column_stack([rng.uniform(29.5, 30.5, 3000), rng.uniform(0, 28, 3000), rng.uniform(0.3, 1.5, 3000)])
-    labels = np.r_[np.zeros(len(ground)), np.ones(len(wall))].astype(np.int8)
-    return build_terrain_map(prepare_cloud(np.vstack([ground, wall]), labels), labels)
+    return _field()
 
 
 def _problem(tmap, mission=(2.0, 0.0, 2.0)):

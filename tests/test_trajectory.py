@@ -8,7 +8,7 @@ from ompl_tactical.attitude import euler_321, frame_roll_rate, frenet_serret, ro
 from ompl_tactical.config import AttitudeConfig, SpeedConfig
 from ompl_tactical.errors import TrajectoryError
 from ompl_tactical.planning.simplify import simplify_path
-from ompl_tactical.trajectory import CSV_COLUMNS, WaypointSpline, build_trajectory, paper_timing, segment_speeds
+from ompl_tactical.trajectory import CSV_COLUMNS, WaypointSpline, build_trajectory, segment_speeds
 
 waypoint_sets = arrays(np.float64, st.tuples(st.integers(3, 25), st.just(3)),
                        elements=st.floats(-50, 50, allow_nan=False)).map(lambda a: np.cumsum(a, axis=0))

@@ -150,6 +150,25 @@ def _read(args, config):
     return read_cloud(args.cloud, units=args.units), None
 
 
+def _endpoints(args, cloud, world, config):
+    """(start, goal, radius) in the local frame: from --start/--goal/--goal-radius, given in the
+    cloud's frame and units, or the built-in world's r0 and goal disk."""
+    import numpy as np
+
+    if world is not None:
+        start = np.array(args.start if args.start else world.config.start_xy_m, float)
+        goal = np.array(args.goal if args.goal else world.config.goal_xy_m, float)
+    else:
+        if args.start is None or args.goal is None:
+            raise TacticalError("--start X Y and --goal X Y are required for a cloud file")
+        start, goal = cloud.from_native(np.array(args.start)), cloud.from_native(np.array(args.goal))
+    if args.goal_radius is None:
+        return start, goal, config.planner.goal_radius_m
+    if not args.goal_radius > 0:
+        raise TacticalError(f"`--goal-radius` must be > 0, got {args.goal_radius}")
+    return start, goal, args.goal_radius * cloud.unit_scale
+
+
 def _say(msg: str) -> None:
     print(msg, flush=True)
 
@@ -248,8 +267,6 @@ def _write_json(path: Path, data) -> None:
 
 
 def cmd_plan(args) -> int:
-    import numpy as np
-
     from ..pipeline import mission_summary, terrain_from_cloud, trajectory_summary
     from ..planning import TacticalCost, TacticalPlanner, mission_config
     from ..plots import plot_paths_top
@@ -258,16 +275,7 @@ def cmd_plan(args) -> int:
     cost = TacticalCost.from_config(config.planner)
     cloud, world = _read(args, config)
     _say_notes(cloud)
-    if world is not None:
-        start = np.array(args.start if args.start else world.config.start_xy_m, float)
-        goal = np.array(args.goal if args.goal else world.config.goal_xy_m, float)
-    else:
-        if args.start is None or args.goal is None:
-            raise TacticalError("--start X Y and --goal X Y are required for a cloud file")
-        start, goal = cloud.from_native(np.array(args.start)), cloud.from_native(np.array(args.goal))
-    radius = config.planner.goal_radius_m if args.goal_radius is None else args.goal_radius * cloud.unit_scale
-    if not radius > 0:
-        raise TacticalError(f"`--goal-radius` must be > 0, got {args.goal_radius}")
+    start, goal, radius = _endpoints(args, cloud, world, config)
     stage = terrain_from_cloud(cloud, config, args.seed, args.mode, args.ground_truth)
     from ..planning import compile_astar
 
@@ -296,8 +304,6 @@ def cmd_plan(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    import numpy as np
-
     from ..pipeline import mission_summary, plan_missions, terrain_from_cloud, trajectory_summary
     from ..planning import TABLE_I, TacticalPlanner, compile_astar, mission_config
     from ..planning.missions import TABLE_I_LENGTHS_M
@@ -401,18 +407,12 @@ def cmd_benchmark(args) -> int:
     if args.cloud:
         from ..pointcloud import read_cloud
 
-        cloud = read_cloud(args.cloud, units=args.units)
-        if args.start is None or args.goal is None:
-            raise TacticalError("--start X Y and --goal X Y are required with --cloud")
-        start, goal = cloud.from_native(np.array(args.start)), cloud.from_native(np.array(args.goal))
-        world = None
+        cloud, world = read_cloud(args.cloud, units=args.units), None
     else:
         from ..world import builtin_cloud
 
         world, cloud = builtin_cloud(config.world, progress=sys.stderr.isatty())
-        start = np.array(args.start if args.start else world.config.start_xy_m, float)
-        goal = np.array(args.goal if args.goal else world.config.goal_xy_m, float)
-    radius = config.planner.goal_radius_m if args.goal_radius is None else args.goal_radius * cloud.unit_scale
+    start, goal, radius = _endpoints(args, cloud, world, config)
     stage = terrain_from_cloud(cloud, config, args.seed, None, args.ground_truth)
     compile_astar()
     from ..ompl_plugin.problem import TerrainProblem

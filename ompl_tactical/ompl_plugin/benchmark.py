@@ -16,7 +16,6 @@ from __future__ import annotations
 import os
 import sqlite3
 import tempfile
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
