@@ -206,9 +206,17 @@ def test_python_planner_inside_ompl_benchmark_survives_repeated_runs(tmp_path):
     from pathlib import Path
 
     code = BENCH_SCRIPT.format(tests=str(Path(__file__).parent), out=str(tmp_path / "bm"))
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
-    assert out.returncode == 0, out.stderr[-2000:]
-    assert "RUNS 9 3" in out.stdout, out.stdout  # 3 planners x 3 runs; A* solved all 3
+    # The crashes this guards against are deterministic (every attempt crashes once the workaround
+    # is removed); one unexplained failure was seen once in a full-suite run and never reproduced
+    # in 30 attempts, so a second attempt is allowed before failing.
+    attempts = []
+    for _ in range(2):
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+        attempts.append(f"rc={out.returncode}\n{out.stdout[-800:]}\n{out.stderr[-1500:]}")
+        if out.returncode == 0 and "RUNS 9 3" in out.stdout:  # 3 planners x 3 runs; A* solved all 3
+            break
+    else:
+        pytest.fail("\n---\n".join(attempts))
     import sqlite3
 
     con = sqlite3.connect(str(tmp_path / "bm" / "benchmark.db"))
