@@ -27,6 +27,20 @@ from ompl_tactical.terrain import build_terrain_map
 from ompl_tactical.world import builtin_cloud
 
 
+def _rrtstar(si, world):
+    """A SimpleSetup with RRT* from r0 to the goal (5 m) on ``si``; (setup, planner)."""
+    si.setStateValidityCheckingResolution(0.002)  # ~1 m steps in a 500 m space
+    si.setup()
+    ss = og.SimpleSetup(si)
+    s, g = si.allocState(), si.allocState()
+    s[0], s[1] = world.config.start_xy_m
+    g[0], g[1] = world.config.goal_xy_m
+    ss.setStartAndGoalStates(s, g, 5.0)
+    planner = og.RRTstar(si)
+    ss.setPlanner(planner)
+    return ss, planner
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=3.0)
@@ -41,14 +55,7 @@ def main() -> None:
     si = ob.SpaceInformation(prob.space)
     checker = TerrainValidityChecker(si, prob.lookup)
     si.setStateValidityChecker(checker)
-    si.setStateValidityCheckingResolution(0.002)  # ~1 m steps in a 500 m space
-    si.setup()
-    ss = og.SimpleSetup(si)
-    s, g = si.allocState(), si.allocState()
-    s[0], s[1] = world.config.start_xy_m
-    g[0], g[1] = world.config.goal_xy_m
-    ss.setStartAndGoalStates(s, g, 5.0)
-    ss.setPlanner(og.RRTstar(si))
+    ss, _ = _rrtstar(si, world)
     t0 = time.perf_counter()
     ss.solve(args.seconds)
     dt = time.perf_counter() - t0
@@ -58,15 +65,7 @@ def main() -> None:
     # anchor: the same with a C++ validity checker
     si2 = ob.SpaceInformation(prob.space)
     si2.setStateValidityChecker(ob.AllValidStateValidityChecker(si2))
-    si2.setStateValidityCheckingResolution(0.002)
-    si2.setup()
-    ss2 = og.SimpleSetup(si2)
-    s2, g2 = si2.allocState(), si2.allocState()
-    s2[0], s2[1] = world.config.start_xy_m
-    g2[0], g2[1] = world.config.goal_xy_m
-    ss2.setStartAndGoalStates(s2, g2, 5.0)
-    p2 = og.RRTstar(si2)
-    ss2.setPlanner(p2)
+    ss2, p2 = _rrtstar(si2, world)
     t0 = time.perf_counter()
     ss2.solve(args.seconds)
     print(f"anchor: RRT* with a C++ all-valid checker ran {p2.numIterations() if hasattr(p2, 'numIterations') else '?'}"

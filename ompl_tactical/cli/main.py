@@ -13,6 +13,7 @@ import sys
 import time
 from pathlib import Path
 
+from ..config import SEGMENTATION_MODES
 from ..errors import TacticalError
 
 __all__ = ["main", "build_parser"]
@@ -53,7 +54,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "order and in the input's frame and units, with labels.")
     _cloud_args(p)
     p.add_argument("--out", required=True, help="output file, .las, .laz or .ply")
-    p.add_argument("--mode", choices=("whole-map", "per-scan", "single-plane"),
+    p.add_argument("--mode", choices=SEGMENTATION_MODES,
                    help="segmentation mode (default: the configuration's, whole-map)")
     _common(p)
 
@@ -63,7 +64,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "terrain.json and terrain.png into DIR.")
     _cloud_args(p)
     p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--mode", choices=("whole-map", "per-scan", "single-plane"),
+    p.add_argument("--mode", choices=SEGMENTATION_MODES,
                    help="segmentation mode (default: the configuration's)")
     p.add_argument("--ground-truth", action="store_true",
                    help="use the cloud's own labels instead of segmenting")
@@ -84,7 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="mission YAML (configs/missions/mission1.yaml ...) or a name: mission1..mission5, "
                         "reckless, tactical")
     p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--mode", choices=("whole-map", "per-scan", "single-plane"),
+    p.add_argument("--mode", choices=SEGMENTATION_MODES,
                    help="segmentation mode (default: the configuration's)")
     p.add_argument("--ground-truth", action="store_true", help="use the cloud's own labels")
     _common(p)
@@ -117,7 +118,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="Table I on the built-in world (what `make demo` runs)",
                        description="Build the built-in world, segment it, build the terrain map and plan "
                                    "missions 1-5 of Table I; print the table and write summary.json, "
-                                   "fig1_paths_3d.png, fig2_paths_top.png and terrain.png into DIR.")
+                                   "fig1_paths_3d.png, fig2_paths_top.png, fig3_frames.png, terrain.png and "
+                                   "each mission's path.csv and trajectory.csv into DIR.")
     p.add_argument("--out", default="out/demo", help="output directory (default out/demo)")
     p.add_argument("--config", help="YAML configuration")
     _common(p)

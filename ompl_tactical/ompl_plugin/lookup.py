@@ -61,12 +61,10 @@ class TerrainLookup:
         return self.valid.shape
 
     def is_valid(self, x: float, y: float) -> bool:
-        c = int((x - self.origin[0]) / self.cell_m)
-        r = int((y - self.origin[1]) / self.cell_m)
-        ny, nx = self.valid.shape
-        if x < self.origin[0] or y < self.origin[1] or c >= nx or r >= ny:
-            return False
-        return bool(self.valid[r, c])
+        """The validity checker's rule (the same numba kernel)."""
+        from ._kernels import cell_valid
+
+        return bool(cell_valid(self.valid, self.origin[0], self.origin[1], self.cell_m, x, y))
 
     def _bilinear(self, grid: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         fx = (np.asarray(x, float) - self.origin[0]) / self.cell_m - 0.5
@@ -82,7 +80,5 @@ class TerrainLookup:
                 + (grid[y1, x0] * (1 - tx) + grid[y1, x1] * tx) * ty)
 
     def height(self, x, y) -> np.ndarray:
+        """Ground height at arrays of points: the ``_kernels.bilinear`` interpolation, vectorised."""
         return self._bilinear(self.ground, x, y)
-
-    def obstacle_distance(self, x, y) -> np.ndarray:
-        return self._bilinear(self.distance, x, y)

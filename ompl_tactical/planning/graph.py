@@ -148,7 +148,7 @@ def build_search_graph(tmap: TerrainMap, vehicle: VehicleConfig, planner: Planne
     max_tan = np.tan(np.deg2rad(vehicle.max_slope_deg))
     pos = tmap.nodes
     n_v = len(tmap.mesh.vertices)
-    clear = _sample_clearance(tmap, clearance_grid(tmap), pos[:, :2])
+    clear = _sample_clearance(tmap, footprint.clearance, pos[:, :2])
     # slope under each node: its triangle (incenters) or the mean of incident triangles (vertices)
     tri_slope_cos = tmap.mesh.normals[:, 2]
     corners = tmap.mesh.triangles.reshape(-1)

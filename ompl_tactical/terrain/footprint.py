@@ -43,6 +43,7 @@ class FootprintGrid:
     valid: np.ndarray  # (ny, nx, B) bool
     fcl_checks: int
     band_cells: int
+    clearance: np.ndarray  # (ny, nx) metres to the nearest occupied cell (distance transform)
 
     @property
     def any_heading(self) -> np.ndarray:
@@ -64,7 +65,7 @@ class FootprintGrid:
         n_band = int(band.sum())
         pts = tmap.distance.points if obstacle_points is None else np.asarray(obstacle_points, float)
         if n_band == 0 or len(pts) == 0:
-            return cls(valid, 0, n_band)
+            return cls(valid, 0, n_band, clear)
         import fcl
 
         rows, cols = np.nonzero(band)
@@ -99,7 +100,7 @@ class FootprintGrid:
                 manager.collide(box, data, fcl.defaultCollisionCallback)
                 checks += 1
                 valid[rows[i], cols[i], b] = not data.result.is_collision
-        return cls(valid, checks, n_band)
+        return cls(valid, checks, n_band, clear)
 
 
 def _near_band(points: np.ndarray, centres: np.ndarray, radius: float) -> np.ndarray:
