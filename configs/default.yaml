@@ -15,7 +15,8 @@ segmentation:
   tile_size_m: 8.0          # whole-map: tile side
   min_tile_points: 12
   below_penalty: 4.0        # lowest-surface prior: score lost per point below a hypothesis
-  max_step_m: 1.5           # neighbour check: largest step between neighbouring tile planes
+  max_step_m: 1.5           # largest ground step where two tile planes meet
+  max_building_m: 120.0     # raised plateaus (roofs) up to this side are rejected; larger ones are terraces
   refine_cell_m: 1.0        # ground surface grid
   refine_threshold_m: 0.3   # final terrain band around the ground surface
   cell_step_m: 0.5          # ground cells this far above their neighbours' median are bumps

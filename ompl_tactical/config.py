@@ -85,6 +85,7 @@ class SegmentationConfig:
     min_tile_points: int = 12
     below_penalty: float = 4.0
     max_step_m: float = 1.5
+    max_building_m: float = 120.0
     refine_cell_m: float = 1.0
     refine_threshold_m: float = 0.3
     cell_step_m: float = 0.5
@@ -94,7 +95,8 @@ class SegmentationConfig:
 
     def __post_init__(self) -> None:
         _require(self.mode in SEGMENTATION_MODES, "mode", f"one of {SEGMENTATION_MODES}", self.mode)
-        _positive(self, "distance_threshold_m", "tile_size_m", "max_step_m", "refine_cell_m",
+        _positive(self, "distance_threshold_m", "tile_size_m", "max_step_m", "max_building_m",
+                  "refine_cell_m",
                   "refine_threshold_m", "cell_step_m")
         _require(0 < self.cone_angle_deg < 90, "cone_angle_deg", "in (0, 90)", self.cone_angle_deg)
         _require(isinstance(self.iterations, int) and self.iterations >= 1, "iterations",

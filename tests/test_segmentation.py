@@ -7,6 +7,7 @@ from ompl_tactical.errors import SegmentationError
 from ompl_tactical.pointcloud import prepare_cloud, read_cloud
 from ompl_tactical.pointcloud.cloud import PointCloud
 from ompl_tactical.terrain import segment_cloud, segmentation_scores
+from ompl_tactical.world.airborne import AIRBORNE_KINDS, airborne_scene
 
 
 def test_builtin_world_whole_map_f1(builtin, builtin_segmented):
@@ -48,53 +49,46 @@ def test_segmentation_is_deterministic(builtin):
     np.testing.assert_array_equal(a, b)
 
 
-def _synthetic(kind: str, seed: int = 0):
-    """Other relief and obstacle mixes than the built-in world's, scanned densely from above."""
-    rng = np.random.default_rng(seed)
-    n = 60000
-    xy = rng.uniform(0, 120, (n, 2))
-    if kind == "ridge":
-        z = 6 * np.tanh((xy[:, 0] - 60) / 12) + 0.5 * np.sin(xy[:, 1] / 9)
-    elif kind == "bowl":
-        z = 0.004 * ((xy[:, 0] - 60) ** 2 + (xy[:, 1] - 60) ** 2)
-    else:  # flat with noise
-        z = rng.normal(0, 0.03, n)
-    ground = np.column_stack([xy, z + rng.normal(0, 0.03, n)])
-
-    def h(x, y):
-        if kind == "ridge":
-            return 6 * np.tanh((x - 60) / 12) + 0.5 * np.sin(y / 9)
-        if kind == "bowl":
-            return 0.004 * ((x - 60) ** 2 + (y - 60) ** 2)
-        return 0.0
-
-    obs = []
-    for _ in range(25):  # boxes: buildings and rocks
-        cx, cy = rng.uniform(10, 110, 2)
-        hx, hy, hz = rng.uniform(0.5, 6, 3)
-        m = 1500
-        p = rng.uniform([cx - hx, cy - hy, 0.0], [cx + hx, cy + hy, 1.0], (m, 3))
-        face = rng.integers(0, 5, m)
-        p[face == 0, 0] = cx - hx
-        p[face == 1, 0] = cx + hx
-        p[face == 2, 1] = cy - hy
-        p[face == 3, 1] = cy + hy
-        base = h(p[:, 0], p[:, 1])
-        p[:, 2] = np.where(face == 4, base + 2 * hz + 0.5, base + 0.35 + p[:, 2] * 2 * hz)
-        obs.append(p)
-    obs = np.vstack(obs)
-    keep = np.ones(len(ground), bool)
-    pts = np.vstack([ground[keep], obs])
-    labels = np.r_[np.zeros(keep.sum()), np.ones(len(obs))].astype(np.int8)
-    return PointCloud(points=pts, labels=labels)
-
-
-@pytest.mark.parametrize("kind", ["flat", "ridge", "bowl"])
+@pytest.mark.parametrize("kind", AIRBORNE_KINDS)
 def test_defaults_hold_on_other_reliefs(kind):
-    cloud = _synthetic(kind)
+    """The same defaults on relief and obstacle mixes they were not tuned on."""
+    cloud = airborne_scene(kind, seed=1)
     s = segmentation_scores(segment_cloud(cloud), cloud.labels)
-    assert s["terrain"]["f1"] >= 0.95, s
+    assert s["terrain"]["f1"] >= 0.97, s
     assert s["obstacle"]["f1"] >= 0.95, s
+
+
+def test_large_roofs_are_not_ground():
+    """Roofs far larger than a tile: each tile of a roof agrees with its neighbours, but the
+    roof as a whole stands above the ground around it."""
+    cloud = airborne_scene("city", seed=2)
+    labels = segment_cloud(cloud)
+    roof = (cloud.labels == 1) & (cloud.points[:, 2] > 3.0 + 0.03 * cloud.points[:, 0] + 0.01 * cloud.points[:, 1])
+    assert roof.sum() > 10000
+    assert (labels[roof] == 1).mean() > 0.98
+    # without the plateau rule (no roof counts as a building) the big roofs become ground
+    flat = segment_cloud(cloud, SegmentationConfig(max_building_m=1e-3))
+    assert (flat[roof] == 1).mean() < 0.9
+
+
+def test_single_plane_fails_where_whole_map_holds():
+    cloud = airborne_scene("hills", seed=1)
+    single = segmentation_scores(segment_cloud(cloud, mode="single-plane"), cloud.labels)
+    whole = segmentation_scores(segment_cloud(cloud), cloud.labels)
+    assert single["terrain"]["f1"] < 0.5 < 0.97 < whole["terrain"]["f1"]
+
+
+def test_no_ground_plane_in_the_cone_names_the_best_tilt():
+    """A cliff face of 63 deg, steeper than the 40 deg cone: no admissible plane anywhere."""
+    rng = np.random.default_rng(0)
+    xy = rng.uniform(0, 40, (20000, 2))
+    pts = np.column_stack([xy, 2.0 * xy[:, 0] + rng.normal(0, 0.02, len(xy))])
+    cliff = PointCloud(points=pts, source="cliff.ply")
+    with pytest.raises(SegmentationError, match=r"cliff\.ply: no tile .* tilted [5-6]\d\.\d deg from Z, "
+                                                 r"above cone_angle_deg = 40"):
+        segment_cloud(cliff)
+    with pytest.raises(SegmentationError, match=r"cliff\.ply: .* tilted [5-6]\d\.\d deg .* cone_angle_deg = 40"):
+        segment_cloud(cliff, mode="single-plane")
 
 
 def test_real_tile_scores_are_reported():

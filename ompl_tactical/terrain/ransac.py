@@ -24,7 +24,7 @@ import numpy as np
 
 from ..errors import SegmentationError
 
-__all__ = ["Plane", "fit_plane_ransac", "plane_tilt_deg"]
+__all__ = ["Plane", "fit_plane_ransac", "plane_tilt_deg", "well_shaped"]
 
 
 @dataclass(frozen=True)
@@ -43,6 +43,19 @@ def plane_tilt_deg(normal: np.ndarray, axis: np.ndarray) -> np.ndarray:
     """Angle (degrees) between unit normals (..., 3) and ``axis``, ignoring orientation."""
     c = np.clip(np.abs(normal @ axis), 0.0, 1.0)
     return np.rad2deg(np.arccos(c))
+
+
+def well_shaped(tri: np.ndarray, cross_norm: np.ndarray, min_height_m: float) -> np.ndarray:
+    """Hypothesis triangles (..., 3, 3) whose smallest height is at least ``min_height_m``.
+
+    Three nearly collinear points define a plane whose normal is mostly noise: it may
+    fall inside the cone by chance and win on a cloud that has no admissible plane.
+    ``cross_norm`` is the norm of the triangle's edge cross product (twice its area).
+    """
+    e = np.stack([tri[..., 1, :] - tri[..., 0, :], tri[..., 2, :] - tri[..., 1, :],
+                  tri[..., 0, :] - tri[..., 2, :]], axis=-2)
+    longest = np.linalg.norm(e, axis=-1).max(axis=-1)
+    return cross_norm >= min_height_m * np.maximum(longest, 1e-12)
 
 
 def _refit(points: np.ndarray) -> tuple[np.ndarray, float]:
@@ -94,7 +107,7 @@ def fit_plane_ransac(
     tri = pts[rng.integers(0, n_pts, size=(iterations, 3))]
     normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     length = np.linalg.norm(normals, axis=1)
-    ok = length > 1e-12
+    ok = (length > 1e-12) & well_shaped(tri, length, distance_threshold_m / 3)
     normals[ok] /= length[ok, None]
     normals *= np.where(normals @ axis < 0, -1.0, 1.0)[:, None]
     cosines = normals @ axis

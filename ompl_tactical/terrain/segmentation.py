@@ -13,18 +13,24 @@ returns per-point labels (0 terrain, 1 obstacle).
     (``tile_size_m``); in every tile Algorithm 1 runs with a *lowest-surface prior*
     (a hypothesis loses ``below_penalty`` per point lying more than epsilon below it, so
     a roof or a canopy never beats the ground beneath it). Each tile plane is then
-    *checked against its neighbours*: a tile whose plane, at its centre, lies more
-    than ``max_step_m`` above the median of what its neighbours' planes predict there
-    is rejected (a roof larger than a tile, a dense crown). Finally the inliers of the
-    accepted planes give a ground elevation grid (``refine_cell_m``; empty cells take
-    the tile plane, or the nearest ground cell), and every point within
-    ``refine_threshold_m`` of that surface is terrain. The last step follows the
-    curvature of hills that a plane per tile cannot.
+    *checked against its neighbours*, where the two planes meet (side midpoints and
+    corners, so a curved hillside passes): a single tile standing more than
+    ``max_step_m`` above most of its neighbours is rejected (a dense crown, a wall top),
+    and so is every *raised plateau*, a connected set of mutually continuous tiles that
+    stands above its surroundings along most of its rim and is smaller than
+    ``max_building_m`` across (a roof of any size up to that, a bridge deck). Finally
+    the inliers of the accepted planes give a ground elevation grid (``refine_cell_m``;
+    cells standing above the line through their neighbours are cleared, empty cells
+    are filled from their rims), and every point within ``refine_threshold_m`` of that
+    surface is terrain, except near-ground points in a column that also rises
+    0.3-1.2 m above it (the foot of a trunk, a wall or a rock). The last step follows
+    the curvature of hills that a plane per tile cannot.
 
 Parameters a user tunes: ``distance_threshold_m`` and ``refine_threshold_m`` (sensor
 noise and ground roughness), ``cone_angle_deg`` (the steepest ground to accept),
-``tile_size_m`` (smaller on rough relief, larger where obstacles are big), and
-``max_step_m`` (the highest ground step between neighbouring tiles).
+``tile_size_m`` (smaller on rough relief, larger where obstacles are big),
+``max_step_m`` (the highest ground step between neighbouring tiles) and
+``max_building_m`` (the largest roof; a larger raised area is taken as a terrace).
 """
 
 from __future__ import annotations
@@ -38,7 +44,7 @@ import numpy as np
 from ..config import SegmentationConfig
 from ..errors import SegmentationError
 from ..pointcloud.cloud import OBSTACLE, TERRAIN, PointCloud
-from .ransac import fit_plane_ransac
+from .ransac import fit_plane_ransac, well_shaped
 
 __all__ = [
     "Segmenter",
@@ -75,8 +81,11 @@ class SinglePlaneSegmenter:
 
     def segment(self, cloud: PointCloud, rng: np.random.Generator) -> np.ndarray:
         c = self.config
-        _, inliers = fit_plane_ransac(cloud.points, c.distance_threshold_m, c.cone_angle_deg,
-                                      max(c.iterations, 200), rng)
+        try:
+            _, inliers = fit_plane_ransac(cloud.points, c.distance_threshold_m, c.cone_angle_deg,
+                                          max(c.iterations, 200), rng)
+        except SegmentationError as exc:
+            raise SegmentationError(f"{cloud.source}: {exc}") from None
         return _labels_from_mask(inliers)
 
 
@@ -134,13 +143,14 @@ class WholeMapSegmenter:
         c = self.config
         lo = pts[:, :2].min(axis=0)
         tiles = TileGrid.covering(pts[:, :2], lo, c.tile_size_m)
-        planes = self._tile_planes(pts, tiles, rng)
-        accepted = self._neighbour_check(planes, tiles)
-        if not accepted.any():
+        planes, best_tilt = self._tile_planes(pts, tiles, rng)
+        if not np.isfinite(planes[:, 2]).any():
             raise SegmentationError(
-                f"{cloud.source}: no tile of {c.tile_size_m:g} m has a ground plane within "
-                f"cone_angle_deg = {c.cone_angle_deg:g}"
+                f"{cloud.source}: no tile of {c.tile_size_m:g} m has a ground plane within the cone "
+                f"angle: the flattest RANSAC plane is tilted {best_tilt:.1f} deg from Z, above "
+                f"cone_angle_deg = {c.cone_angle_deg:g} (is the cloud's Z axis up?)"
             )
+        accepted = self._ground_components(planes, tiles) & self._raised_tiles_removed(planes, tiles)
         # Stage 3: a ground surface from the accepted planes' inliers, then reclassify.
         tile_of_point = tiles.tile_index(pts[:, :2])
         a, b, z0 = planes[:, 0], planes[:, 1], planes[:, 2]
@@ -163,8 +173,10 @@ class WholeMapSegmenter:
                                            c.refine_threshold_m, c.foot_height_m, c.foot_min_points)
         return _labels_from_mask(terrain)
 
-    def _tile_planes(self, pts: np.ndarray, tiles: TileGrid, rng: np.random.Generator) -> np.ndarray:
-        """Per tile (a, b, z_centre, score) of the best admissible plane z = z0 + a dx + b dy.
+    def _tile_planes(self, pts: np.ndarray, tiles: TileGrid, rng: np.random.Generator
+                     ) -> tuple[np.ndarray, float]:
+        """Per tile (a, b, z_centre, score) of the best admissible plane z = z0 + a dx + b dy,
+        and the smallest tilt (degrees from Z) of any hypothesis drawn.
 
         Tiles with too few points, or no admissible hypothesis, get NaN.
         """
@@ -178,6 +190,7 @@ class WholeMapSegmenter:
         cos_cone = np.cos(np.deg2rad(c.cone_angle_deg))
         centres = tiles.centres()
         h, m = c.iterations, self.score_points
+        flattest = -1.0  # largest n_z of any hypothesis: the best tilt, for the error message
         for chunk in np.array_split(good, max(1, int(np.ceil(len(good) / self.hypotheses_chunk)))):
             if len(chunk) == 0:
                 continue
@@ -186,9 +199,10 @@ class WholeMapSegmenter:
             tri = pts[order[pick]]  # (T, H, 3, 3)
             nrm = np.cross(tri[:, :, 1] - tri[:, :, 0], tri[:, :, 2] - tri[:, :, 0])
             ln = np.linalg.norm(nrm, axis=-1)
+            shaped = (ln > 1e-12) & well_shaped(tri, ln, c.distance_threshold_m / 3)
             nrm = nrm / np.where(ln > 1e-12, ln, 1.0)[..., None]
             nrm *= np.where(nrm[..., 2] < 0, -1.0, 1.0)[..., None]
-            admissible = (ln > 1e-12) & (nrm[..., 2] >= cos_cone)
+            admissible = shaped & (nrm[..., 2] >= cos_cone)
             off = -np.einsum("thk,thk->th", nrm, tri[:, :, 0])
             sp = st[:, None] + (rng.random((len(chunk), m)) * ct[:, None]).astype(np.int64)
             q = pts[order[sp]]  # (T, M, 3)
@@ -200,40 +214,100 @@ class WholeMapSegmenter:
             ar = np.arange(len(chunk))
             n_b, d_b, s_b = nrm[ar, best], off[ar, best], score[ar, best]
             ok = np.isfinite(s_b)
+            flattest = max(flattest, float(np.where(shaped, nrm[..., 2], -1.0).max()))
             cx, cy = centres[chunk, 0], centres[chunk, 1]
+            nz = np.where(ok, n_b[:, 2], 1.0)  # inadmissible rows are dropped below
             # z = -(n_x x + n_y y + d) / n_z
-            a = -n_b[:, 0] / n_b[:, 2]
-            b = -n_b[:, 1] / n_b[:, 2]
-            z0 = -(n_b[:, 0] * cx + n_b[:, 1] * cy + d_b) / n_b[:, 2]
+            a = -n_b[:, 0] / nz
+            b = -n_b[:, 1] / nz
+            z0 = -(n_b[:, 0] * cx + n_b[:, 1] * cy + d_b) / nz
             out[chunk[ok]] = np.column_stack([a, b, z0, s_b])[ok]
-        return out
+        return out, float(np.rad2deg(np.arccos(np.clip(flattest, -1.0, 1.0))))
 
-    def _neighbour_check(self, planes: np.ndarray, tiles: TileGrid) -> np.ndarray:
-        """Reject tiles whose plane stands above what its neighbours predict (roofs, crowns)."""
+    def _raised_tiles_removed(self, planes: np.ndarray, tiles: TileGrid) -> np.ndarray:
+        """Reject single tiles that stand above their neighbours (a crown, a wall top).
+
+        For each of the 8 neighbours the step is this tile's plane minus the
+        neighbour's, both evaluated where the two tiles meet (side midpoint or corner);
+        a tile whose median step exceeds ``max_step_m`` is rejected. Two rounds, so a
+        pair of raised tiles goes too. Components (:meth:`_ground_components`) catch
+        plateaus of any size; this catches the small raised patch that still meets a
+        neighbour's plane smoothly along one side.
+        """
         c = self.config
         ny, nx = tiles.shape
         a = planes[:, 0].reshape(ny, nx)
         b = planes[:, 1].reshape(ny, nx)
         z = planes[:, 2].reshape(ny, nx)
         accepted = np.isfinite(z)
-        s = c.tile_size_m
+        h = c.tile_size_m / 2
         for _ in range(2):
-            preds = []
+            steps = []
+            zz = np.where(accepted, z, np.nan)
             for dy in (-1, 0, 1):
                 for dx in (-1, 0, 1):
-                    if dx == 0 and dy == 0:
-                        continue
-                    zz = np.where(accepted, z, np.nan)
-                    pz = _shift(zz, dy, dx) + _shift(a, dy, dx) * (-dx * s) + _shift(b, dy, dx) * (-dy * s)
-                    preds.append(pz)
-            stack = np.stack(preds)
+                    if dx or dy:
+                        mine = z + (a * dx + b * dy) * h
+                        theirs = _shift(zz, dy, dx) - (_shift(a, dy, dx) * dx + _shift(b, dy, dx) * dy) * h
+                        steps.append(mine - theirs)
+            stack = np.stack(steps)
             have = np.isfinite(stack).sum(axis=0)
-            med = np.where(have >= 2, _nanmedian0(stack), np.nan)
-            too_high = np.isfinite(med) & (z - med > c.max_step_m)
-            if not (too_high & accepted).any():
+            raised = (have >= 2) & (_nanmedian0(stack) > c.max_step_m) & accepted
+            if not raised.any():
                 break
-            accepted &= ~too_high
+            accepted &= ~raised
         return accepted.reshape(-1)
+
+    def _ground_components(self, planes: np.ndarray, tiles: TileGrid) -> np.ndarray:
+        """Accept the tiles that belong to the ground: reject raised plateaus (roofs, crowns).
+
+        Two 4-neighbouring tiles are *continuous* when their planes, evaluated at the
+        middle of their shared side, differ by at most ``max_step_m``. Continuous tiles
+        form components (a hillside is one however curved, since planes meet at side
+        midpoints, not extrapolated to the far centre). Where two components touch,
+        one stands above the other. A component is rejected when it stands above its
+        neighbours along more of its rim than it lies below them, and covers less than
+        ``max_building_m`` squared: a roof of any size up to that, a dense crown, a
+        bridge deck. A courtyard or a ditch lies below its rim and is kept; a large
+        upper terrace exceeds the size limit and is kept.
+        """
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+
+        c = self.config
+        ny, nx = tiles.shape
+        a = planes[:, 0].reshape(ny, nx)
+        b = planes[:, 1].reshape(ny, nx)
+        z = planes[:, 2].reshape(ny, nx)
+        have = np.isfinite(z)
+        idx = np.arange(ny * nx).reshape(ny, nx)
+        h = c.tile_size_m / 2
+        pairs, steps = [], []
+        # right neighbour (dx = 1) and upper neighbour (dy = 1): plane values at the side midpoint
+        for sl_i, sl_j, ai, aj in (
+            ((slice(None), slice(0, -1)), (slice(None), slice(1, None)), a, a),
+            ((slice(0, -1), slice(None)), (slice(1, None), slice(None)), b, b),
+        ):
+            zi = z[sl_i] + ai[sl_i] * h
+            zj = z[sl_j] - aj[sl_j] * h
+            ok = have[sl_i] & have[sl_j]
+            pairs.append(np.column_stack([idx[sl_i][ok], idx[sl_j][ok]]))
+            steps.append((zi - zj)[ok])  # > 0: tile i stands above tile j
+        pairs = np.vstack(pairs)
+        steps = np.concatenate(steps)
+        cont = np.abs(steps) <= c.max_step_m
+        n = ny * nx
+        graph = coo_matrix((np.ones(int(cont.sum())), (pairs[cont, 0], pairs[cont, 1])), shape=(n, n))
+        _, comp = connected_components(graph, directed=False)
+        brk = ~cont
+        ci, cj = comp[pairs[brk, 0]], comp[pairs[brk, 1]]
+        i_up = steps[brk] > 0
+        n_comp = int(comp.max()) + 1
+        above = np.bincount(np.where(i_up, ci, cj), minlength=n_comp)
+        below = np.bincount(np.where(i_up, cj, ci), minlength=n_comp)
+        area = np.bincount(comp[have.reshape(-1)], minlength=n_comp) * c.tile_size_m ** 2
+        raised = (above > below) & (area < c.max_building_m ** 2)
+        return have.reshape(-1) & ~raised[comp]
 
 
 def _feet_of_obstacles(xy: np.ndarray, height: np.ndarray, origin: np.ndarray, cell_m: float,
@@ -356,12 +430,17 @@ class GroundSurface:
         self.z = self.z + pz.reshape(self.z.shape)
 
     def reject_bumps(self, step_m: float) -> None:
-        """Clear cells standing more than ``step_m`` above the median of their 8 neighbours."""
-        neigh = np.stack([_shift(self.z, dy, dx) for dy in (-1, 0, 1) for dx in (-1, 0, 1)
-                          if dx or dy])
-        have = np.isfinite(neigh).sum(axis=0)
-        med = _nanmedian0(neigh)
-        bump = (have >= 3) & np.isfinite(self.z) & (self.z - med > step_m)
+        """Clear cells standing more than ``step_m`` above what their neighbours predict.
+
+        The prediction is the median, over the four lines through the cell (row, column,
+        two diagonals), of the mean of the two opposite neighbours: exact on any plane,
+        so a steep slope is no bump, and defined at the map's edge (one line) too.
+        """
+        lines = np.stack([0.5 * (_shift(self.z, dy, dx) + _shift(self.z, -dy, -dx))
+                          for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1))])
+        have = np.isfinite(lines).sum(axis=0)
+        pred = _nanmedian0(lines)
+        bump = (have >= 1) & np.isfinite(self.z) & (self.z - pred > step_m)
         self.z[bump] = np.nan
 
     def fill_holes(self) -> None:
@@ -391,11 +470,20 @@ class GroundSurface:
         self.z = out
 
     def height_at(self, xy: np.ndarray) -> np.ndarray:
-        """Bilinear ground height at (N, 2) points (clamped at the grid edge)."""
+        """Bilinear ground height at (N, 2) points.
+
+        Within half a cell of the grid's edge the surface is extrapolated linearly
+        from the last two cells (clamping there would flatten a slope at the border).
+        """
         from scipy import ndimage
 
-        f = (xy - self.origin) / self.cell_m - 0.5
-        return ndimage.map_coordinates(self.z, [f[:, 1], f[:, 0]], order=1, mode="nearest")
+        z = self.z
+        if min(z.shape) >= 2:
+            z = np.pad(z, 1, mode="reflect", reflect_type="odd")
+            f = (xy - self.origin) / self.cell_m + 0.5
+        else:
+            f = (xy - self.origin) / self.cell_m - 0.5
+        return ndimage.map_coordinates(z, [f[:, 1], f[:, 0]], order=1, mode="nearest")
 
 
 _SEGMENTERS = {"single-plane": SinglePlaneSegmenter, "per-scan": PerScanSegmenter,

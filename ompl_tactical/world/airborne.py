@@ -1,0 +1,173 @@
+"""Synthetic airborne LiDAR tiles with ground truth, for testing and benchmarking segmenters.
+
+The built-in world is scanned by a ground vehicle; real tiles (``../shared/data``) are
+scanned from above. :func:`airborne_scene` makes seeded tiles of the second kind with
+other relief and obstacle mixes than either, so a segmenter's defaults can be checked
+on terrain they were not tuned on.
+
+The sensor looks straight down: every sample returns from the highest surface over its
+XY, except that a canopy lets ``canopy_gap`` of its samples through to the ground (the
+ground under a crown is often sampled, the ground under a roof never is). A small share
+of returns fall on walls (off-nadir beams). Labels: 0 ground, 1 everything else.
+
+Kinds (relief, then obstacle mix):
+
+``flat``     flat noisy ground, boxes (rocks, sheds);
+``ridge``    a 12 m tanh ridge, boxes;
+``bowl``     a bowl, boxes;
+``hills``    steep hills (slopes up to ~36 deg), trees and rocks;
+``city``     gentle slope, large flat and gabled roofs (20-70 m), walls, a few trees;
+``park``     rolling ground, dense trees, low shrubs (0.5-1.5 m);
+``bridge``   a 5 m deep ditch crossed by two bridge decks, trees on its banks;
+``patchy``   the city mix with point density varying 20x across the tile.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from ..pointcloud.cloud import OBSTACLE, TERRAIN, PointCloud
+
+__all__ = ["AIRBORNE_KINDS", "airborne_scene"]
+
+AIRBORNE_KINDS = ("flat", "ridge", "bowl", "hills", "city", "park", "bridge", "patchy")
+
+Relief = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+def _relief(kind: str, size: float) -> Relief:
+    c = size / 2
+    if kind == "ridge":
+        return lambda x, y: 6 * np.tanh((x - c) / 12) + 0.5 * np.sin(y / 9)
+    if kind == "bowl":
+        return lambda x, y: 0.004 * ((x - c) ** 2 + (y - c) ** 2)
+    if kind == "hills":
+        return lambda x, y: (6 * np.sin(x / 17) * np.cos(y / 23) + 2.5 * np.sin((x + y) / 11)
+                             + 0.05 * x)
+    if kind in ("city", "patchy"):
+        return lambda x, y: 0.03 * x + 0.01 * y
+    if kind == "park":
+        return lambda x, y: 1.5 * np.sin(x / 25) + 1.0 * np.cos(y / 19)
+    if kind == "bridge":
+        return lambda x, y: -5.0 * np.exp(-(((x - c) / 6.0) ** 2)) + 0.01 * y
+    return lambda x, y: np.zeros_like(x)
+
+
+class _Scene:
+    """Top surfaces over XY: each sample keeps the highest one that covers it."""
+
+    def __init__(self, xy: np.ndarray, ground: np.ndarray, rng: np.random.Generator):
+        self.xy = xy
+        self.z = ground.copy()
+        self.label = np.full(len(xy), TERRAIN, np.int8)
+        self.rng = rng
+
+    def add(self, inside: np.ndarray, top: np.ndarray, gap: float = 0.0) -> None:
+        hit = inside & (top > self.z)
+        if gap > 0:
+            hit &= self.rng.random(len(hit)) >= gap
+        self.z[hit] = top[hit]
+        self.label[hit] = OBSTACLE
+
+
+def _box(scene: _Scene, ground: Relief, cx: float, cy: float, hx: float, hy: float, yaw: float,
+         height: float, gabled: bool) -> np.ndarray:
+    """Add a box (flat or gabled roof); returns wall points (a few off-nadir returns)."""
+    rng = scene.rng
+    c, s = np.cos(yaw), np.sin(yaw)
+    d = scene.xy - (cx, cy)
+    u = d[:, 0] * c + d[:, 1] * s
+    v = -d[:, 0] * s + d[:, 1] * c
+    inside = (np.abs(u) <= hx) & (np.abs(v) <= hy)
+    base = float(ground(np.array([cx]), np.array([cy]))[0])
+    top = base + height + (np.tan(np.deg2rad(25)) * (hy - np.abs(v)) if gabled else 0.0)
+    scene.add(inside, np.broadcast_to(top, inside.shape).astype(float))
+    n_wall = int(2 * (hx + hy) * height * 0.3)
+    t = rng.uniform(-1, 1, n_wall)
+    side = rng.integers(0, 4, n_wall)
+    uu = np.where(side < 2, t * hx, np.where(side == 2, -hx, hx))
+    vv = np.where(side < 2, np.where(side == 0, -hy, hy), t * hy)
+    wx, wy = cx + uu * c - vv * s, cy + uu * s + vv * c
+    wz = ground(wx, wy) + rng.uniform(0.4, height, n_wall)
+    return np.column_stack([wx, wy, wz])
+
+
+def _tree(scene: _Scene, ground: Relief, cx: float, cy: float, radius: float, trunk: float,
+          gap: float) -> None:
+    r2 = ((scene.xy - (cx, cy)) ** 2).sum(1)
+    inside = r2 <= radius ** 2
+    g = ground(np.array([cx]), np.array([cy]))[0]
+    dome = np.sqrt(np.clip(radius ** 2 - r2, 0, None))
+    scene.add(inside, g + trunk + dome, gap=gap)
+
+
+def airborne_scene(kind: str = "city", seed: int = 0, size_m: float = 160.0,
+                   density_per_m2: float = 4.0, noise_m: float = 0.03) -> PointCloud:
+    """A labelled synthetic airborne tile of ``size_m`` x ``size_m`` metres (see module doc)."""
+    if kind not in AIRBORNE_KINDS:
+        raise ValueError(f"`kind` must be one of {AIRBORNE_KINDS}, got {kind!r}")
+    rng = np.random.default_rng(seed)
+    ground = _relief(kind, size_m)
+    n = int(density_per_m2 * size_m * size_m)
+    xy = rng.uniform(0, size_m, (n, 2))
+    if kind == "patchy":  # density falls 20x from one corner region to the rest
+        keep = rng.random(n) < np.where((xy[:, 0] < size_m / 2) & (xy[:, 1] < size_m / 2), 1.0, 0.05)
+        keep |= rng.random(n) < 0.2 * (xy[:, 0] > 0.75 * size_m)
+        xy = xy[keep]
+    scene = _Scene(xy, ground(xy[:, 0], xy[:, 1]), rng)
+    walls: list[np.ndarray] = []
+
+    def spot(margin: float) -> tuple[float, float]:
+        return tuple(rng.uniform(margin, size_m - margin, 2))
+
+    if kind in ("flat", "ridge", "bowl"):
+        for _ in range(25):
+            cx, cy = spot(10)
+            hx, hy = rng.uniform(0.5, 6, 2)
+            walls.append(_box(scene, ground, cx, cy, hx, hy, rng.uniform(0, np.pi), rng.uniform(1, 8),
+                              False))
+    elif kind == "hills":
+        for _ in range(60):
+            cx, cy = spot(3)
+            _tree(scene, ground, cx, cy, rng.uniform(2, 5), rng.uniform(2, 5), 0.3)
+        for _ in range(20):
+            cx, cy = spot(3)
+            hx, hy = rng.uniform(0.5, 2, 2)
+            walls.append(_box(scene, ground, cx, cy, hx, hy, rng.uniform(0, np.pi), rng.uniform(0.8, 2.5),
+                              False))
+    elif kind in ("city", "patchy"):
+        sizes = [(35, 25), (20, 12), (15, 30), (10, 8), (12, 6), (8, 8)]
+        for i, (hx, hy) in enumerate(sizes):
+            cx, cy = spot(max(hx, hy) + 2)
+            walls.append(_box(scene, ground, cx, cy, hx, hy, rng.uniform(0, np.pi / 6), rng.uniform(4, 15),
+                              gabled=i % 2 == 1))
+        for _ in range(20):
+            cx, cy = spot(3)
+            _tree(scene, ground, cx, cy, rng.uniform(2, 4), rng.uniform(3, 5), 0.3)
+    elif kind == "park":
+        for _ in range(90):
+            cx, cy = spot(3)
+            _tree(scene, ground, cx, cy, rng.uniform(2, 6), rng.uniform(2, 6), 0.35)
+        for _ in range(150):  # shrubs: low, dense, round
+            cx, cy = spot(2)
+            _tree(scene, ground, cx, cy, rng.uniform(0.5, 1.5), rng.uniform(0.0, 0.5), 0.1)
+    elif kind == "bridge":
+        c = size_m / 2
+        for y0 in (0.3 * size_m, 0.7 * size_m):
+            deck = ground(np.array([c - 18.0]), np.array([y0]))[0]
+            inside = (np.abs(scene.xy[:, 0] - c) <= 15) & (np.abs(scene.xy[:, 1] - y0) <= 3)
+            scene.add(inside, np.full(len(inside), deck + 1.0))
+        for _ in range(40):
+            cx = c + rng.choice([-1, 1]) * rng.uniform(18, c - 4)
+            _tree(scene, ground, cx, rng.uniform(4, size_m - 4), rng.uniform(2, 5), rng.uniform(2, 5), 0.3)
+    pts = np.column_stack([scene.xy, scene.z])
+    labels = scene.label
+    if walls:
+        w = np.vstack(walls)
+        w = w[(w[:, :2] >= 0).all(1) & (w[:, :2] <= size_m).all(1)]
+        pts = np.vstack([pts, w])
+        labels = np.concatenate([labels, np.full(len(w), OBSTACLE, np.int8)])
+    pts[:, 2] += rng.normal(0, noise_m, len(pts))
+    return PointCloud(points=pts, labels=labels, source=f"airborne:{kind}:{seed}")
