@@ -8,7 +8,7 @@ vehicle:
   ground_clearance_m: 0.25  # obstacles lower than this do not block
 
 segmentation:
-  mode: whole-map           # whole-map | per-scan | single-plane
+  mode: whole-map           # whole-map | per-scan | single-plane | csf | patchwork++
   distance_threshold_m: 0.3 # epsilon of Algorithm 1
   cone_angle_deg: 40.0      # epsilon_phi of Algorithm 1: steepest admissible ground plane
   iterations: 64            # plane hypotheses per tile (whole-map) or per scan
@@ -23,6 +23,17 @@ segmentation:
   foot_cell_m: 0.5          # columns holding points 0.3..foot_height_m above ground are obstacle feet
   foot_height_m: 1.2
   foot_min_points: 2
+  csf:                      # mode csf (extra `csf`: cloth-simulation-filter)
+    cloth_resolution_m: 1.0
+    rigidness: 3            # 1 steep .. 3 flat terrain
+    class_threshold_m: 0.5
+    time_step: 0.65
+    iterations: 500
+    slope_smooth: false
+  patchwork:                # mode patchwork++ (extra `patchwork`: pypatchworkpp), per scan in J
+    sensor_height_m: 1.9
+    min_range_m: 0.5
+    max_range_m: 100.0
 
 terrain:
   cell_size_m: null         # null: vehicle.width_m / 2

@@ -20,6 +20,8 @@ from .errors import ConfigError
 __all__ = [
     "VehicleConfig",
     "SegmentationConfig",
+    "CSFConfig",
+    "PatchworkConfig",
     "TerrainConfig",
     "LidarConfig",
     "DepthCameraConfig",
@@ -33,7 +35,7 @@ __all__ = [
     "SEGMENTATION_MODES",
 ]
 
-SEGMENTATION_MODES = ("whole-map", "per-scan", "single-plane")
+SEGMENTATION_MODES = ("whole-map", "per-scan", "single-plane", "csf", "patchwork++")
 
 
 def _require(cond: bool, name: str, expected: str, value: Any) -> None:
@@ -69,6 +71,48 @@ class VehicleConfig:
 
 
 @dataclass(frozen=True)
+class CSFConfig:
+    """The cloth simulation filter (Zhang et al. 2016), mode ``csf``; needs the ``csf`` extra.
+
+    Lengths in metres (the cloud is in metres when it reaches the filter); the
+    defaults are the ``cloth-simulation-filter`` package's, but for the cloth
+    resolution, set to 1 m.
+    """
+
+    cloth_resolution_m: float = 1.0
+    rigidness: int = 3
+    class_threshold_m: float = 0.5
+    time_step: float = 0.65
+    iterations: int = 500
+    slope_smooth: bool = False
+
+    def __post_init__(self) -> None:
+        _positive(self, "cloth_resolution_m", "class_threshold_m", "time_step")
+        _require(self.rigidness in (1, 2, 3), "rigidness", "1, 2 or 3 (3 for flat terrain)", self.rigidness)
+        _require(isinstance(self.iterations, int) and self.iterations >= 1, "iterations", "an integer >= 1",
+                 self.iterations)
+
+
+@dataclass(frozen=True)
+class PatchworkConfig:
+    """Patchwork++ (Lee et al. 2022), mode ``patchwork++``; needs the ``patchwork`` extra.
+
+    It segments one vehicle-mounted LiDAR scan at a time, in the sensor frame J, so it
+    needs the cloud's scan ids and poses (like ``per-scan``); ``sensor_height_m`` is the
+    sensor's height above the ground.
+    """
+
+    sensor_height_m: float = 1.9
+    min_range_m: float = 0.5
+    max_range_m: float = 100.0
+
+    def __post_init__(self) -> None:
+        _positive(self, "sensor_height_m", "max_range_m")
+        _require(0 <= self.min_range_m < self.max_range_m, "min_range_m",
+                 f"in [0, max_range_m ({self.max_range_m}))", self.min_range_m)
+
+
+@dataclass(frozen=True)
 class SegmentationConfig:
     r"""RANSAC terrain/obstacle segmentation (Algorithm 1) and its whole-map extension.
 
@@ -92,6 +136,8 @@ class SegmentationConfig:
     foot_cell_m: float = 0.5
     foot_height_m: float = 1.2
     foot_min_points: int = 2
+    csf: CSFConfig = field(default_factory=CSFConfig)
+    patchwork: PatchworkConfig = field(default_factory=PatchworkConfig)
 
     def __post_init__(self) -> None:
         _require(self.mode in SEGMENTATION_MODES, "mode", f"one of {SEGMENTATION_MODES}", self.mode)

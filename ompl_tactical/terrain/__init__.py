@@ -1,5 +1,6 @@
 """Terrain: segmentation (Algorithm 1), voxel map (eq. 1), Delaunay mesh, obstacle distance."""
 
+from .ground_filters import CSFSegmenter, PatchworkSegmenter
 from .mesh import TerrainMesh, incenters
 from .obstacle_distance import ObstacleDistance
 from .ransac import Plane, fit_plane_ransac
@@ -22,6 +23,8 @@ __all__ = [
     "SinglePlaneSegmenter",
     "PerScanSegmenter",
     "WholeMapSegmenter",
+    "CSFSegmenter",
+    "PatchworkSegmenter",
     "make_segmenter",
     "segment_cloud",
     "segmentation_scores",

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from collections.abc import Iterator
 from typing import Protocol
 
 import numpy as np
@@ -51,6 +52,7 @@ __all__ = [
     "SinglePlaneSegmenter",
     "PerScanSegmenter",
     "WholeMapSegmenter",
+    "scans_in_sensor_frames",
     "make_segmenter",
     "segment_cloud",
 ]
@@ -89,6 +91,28 @@ class SinglePlaneSegmenter:
         return _labels_from_mask(inliers)
 
 
+def scans_in_sensor_frames(cloud: PointCloud, mode: str) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    """(indices, points in the scan's sensor frame J) for every scan of 3 or more points.
+
+    Raises
+    ------
+    SegmentationError
+        When the cloud has no scan ids or poses (a merged map file, an airborne tile).
+    """
+    if cloud.scan_ids is None or cloud.scan_poses is None:
+        raise SegmentationError(
+            f"{cloud.source}: {mode} segmentation needs scan ids and sensor poses; "
+            "this cloud has none (use mode whole-map)"
+        )
+    order = np.argsort(cloud.scan_ids, kind="stable")
+    bounds = np.flatnonzero(np.diff(cloud.scan_ids[order])) + 1
+    for idx in np.split(order, bounds):
+        if len(idx) < 3:
+            continue
+        pose = cloud.scan_poses[cloud.scan_ids[idx[0]]]
+        yield idx, (cloud.points[idx] - pose[:3, 3]) @ pose[:3, :3]  # into J
+
+
 @dataclass(frozen=True)
 class PerScanSegmenter:
     """Algorithm 1 on every scan, in its sensor frame J (Section II-B).
@@ -101,22 +125,10 @@ class PerScanSegmenter:
     name: str = "per-scan"
 
     def segment(self, cloud: PointCloud, rng: np.random.Generator) -> np.ndarray:
-        if cloud.scan_ids is None or cloud.scan_poses is None:
-            raise SegmentationError(
-                f"{cloud.source}: per-scan segmentation needs scan ids and sensor poses; "
-                "this cloud has none (use mode whole-map)"
-            )
         c = self.config
         terrain = np.zeros(len(cloud), dtype=bool)
-        order = np.argsort(cloud.scan_ids, kind="stable")
-        ids = cloud.scan_ids[order]
-        bounds = np.flatnonzero(np.diff(ids)) + 1
         failed = 0
-        for idx in np.split(order, bounds):
-            if len(idx) < 3:
-                continue
-            pose = cloud.scan_poses[cloud.scan_ids[idx[0]]]
-            local = (cloud.points[idx] - pose[:3, 3]) @ pose[:3, :3]  # into J
+        for idx, local in scans_in_sensor_frames(cloud, self.name):
             try:
                 _, inl = fit_plane_ransac(local, c.distance_threshold_m, c.cone_angle_deg,
                                           max(c.iterations, 100), rng)
@@ -486,16 +498,20 @@ class GroundSurface:
         return ndimage.map_coordinates(z, [f[:, 1], f[:, 0]], order=1, mode="nearest")
 
 
-_SEGMENTERS = {"single-plane": SinglePlaneSegmenter, "per-scan": PerScanSegmenter,
-               "whole-map": WholeMapSegmenter}
-
-
 def make_segmenter(config: SegmentationConfig, mode: str | None = None) -> Segmenter:
-    """The segmenter for ``mode`` (default ``config.mode``)."""
+    """The segmenter for ``mode`` (default ``config.mode``), one of ``SEGMENTATION_MODES``.
+
+    ``csf`` and ``patchwork++`` are adapters to optional packages
+    (:mod:`ompl_tactical.terrain.ground_filters`).
+    """
+    from .ground_filters import CSFSegmenter, PatchworkSegmenter
+
+    segmenters = {"single-plane": SinglePlaneSegmenter, "per-scan": PerScanSegmenter,
+                  "whole-map": WholeMapSegmenter, "csf": CSFSegmenter, "patchwork++": PatchworkSegmenter}
     mode = mode or config.mode
-    if mode not in _SEGMENTERS:
-        raise SegmentationError(f"`mode` must be one of {tuple(_SEGMENTERS)}, got {mode!r}")
-    return _SEGMENTERS[mode](config)
+    if mode not in segmenters:
+        raise SegmentationError(f"`mode` must be one of {tuple(segmenters)}, got {mode!r}")
+    return segmenters[mode](config)
 
 
 def segment_cloud(cloud: PointCloud, config: SegmentationConfig | None = None, seed: int = 0,

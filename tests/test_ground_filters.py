@@ -1,0 +1,72 @@
+"""The optional CSF and Patchwork++ adapters behind the segmenter interface."""
+
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import shared_file
+from ompl_tactical.config import SegmentationConfig, config_from_dict
+from ompl_tactical.errors import ConfigError, SegmentationError
+from ompl_tactical.pointcloud import read_cloud
+from ompl_tactical.terrain import make_segmenter, segment_cloud, segmentation_scores
+from ompl_tactical.world.airborne import airborne_scene
+
+
+def test_csf_on_an_airborne_tile_is_quiet(capfd):
+    cloud = airborne_scene("park", seed=3, size_m=80.0)
+    labels = segment_cloud(cloud, mode="csf")
+    s = segmentation_scores(labels, cloud.labels)
+    assert s["terrain"]["f1"] > 0.95 and s["obstacle"]["f1"] > 0.9, s
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""  # the filter's own console output is silenced
+
+
+def test_csf_on_the_real_tile():
+    cloud = read_cloud(shared_file("4_6_crop.las"))
+    s = segmentation_scores(segment_cloud(cloud, mode="csf"), cloud.labels)
+    assert s["terrain"]["f1"] > 0.9, s
+
+
+def test_csf_parameters_reach_the_filter():
+    cloud = airborne_scene("flat", seed=0, size_m=60.0)
+    tight = SegmentationConfig(csf=config_from_dict({"segmentation": {"csf": {"class_threshold_m": 0.01}}})
+                               .segmentation.csf)
+    loose = segment_cloud(cloud, mode="csf")
+    strict = segment_cloud(cloud, tight, mode="csf")
+    assert (strict == 0).sum() < 0.8 * (loose == 0).sum()  # 1 cm band: noise (3 cm) leaves it
+
+
+def test_patchwork_runs_per_scan(builtin, capfd):
+    _, cloud = builtin
+    few = cloud.subset(cloud.scan_ids < 15)
+    s = segmentation_scores(segment_cloud(few, mode="patchwork++"), few.labels)
+    assert s["terrain"]["precision"] > 0.9, s
+    assert s["terrain"]["recall"] > 0.3, s
+    out, _ = capfd.readouterr()
+    assert out == ""
+
+
+def test_patchwork_needs_scans():
+    cloud = airborne_scene("flat", seed=0, size_m=30.0)
+    with pytest.raises(SegmentationError, match=r"patchwork\+\+ segmentation needs scan ids and sensor poses"):
+        segment_cloud(cloud, mode="patchwork++")
+
+
+@pytest.mark.parametrize(("mode", "module", "package", "extra"), [
+    ("csf", "CSF", "cloth-simulation-filter", "csf"),
+    ("patchwork++", "pypatchworkpp", "pypatchworkpp", "patchwork"),
+])
+def test_missing_package_says_what_to_install(monkeypatch, mode, module, package, extra):
+    monkeypatch.setitem(sys.modules, module, None)  # makes `import module` raise ImportError
+    cloud = airborne_scene("flat", seed=0, size_m=30.0)
+    with pytest.raises(SegmentationError, match=rf"needs the optional package {package}: "
+                                                rf"pip install 'ompl_tactical\[{extra}\]'"):
+        make_segmenter(SegmentationConfig(), mode).segment(cloud, np.random.default_rng(0))
+
+
+def test_adapter_config_is_validated():
+    with pytest.raises(ConfigError, match=r"`segmentation\.csf\.rigidness` must be 1, 2 or 3"):
+        config_from_dict({"segmentation": {"csf": {"rigidness": 5}}})
+    with pytest.raises(ConfigError, match=r"unknown field `segmentation\.patchwork\.height`"):
+        config_from_dict({"segmentation": {"patchwork": {"height": 1.0}}})
