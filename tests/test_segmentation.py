@@ -49,13 +49,14 @@ def test_segmentation_is_deterministic(builtin):
     np.testing.assert_array_equal(a, b)
 
 
+@pytest.mark.parametrize("seed", [1, 2, 3])
 @pytest.mark.parametrize("kind", AIRBORNE_KINDS)
-def test_defaults_hold_on_other_reliefs(kind):
+def test_defaults_hold_on_other_reliefs(kind, seed):
     """The same defaults on relief and obstacle mixes they were not tuned on."""
-    cloud = airborne_scene(kind, seed=1)
+    cloud = airborne_scene(kind, seed=seed)
     s = segmentation_scores(segment_cloud(cloud), cloud.labels)
-    assert s["terrain"]["f1"] >= 0.97, s
-    assert s["obstacle"]["f1"] >= 0.95, s
+    assert s["terrain"]["f1"] >= 0.98, s
+    assert s["obstacle"]["f1"] >= 0.97, s
 
 
 def test_large_roofs_are_not_ground():
@@ -97,7 +98,9 @@ def test_real_tile_scores_are_reported():
     single = segmentation_scores(segment_cloud(cloud, mode="single-plane"), cloud.labels)
     assert whole["terrain"]["f1"] > single["terrain"]["f1"]
     assert whole["obstacle"]["f1"] > single["obstacle"]["f1"]
-    assert whole["terrain"]["f1"] >= 0.9
+    # the issue's targets on this tile
+    assert whole["terrain"]["f1"] >= 0.95, whole
+    assert whole["obstacle"]["f1"] >= 0.97, whole
 
 
 def test_unknown_mode():

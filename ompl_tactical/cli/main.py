@@ -233,9 +233,13 @@ def cmd_terrain(args) -> int:
     from ..plots import plot_terrain_map
 
     config = _load(args)
+    t0 = time.perf_counter()
     cloud, world = _read(args, config)
+    t_read = time.perf_counter() - t0
     _say_notes(cloud)
-    tmap = terrain_from_cloud(cloud, config, args.seed, args.mode, args.ground_truth).tmap
+    stage = terrain_from_cloud(cloud, config, args.seed, args.mode, args.ground_truth)
+    tmap = stage.tmap
+    tmap.timings_s = {"read": t_read, "segmentation": stage.segmentation_s, **tmap.timings_s}
     out = Path(args.out)
     tmap.save(out)
     kw = {}
@@ -246,8 +250,8 @@ def cmd_terrain(args) -> int:
     s = tmap.summary()
     _say(f"terrain map: {s['grid'][0]} x {s['grid'][1]} cells of {s['cell_size_m']:g} m, "
          f"{s['terrain_cells']:,} terrain, {s['occupied_cells']:,} occupied, {s['unexplored_cells']:,} "
-         f"unexplored; {s['mesh_triangles']:,} triangles; built in {sum(tmap.timings_s.values()):.2f} s "
-         f"-> {out}/")
+         f"unexplored; {s['mesh_triangles']:,} triangles; read, segmented and built in "
+         f"{sum(tmap.timings_s.values()):.2f} s -> {out}/")
     return 0
 
 

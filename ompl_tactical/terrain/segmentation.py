@@ -53,6 +53,7 @@ __all__ = [
     "PerScanSegmenter",
     "WholeMapSegmenter",
     "scans_in_sensor_frames",
+    "raised_components",
     "make_segmenter",
     "segment_cloud",
 ]
@@ -176,6 +177,8 @@ class WholeMapSegmenter:
         surface = GroundSurface.lowest(np.column_stack([pts[inlier, :2], resid]), lo, c.refine_cell_m,
                                        pts[:, :2].max(axis=0), c.distance_threshold_m)
         surface.add_planes(tiles, planes)
+        surface.reject_plateaus(max(c.cell_step_m, c.refine_cell_m * np.tan(np.deg2rad(c.cone_angle_deg))),
+                                c.max_building_m, max_gap_m=c.tile_size_m + c.refine_cell_m)
         surface.reject_bumps(c.cell_step_m)
         surface.fill_holes()
         height = pts[:, 2] - surface.height_at(pts[:, :2])
@@ -278,14 +281,12 @@ class WholeMapSegmenter:
         form components (a hillside is one however curved, since planes meet at side
         midpoints, not extrapolated to the far centre). Where two components touch,
         one stands above the other. A component is rejected when it stands above its
-        neighbours along more of its rim than it lies below them, and covers less than
-        ``max_building_m`` squared: a roof of any size up to that, a dense crown, a
-        bridge deck. A courtyard or a ditch lies below its rim and is kept; a large
+        kept neighbours along more of its rim than it lies below them, and covers less
+        than ``max_building_m`` squared: a roof of any size up to that, a dense crown, a
+        bridge deck; repeated until nothing changes, so a roof leaning on a higher one
+        goes too. A courtyard or a ditch lies below its rim and is kept; a large
         upper terrace exceeds the size limit and is kept.
         """
-        from scipy.sparse import coo_matrix
-        from scipy.sparse.csgraph import connected_components
-
         c = self.config
         ny, nx = tiles.shape
         a = planes[:, 0].reshape(ny, nx)
@@ -305,21 +306,50 @@ class WholeMapSegmenter:
             ok = have[sl_i] & have[sl_j]
             pairs.append(np.column_stack([idx[sl_i][ok], idx[sl_j][ok]]))
             steps.append((zi - zj)[ok])  # > 0: tile i stands above tile j
-        pairs = np.vstack(pairs)
-        steps = np.concatenate(steps)
-        cont = np.abs(steps) <= c.max_step_m
-        n = ny * nx
-        graph = coo_matrix((np.ones(int(cont.sum())), (pairs[cont, 0], pairs[cont, 1])), shape=(n, n))
-        _, comp = connected_components(graph, directed=False)
-        brk = ~cont
-        ci, cj = comp[pairs[brk, 0]], comp[pairs[brk, 1]]
-        i_up = steps[brk] > 0
-        n_comp = int(comp.max()) + 1
-        above = np.bincount(np.where(i_up, ci, cj), minlength=n_comp)
-        below = np.bincount(np.where(i_up, cj, ci), minlength=n_comp)
-        area = np.bincount(comp[have.reshape(-1)], minlength=n_comp) * c.tile_size_m ** 2
-        raised = (above > below) & (area < c.max_building_m ** 2)
-        return have.reshape(-1) & ~raised[comp]
+        raised = raised_components(np.vstack(pairs), np.concatenate(steps), c.max_step_m, ny * nx,
+                                   int(c.max_building_m ** 2 / c.tile_size_m ** 2))
+        return have.reshape(-1) & ~raised
+
+
+def raised_components(pairs: np.ndarray, steps: np.ndarray, max_step: float, n_nodes: int,
+                      max_nodes: int) -> np.ndarray:
+    """Nodes of raised plateaus, from the height steps between neighbouring nodes.
+
+    ``pairs`` (E, 2) are neighbouring nodes (tiles or cells) and ``steps`` (E,) the
+    height of the first above the second where they meet. Pairs within ``max_step``
+    are continuous and join components. A component of S nodes is *raised* when,
+    counting only breaks to components not yet raised, it stands above along more of
+    its rim than it lies below, and along at least sqrt(S) breaks (a quarter of a
+    compact rim: the wide ground, which stands above a stray low cell here and there,
+    is not a plateau), and has fewer than ``max_nodes`` nodes; repeated until nothing
+    changes, so a lower roof leaning on a higher one is judged against the ground.
+    Returns an (n_nodes,) bool mask.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    cont = np.abs(steps) <= max_step
+    graph = coo_matrix((np.ones(int(cont.sum())), (pairs[cont, 0], pairs[cont, 1])),
+                       shape=(n_nodes, n_nodes))
+    n_comp, comp = connected_components(graph, directed=False)
+    brk = ~cont
+    up = steps[brk] > 0
+    high = np.where(up, comp[pairs[brk, 0]], comp[pairs[brk, 1]])
+    low = np.where(up, comp[pairs[brk, 1]], comp[pairs[brk, 0]])
+    in_pairs = np.zeros(n_nodes, bool)
+    in_pairs[pairs.reshape(-1)] = True
+    size = np.bincount(comp[in_pairs], minlength=n_comp)
+    small = size < max_nodes
+    raised = np.zeros(n_comp, bool)
+    for _ in range(n_comp):
+        live = ~raised[high] & ~raised[low]
+        above = np.bincount(high[live], minlength=n_comp)
+        below = np.bincount(low[live], minlength=n_comp)
+        new = small & ~raised & (above > below) & (above >= np.sqrt(size))
+        if not new.any():
+            break
+        raised |= new
+    return raised[comp] & in_pairs
 
 
 def _feet_of_obstacles(xy: np.ndarray, height: np.ndarray, origin: np.ndarray, cell_m: float,
@@ -440,6 +470,29 @@ class GroundSurface:
         c = tiles.centres()[t]
         pz = planes[t, 2] + planes[t, 0] * (xy[:, 0] - c[:, 0]) + planes[t, 1] * (xy[:, 1] - c[:, 1])
         self.z = self.z + pz.reshape(self.z.shape)
+
+    def reject_plateaus(self, step_m: float, max_side_m: float, max_gap_m: float) -> None:
+        """Clear raised plateaus of cells (see :func:`raised_components`): roofs, low boxes.
+
+        Each cell is paired with the next known cell along its row and its column, up
+        to ``max_gap_m`` away (a roof is often ringed by cells with no ground at all);
+        a pair is continuous when the two differ by at most ``step_m`` (the caller
+        allows for the steepest admissible slope over one cell), so a wall of any
+        height breaks continuity. Cleared cells are filled from their rims later.
+        """
+        ny, nx = self.z.shape
+        max_gap = max(1, int(np.ceil(max_gap_m / self.cell_m)))
+        pairs, steps = [], []
+        for grid, to_flat in ((self.z, lambda r, c: r * nx + c), (self.z.T, lambda r, c: c * nx + r)):
+            rows, cols = np.nonzero(np.isfinite(grid))  # row-major: cols ascend within a row
+            nxt = (rows[1:] == rows[:-1]) & (cols[1:] - cols[:-1] <= max_gap)
+            i = np.flatnonzero(nxt)
+            a, b = to_flat(rows[i], cols[i]), to_flat(rows[i + 1], cols[i + 1])
+            pairs.append(np.column_stack([a, b]))
+            steps.append(self.z.reshape(-1)[a] - self.z.reshape(-1)[b])
+        raised = raised_components(np.vstack(pairs), np.concatenate(steps), step_m, ny * nx,
+                                   int(max_side_m ** 2 / self.cell_m ** 2))
+        self.z[raised.reshape(ny, nx)] = np.nan
 
     def reject_bumps(self, step_m: float) -> None:
         """Clear cells standing more than ``step_m`` above what their neighbours predict.

@@ -56,51 +56,68 @@ def _relief(kind: str, size: float) -> Relief:
 
 
 class _Scene:
-    """Top surfaces over XY: each sample keeps the highest one that covers it."""
+    """Top surfaces over XY: each sample keeps the highest one that covers it.
 
-    def __init__(self, xy: np.ndarray, ground: np.ndarray, rng: np.random.Generator):
-        self.xy = xy
-        self.z = ground.copy()
+    Samples are kept sorted by x, so an object only looks at the samples in its
+    bounding box (a 1 km tile of 10 M points with thousands of objects stays fast).
+    """
+
+    def __init__(self, xy: np.ndarray, ground: Relief, rng: np.random.Generator):
+        order = np.argsort(xy[:, 0], kind="stable")
+        self.xy = xy[order]
+        self.ground = ground
+        self.z = ground(self.xy[:, 0], self.xy[:, 1])
         self.label = np.full(len(xy), TERRAIN, np.int8)
         self.rng = rng
 
-    def add(self, inside: np.ndarray, top: np.ndarray, gap: float = 0.0) -> None:
-        hit = inside & (top > self.z)
+    def window(self, x0: float, x1: float, y0: float, y1: float) -> np.ndarray:
+        """Indices of the samples in the box [x0, x1] x [y0, y1]."""
+        lo, hi = np.searchsorted(self.xy[:, 0], [x0, x1])
+        y = self.xy[lo:hi, 1]
+        return lo + np.flatnonzero((y >= y0) & (y <= y1))
+
+    def add(self, idx: np.ndarray, top: np.ndarray, gap: float = 0.0) -> None:
+        hit = top > self.z[idx]
         if gap > 0:
-            hit &= self.rng.random(len(hit)) >= gap
-        self.z[hit] = top[hit]
-        self.label[hit] = OBSTACLE
+            hit &= self.rng.random(len(idx)) >= gap
+        self.z[idx[hit]] = top[hit]
+        self.label[idx[hit]] = OBSTACLE
+
+    def ground_at(self, x: float, y: float) -> float:
+        return float(self.ground(np.array([x]), np.array([y]))[0])
 
 
-def _box(scene: _Scene, ground: Relief, cx: float, cy: float, hx: float, hy: float, yaw: float,
-         height: float, gabled: bool) -> np.ndarray:
+def _box(scene: _Scene, cx: float, cy: float, hx: float, hy: float, yaw: float, height: float,
+         gabled: bool) -> np.ndarray:
     """Add a box (flat or gabled roof); returns wall points (a few off-nadir returns)."""
     rng = scene.rng
     c, s = np.cos(yaw), np.sin(yaw)
-    d = scene.xy - (cx, cy)
+    r = float(np.hypot(hx, hy))
+    idx = scene.window(cx - r, cx + r, cy - r, cy + r)
+    d = scene.xy[idx] - (cx, cy)
     u = d[:, 0] * c + d[:, 1] * s
     v = -d[:, 0] * s + d[:, 1] * c
     inside = (np.abs(u) <= hx) & (np.abs(v) <= hy)
-    base = float(ground(np.array([cx]), np.array([cy]))[0])
-    top = base + height + (np.tan(np.deg2rad(25)) * (hy - np.abs(v)) if gabled else 0.0)
-    scene.add(inside, np.broadcast_to(top, inside.shape).astype(float))
+    corners = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]]) @ np.array([[c, s], [-s, c]])
+    base = float(scene.ground(cx + corners[:, 0], cy + corners[:, 1]).max())  # level, above every corner
+    top = base + height + (np.tan(np.deg2rad(25)) * (hy - np.abs(v[inside])) if gabled else 0.0)
+    scene.add(idx[inside], np.broadcast_to(top, (int(inside.sum()),)).astype(float))
     n_wall = int(2 * (hx + hy) * height * 0.3)
     t = rng.uniform(-1, 1, n_wall)
     side = rng.integers(0, 4, n_wall)
     uu = np.where(side < 2, t * hx, np.where(side == 2, -hx, hx))
     vv = np.where(side < 2, np.where(side == 0, -hy, hy), t * hy)
     wx, wy = cx + uu * c - vv * s, cy + uu * s + vv * c
-    wz = ground(wx, wy) + rng.uniform(0.4, height, n_wall)
+    wz = scene.ground(wx, wy) + rng.uniform(0.4, height, n_wall)
     return np.column_stack([wx, wy, wz])
 
 
-def _tree(scene: _Scene, ground: Relief, cx: float, cy: float, radius: float, trunk: float,
-          gap: float) -> None:
-    r2 = ((scene.xy - (cx, cy)) ** 2).sum(1)
+def _tree(scene: _Scene, cx: float, cy: float, radius: float, trunk: float, gap: float) -> None:
+    idx = scene.window(cx - radius, cx + radius, cy - radius, cy + radius)
+    r2 = ((scene.xy[idx] - (cx, cy)) ** 2).sum(1)
     inside = r2 <= radius ** 2
-    g = ground(np.array([cx]), np.array([cy]))[0]
-    dome = np.sqrt(np.clip(radius ** 2 - r2, 0, None))
-    scene.add(inside, g + trunk + dome, gap=gap)
+    dome = np.sqrt(radius ** 2 - r2[inside])
+    scene.add(idx[inside], scene.ground_at(cx, cy) + trunk + dome, gap=gap)
 
 
 def airborne_scene(kind: str = "city", seed: int = 0, size_m: float = 160.0,
@@ -116,52 +133,54 @@ def airborne_scene(kind: str = "city", seed: int = 0, size_m: float = 160.0,
         keep = rng.random(n) < np.where((xy[:, 0] < size_m / 2) & (xy[:, 1] < size_m / 2), 1.0, 0.05)
         keep |= rng.random(n) < 0.2 * (xy[:, 0] > 0.75 * size_m)
         xy = xy[keep]
-    scene = _Scene(xy, ground(xy[:, 0], xy[:, 1]), rng)
+    scene = _Scene(xy, ground, rng)
     walls: list[np.ndarray] = []
+    per_tile = (size_m / 160.0) ** 2  # object counts are per 160 m x 160 m
+
+    def count(n_160: int) -> int:
+        return max(1, int(round(n_160 * per_tile)))
 
     def spot(margin: float) -> tuple[float, float]:
         return tuple(rng.uniform(margin, size_m - margin, 2))
 
     if kind in ("flat", "ridge", "bowl"):
-        for _ in range(25):
+        for _ in range(count(25)):
             cx, cy = spot(10)
             hx, hy = rng.uniform(0.5, 6, 2)
-            walls.append(_box(scene, ground, cx, cy, hx, hy, rng.uniform(0, np.pi), rng.uniform(1, 8),
-                              False))
+            walls.append(_box(scene, cx, cy, hx, hy, rng.uniform(0, np.pi), rng.uniform(1, 8), False))
     elif kind == "hills":
-        for _ in range(60):
+        for _ in range(count(60)):
             cx, cy = spot(3)
-            _tree(scene, ground, cx, cy, rng.uniform(2, 5), rng.uniform(2, 5), 0.3)
-        for _ in range(20):
+            _tree(scene, cx, cy, rng.uniform(2, 5), rng.uniform(2, 5), 0.3)
+        for _ in range(count(20)):
             cx, cy = spot(3)
             hx, hy = rng.uniform(0.5, 2, 2)
-            walls.append(_box(scene, ground, cx, cy, hx, hy, rng.uniform(0, np.pi), rng.uniform(0.8, 2.5),
-                              False))
+            walls.append(_box(scene, cx, cy, hx, hy, rng.uniform(0, np.pi), rng.uniform(0.8, 2.5), False))
     elif kind in ("city", "patchy"):
         sizes = [(35, 25), (20, 12), (15, 30), (10, 8), (12, 6), (8, 8)]
-        for i, (hx, hy) in enumerate(sizes):
+        for i in range(count(len(sizes))):
+            hx, hy = sizes[i % len(sizes)]
             cx, cy = spot(max(hx, hy) + 2)
-            walls.append(_box(scene, ground, cx, cy, hx, hy, rng.uniform(0, np.pi / 6), rng.uniform(4, 15),
+            walls.append(_box(scene, cx, cy, hx, hy, rng.uniform(0, np.pi / 6), rng.uniform(4, 15),
                               gabled=i % 2 == 1))
-        for _ in range(20):
+        for _ in range(count(20)):
             cx, cy = spot(3)
-            _tree(scene, ground, cx, cy, rng.uniform(2, 4), rng.uniform(3, 5), 0.3)
+            _tree(scene, cx, cy, rng.uniform(2, 4), rng.uniform(3, 5), 0.3)
     elif kind == "park":
-        for _ in range(90):
+        for _ in range(count(90)):
             cx, cy = spot(3)
-            _tree(scene, ground, cx, cy, rng.uniform(2, 6), rng.uniform(2, 6), 0.35)
-        for _ in range(150):  # shrubs: low, dense, round
+            _tree(scene, cx, cy, rng.uniform(2, 6), rng.uniform(2, 6), 0.35)
+        for _ in range(count(150)):  # shrubs: low, dense, round
             cx, cy = spot(2)
-            _tree(scene, ground, cx, cy, rng.uniform(0.5, 1.5), rng.uniform(0.0, 0.5), 0.1)
+            _tree(scene, cx, cy, rng.uniform(0.5, 1.5), rng.uniform(0.0, 0.5), 0.1)
     elif kind == "bridge":
         c = size_m / 2
         for y0 in (0.3 * size_m, 0.7 * size_m):
-            deck = ground(np.array([c - 18.0]), np.array([y0]))[0]
-            inside = (np.abs(scene.xy[:, 0] - c) <= 15) & (np.abs(scene.xy[:, 1] - y0) <= 3)
-            scene.add(inside, np.full(len(inside), deck + 1.0))
-        for _ in range(40):
+            idx = scene.window(c - 15, c + 15, y0 - 3, y0 + 3)
+            scene.add(idx, np.full(len(idx), scene.ground_at(c - 18.0, y0) + 1.0))
+        for _ in range(count(40)):
             cx = c + rng.choice([-1, 1]) * rng.uniform(18, c - 4)
-            _tree(scene, ground, cx, rng.uniform(4, size_m - 4), rng.uniform(2, 5), rng.uniform(2, 5), 0.3)
+            _tree(scene, cx, rng.uniform(4, size_m - 4), rng.uniform(2, 5), rng.uniform(2, 5), 0.3)
     pts = np.column_stack([scene.xy, scene.z])
     labels = scene.label
     if walls:
