@@ -39,6 +39,9 @@ terrain:
   cell_size_m: null         # null: vehicle.width_m / 2
   obstacle_distance_cap_m: 50.0
   obstacle_voxel_m: 0.25    # obstacle points are thinned on this grid before the KD-tree
+  unseen: auto              # cells without returns: traversable (paper) | airborne | auto (airborne for LAS/LAZ)
+  gap_fill_m: 2.0           # airborne: a no-return cell this close to a terrain return is a sampling gap
+  min_return_share: 0.15    # airborne: where fewer cells around returned anything (water), all are blocked
 
 world:
   seed: 0
@@ -72,7 +75,7 @@ planner:                    # tactical A* (Section II-C); mission files set mu1.
   mu2: 0.0
   mu3: 2.0
   goal_radius_m: 5.0
-  snap_radius_m: 5.0        # a start in an obstacle snaps to the nearest valid node this close
+  snap_radius_m: 5.0        # a start on a roof/in a tree snaps to the nearest valid node this close; a blocked goal disk is recentred likewise
   footprint_margin_m: 0.0   # extra clearance beyond half the vehicle width
   waypoint_tolerance_m: 0.3 # the spline's waypoints: a subsequence of the path within this of it
   max_waypoint_spacing_m: 8.0

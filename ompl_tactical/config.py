@@ -33,8 +33,10 @@ __all__ = [
     "load_config",
     "config_from_dict",
     "SEGMENTATION_MODES",
+    "UNSEEN_RULES",
 ]
 
+UNSEEN_RULES = ("auto", "traversable", "airborne")
 SEGMENTATION_MODES = ("whole-map", "per-scan", "single-plane", "csf", "patchwork++")
 
 
@@ -157,17 +159,31 @@ class TerrainConfig:
     """Voxel map (eq. 1), Delaunay refinement and the obstacle distance field.
 
     ``cell_size_m`` of ``None`` means half the vehicle's width, so that the vehicle's
-    footprint always spans at least two cells across.
+    footprint always spans at least two cells across. ``unseen`` says what a cell
+    without returns is (``traversable``: not seen yet, the paper's rule; ``airborne``:
+    inside an airborne survey's footprint it was seen and is blocked unless within
+    ``gap_fill_m`` of a terrain return, and so is every cell where fewer than
+    ``min_return_share`` of the cells around returned anything, as over water;
+    ``auto``: airborne for LAS/LAZ input); see
+    :mod:`ompl_tactical.terrain.voxel_map`.
     """
 
     cell_size_m: float | None = None
     obstacle_distance_cap_m: float = 50.0
     obstacle_voxel_m: float = 0.25
+    unseen: str = "auto"
+    gap_fill_m: float = 2.0
+    min_return_share: float = 0.15
 
     def __post_init__(self) -> None:
         if self.cell_size_m is not None:
             _positive(self, "cell_size_m")
         _positive(self, "obstacle_distance_cap_m", "obstacle_voxel_m")
+        _require(self.unseen in UNSEEN_RULES, "unseen", f"one of {UNSEEN_RULES}", self.unseen)
+        _require(isinstance(self.gap_fill_m, (int, float)) and self.gap_fill_m >= 0, "gap_fill_m", ">= 0",
+                 self.gap_fill_m)
+        _require(isinstance(self.min_return_share, (int, float)) and 0 <= self.min_return_share <= 1,
+                 "min_return_share", "in [0, 1]", self.min_return_share)
 
 
 @dataclass(frozen=True)
@@ -253,6 +269,11 @@ class PlannerConfig:
     ``mu1 > 0``, ``mu3 > 0``, ``0 <= mu2 <= 1``. With ``mu2 = 1`` kappa's minimum is 0
     and the heuristic (eq. 4) vanishes: allowed, but the search degrades to Dijkstra's
     and a warning is logged.
+
+    ``snap_radius_m``: a start that is no valid node (on a roof, in a tree, too close to
+    a wall) moves to the nearest valid node within this distance; a goal disk holding
+    no valid node is recentred on the nearest valid node within its radius plus this
+    distance. Farther than that, planning fails with a message that says why.
     """
 
     mu1: float = 2.0

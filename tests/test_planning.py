@@ -177,10 +177,25 @@ def test_planner_errors(small_map):
     assert ok and 1.0 <= ok.start_snapped_m <= 5.0
     r = planner.plan((10, 10), (54, 6), 2.0)
     assert r.status is PlanStatus.INVALID_GOAL and "blocked: it lies in an obstacle" in r.message
-    r = planner.plan((10, 10), (49.5, 6.5), 0.5)
+    strict = TacticalPlanner(small_map, VehicleConfig(), PlannerConfig(snap_radius_m=0.0))
+    r = strict.plan((10, 10), (49.5, 6.5), 0.5)
     assert r.status is PlanStatus.INVALID_GOAL and "too close to obstacles" in r.message
+    assert "no valid node lies within snap_radius_m = 0 m" in r.message
     r = planner.plan((10, 10), (45, 200))
     assert r.status is PlanStatus.INVALID_GOAL and "outside the map" in r.message
+
+
+def test_goal_on_a_roof_is_recentred(small_map):
+    """A goal in the middle of the box (a roof) moves to the nearest valid node, within
+    its radius plus snap_radius_m; beyond that it is an error that says so."""
+    snapping = TacticalPlanner(small_map, VehicleConfig(), PlannerConfig(snap_radius_m=5.0))
+    r = snapping.plan((10, 10), (54, 6), 2.0).raise_for_status()
+    assert 4.0 <= r.goal_snapped_m <= 7.0
+    assert np.hypot(*(r.waypoints[-1, :2] - np.asarray(r.goal_xy))) <= 2.0
+    small = TacticalPlanner(small_map, VehicleConfig(), PlannerConfig(snap_radius_m=1.0))
+    with pytest.raises(PlanningError, match=r"goal disk .* is blocked: it lies in an obstacle .* no valid node "
+                                            r"lies within snap_radius_m = 1 m"):
+        small.plan((10, 10), (54, 6), 2.0).raise_for_status()
 
 
 def test_goal_cut_off():

@@ -74,7 +74,8 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Segment the cloud, build the terrain map and plan with kappa-weighted A* "
                                    "from START to the goal disk. Coordinates and --goal-radius are in the "
                                    "cloud's own frame and units. Writes DIR/path.csv (x, y, z in the cloud's "
-                                   "frame), DIR/summary.json and DIR/path_top.png.")
+                                   "frame), DIR/trajectory.csv, DIR/summary.json and the figures DIR/path_top.png, "
+                                   "DIR/path_3d.png and DIR/attitude.png.")
     _cloud_args(p)
     p.add_argument("--start", nargs=2, type=float, metavar=("X", "Y"),
                    help="start (default for 'builtin': the world's r0)")
@@ -275,7 +276,7 @@ def _write_json(path: Path, data) -> None:
 def cmd_plan(args) -> int:
     from ..pipeline import mission_summary, terrain_from_cloud, trajectory_summary
     from ..planning import TacticalCost, TacticalPlanner, mission_config
-    from ..plots import plot_paths_top
+    from ..plots import plot_frames, plot_paths_3d, plot_paths_top
 
     config = mission_config(args.mission, _load(args))
     cost = TacticalCost.from_config(config.planner)
@@ -296,11 +297,16 @@ def cmd_plan(args) -> int:
     summary = mission_summary(config.name, cost, result)
     summary.update(tsum)
     summary.update(cloud=cloud.source, units_to_m=cloud.unit_scale, start_snapped_m=round(result.start_snapped_m, 3),
+                   goal_snapped_m=round(result.goal_snapped_m, 3), unseen_rule=stage.tmap.unseen_rule,
                    segmentation_s=round(stage.segmentation_s, 3), terrain_build_s=round(stage.terrain_s, 3),
                    graph_build_s=round(planner.graph_time_s, 3))
     _write_json(out / "summary.json", summary)
-    plot_paths_top(stage.tmap, [(config.name, result.waypoints)], out / "path_top.png", start, goal, radius,
+    goal_xy = result.goal_xy or goal
+    plot_paths_top(stage.tmap, [(config.name, result.waypoints)], out / "path_top.png", start, goal_xy, radius,
                    title=f"{config.name} on {cloud.source}")
+    plot_paths_3d(stage.tmap, [(config.name, result.waypoints)], out / "path_3d.png",
+                  obstacle_points=stage.tmap.distance.points, title=f"{config.name} on {cloud.source}")
+    plot_frames(traj, out / "attitude.png", title=f"{config.name}: Frenet-Serret vs rotation-minimizing frame")
     m = result.metrics
     _say(f"{config.name}: reached the goal; {m.path_length_m:.1f} m, mean distance to obstacles "
          f"{m.mean_obstacle_distance_m:.2f} m, {100 * m.share_within_3m:.1f} % within 3 m; "

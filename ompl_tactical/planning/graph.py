@@ -95,10 +95,10 @@ class SearchGraph:
 
 
 def clearance_grid(tmap: TerrainMap) -> np.ndarray:
-    """(ny, nx) metres from each cell centre to the nearest occupied cell's edge."""
+    """(ny, nx) metres from each cell centre to the nearest blocked (occupied or void) cell's edge."""
     from scipy import ndimage
 
-    occ = tmap.voxels.occupied
+    occ = tmap.voxels.blocked
     if not occ.any():
         return np.full(occ.shape, np.inf)
     edt = ndimage.distance_transform_edt(~occ) * tmap.voxels.cell_m

@@ -52,6 +52,8 @@ class PlanResult:
     metrics: PathMetrics | None = None
     start_snapped_m: float = 0.0
     reference: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    goal_snapped_m: float = 0.0
+    goal_xy: tuple[float, float] | None = None  # the goal disk's centre, after snapping
 
     @property
     def reference_waypoints(self) -> np.ndarray:
@@ -108,7 +110,10 @@ class TacticalPlanner:
         radius = self.planner_config.snap_radius_m
         if not np.isfinite(d) or d > max(radius, 0.75 * self.tmap.voxels.cell_m):
             r, c, _ = self.tmap.voxels.cell_index(start_xy[None])
-            why = "in an obstacle" if self.tmap.voxels.occupied[r[0], c[0]] else "too close to obstacles or too steep"
+            v = self.tmap.voxels
+            why = ("in an obstacle" if v.occupied[r[0], c[0]] else
+                   "in a seen area without returns (water, a roof)" if v.void[r[0], c[0]] else
+                   "too close to obstacles or too steep")
             return PlanResult(PlanStatus.INVALID_START,
                               f"start ({start_xy[0]:.2f}, {start_xy[1]:.2f}) m is {why}, and no valid node lies "
                               f"within snap_radius_m = {radius:g} m (nearest: {d:.1f} m)")
@@ -132,6 +137,14 @@ class TacticalPlanner:
         g = self.graph
         in_disk = goal.contains(g.positions)
         is_goal = in_disk & g.node_valid & (np.diff(g.indptr) > 0)
+        goal_snap = 0.0
+        if not is_goal.any():  # a goal on a roof or in a tree: recentre on the nearest usable node
+            d, i = self._tree.query(goal.centre_xy)
+            if np.isfinite(d) and d <= goal.radius_m + self.planner_config.snap_radius_m:
+                goal = GoalDisk(tuple(float(v) for v in g.positions[self._usable[i], :2]), goal.radius_m)
+                goal_snap = float(d)
+                is_goal = goal.contains(g.positions) & g.node_valid & (np.diff(g.indptr) > 0)
+                log.info("goal recentred by %.2f m onto the nearest valid node", d)
         if not is_goal.any():
             n = int(in_disk.sum())
             v = self.tmap.voxels
@@ -144,7 +157,8 @@ class TacticalPlanner:
                 detail = "it holds no terrain node"
             return PlanResult(PlanStatus.INVALID_GOAL,
                               f"goal disk (r = {goal.radius_m:g} m at {goal.centre_xy[0]:.2f}, "
-                              f"{goal.centre_xy[1]:.2f}) is blocked: {detail}")
+                              f"{goal.centre_xy[1]:.2f}) is blocked: {detail}, and no valid node lies within "
+                              f"snap_radius_m = {self.planner_config.snap_radius_m:g} m of it")
         node_kappa = cost.kappa(g.obstacle_distance)
         h = cost.heuristic(g.positions, goal)
         res = astar_csr(g.indptr, g.indices, g.lengths, node_kappa, h, is_goal, start)
@@ -159,4 +173,5 @@ class TacticalPlanner:
         ref = simplify_path(waypoints, self.planner_config.waypoint_tolerance_m,
                             self.planner_config.max_waypoint_spacing_m)
         return PlanResult(PlanStatus.EXACT_SOLUTION, "", waypoints, res.path, res.cost, res.expanded,
-                          res.seconds, path_metrics(waypoints, self.tmap.distance), snap_d, ref)
+                          res.seconds, path_metrics(waypoints, self.tmap.distance), snap_d, ref,
+                          goal_snapped_m=goal_snap, goal_xy=goal.centre_xy)

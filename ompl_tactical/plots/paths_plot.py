@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..terrain.terrain_map import TerrainMap
-from .terrain_plot import draw_map, save_figure
+from .terrain_plot import draw_map, map_figsize, save_figure
 
 __all__ = ["plot_paths_top", "plot_paths_3d", "MISSION_COLOURS"]
 
@@ -29,7 +29,7 @@ def plot_paths_top(tmap: TerrainMap, paths: list[tuple[str, np.ndarray]], path: 
     import matplotlib.pyplot as plt
     from matplotlib.patches import Circle
 
-    fig, ax = plt.subplots(figsize=(10, 9), dpi=110)
+    fig, ax = plt.subplots(figsize=map_figsize(tmap), dpi=110)
     handles, sm = draw_map(ax, tmap, unexplored=False)
     for i, (label, wp) in enumerate(paths):
         ax.plot(wp[:, 0], wp[:, 1], "-", color=_colour(i), lw=1.8, label=label,
@@ -37,8 +37,9 @@ def plot_paths_top(tmap: TerrainMap, paths: list[tuple[str, np.ndarray]], path: 
     ax.plot(*start_xy, "o", color="white", mec="black", ms=9, label="start $\\hat r_0$")
     ax.add_patch(Circle(goal_xy, goal_radius_m, fc="gold", ec="black", lw=1.0, zorder=5))
     ax.plot([], [], "o", color="gold", mec="black", label="goal disk $\\mathcal{G}$")
-    ax.legend(handles=handles + ax.get_legend_handles_labels()[0], loc="lower right", fontsize=8)
-    fig.colorbar(sm, ax=ax, shrink=0.7, label="terrain height [m]")
+    ax.legend(handles=handles + ax.get_legend_handles_labels()[0], loc="upper center", bbox_to_anchor=(0.5, -0.09),
+              ncol=4, fontsize=8, frameon=False)
+    fig.colorbar(sm, ax=ax, shrink=0.8, label="terrain height [m]")
     ax.set_title(title)
     fig.tight_layout()
     return save_figure(fig, path)

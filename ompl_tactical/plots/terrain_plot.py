@@ -14,7 +14,7 @@ __all__ = ["plot_terrain_map", "draw_map", "save_figure"]
 
 
 def draw_map(ax, tmap: TerrainMap, unexplored: bool = True):
-    """Hill-shaded ground height, unexplored cells (grey) and occupied cells (red) on ``ax``.
+    """Hill-shaded ground height, unexplored (grey), occupied (red) and void (dark blue) cells.
 
     Returns the legend handles and the colour-bar mappable.
     """
@@ -36,12 +36,23 @@ def draw_map(ax, tmap: TerrainMap, unexplored: bool = True):
         handles.append(Patch(color="#7f7f7f", alpha=0.45, label="unexplored (traversable)"))
     ax.imshow(np.where(v.occupied, 1.0, np.nan), origin="lower", extent=ext,
               cmap=ListedColormap(["#c0392b"]), interpolation="nearest")
+    if v.void.any():
+        ax.imshow(np.where(v.void, 1.0, np.nan), origin="lower", extent=ext,
+                  cmap=ListedColormap(["#1f4e79"]), interpolation="nearest")
+        handles.append(Patch(color="#1f4e79", label="no return, seen (blocked)"))
     ax.set_xlim(ext[0], ext[1])
     ax.set_ylim(ext[2], ext[3])
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     sm = plt.cm.ScalarMappable(cmap="terrain", norm=plt.Normalize(np.nanmin(z), np.nanmax(z)))
     return handles, sm
+
+
+def map_figsize(tmap: TerrainMap, width_in: float = 10.0, extra_in: float = 1.6) -> tuple[float, float]:
+    """A figure size that fits the map's aspect ratio (no empty bands around a long map)."""
+    x0, x1, y0, y1 = tmap.voxels.extent
+    aspect = (y1 - y0) / max(x1 - x0, 1e-9)
+    return width_in, float(np.clip(0.8 * width_in * aspect + extra_in, 3.5, 1.1 * width_in))
 
 
 def save_figure(fig, path: str | Path) -> Path:
@@ -68,7 +79,8 @@ def plot_terrain_map(tmap: TerrainMap, path: str | Path, title: str = "Terrain m
 
     v = tmap.voxels
     ext = v.extent
-    fig, ax = plt.subplots(figsize=(10, 9), dpi=110)
+    w, hgt = map_figsize(tmap, 12.0)
+    fig, (ax, ins) = plt.subplots(1, 2, figsize=(w, hgt), dpi=110, gridspec_kw={"width_ratios": [4, 1]})
     handles, sm = draw_map(ax, tmap)
     if start_xy is not None:
         ax.plot(*start_xy, "o", color="white", mec="black", ms=9, label="start")
@@ -76,14 +88,13 @@ def plot_terrain_map(tmap: TerrainMap, path: str | Path, title: str = "Terrain m
         ax.add_patch(Circle(goal_xy, goal_radius_m or 5.0, fc="gold", ec="black", lw=1.0, zorder=5))
         ax.plot([], [], "o", color="gold", mec="black", label="goal disk")
     ax.set_title(title)
-    fig.colorbar(sm, ax=ax, shrink=0.7, label="terrain height [m]")
+    fig.colorbar(sm, ax=ax, shrink=0.8, label="terrain height [m]")
 
     # inset: triangles and incenters around a spot with an obstacle edge
     if inset_centre is None:
         inset_centre = _interesting_spot(tmap)
     cx, cy = inset_centre
     h = inset_half_m
-    ins = ax.inset_axes([0.02, 0.62, 0.36, 0.36])
     m = tmap.mesh
     tri_c = m.vertices[m.triangles].mean(axis=1)
     sel = (np.abs(tri_c[:, 0] - cx) < h) & (np.abs(tri_c[:, 1] - cy) < h)
@@ -102,10 +113,12 @@ def plot_terrain_map(tmap: TerrainMap, path: str | Path, title: str = "Terrain m
     ins.set_ylim(cy - h, cy + h)
     ins.set_xticks([])
     ins.set_yticks([])
-    ins.set_title("Delaunay + incenters", fontsize=8)
+    ins.set_aspect("equal")
+    ins.set_title("Delaunay + incenters\n(white box on the map)", fontsize=8)
     ins.legend(fontsize=6, loc="lower right")
     ax.add_patch(Rectangle((cx - h, cy - h), 2 * h, 2 * h, fill=False, ec="white", lw=1.0))
-    ax.legend(handles=handles + ax.get_legend_handles_labels()[0], loc="lower right", fontsize=8)
+    ax.legend(handles=handles + ax.get_legend_handles_labels()[0], loc="upper center", bbox_to_anchor=(0.5, -0.09),
+              ncol=4, fontsize=8, frameon=False)
     fig.tight_layout()
     return save_figure(fig, path)
 

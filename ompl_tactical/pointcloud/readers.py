@@ -29,6 +29,12 @@ RECENTRE_THRESHOLD = 1.0e4
 LAS_TERRAIN_CLASSES = (2,)
 
 
+#: Declared linear units outside this range (metres per unit) are refused.
+MIN_UNIT_M, MAX_UNIT_M = 1e-3, 1e4
+#: LAS quantisation coarser than this (metres) is reported.
+COARSE_QUANTUM_M = 0.1
+
+
 def read_cloud(path: str | Path, units: str | None = None) -> PointCloud:
     """Read a point cloud file.
 
@@ -74,11 +80,23 @@ def read_cloud(path: str | Path, units: str | None = None) -> PointCloud:
         notes.append(f"units set by --units: {scale:g} m per unit")
     elif declared is not None:
         scale = declared[0]
+        if not (MIN_UNIT_M <= scale <= MAX_UNIT_M):
+            raise CloudFormatError(
+                f"{path}: the file declares a linear unit of {scale:g} m ({declared[1]}), outside "
+                f"[{MIN_UNIT_M:g}, {MAX_UNIT_M:g}] m: not a usable length unit; pass --units (m, ft, "
+                "us-ft or metres per unit) to say what the coordinates are in"
+            )
         notes.append(f"units from the file ({declared[1]}): x{scale:g} to metres")
     else:
         scale = 1.0
         if ext in (".las", ".laz"):
             notes.append("no linear unit declared in the file: assuming metres")
+    if header is not None:
+        step_m = float(np.max(header.scales)) * scale
+        if step_m > COARSE_QUANTUM_M:
+            notes.append(f"warning: the LAS scale factors {list(header.scales)} quantise coordinates to "
+                         f"{step_m:g} m steps, coarser than {COARSE_QUANTUM_M:g} m: heights and cells "
+                         "will be blocky")
     return prepare_cloud(xyz, labels, unit_scale=scale, source=str(path), notes=notes,
                          las_header=header)
 
@@ -152,6 +170,9 @@ def _read_las(path: Path):
     except Exception as exc:  # laspy raises several types for bad files
         raise CloudFormatError(f"{path}: cannot read as LAS/LAZ ({_first_line(exc)})") from None
     hdr = las.header
+    scales = np.asarray(hdr.scales, dtype=np.float64)
+    if not (np.all(np.isfinite(scales)) and np.all(scales > 0)):
+        raise CloudFormatError(f"{path}: the LAS header's scale factors {scales.tolist()} must be finite and > 0")
     xyz = np.column_stack([
         np.asarray(las.X, dtype=np.float64) * hdr.scales[0] + hdr.offsets[0],
         np.asarray(las.Y, dtype=np.float64) * hdr.scales[1] + hdr.offsets[1],

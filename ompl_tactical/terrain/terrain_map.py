@@ -64,6 +64,7 @@ class TerrainMap:
     unit_scale: float = 1.0
     timings_s: dict = field(default_factory=dict)
     obstacle_voxel_m: float = 0.25
+    unseen_rule: str = "traversable"
 
     def summary(self) -> dict:
         v = self.voxels
@@ -75,6 +76,8 @@ class TerrainMap:
             "terrain_cells": int(v.terrain_cells.sum()),
             "occupied_cells": int(v.occupied.sum()),
             "unexplored_cells": int(v.unexplored.sum()),
+            "void_cells": int(v.void.sum()),
+            "unseen_rule": self.unseen_rule,
             "mesh_vertices": int(len(self.mesh.vertices)),
             "mesh_triangles": int(len(self.mesh.triangles)),
             "incenters": int((self.node_kind == NODE_INCENTER).sum()),
@@ -99,7 +102,7 @@ class TerrainMap:
         with atomic_path(out["map"]) as tmp:
             np.savez_compressed(
                 tmp, origin=v.origin, cell_m=v.cell_m, height=v.height, ground=v.ground,
-                occupied=v.occupied, unexplored=v.unexplored, terrain_count=v.terrain_count,
+                occupied=v.occupied, unexplored=v.unexplored, void=v.void, terrain_count=v.terrain_count,
                 nodes=self.nodes, node_kind=self.node_kind, obstacle_distance=self.obstacle_distance,
                 triangles=self.mesh.triangles, offset=self.offset, unit_scale=self.unit_scale)
         m = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(self.mesh.vertices),
@@ -113,6 +116,13 @@ class TerrainMap:
         with atomic_path(out["summary"]) as tmp:
             tmp.write_text(json.dumps(meta, indent=2))
         return out
+
+
+def unseen_rule(cloud: PointCloud, rule: str) -> str:
+    """Resolve ``TerrainConfig.unseen``: ``auto`` is ``airborne`` for LAS/LAZ input."""
+    if rule == "auto":
+        return "airborne" if cloud.las_header is not None else "traversable"
+    return rule
 
 
 def build_terrain_map(cloud: PointCloud, labels: np.ndarray, config: TacticalConfig | None = None
@@ -132,7 +142,9 @@ def build_terrain_map(cloud: PointCloud, labels: np.ndarray, config: TacticalCon
         raise TerrainError(f"`labels` must have {len(cloud)} entries, got {labels.shape}")
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
-    vox = VoxelMap.build(cloud.points, labels, config.cell_size_m, config.vehicle)
+    vox = VoxelMap.build(cloud.points, labels, config.cell_size_m, config.vehicle,
+                         unseen=unseen_rule(cloud, config.terrain.unseen), gap_fill_m=config.terrain.gap_fill_m,
+                         min_return_share=config.terrain.min_return_share)
     timings["voxel_map"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -165,4 +177,5 @@ def build_terrain_map(cloud: PointCloud, labels: np.ndarray, config: TacticalCon
         node_triangle=np.concatenate([np.full(n_cells, -1), np.arange(n_tri)]).astype(np.int64),
         obstacle_distance=node_dist, distance=distance, offset=cloud.offset,
         unit_scale=cloud.unit_scale, timings_s=timings, obstacle_voxel_m=config.terrain.obstacle_voxel_m,
+        unseen_rule=unseen_rule(cloud, config.terrain.unseen),
     )

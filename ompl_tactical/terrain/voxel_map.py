@@ -8,8 +8,33 @@ The map is a 2.5-D grid in the global frame I with resolution matched to the veh
   vehicle sweeps, higher than ``ground_clearance_m`` and at most ``height_m`` above the
   ground, or something was seen in a cell where no ground was (a roof, a wall top);
   a canopy higher than the vehicle over visible ground leaves the cell free;
-- ``unexplored[j, i]``: no point at all fell in the cell. Unexplored cells count as
-  traversable, as in the paper (Section II-A).
+- ``unexplored[j, i]``: no point at all fell in the cell, and nothing says it was
+  looked at. Unexplored cells count as traversable, as in the paper (Section II-A);
+- ``void[j, i]``: no point fell in the cell although the sensor looked at it
+  (rule ``airborne`` only, below). Void cells are blocked, like occupied ones.
+
+What "unexplored" means depends on the sensor (``TerrainConfig.unseen``):
+
+``traversable``
+    The paper's rule, for maps a vehicle builds as it drives (the built-in world):
+    a cell without returns has not been seen yet, and is traversable.
+``airborne``
+    An airborne survey looks down on every cell of its footprint, so a cell inside
+    the footprint (the convex hull of the returns) without a return was seen and gave
+    nothing back: water, a glass or dark roof, the ground under a roof whose returns
+    are missing. Such a cell is *void* (blocked) when it lies farther than
+    ``gap_fill_m`` from every terrain return, and so are the no-return cells around it
+    out to the hole's rim; a hole with no such cell is a sampling gap between scan
+    lines, and stays traversable, on the interpolated ground. Water also gives a few scattered returns
+    that look like flat ground; so wherever fewer than ``min_return_share`` of the
+    cells around (a window of about twice ``gap_fill_m``) returned anything, every
+    cell is void, returns or not. Outside the footprint nothing was seen,
+    and the paper's rule holds. The ground under a roof is never traversable: the
+    roof's returns mark the cells occupied (obstacle points over no ground), and
+    cells with no return at all are void.
+``auto``
+    ``airborne`` for LAS/LAZ input (the format of airborne surveys), ``traversable``
+    otherwise.
 
 The terrain map :math:`\mathcal{M}_\mathcal{T}` of eq. (1) is the set of cells with
 terrain points that are not occupied.
@@ -39,7 +64,7 @@ class VoxelMap:
     cell_m : float, metres
     height : (ny, nx) float64, metres — mean terrain height, NaN where none was seen
     ground : (ny, nx) float64, metres — ``height`` with holes filled (for every cell)
-    occupied, unexplored : (ny, nx) bool
+    occupied, unexplored, void : (ny, nx) bool
     terrain_count : (ny, nx) int32 — terrain points per cell
     terrain_xy : (ny, nx, 2) float64 — mean XY of the terrain points (cell centre if none)
     """
@@ -52,6 +77,16 @@ class VoxelMap:
     unexplored: np.ndarray
     terrain_count: np.ndarray
     terrain_xy: np.ndarray
+    void: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.void is None:
+            object.__setattr__(self, "void", np.zeros(self.height.shape, bool))
+
+    @property
+    def blocked(self) -> np.ndarray:
+        """(ny, nx) bool: cells no vehicle may enter, occupied or void."""
+        return self.occupied | self.void
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -60,7 +95,7 @@ class VoxelMap:
     @property
     def terrain_cells(self) -> np.ndarray:
         """(ny, nx) bool: the cells of :math:`\\mathcal{M}_\\mathcal{T}` (eq. 1, v = 0)."""
-        return (self.terrain_count > 0) & ~self.occupied
+        return (self.terrain_count > 0) & ~self.occupied & ~self.void
 
     def cell_index(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(row, col, inside) for (N, 2) points; row/col are clipped to the grid."""
@@ -84,11 +119,16 @@ class VoxelMap:
 
     @classmethod
     def build(cls, points: np.ndarray, labels: np.ndarray, cell_m: float, vehicle: VehicleConfig,
-              origin: np.ndarray | None = None, shape: tuple[int, int] | None = None) -> VoxelMap:
+              origin: np.ndarray | None = None, shape: tuple[int, int] | None = None,
+              unseen: str = "traversable", gap_fill_m: float = 2.0, min_return_share: float = 0.15
+              ) -> VoxelMap:
         """Register labelled points (N, 3) into a map with ``cell_m`` cells.
 
-        ``origin``/``shape`` default to the points' XY bounding box.
+        ``origin``/``shape`` default to the points' XY bounding box. ``unseen`` is
+        ``traversable`` or ``airborne`` (see the module docstring).
         """
+        if unseen not in ("traversable", "airborne"):
+            raise TerrainError(f"`unseen` must be 'traversable' or 'airborne', got {unseen!r}")
         points = np.asarray(points, dtype=np.float64)
         labels = np.asarray(labels)
         if not (cell_m > 0):
@@ -134,6 +174,40 @@ class VoxelMap:
                             + 0.5) * cell_m
         txy = np.where((t_count > 0).reshape(ny, nx, 1),
                        np.stack([mx, my], -1).reshape(ny, nx, 2), centres)
+        no_return = (any_count == 0).reshape(ny, nx)
+        void = np.zeros_like(no_return)
+        if unseen == "airborne":
+            from scipy import ndimage
+
+            seen = _inside_hull(points[inside, :2], centres)
+            far = no_return & (_distance_to(t_count.reshape(ny, nx) > 0, cell_m) > gap_fill_m)
+            # a hole with a far cell is no sampling gap: void out to its rim (a glass roof)
+            hole = no_return & (_distance_to(far, cell_m) <= gap_fill_m + cell_m)
+            win = 2 * max(1, int(np.ceil(gap_fill_m / cell_m))) + 1
+            share = ndimage.uniform_filter((~no_return).astype(np.float64), win, mode="nearest")
+            void = seen & (hole | (share < min_return_share))
         return cls(origin=origin, cell_m=float(cell_m), height=height, ground=ground,
-                   occupied=occupied, unexplored=(any_count == 0).reshape(ny, nx),
-                   terrain_count=t_count.reshape(ny, nx).astype(np.int32), terrain_xy=txy)
+                   occupied=occupied, unexplored=no_return & ~void,
+                   terrain_count=t_count.reshape(ny, nx).astype(np.int32), terrain_xy=txy, void=void)
+
+
+def _inside_hull(xy: np.ndarray, query: np.ndarray) -> np.ndarray:
+    """(ny, nx) bool: cell centres ``query`` (ny, nx, 2) inside the convex hull of ``xy``."""
+    from matplotlib.path import Path
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        hull = ConvexHull(xy)
+    except (QhullError, ValueError):  # collinear or too few points: no area
+        return np.zeros(query.shape[:2], bool)
+    path = Path(xy[hull.vertices])
+    return path.contains_points(query.reshape(-1, 2)).reshape(query.shape[:2])
+
+
+def _distance_to(mask: np.ndarray, cell_m: float) -> np.ndarray:
+    """(ny, nx) metres from each cell centre to the nearest cell where ``mask`` holds."""
+    from scipy import ndimage
+
+    if not mask.any():
+        return np.full(mask.shape, np.inf)
+    return ndimage.distance_transform_edt(~mask) * cell_m
