@@ -93,4 +93,13 @@ attitude:
   wheelbase_m: 2.0
   sample_dt_s: 0.05
 
+exposure:                   # observers at random open spots of the true world (built-in world only)
+  observers: 50
+  range_m: 100.0
+  eye_height_m: 1.7
+  target_height_m: 1.0      # the vehicle's height seen from the observers
+  sample_step_m: 1.0
+  min_clearance_m: 3.0
+  seed: 0
+
 name: ""

@@ -29,6 +29,7 @@ __all__ = [
     "PlannerConfig",
     "SpeedConfig",
     "AttitudeConfig",
+    "ExposureConfig",
     "TacticalConfig",
     "load_config",
     "config_from_dict",
@@ -326,6 +327,33 @@ class AttitudeConfig:
 
 
 @dataclass(frozen=True)
+class ExposureConfig:
+    """Exposure of a path to observers (a tactical measure beyond length and distance).
+
+    ``observers`` observers stand at seeded random open positions of the true world
+    (``min_clearance_m`` from any obstacle), eyes ``eye_height_m`` above the ground. A
+    path point (``target_height_m`` above the ground, every ``sample_step_m``) is seen by
+    an observer within ``range_m`` when the line of sight through the world's mesh is
+    clear.
+    """
+
+    observers: int = 50
+    range_m: float = 100.0
+    eye_height_m: float = 1.7
+    target_height_m: float = 1.0
+    sample_step_m: float = 1.0
+    min_clearance_m: float = 3.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        _require(isinstance(self.observers, int) and self.observers >= 1, "observers", "an integer >= 1",
+                 self.observers)
+        _positive(self, "range_m", "eye_height_m", "target_height_m", "sample_step_m")
+        _require(self.min_clearance_m >= 0, "min_clearance_m", ">= 0", self.min_clearance_m)
+        _require(isinstance(self.seed, int), "seed", "an integer", self.seed)
+
+
+@dataclass(frozen=True)
 class TacticalConfig:
     """The whole configuration: one section per pipeline stage."""
 
@@ -336,6 +364,7 @@ class TacticalConfig:
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     speed: SpeedConfig = field(default_factory=SpeedConfig)
     attitude: AttitudeConfig = field(default_factory=AttitudeConfig)
+    exposure: ExposureConfig = field(default_factory=ExposureConfig)
     name: str = ""
 
     @property

@@ -106,9 +106,10 @@ def test_demo_table_i(builtin, tmp_path, capsys):
     rows = {m["name"]: m for m in summary["missions"]}
     assert list(rows) == ["mission1", "mission2", "mission3", "mission4", "mission5"]
     keys = {"name", "mu1", "mu2", "mu3", "reached_goal", "path_length_m", "mean_obstacle_distance_m",
-            "share_within_3m", "planning_time_s", "expanded_nodes"}
+            "share_within_3m", "planning_time_s", "expanded_nodes", "exposure_share", "exposure_mean_observers"}
     for m in rows.values():
         assert keys <= set(m) and m["reached_goal"]
+        assert 0.0 <= m["exposure_share"] <= 1.0 and m["exposure_mean_observers"] >= m["exposure_share"]
     lengths = {k: m["path_length_m"] for k, m in rows.items()}
     assert min(lengths, key=lengths.get) == "mission1"  # mu2 = 0: the shortest path on the graph
     assert rows["mission5"]["share_within_3m"] > rows["mission1"]["share_within_3m"]

@@ -205,3 +205,39 @@ def test_ten_million_points_stay_under_4_gb(tmp_path):
     meta = json.loads((tmp_path / "t" / "terrain.json").read_text())
     assert meta["terrain_cells"] > 900_000
     assert Path(tmp_path / "t" / "terrain.png").stat().st_size > 0
+
+
+def test_start_and_goal_in_trees_on_autzen_snap():
+    """A start in a tree crown and a goal disk inside another crown move to the nearest
+    valid terrain node (within planner.snap_radius_m); deep inside the river they fail."""
+    from ompl_tactical.errors import PlanningError
+    from ompl_tactical.terrain import segment_cloud
+
+    cloud = read_cloud(shared_file("autzen_trim.las"))
+    tmap = build_terrain_map(cloud, segment_cloud(cloud))
+    planner = TacticalPlanner(tmap, VehicleConfig())
+    v = tmap.voxels
+    centres = v.cell_centres()
+    park = (centres[..., 1] < -20) & (centres[..., 0] > -60)  # the park, south of the trees
+    usable = planner.graph.positions[planner._usable, :2]
+    from scipy.spatial import cKDTree
+
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    g = planner.graph
+    n = len(g.positions)
+    _, comp = connected_components(csr_matrix((np.ones(len(g.indices)), g.indices, g.indptr), shape=(n, n)))
+    main = np.bincount(comp[planner._usable]).argmax()  # the park's component
+    near, which = cKDTree(usable).query(centres[v.occupied & park])
+    ok = (near > 1.5) & (near < 3.0) & (comp[planner._usable[which]] == main)
+    trees = centres[v.occupied & park][ok]
+    assert len(trees) >= 2
+    start, goal = trees[0], trees[-1]
+    res = planner.plan(start, goal, 1.0, TacticalCost(2, 0, 2)).raise_for_status()
+    assert 1.5 < res.start_snapped_m < 3.0
+    assert res.goal_snapped_m > 0.5
+    river = centres[v.void][np.argmax(cKDTree(usable).query(centres[v.void])[0])]
+    with pytest.raises(PlanningError, match=r"in a seen area without returns \(water, a roof\), and no valid node "
+                                            r"lies within snap_radius_m = 5 m"):
+        planner.plan(river, goal, 1.0).raise_for_status()

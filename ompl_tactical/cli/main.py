@@ -322,6 +322,7 @@ def cmd_demo(args) -> int:
     from ..plots import plot_frames, plot_paths_3d, plot_paths_top, plot_terrain_map
     from ..terrain import segmentation_scores
     from ..world import builtin_cloud
+    from ..world.exposure import ExposureMeter
 
     config = _load(args)
     out = Path(args.out)
@@ -344,21 +345,26 @@ def cmd_demo(args) -> int:
     missions = {name: mission_config(name, config) for name in TABLE_I}
     start, goal, radius = world.config.start_xy_m, world.config.goal_xy_m, world.config.goal_radius_m
     results = plan_missions(planner, missions, start, goal, radius)
+    exposure = ExposureMeter(world, config.exposure)
     rows, trajectories = [], {}
     for name, cost, res in results:
         row = mission_summary(name, cost, res)
         if res:
+            row.update(exposure(res.waypoints).as_dict())
             trajectories[name], tsum = trajectory_summary(res, tmap, missions[name])
             row.update(tsum)
         rows.append(row)
     _say("")
+    _say(f"exposure: {config.exposure.observers} observers (seed {config.exposure.seed}) within "
+         f"{config.exposure.range_m:g} m; 'seen' = share of the path seen by one or more, 'obs' = mean number")
     _say(f"{'mission':9s} {'mu1':>5s} {'mu2':>5s} {'mu3':>5s} {'length':>8s} {'paper':>6s} {'mean d2':>8s} "
-         f"{'<3 m':>6s} {'time':>7s} {'expanded':>9s} {'duration':>9s} {'toppra':>8s}")
+         f"{'<3 m':>6s} {'seen':>6s} {'obs':>5s} {'time':>7s} {'expanded':>9s} {'duration':>9s} {'toppra':>8s}")
     for r in rows:
         if r["reached_goal"]:
             _say(f"{r['name']:9s} {r['mu1']:5.2f} {r['mu2']:5.2f} {r['mu3']:5.2f} {r['path_length_m']:7.1f}m "
                  f"{TABLE_I_LENGTHS_M[r['name']]:5.0f}m {r['mean_obstacle_distance_m']:7.2f}m "
-                 f"{100 * r['share_within_3m']:5.1f}% {r['planning_time_s']:6.3f}s {r['expanded_nodes']:9,d} "
+                 f"{100 * r['share_within_3m']:5.1f}% {100 * r['exposure_share']:5.1f}% "
+                 f"{r['exposure_mean_observers']:5.2f} {r['planning_time_s']:6.3f}s {r['expanded_nodes']:9,d} "
                  f"{r['timings']['paper']['duration_s']:8.1f}s {r['timings']['toppra']['duration_s']:7.1f}s")
         else:
             _say(f"{r['name']:9s} did not reach the goal")

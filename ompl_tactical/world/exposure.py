@@ -1,0 +1,111 @@
+"""Exposure of a path to observers: how much of it can be seen, and by how many.
+
+Path length and distance to obstacles are proxies for "tactical". Exposure measures
+the thing itself on the true world (issue 7): ``K`` observers stand at seeded random
+open positions (away from obstacles, on the ground, eyes at ``eye_height_m``); a
+point of the path (the vehicle, ``target_height_m`` above the ground) is *seen* by an
+observer within ``range_m`` when the segment between them crosses no triangle of the
+world's mesh (terrain or obstacle), by Open3D ray casting. Of a path sampled every
+``sample_step_m`` along its 3-D length:
+
+* ``share`` - the fraction of its length seen by at least one observer;
+* ``mean_observers`` - the mean number of observers that see it.
+
+Trees are solid here (crowns block the line of sight as they block the LiDAR).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..config import ExposureConfig
+from .builtin import BuiltinWorld
+
+__all__ = ["Exposure", "place_observers", "path_exposure", "ExposureMeter"]
+
+
+@dataclass(frozen=True)
+class Exposure:
+    share: float
+    mean_observers: float
+    samples: int
+
+    def as_dict(self) -> dict:
+        return {"exposure_share": round(self.share, 4), "exposure_mean_observers": round(self.mean_observers, 3)}
+
+
+def place_observers(world: BuiltinWorld, config: ExposureConfig) -> np.ndarray:
+    """(K, 3) observer eye positions at open spots of ``world``, deterministic in ``config.seed``."""
+    rng = np.random.default_rng([config.seed, 0x0B5E7E])
+    size = world.config.size_m
+    centres = np.array([ob.center[:2] for ob in world.obstacles]) if world.obstacles else np.zeros((0, 2))
+    radii = np.array([ob.footprint_radius() for ob in world.obstacles]) if world.obstacles else np.zeros(0)
+    out: list[np.ndarray] = []
+    while len(out) < config.observers:
+        xy = rng.uniform(0.0, size, (4 * config.observers, 2))
+        if len(centres):
+            gap = np.linalg.norm(xy[:, None, :] - centres[None], axis=-1) - radii[None]
+            xy = xy[(gap >= config.min_clearance_m).all(axis=1)]
+        out.extend(xy[: config.observers - len(out)])
+    xy = np.asarray(out)
+    z = world.relief.height(xy[:, 0], xy[:, 1]) + config.eye_height_m
+    return np.column_stack([xy, z])
+
+
+def _resample(path: np.ndarray, step_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points every ``step_m`` along a polyline (3-D length), with the length each stands for."""
+    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    total = s[-1]
+    if total <= 0:
+        return path[:1], np.ones(1)
+    n = max(2, int(np.ceil(total / step_m)) + 1)
+    t = np.linspace(0.0, total, n)
+    pts = np.column_stack([np.interp(t, s, path[:, k]) for k in range(3)])
+    w = np.full(n, total / (n - 1))
+    w[[0, -1]] *= 0.5
+    return pts, w
+
+
+class ExposureMeter:
+    """Observers and the world's ray-casting scene, built once, for many paths."""
+
+    def __init__(self, world: BuiltinWorld, config: ExposureConfig | None = None):
+        self.world = world
+        self.config = config or ExposureConfig()
+        self.observers = place_observers(world, self.config)
+        self._scene = world.raycasting_scene()
+
+    def seen_by(self, targets: np.ndarray) -> np.ndarray:
+        """(N,) number of observers that see each target point (already at target height)."""
+        import open3d as o3d
+
+        c = self.config
+        d = targets[None, :, :] - self.observers[:, None, :]  # (K, N, 3)
+        dist = np.linalg.norm(d, axis=-1)
+        near = (dist <= c.range_m) & (dist > 1e-6)
+        ki, ni = np.nonzero(near)
+        if len(ki) == 0:
+            return np.zeros(len(targets), dtype=np.int64)
+        dirs = d[ki, ni] / dist[ki, ni, None]
+        rays = np.hstack([self.observers[ki], dirs]).astype(np.float32)
+        hit = self._scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy()
+        clear = hit >= dist[ki, ni] - 0.05  # nothing between the eye and the target (inf: no hit at all)
+        return np.bincount(ni[clear], minlength=len(targets))
+
+    def __call__(self, path_xyz: np.ndarray) -> Exposure:
+        """Exposure of a path of ground points (K, 3) in the world frame (metres)."""
+        path_xyz = np.asarray(path_xyz, dtype=np.float64)
+        pts, w = _resample(path_xyz, self.config.sample_step_m)
+        ground = self.world.relief.height(pts[:, 0], pts[:, 1])
+        targets = np.column_stack([pts[:, :2], ground + self.config.target_height_m])
+        count = self.seen_by(targets)
+        return Exposure(share=float(np.sum(w * (count > 0)) / np.sum(w)),
+                        mean_observers=float(np.sum(w * count) / np.sum(w)), samples=len(pts))
+
+
+def path_exposure(world: BuiltinWorld, path_xyz: np.ndarray, config: ExposureConfig | None = None) -> Exposure:
+    """One-off :class:`ExposureMeter` call (build the meter once for many paths)."""
+    return ExposureMeter(world, config)(path_xyz)
