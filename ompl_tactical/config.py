@@ -30,6 +30,7 @@ __all__ = [
     "SpeedConfig",
     "AttitudeConfig",
     "ExposureConfig",
+    "GuidanceConfig",
     "TacticalConfig",
     "load_config",
     "config_from_dict",
@@ -354,6 +355,44 @@ class ExposureConfig:
 
 
 @dataclass(frozen=True)
+class GuidanceConfig:
+    """The online loop (``ompl-tactical simulate``): scan, map, replan, drive, per cycle.
+
+    ``cycle_s`` is the simulated time driven per cycle; ``segmentation`` the mode used on
+    each scan in its sensor frame J (``single-plane``: one plane per scan, Algorithm 1 as
+    written; ``whole-map``: the tiled version); only points within ``scan_range_m`` of
+    the sensor are used (farther, one plane no longer follows the relief; the vehicle
+    sees every place again as it comes closer); obstacle points occupy a cell when they
+    rise ``obstacle_floor_m`` above the fused ground; ``clearance_margin_m`` is added to half
+    the vehicle width for a cell to be a valid node (the grid clearance is measured to
+    occupied cells, not to the obstacle surface). ``odometry_drift`` > 0 aligns the scans
+    with a drifting pose estimate (a random walk of this many metres per metre driven,
+    and a tenth of it in radians of heading), instead of the ground-truth pose.
+    """
+
+    cycle_s: float = 2.0
+    max_cycles: int = 400
+    segmentation: str = "single-plane"
+    scan_range_m: float = 40.0
+    obstacle_floor_m: float = 0.55
+    distance_cap_m: float = 20.0
+    clearance_margin_m: float = 0.5
+    odometry_drift: float = 0.0
+    snapshot_every: int = 2
+
+    def __post_init__(self) -> None:
+        _positive(self, "cycle_s", "distance_cap_m", "scan_range_m", "obstacle_floor_m")
+        _require(isinstance(self.max_cycles, int) and self.max_cycles >= 1, "max_cycles", "an integer >= 1",
+                 self.max_cycles)
+        _require(self.segmentation in ("whole-map", "single-plane"), "segmentation",
+                 "'whole-map' or 'single-plane'", self.segmentation)
+        _require(self.clearance_margin_m >= 0, "clearance_margin_m", ">= 0", self.clearance_margin_m)
+        _require(self.odometry_drift >= 0, "odometry_drift", ">= 0", self.odometry_drift)
+        _require(isinstance(self.snapshot_every, int) and self.snapshot_every >= 1, "snapshot_every",
+                 "an integer >= 1", self.snapshot_every)
+
+
+@dataclass(frozen=True)
 class TacticalConfig:
     """The whole configuration: one section per pipeline stage."""
 
@@ -365,6 +404,7 @@ class TacticalConfig:
     speed: SpeedConfig = field(default_factory=SpeedConfig)
     attitude: AttitudeConfig = field(default_factory=AttitudeConfig)
     exposure: ExposureConfig = field(default_factory=ExposureConfig)
+    guidance: GuidanceConfig = field(default_factory=GuidanceConfig)
     name: str = ""
 
     @property

@@ -116,6 +116,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ground-truth", action="store_true", help="use the cloud's own labels")
     _common(p)
 
+    p = sub.add_parser("simulate", help="drive online: the map grows as the vehicle scans, the plan follows",
+                       description="Drive a mission on the built-in world knowing only what the onboard "
+                                   "sensors have seen: each cycle scan, segment in the sensor frame, update the "
+                                   "map where the scan landed, replan (unexplored = traversable), re-fit the "
+                                   "trajectory and drive one cycle. Writes DIR/simulate.json, DIR/drive.csv "
+                                   "(columns as trajectory.csv), DIR/drive.png and DIR/drive.gif. Ctrl-C stops "
+                                   "and still writes what was driven. Exit status 0 when the goal was reached, "
+                                   "1 when the drive ended otherwise (collision, no path, cycle limit), 130 on "
+                                   "Ctrl-C.")
+    p.add_argument("--mission", required=True,
+                   help="mission YAML or name (mission1..mission5, reckless, tactical)")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--config", help="YAML configuration (its `world` and `guidance` sections)")
+    p.add_argument("--cycles", type=int, help="at most this many cycles (default: guidance.max_cycles)")
+    p.add_argument("--no-gif", action="store_true", help="skip drive.gif (the slowest output)")
+    p.add_argument("--no-full-map", action="store_true",
+                   help="skip the reference plan with the full map known")
+    _common(p)
+
     p = sub.add_parser("demo", help="Table I on the built-in world (what `make demo` runs)",
                        description="Build the built-in world, segment it, build the terrain map and plan "
                                    "missions 1-5 of Table I; print the table and write summary.json, "
@@ -460,8 +479,51 @@ def cmd_benchmark(args) -> int:
     return 0
 
 
+
+def cmd_simulate(args) -> int:
+    import dataclasses
+
+    from ..guidance import GuidanceLoop
+    from ..guidance.report import drive_summary, write_drive
+    from ..pipeline import progress_bar, terrain_from_cloud
+    from ..planning import TacticalPlanner, compile_astar, mission_config
+    from ..world import build_world, builtin_cloud
+    from ..world.exposure import ExposureMeter
+
+    config = mission_config(args.mission, _load(args))
+    if args.cycles is not None:
+        if args.cycles < 1:
+            raise TacticalError(f"`--cycles` must be >= 1, got {args.cycles}")
+        config = dataclasses.replace(config, guidance=dataclasses.replace(config.guidance, max_cycles=args.cycles))
+    out = Path(args.out)
+    compile_astar()
+    world = build_world(config.world)
+    loop = GuidanceLoop(world, config, seed=args.seed)
+    loop.warm_up()
+    with progress_bar(config.guidance.max_cycles, f"{config.name} online", "cycle") as bar:
+        result = loop.run(progress=bar)
+    full_path = None
+    if not args.no_full_map and result.status != "interrupted":
+        _, cloud = builtin_cloud(config.world)
+        stage = terrain_from_cloud(cloud, config, args.seed)
+        ref = TacticalPlanner(stage.tmap, config.vehicle, config.planner).plan(
+            world.config.start_xy_m, world.config.goal_xy_m, world.config.goal_radius_m)
+        full_path = ref.waypoints if ref else None
+    summary = drive_summary(result, loop, full_path, ExposureMeter(world, config.exposure))
+    write_drive(out, result, loop, summary, full_path, gif=not args.no_gif)
+    p = summary["stage_seconds"].get("cycle", {})
+    full = summary["planned_length_full_map_m"]
+    _say(f"{config.name}: {result.message}; driven {summary['driven_length_m']:.1f} m in {summary['cycles']} "
+         f"cycles (full-map plan {'-' if full is None else f'{full:.1f} m'}), {summary['collisions']} collisions; "
+         f"cycle p50 {p.get('p50', float('nan')):.3f} s, p95 {p.get('p95', float('nan')):.3f} s; exposure "
+         f"{100 * (summary['exposure_share'] or 0):.1f} % -> {out}/")
+    if result.status == "interrupted":
+        return 130
+    return 0 if result.reached_goal else 1
+
+
 COMMANDS = {"world": cmd_world, "benchmark": cmd_benchmark, "segment": cmd_segment, "terrain": cmd_terrain, "plan": cmd_plan,
-            "demo": cmd_demo}
+            "demo": cmd_demo, "simulate": cmd_simulate}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -65,6 +65,8 @@ def astar_kernel(indptr, indices, lengths, node_kappa, h, is_goal, start):  # pr
             if pv == -2:  # closed: with a consistent h it is never reopened
                 continue
             ng = gu + node_kappa[v] * lengths[e]  # eq. (3)
+            if not ng < 1e300:  # an edge of infinite length (blocked): not an edge
+                continue
             if pv == -1 or ng < g[v]:
                 g[v] = ng
                 parent[v] = u

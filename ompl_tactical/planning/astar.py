@@ -60,7 +60,7 @@ def astar_csr(indptr: np.ndarray, indices: np.ndarray, lengths: np.ndarray, node
 
     Parameters
     ----------
-    indptr, indices, lengths : CSR arrays; ``lengths`` (E,) metres
+    indptr, indices, lengths : CSR arrays; ``lengths`` (E,) metres (inf: the edge is blocked)
     node_kappa : (N,) float64 — kappa(d2(node, O)), the weight of entering each node (eq. 3)
     heuristic : (N,) float64 — h of eq. (4); must be consistent for optimality
     is_goal : (N,) bool

@@ -95,7 +95,7 @@ def build_world(config: WorldConfig | None = None) -> BuiltinWorld:
     return BuiltinWorld(config, relief, obstacles, tv, tt, ov, ot)
 
 
-def _pose_on_ground(relief: Relief, x: float, y: float, heading: float) -> np.ndarray:
+def pose_on_ground(relief: Relief, x: float, y: float, heading: float) -> np.ndarray:
     """Vehicle pose (4x4) on the ground: body z along the normal, x along the heading."""
     z_axis = relief.normal(np.array(x), np.array(y)).reshape(3)
     fwd = np.array([np.cos(heading), np.sin(heading), 0.0])
@@ -129,7 +129,7 @@ def survey_poses(world: BuiltinWorld) -> np.ndarray:
         heading = float(np.arctan2(*(b - a)[::-1]))
         for t in np.arange(0.0, length + 1e-9, step):
             x, y = a + (b - a) * (t / length)
-            poses.append(_pose_on_ground(world.relief, float(x), float(y), heading))
+            poses.append(pose_on_ground(world.relief, float(x), float(y), heading))
     poses_arr = np.array(poses)
     probe = poses_arr[:, :3, 3] + poses_arr[:, :3, 2] * 1.0
     dist = obstacle_scene.compute_distance(o3d.core.Tensor(probe.astype(np.float32))).numpy()

@@ -1,0 +1,6 @@
+"""Online guidance: the map grows as the vehicle drives, and the plan follows it (issue 7)."""
+
+from .loop import STAGES, Cycle, DriveResult, GuidanceLoop
+from .online_map import MapUpdate, OnlineMap
+
+__all__ = ["GuidanceLoop", "DriveResult", "Cycle", "STAGES", "OnlineMap", "MapUpdate"]

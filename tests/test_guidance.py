@@ -1,0 +1,162 @@
+"""The online loop: the growing map, its local updates, replanning, and `simulate`."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from ompl_tactical.cli.main import main
+from ompl_tactical.config import TacticalConfig, config_from_dict
+from ompl_tactical.errors import ConfigError
+from ompl_tactical.guidance import GuidanceLoop, OnlineMap
+from ompl_tactical.guidance.online_map import NEIGHBOURS
+from ompl_tactical.planning import mission_config
+from ompl_tactical.world import build_world
+
+
+@pytest.fixture(scope="module")
+def world():
+    return build_world()
+
+
+def _field(rng, x0, x1, y0, y1, n, z=0.0):
+    xy = rng.uniform([x0, y0], [x1, y1], (n, 2))
+    return np.column_stack([xy, np.full(n, z) + rng.normal(0, 0.02, n)])
+
+
+def test_wall_occupies_canopy_does_not():
+    m = OnlineMap(60.0, TacticalConfig(), distance_cap_m=10.0)
+    rng = np.random.default_rng(0)
+    ground = _field(rng, 0, 60, 0, 60, 20000)
+    wall = np.column_stack([rng.uniform(29.6, 30.4, 800), rng.uniform(10, 20, 800), rng.uniform(0.1, 1.5, 800)])
+    crown = np.column_stack([rng.uniform(40, 44, 800), rng.uniform(40, 44, 800), rng.uniform(4, 6, 800)])
+    pts = np.vstack([ground, wall, crown])
+    labels = np.r_[np.zeros(len(ground)), np.ones(1600)].astype(np.int8)
+    upd = m.add_scan(pts, labels)
+    assert upd.points == len(pts) and upd.newly_occupied > 0
+    assert m.occupied[12:18, 30].all()  # the wall
+    assert not m.occupied[40:44, 40:44].any()  # a canopy over seen ground leaves it free
+    assert not m.valid[15, 29:32].any()
+    # every edge into an invalid cell is blocked (infinite length)
+    n = m.shape[0]
+    target = m.indices.reshape(n, n, 8)
+    finite = np.isfinite(m.lengths)
+    assert m.valid.reshape(-1)[target[finite]].all()
+    assert m.valid.reshape(-1)[np.repeat(np.arange(n * n).reshape(n, n, 1), 8, 2)[finite]].all()
+
+
+def test_local_updates_match_a_global_recompute(world):
+    """After scans folded in one by one, the distance field and the edges equal those
+    recomputed over the whole grid from the same per-cell state."""
+    cfg = mission_config("mission5")
+    loop = GuidanceLoop(world, cfg, seed=0)
+    for heading in (0.3, 1.2, 2.5):
+        loop.state[2] = heading
+        local, _ = loop.scan()
+        loop.map.add_scan(loop.align(local), loop.segment(local))
+        loop.state[:2] += [15.0, 6.0]
+        loop.estimate = loop.state.copy()
+    m = loop.map
+    dist, lengths, valid = m.distance.copy(), m.lengths.copy(), m.valid.copy()
+    full = slice(0, m.shape[0])
+    m._distance(full, full)
+    m._edges(full, full)
+    np.testing.assert_allclose(m.distance, dist)
+    np.testing.assert_array_equal(m.valid, valid)
+    np.testing.assert_array_equal(m.lengths, lengths)
+
+
+def test_online_path_steps_between_valid_neighbours(world):
+    loop = GuidanceLoop(world, mission_config("mission1"), seed=0)
+    local, _ = loop.scan()
+    loop.map.add_scan(loop.align(local), loop.segment(local))
+    path, expanded = loop.plan()
+    assert path is not None and expanded > 0
+    cells = loop.map.cell_of(path[:, :2])
+    n = loop.map.shape[0]
+    r, c = np.divmod(cells, n)
+    assert (np.maximum(np.abs(np.diff(r)), np.abs(np.diff(c))) == 1).all()
+    assert loop.map.valid.reshape(-1)[cells[1:]].all()
+    assert loop.goal.contains(path[-1:, :2])[0]
+    assert len(NEIGHBOURS) == 8
+
+
+def test_mission1_drives_to_the_goal_without_collision(world):
+    loop = GuidanceLoop(world, mission_config("mission1"), seed=0)
+    loop.warm_up()
+    res = loop.run()
+    assert res.reached_goal, res.message
+    assert res.collisions == 0
+    xyz = res.driven_xyz()
+    driven = np.linalg.norm(np.diff(xyz, axis=0), axis=1).sum()
+    assert 418.0 < driven < 1.3 * 427.4  # straight line 418.6 m; full-map plan 427.4 m
+    assert len(res.cycles) > 20 and all(c.planned for c in res.cycles)
+    # the map grew from nothing: it now holds the points of every scan
+    assert loop.map.points_total > 100_000
+    assert res.snapshots[0][1].sum() < res.snapshots[-1][1].sum()
+
+
+def test_the_loop_is_deterministic(world):
+    cfg = mission_config("mission5")
+    cfg = dataclasses.replace(cfg, guidance=dataclasses.replace(cfg.guidance, max_cycles=6))
+    a = GuidanceLoop(world, cfg, seed=3).run()
+    b = GuidanceLoop(world, cfg, seed=3).run()
+    np.testing.assert_array_equal(a.driven_table(), b.driven_table())
+
+
+def test_odometry_drift_misaligns_the_estimate(world):
+    cfg = mission_config("mission1")
+    cfg = dataclasses.replace(cfg, guidance=dataclasses.replace(cfg.guidance, max_cycles=15, odometry_drift=0.05))
+    loop = GuidanceLoop(world, cfg, seed=2)
+    loop.run()
+    assert np.hypot(*(loop.estimate[:2] - loop.state[:2])) > 0.05
+
+
+def test_simulate_writes_its_outputs(tmp_path, capsys):
+    code = main(["simulate", "--mission", "mission5", "--cycles", "4", "--no-full-map", "--out", str(tmp_path / "s")])
+    assert code == 1  # 4 cycles do not reach the goal
+    s = json.loads((tmp_path / "s" / "simulate.json").read_text())
+    keys = {"reached_goal", "collisions", "cycles", "replans", "driven_length_m", "planned_length_full_map_m",
+            "cycle_time_p50_s", "cycle_time_p95_s", "map_points_final", "mean_obstacle_distance_m",
+            "exposure_share", "exposure_mean_observers"}
+    assert keys <= set(s)
+    assert s["cycles"] == 4 and s["replans"] == 4 and not s["reached_goal"] and s["status"] == "max_cycles"
+    assert s["driven_length_m"] > 5 and s["map_points_final"] > 10_000
+    assert set(s["stage_seconds"]) == {"scan", "segment", "map", "plan", "trajectory", "cycle"}
+    head = (tmp_path / "s" / "drive.csv").read_text().splitlines()[0]
+    assert head == "t,x,y,z,vx,vy,vz,speed,roll,pitch,yaw,steering,curvature,frame_roll_rate"
+    for name in ("drive.png", "drive.gif"):
+        assert (tmp_path / "s" / name).stat().st_size > 1000
+    assert "mission5: stopped after 4 cycles" in capsys.readouterr().out
+
+
+def test_ctrl_c_keeps_what_was_driven(tmp_path, monkeypatch, capsys):
+    calls = {"n": 0}
+    real = GuidanceLoop.plan
+
+    def plan(self):
+        calls["n"] += 1
+        if calls["n"] == 4:
+            raise KeyboardInterrupt
+        return real(self)
+
+    monkeypatch.setattr(GuidanceLoop, "plan", plan)
+    code = main(["simulate", "--mission", "mission1", "--no-gif", "--out", str(tmp_path / "c")])
+    assert code == 130
+    s = json.loads((tmp_path / "c" / "simulate.json").read_text())
+    assert s["status"] == "interrupted" and s["cycles"] == 3
+    rows = np.loadtxt(tmp_path / "c" / "drive.csv", delimiter=",", skiprows=1)
+    assert len(rows) > 10 and rows[-1, 0] > rows[0, 0]
+
+
+def test_guidance_config_is_validated():
+    with pytest.raises(ConfigError, match=r"`guidance\.segmentation` must be 'whole-map' or 'single-plane'"):
+        config_from_dict({"guidance": {"segmentation": "csf"}})
+    with pytest.raises(ConfigError, match=r"`guidance\.cycle_s` must be > 0"):
+        config_from_dict({"guidance": {"cycle_s": 0}})
+
+
+def test_simulate_argument_errors(capsys):
+    assert main(["simulate", "--mission", "mission1", "--cycles", "0", "--out", "/tmp/never"]) == 2
+    assert "`--cycles` must be >= 1" in capsys.readouterr().err
