@@ -32,6 +32,8 @@ bench: setup
 	$(PY) benchmarks/astar.py
 	$(PY) benchmarks/trajectory.py
 	$(PY) benchmarks/ompl_callbacks.py
+	$(PY) benchmarks/segmentation.py
+	$(PY) benchmarks/guidance.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .hypothesis
