@@ -479,14 +479,13 @@ def cmd_benchmark(args) -> int:
     return 0
 
 
-
 def cmd_simulate(args) -> int:
     import dataclasses
 
     from ..guidance import GuidanceLoop
     from ..guidance.report import drive_summary, write_drive
     from ..pipeline import progress_bar, terrain_from_cloud
-    from ..planning import TacticalPlanner, compile_astar, mission_config
+    from ..planning import TacticalPlanner, mission_config
     from ..world import build_world, builtin_cloud
     from ..world.exposure import ExposureMeter
 
@@ -496,7 +495,6 @@ def cmd_simulate(args) -> int:
             raise TacticalError(f"`--cycles` must be >= 1, got {args.cycles}")
         config = dataclasses.replace(config, guidance=dataclasses.replace(config.guidance, max_cycles=args.cycles))
     out = Path(args.out)
-    compile_astar()
     world = build_world(config.world)
     loop = GuidanceLoop(world, config, seed=args.seed)
     loop.warm_up()

@@ -170,7 +170,8 @@ class GuidanceLoop:
         res = astar_csr(m.indptr, m.indices, m.lengths.reshape(-1), kappa, self.heuristic, is_goal, start)
         if res.goal < 0:
             return None, res.expanded
-        return m.positions[res.path], res.expanded
+        xy = m.centres.reshape(-1, 2)[res.path]
+        return np.column_stack([xy, m.ground.reshape(-1)[res.path]]), res.expanded
 
     def _snap(self, start: int) -> int:
         """Nearest valid cell within the planner's snap radius, or -1."""

@@ -250,10 +250,7 @@ class WholeMapSegmenter:
         neighbour's plane smoothly along one side.
         """
         c = self.config
-        ny, nx = tiles.shape
-        a = planes[:, 0].reshape(ny, nx)
-        b = planes[:, 1].reshape(ny, nx)
-        z = planes[:, 2].reshape(ny, nx)
+        a, b, z = _plane_grids(planes, tiles)
         accepted = np.isfinite(z)
         h = c.tile_size_m / 2
         for _ in range(2):
@@ -289,9 +286,7 @@ class WholeMapSegmenter:
         """
         c = self.config
         ny, nx = tiles.shape
-        a = planes[:, 0].reshape(ny, nx)
-        b = planes[:, 1].reshape(ny, nx)
-        z = planes[:, 2].reshape(ny, nx)
+        a, b, z = _plane_grids(planes, tiles)
         have = np.isfinite(z)
         idx = np.arange(ny * nx).reshape(ny, nx)
         h = c.tile_size_m / 2
@@ -309,6 +304,12 @@ class WholeMapSegmenter:
         raised = raised_components(np.vstack(pairs), np.concatenate(steps), c.max_step_m, ny * nx,
                                    int(c.max_building_m ** 2 / c.tile_size_m ** 2))
         return have.reshape(-1) & ~raised
+
+
+def _plane_grids(planes: np.ndarray, tiles: TileGrid) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The tile planes' slopes a, b and centre heights z as (ny, nx) grids."""
+    ny, nx = tiles.shape
+    return tuple(planes[:, k].reshape(ny, nx) for k in range(3))
 
 
 def raised_components(pairs: np.ndarray, steps: np.ndarray, max_step: float, n_nodes: int,

@@ -34,10 +34,10 @@ __all__ = ["AIRBORNE_KINDS", "airborne_scene"]
 
 AIRBORNE_KINDS = ("flat", "ridge", "bowl", "hills", "city", "park", "bridge", "patchy")
 
-Relief = Callable[[np.ndarray, np.ndarray], np.ndarray]
+HeightField = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
-def _relief(kind: str, size: float) -> Relief:
+def _relief(kind: str, size: float) -> HeightField:
     c = size / 2
     if kind == "ridge":
         return lambda x, y: 6 * np.tanh((x - c) / 12) + 0.5 * np.sin(y / 9)
@@ -62,7 +62,7 @@ class _Scene:
     bounding box (a 1 km tile of 10 M points with thousands of objects stays fast).
     """
 
-    def __init__(self, xy: np.ndarray, ground: Relief, rng: np.random.Generator):
+    def __init__(self, xy: np.ndarray, ground: HeightField, rng: np.random.Generator):
         order = np.argsort(xy[:, 0], kind="stable")
         self.xy = xy[order]
         self.ground = ground
