@@ -141,7 +141,8 @@ def main() -> None:
 
     n = 1000
     indptr, indices, dist = grid_graph(n)
-    ones = np.ones(len(indices))
+    ones = np.ones(len(indices), np.float32)  # the kernel's layout (float32 lengths, int32 row pointers)
+    indptr = indptr.astype(np.int32)
     h_cells = np.maximum(np.abs(np.arange(n * n) // n - (n - 1)), np.abs(np.arange(n * n) % n - (n - 1)))
     is_goal = np.zeros(n * n, bool)
     is_goal[-1] = True

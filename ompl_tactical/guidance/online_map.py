@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import TacticalConfig
+from ..planning.astar import csr_lengths
 from ..pointcloud.cloud import OBSTACLE, TERRAIN
 from ..terrain.segmentation import GroundSurface
 
@@ -85,13 +86,13 @@ class OnlineMap:
         self.points_total = 0
         iy, ix = np.mgrid[0:n, 0:n]
         self.centres = np.stack([ix, iy], -1) * self.cell_m + 0.5 * self.cell_m
-        self.indptr = np.arange(0, 8 * n * n + 1, 8, dtype=np.int64)
+        self.indptr = np.arange(0, 8 * n * n + 1, 8, dtype=np.int32)
         nb = np.stack([iy[..., None] + NEIGHBOURS[:, 0], ix[..., None] + NEIGHBOURS[:, 1]], -1)  # (n, n, 8, 2)
         inside = (nb >= 0).all(-1) & (nb < n).all(-1)
         self._inside = inside
         self.indices = np.where(inside, nb[..., 0] * n + nb[..., 1], (iy * n + ix)[..., None]).astype(np.int32)
         self.indices = self.indices.reshape(-1)
-        self.lengths = np.full((n, n, 8), np.inf)
+        self.lengths = np.full((n, n, 8), np.inf, dtype=np.float32)  # the A* kernel's layout
         self._refresh(slice(0, n), slice(0, n))
 
     # -- queries ---------------------------------------------------------------------
@@ -210,4 +211,4 @@ class OnlineMap:
             both = known[R, C] & known[jy, jx]
             dz = np.where(both, self.ground[jy, jx] - self.ground[R, C], 0.0)
             ok = inside & self.valid[R, C] & self.valid[jy, jx] & (np.abs(dz) <= grade_max * horiz)
-            self.lengths[R, C, k] = np.where(ok, np.sqrt(horiz ** 2 + dz ** 2), np.inf)
+            self.lengths[R, C, k] = csr_lengths(np.where(ok, np.sqrt(horiz ** 2 + dz ** 2), np.inf))

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["astar_csr", "AStarResult", "compile_astar"]
+__all__ = ["astar_csr", "AStarResult", "compile_astar", "csr_lengths", "csr_indptr"]
 
 def _kernel():
     from ._astar_kernel import astar_kernel
@@ -22,12 +22,41 @@ def _kernel():
     return astar_kernel
 
 
+def csr_lengths(lengths: np.ndarray) -> np.ndarray:
+    """Edge lengths as the kernel reads them: float32, rounded *up*.
+
+    Half the memory traffic of float64 in the search's inner loop (it is bound by
+    memory, not arithmetic); rounding up keeps every stored length >= the true one, so
+    a heuristic that is consistent for the true lengths stays consistent (costs are
+    overestimated by at most 6e-8 relative). ``inf`` stays ``inf`` (a blocked edge).
+    """
+    x = np.asarray(lengths)
+    if x.dtype == np.float32:
+        return np.ascontiguousarray(x)
+    x = np.asarray(x, dtype=np.float64)
+    y = x.astype(np.float32)
+    low = y.astype(np.float64) < x
+    y[low] = np.nextafter(y[low], np.float32(np.inf))
+    return y
+
+
+def csr_indptr(indptr: np.ndarray) -> np.ndarray:
+    """Row pointers as the kernel reads them: int32 (graphs stay below 2**31 edges)."""
+    p = np.asarray(indptr)
+    if p.dtype == np.int32:
+        return np.ascontiguousarray(p)
+    if len(p) and int(p[-1]) >= 2 ** 31:
+        raise ValueError(f"A* takes graphs below 2**31 edges, got {int(p[-1])}")
+    return p.astype(np.int32)
+
+
 def compile_astar() -> float:
     """Compile (or load from numba's cache) the kernel; return the seconds it took."""
     t0 = time.perf_counter()
     k = _kernel()
-    indptr = np.array([0, 1, 1], np.int64)
-    k(indptr, np.array([1], np.int32), np.array([1.0]), np.ones(2), np.zeros(2), np.array([False, True]), 0)
+    indptr = np.array([0, 1, 1], np.int32)
+    k(indptr, np.array([1], np.int32), np.array([1.0], np.float32), np.ones(2), np.zeros(2),
+      np.array([False, True]), 0)
     return time.perf_counter() - t0
 
 
@@ -60,7 +89,9 @@ def astar_csr(indptr: np.ndarray, indices: np.ndarray, lengths: np.ndarray, node
 
     Parameters
     ----------
-    indptr, indices, lengths : CSR arrays; ``lengths`` (E,) metres (inf: the edge is blocked)
+    indptr, indices, lengths : CSR arrays; ``lengths`` (E,) metres (inf: the edge is blocked).
+        The kernel reads int32 row pointers and float32 lengths rounded up
+        (:func:`csr_indptr`, :func:`csr_lengths`); pass them so to avoid a copy per call.
     node_kappa : (N,) float64 — kappa(d2(node, O)), the weight of entering each node (eq. 3)
     heuristic : (N,) float64 — h of eq. (4); must be consistent for optimality
     is_goal : (N,) bool
@@ -68,8 +99,8 @@ def astar_csr(indptr: np.ndarray, indices: np.ndarray, lengths: np.ndarray, node
     """
     k = _kernel()
     t0 = time.perf_counter()
-    goal, g, parent, pos, expanded = k(np.ascontiguousarray(indptr, np.int64), np.ascontiguousarray(indices, np.int32),
-                                  np.ascontiguousarray(lengths, np.float64),
+    goal, g, parent, pos, expanded = k(csr_indptr(indptr), np.ascontiguousarray(indices, np.int32),
+                                  csr_lengths(lengths),
                                   np.ascontiguousarray(node_kappa, np.float64),
                                   np.ascontiguousarray(heuristic, np.float64),
                                   np.ascontiguousarray(is_goal, np.bool_), int(start))

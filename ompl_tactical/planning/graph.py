@@ -26,6 +26,7 @@ import numpy as np
 
 from ..config import PlannerConfig, VehicleConfig
 from ..terrain.terrain_map import TerrainMap
+from .astar import csr_indptr, csr_lengths
 
 __all__ = ["SearchGraph", "build_search_graph", "clearance_grid"]
 
@@ -37,7 +38,8 @@ class SearchGraph:
     Attributes
     ----------
     positions : (N, 3) float64, metres
-    indptr : (N + 1,) int64 ; indices : (E,) int32 ; lengths : (E,) float64, metres
+    indptr : (N + 1,) int32 ; indices : (E,) int32 ; lengths : (E,) float32, metres, rounded up
+    (the A* kernel's layout, see :func:`~ompl_tactical.planning.astar.csr_lengths`)
     obstacle_distance : (N,) float64, metres — d2(node, O), for kappa
     node_valid : (N,) bool
     clearance : (N,) float64, metres — horizontal clearance of each node
@@ -77,8 +79,8 @@ class SearchGraph:
         order = np.argsort(src, kind="stable")
         indptr = np.zeros(n + 1, dtype=np.int64)
         np.cumsum(np.bincount(src, minlength=n), out=indptr[1:])
-        return cls(positions=positions, indptr=indptr, indices=dst[order].astype(np.int32),
-                   lengths=ln[order].astype(np.float64),
+        return cls(positions=positions, indptr=csr_indptr(indptr), indices=dst[order].astype(np.int32),
+                   lengths=csr_lengths(ln[order]),
                    obstacle_distance=np.asarray(obstacle_distance, dtype=np.float64),
                    node_valid=np.ones(n, bool) if node_valid is None else np.asarray(node_valid, bool),
                    clearance=np.full(n, np.inf) if clearance is None else np.asarray(clearance, float),
