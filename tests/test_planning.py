@@ -214,3 +214,18 @@ def test_goal_cut_off():
                      r"and got within 1\d\.\d m of the goal disk", r.message), r.message
     with pytest.raises(PlanningError, match="cut off"):
         r.raise_for_status()
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(min_value=1e-6, max_value=1e6, allow_nan=False), min_size=1, max_size=50))
+def test_kernel_lengths_round_up(values):
+    """float32 lengths never fall below the true ones (so consistency survives) and stay close."""
+    from ompl_tactical.planning.astar import csr_lengths
+
+    x = np.array(values + [np.inf])
+    y = csr_lengths(x)
+    assert y.dtype == np.float32
+    assert (y.astype(np.float64) >= x).all()
+    finite = np.isfinite(x)
+    assert (y[finite] - x[finite] <= 1.2e-7 * x[finite]).all()
+    assert np.isinf(y[-1])
