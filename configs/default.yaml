@@ -107,7 +107,7 @@ guidance:                   # the online loop (ompl-tactical simulate)
   max_cycles: 400
   segmentation: single-plane # per scan, in the sensor frame J: single-plane (Algorithm 1) | whole-map (tiled)
   scan_range_m: 40.0        # points of a scan farther than this from the sensor are not used
-  obstacle_floor_m: 0.55    # obstacle points must rise this far above the fused ground to occupy a cell
+  obstacle_floor_m: 0.3     # obstacle points must rise this far above the fused ground to occupy a cell
   distance_cap_m: 20.0      # d2 on the online grid is capped here
   clearance_margin_m: 0.5   # added to half the vehicle width for a valid cell
   odometry_drift: 0.0       # > 0: align scans with a drifting pose (m per m driven)

@@ -374,7 +374,7 @@ class GuidanceConfig:
     max_cycles: int = 400
     segmentation: str = "single-plane"
     scan_range_m: float = 40.0
-    obstacle_floor_m: float = 0.55
+    obstacle_floor_m: float = 0.3
     distance_cap_m: float = 20.0
     clearance_margin_m: float = 0.5
     odometry_drift: float = 0.0

@@ -82,15 +82,18 @@ def test_online_path_steps_between_valid_neighbours(world):
     assert len(NEIGHBOURS) == 8
 
 
-def test_mission1_drives_to_the_goal_without_collision(world):
-    loop = GuidanceLoop(world, mission_config("mission1"), seed=0)
+@pytest.mark.parametrize(("mission", "full_map_m"), [("mission1", 427.4), ("mission3", 431.9)])
+def test_drives_to_the_goal_without_collision(world, mission, full_map_m):
+    """Mission 3 is a regression case: with obstacles counted only from 0.55 m above the
+    ground, a 0.4 m rock was invisible online and the vehicle drove onto it."""
+    loop = GuidanceLoop(world, mission_config(mission), seed=0)
     loop.warm_up()
     res = loop.run()
     assert res.reached_goal, res.message
     assert res.collisions == 0
     xyz = res.driven_xyz()
     driven = np.linalg.norm(np.diff(xyz, axis=0), axis=1).sum()
-    assert 418.0 < driven < 1.3 * 427.4  # straight line 418.6 m; full-map plan 427.4 m
+    assert 418.0 < driven < 1.3 * full_map_m  # straight line 418.6 m
     assert len(res.cycles) > 20 and all(c.planned for c in res.cycles)
     # the map grew from nothing: it now holds the points of every scan
     assert loop.map.points_total > 100_000
