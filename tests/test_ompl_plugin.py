@@ -63,6 +63,24 @@ def test_astar_path_is_valid_for_the_ompl_motion_validator(field_map):
     assert not mv.checkMotion(a, b)
 
 
+@pytest.mark.parametrize("mission", [(2.0, 0.0, 2.0), (1.0, 0.9, 0.7)])
+def test_shortcut_astar_is_valid_and_never_costs_more(field_map, mission):
+    """A* + shortcut: every motion passes the OMPL motion validator, and the eq. (3) cost is
+    at most A*'s (strictly less here: the graph path zig-zags along mesh edges)."""
+    prob = _problem(field_map, mission)
+    costs = {}
+    for name in ("astar", "astar_shortcut"):
+        ss = prob.simple_setup()
+        ss.setPlanner(prob.make_planner(name))
+        assert ss.solve(1.0) and ss.haveExactSolutionPath()
+        path = ss.getSolutionPath()
+        for k in range(path.getStateCount() - 1):
+            assert prob.motion_validator.checkMotion(path.getState(k), path.getState(k + 1))
+        costs[name] = prob.objective.path_cost(prob.path_xy(ss))
+    assert costs["astar_shortcut"] <= costs["astar"] + 1e-9
+    assert costs["astar_shortcut"] < costs["astar"] - 0.1, costs
+
+
 @settings(max_examples=100, deadline=None)
 @given(x1=st.floats(1, 59), y1=st.floats(1, 39), x2=st.floats(1, 59), y2=st.floats(1, 39),
        mu=st.tuples(st.floats(0.05, 3), st.floats(0, 0.95), st.floats(0.05, 3)))

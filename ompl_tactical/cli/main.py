@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 from ..config import SEGMENTATION_MODES
+from ..ompl_plugin.problem import DEFAULT_PLANNERS
 from ..errors import TacticalError
 
 __all__ = ["main", "build_parser"]
@@ -106,9 +107,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--goal", nargs=2, type=float, metavar=("X", "Y"), help="goal disk centre")
     p.add_argument("--goal-radius", type=float, help="goal disk radius (default 5 m)")
     p.add_argument("--mission", required=True, help="mission YAML or name (mission1..mission5, reckless, tactical)")
-    p.add_argument("--planners", default="astar,RRTstar,InformedRRTstar,BITstar,FMT",
-                   help="comma-separated: astar, RRTstar, InformedRRTstar, BITstar, FMT, RRTConnect "
-                        "(default: all but RRTConnect)")
+    p.add_argument("--planners", default=",".join(DEFAULT_PLANNERS),
+                   help="comma-separated: astar, astar_shortcut (A* + a cost-non-increasing shortcut), "
+                        "RRTstar, InformedRRTstar, BITstar, FMT, RRTConnect (default: all but RRTConnect)")
     p.add_argument("--time", type=float, default=5.0, help="seconds per run (default 5)")
     p.add_argument("--runs", type=int, default=10, help="runs per planner (default 10)")
     p.add_argument("--out", required=True, help="output directory")

@@ -91,6 +91,39 @@ def segment_cost(distance, ground, ox, oy, cell, mu1, mu2, mu3, x1, y1, x2, y2):
     return acc / n * length
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def shortcut(xs, ys, valid, valid3, ground, distance, ox, oy, cell, max_grade, mu1, mu2, mu3,
+             max_skip):  # pragma: no cover (JIT)
+    """Indices of a greedy shortcut of the polyline (xs, ys) that never raises its cost.
+
+    From each kept point, jump to the farthest later point (at most ``max_skip`` ahead)
+    whose straight motion is valid (:func:`check_motion`) and costs (eq. 3,
+    :func:`segment_cost`) no more than the stretch of path it replaces.
+    """
+    k = xs.shape[0]
+    cum = np.zeros(k)
+    for i in range(k - 1):
+        cum[i + 1] = cum[i] + segment_cost(distance, ground, ox, oy, cell, mu1, mu2, mu3,
+                                           xs[i], ys[i], xs[i + 1], ys[i + 1])
+    out = np.empty(k, np.int64)
+    out[0] = 0
+    m = 1
+    i = 0
+    while i < k - 1:
+        nxt = i + 1
+        for j in range(min(k - 1, i + max_skip), i + 1, -1):
+            if not check_motion(valid, valid3, ground, ox, oy, cell, max_grade, xs[i], ys[i], xs[j], ys[j]):
+                continue
+            c = segment_cost(distance, ground, ox, oy, cell, mu1, mu2, mu3, xs[i], ys[i], xs[j], ys[j])
+            if c <= cum[j] - cum[i] + 1e-9:
+                nxt = j
+                break
+        out[m] = nxt
+        m += 1
+        i = nxt
+    return out[:m]
+
+
 def warm_up() -> None:
     """Compile (or load) the kernels once, outside any timed planner run."""
     v = np.ones((2, 2), np.bool_)
@@ -99,3 +132,5 @@ def warm_up() -> None:
     cell_valid(v, 0.0, 0.0, 1.0, 0.5, 0.5)
     check_motion(v, v3, g, 0.0, 0.0, 1.0, 1.0, 0.5, 0.5, 1.5, 1.5)
     segment_cost(g + 1.0, g, 0.0, 0.0, 1.0, 1.0, 0.5, 1.0, 0.5, 0.5, 1.5, 1.5)
+    shortcut(np.array([0.5, 1.0, 1.5]), np.array([0.5, 1.0, 1.5]), v, v3, g, g + 1.0, 0.0, 0.0, 1.0, 1.0,
+             1.0, 0.5, 1.0, 4)

@@ -8,10 +8,18 @@ free a state the problem owns), the solution is an ``og.PathGeometric`` filled w
 ``append`` (which copies), handed over with ``addSolutionPath``, and the return value
 is an ``ob.PlannerStatus`` instance (a bool or the bare enum raises ``std::bad_cast``).
 A* is not anytime: it returns its optimal graph path at once.
+
+``TacticalAStar(..., shortcut=True)`` (planner name ``astar_shortcut``, reported as
+``TacticalAStarShortcut``) post-processes that path: a greedy shortcut that replaces a
+stretch of graph path by a straight motion whenever the motion is valid (the same
+motion validator as every planner) and costs no more (eq. 3, the objective's own
+segment cost), so the result is never worse than A*'s and is no longer tied to mesh
+edges, like the any-angle paths of the sampling planners.
 """
 
 from __future__ import annotations
 
+import numpy as np
 from ompl import base as ob
 from ompl import geometric as og
 
@@ -22,12 +30,27 @@ __all__ = ["TacticalAStar"]
 
 
 class TacticalAStar(ob.Planner):
-    def __init__(self, si, planner: TacticalPlanner, cost: TacticalCost, goal: GoalDisk):
-        super().__init__(si, "TacticalAStar")
+    def __init__(self, si, planner: TacticalPlanner, cost: TacticalCost, goal: GoalDisk, lookup=None,
+                 shortcut: bool = False, max_skip: int = 80):
+        super().__init__(si, "TacticalAStarShortcut" if shortcut else "TacticalAStar")
+        if shortcut and lookup is None:
+            raise ValueError("shortcut=True needs the problem's TerrainLookup")
         self.planner = planner
         self.cost = cost
         self.goal = goal
+        self.lookup = lookup
+        self.shortcut = shortcut
+        self.max_skip = int(max_skip)
         self.last_result = None
+
+    def _shortcut(self, xy: np.ndarray) -> np.ndarray:
+        from . import _kernels
+
+        lk, c = self.lookup, self.cost
+        keep = _kernels.shortcut(np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1]), lk.valid,
+                                 lk.valid_heading, lk.ground, lk.distance, lk.origin[0], lk.origin[1], lk.cell_m,
+                                 lk.max_grade, c.mu1, c.mu2, c.mu3, self.max_skip)
+        return xy[keep]
 
     def solve(self, ptc):  # noqa: ARG002 (A* does not need the termination condition)
         si = self.getSpaceInformation()
@@ -42,11 +65,13 @@ class TacticalAStar(ob.Planner):
                     "Invalid goal": ob.PlannerStatus.INVALID_GOAL}.get(result.status.value,
                                                                       ob.PlannerStatus.TIMEOUT)
             return ob.PlannerStatus(code)
+        # the true start, then the graph path (whose first node is the snapped start)
+        xy = np.vstack([[sx, sy], result.waypoints[:, :2]])
+        if self.shortcut:
+            xy = self._shortcut(xy)
         path = og.PathGeometric(si)
         st = si.allocState()
-        st[0], st[1] = sx, sy
-        path.append(st)  # the true start, then the graph path (whose first node is the snapped start)
-        for x, y, _ in result.waypoints:
+        for x, y in xy:
             st[0], st[1] = float(x), float(y)
             path.append(st)
         self.getProblemDefinition().addSolutionPath(path, False, 0.0, self.getName())

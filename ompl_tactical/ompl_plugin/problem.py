@@ -27,10 +27,10 @@ from .lookup import TerrainLookup
 __all__ = ["TerrainProblem", "PLANNERS", "DEFAULT_PLANNERS"]
 
 #: Planner names accepted by :meth:`TerrainProblem.make_planner`.
-PLANNERS = ("astar", "RRTstar", "InformedRRTstar", "BITstar", "FMT", "RRTConnect", "PRMstar")
+PLANNERS = ("astar", "astar_shortcut", "RRTstar", "InformedRRTstar", "BITstar", "FMT", "RRTConnect", "PRMstar")
 #: PRM/PRM* are left out by default: with Python callbacks they deadlock (PRM's second
 #: thread holds the graph mutex and waits for the GIL the main thread holds).
-DEFAULT_PLANNERS = ("astar", "RRTstar", "InformedRRTstar", "BITstar", "FMT")
+DEFAULT_PLANNERS = ("astar", "astar_shortcut", "RRTstar", "InformedRRTstar", "BITstar", "FMT")
 
 
 @dataclass(eq=False)
@@ -112,6 +112,8 @@ class TerrainProblem:
 
         if name == "astar":
             return TacticalAStar(self.si, self.astar, self.cost, self.goal)
+        if name == "astar_shortcut":
+            return TacticalAStar(self.si, self.astar, self.cost, self.goal, lookup=self.lookup, shortcut=True)
         if name not in PLANNERS:
             raise ConfigError(f"`planners` must be a comma-separated subset of {', '.join(PLANNERS)}, got {name!r}")
         return getattr(og, name)(self.si)
