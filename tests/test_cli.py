@@ -178,7 +178,7 @@ def test_plan_errors(tmp_path, capsys):
 
 
 def test_help_for_every_command(capsys):
-    for cmd in ("world", "segment", "terrain", "plan", "demo"):
+    for cmd in ("world", "segment", "terrain", "plan", "benchmark", "simulate", "demo"):
         with pytest.raises(SystemExit) as e:
             main([cmd, "--help"])
         assert e.value.code == 0

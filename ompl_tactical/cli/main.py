@@ -465,16 +465,18 @@ def cmd_benchmark(args) -> int:
     runs = read_runs(paths["db"])
     plot_benchmark(runs, out / "benchmark.png",
                    title=f"{config.name}: {args.runs} runs x {args.time:g} s per planner")
-    _say(f"{'planner':16s} {'success':>8s} {'first sol.':>11s} {'cost med':>9s} {'cost best':>10s} {'length':>8s}")
-    for name in dict.fromkeys(r.planner for r in runs):
+    names = list(dict.fromkeys(r.planner for r in runs))
+    w = max([len("planner"), *map(len, names)])
+    _say(f"{'planner':{w}s} {'success':>8s} {'first sol.':>11s} {'cost med':>9s} {'cost best':>10s} {'length':>8s}")
+    for name in names:
         rr = [r for r in runs if r.planner == name]
         ok = [r for r in rr if r.solved]
         if ok:
-            _say(f"{name:16s} {len(ok) / len(rr):8.0%} {np.median([r.first_solution_s for r in ok]):10.3f}s "
+            _say(f"{name:{w}s} {len(ok) / len(rr):8.0%} {np.median([r.first_solution_s for r in ok]):10.3f}s "
                  f"{np.median([r.cost for r in ok]):9.1f} {min(r.cost for r in ok):10.1f} "
                  f"{np.median([r.length_m for r in ok]):8.1f}")
         else:
-            _say(f"{name:16s} {0:8.0%} {'-':>11s} {'-':>9s} {'-':>10s} {'-':>8s}")
+            _say(f"{name:{w}s} {0:8.0%} {'-':>11s} {'-':>9s} {'-':>10s} {'-':>8s}")
     _say(f"wrote {paths['log']}, {paths['db']}, {out / 'benchmark.png'}")
     del problem
     return 0
