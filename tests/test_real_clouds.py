@@ -130,6 +130,10 @@ def test_unseen_rule_is_validated():
 
     with pytest.raises(ConfigError, match=r"`terrain\.unseen` must be one of \('auto', 'traversable', 'airborne'\)"):
         config_from_dict({"terrain": {"unseen": "maybe"}})
+    with pytest.raises(ConfigError, match=r"`terrain\.min_return_share` must be in \[0, 1\], got 1\.5"):
+        config_from_dict({"terrain": {"min_return_share": 1.5}})
+    with pytest.raises(ConfigError, match=r"`terrain\.gap_fill_m` must be >= 0, got -1"):
+        config_from_dict({"terrain": {"gap_fill_m": -1}})
     assert TacticalConfig().terrain.unseen == "auto"
 
 
