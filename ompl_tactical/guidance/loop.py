@@ -41,6 +41,7 @@ from ..config import TacticalConfig
 from ..errors import TacticalError
 from ..planning.astar import astar_csr
 from ..planning.cost import GoalDisk, TacticalCost
+from ..planning.path_metrics import resample_polyline
 from ..planning.simplify import simplify_path
 from ..pointcloud.cloud import PointCloud
 from ..terrain.segmentation import make_segmenter
@@ -241,10 +242,7 @@ class GuidanceLoop:
         """Mean distance (every ``step_m`` of path) from mid-body height to the true obstacles."""
         import open3d as o3d
 
-        seg = np.linalg.norm(np.diff(xyz[:, :2], axis=0), axis=1)
-        s = np.concatenate([[0.0], np.cumsum(seg)])
-        t = np.linspace(0.0, s[-1], max(2, int(s[-1] / step_m) + 1))
-        xy = np.column_stack([np.interp(t, s, xyz[:, 0]), np.interp(t, s, xyz[:, 1])])
+        xy = resample_polyline(xyz, step_m)[:, :2]
         v = self.config.vehicle
         z = self.world.relief.height(xy[:, 0], xy[:, 1]) + 0.5 * (v.ground_clearance_m + v.height_m)
         q = np.column_stack([xy, z]).astype(np.float32)

@@ -100,11 +100,6 @@ class OnlineMap:
     def seen(self) -> np.ndarray:
         return (self.t_n > 0) | (self.o_n > 0)
 
-    @property
-    def positions(self) -> np.ndarray:
-        """(N, 3) node positions: cell centres on the ground."""
-        return np.column_stack([self.centres.reshape(-1, 2), self.ground.reshape(-1)])
-
     def cell_of(self, xy: np.ndarray) -> np.ndarray:
         """(N,) flat cell index of points (clipped to the grid)."""
         f = np.floor(np.asarray(xy, float).reshape(-1, 2) / self.cell_m).astype(np.int64)
@@ -134,8 +129,15 @@ class OnlineMap:
         if len(pts) == 0:
             return MapUpdate(slice(0, 0), slice(0, 0), 0, 0, 0)
         flat = f[:, 1] * n + f[:, 0]
-        seen_before = self.seen.copy()
-        occ_before = self.occupied.copy()
+        # the window whose derived values can change: the scan's cells, plus the
+        # distance cap and the ground fill's reach around them (nothing outside changes)
+        margin = int(np.ceil((self.distance_cap_m + 4.0) / self.cell_m)) + 2
+        r0, c0 = f[:, 1].min(), f[:, 0].min()
+        r1, c1 = f[:, 1].max() + 1, f[:, 0].max() + 1
+        rows = slice(max(0, r0 - margin), min(n, r1 + margin))
+        cols = slice(max(0, c0 - margin), min(n, c1 + margin))
+        seen_before = self.seen[rows, cols]
+        occ_before = self.occupied[rows, cols].copy()
         t = labels == TERRAIN
         np.add.at(self.t_n.reshape(-1), flat[t], 1)
         np.add.at(self.t_sz.reshape(-1), flat[t], pts[t, 2])
@@ -144,16 +146,9 @@ class OnlineMap:
         np.minimum.at(self.o_lo.reshape(-1), flat[o], pts[o, 2])
         np.maximum.at(self.o_hi.reshape(-1), flat[o], pts[o, 2])
         self.points_total += len(pts)
-        # the window whose derived values can change: the scan's cells, plus the
-        # distance cap and the ground fill's reach around them
-        margin = int(np.ceil((self.distance_cap_m + 4.0) / self.cell_m)) + 2
-        r0, c0 = f[:, 1].min(), f[:, 0].min()
-        r1, c1 = f[:, 1].max() + 1, f[:, 0].max() + 1
-        rows = slice(max(0, r0 - margin), min(n, r1 + margin))
-        cols = slice(max(0, c0 - margin), min(n, c1 + margin))
         self._refresh(rows, cols)
-        return MapUpdate(rows, cols, int(len(pts)), int((self.seen & ~seen_before).sum()),
-                         int((self.occupied & ~occ_before).sum()))
+        return MapUpdate(rows, cols, int(len(pts)), int((self.seen[rows, cols] & ~seen_before).sum()),
+                         int((self.occupied[rows, cols] & ~occ_before).sum()))
 
     def _refresh(self, rows: slice, cols: slice) -> None:
         """Recompute ground, occupancy, distance, validity and edge lengths in a window."""

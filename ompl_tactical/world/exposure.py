@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import ExposureConfig
+from ..planning.path_metrics import resample_polyline
 from .builtin import BuiltinWorld
 
 __all__ = ["Exposure", "place_observers", "path_exposure", "ExposureMeter"]
@@ -54,21 +55,6 @@ def place_observers(world: BuiltinWorld, config: ExposureConfig) -> np.ndarray:
     return np.column_stack([xy, z])
 
 
-def _resample(path: np.ndarray, step_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """Points every ``step_m`` along a polyline (3-D length), with the length each stands for."""
-    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    total = s[-1]
-    if total <= 0:
-        return path[:1], np.ones(1)
-    n = max(2, int(np.ceil(total / step_m)) + 1)
-    t = np.linspace(0.0, total, n)
-    pts = np.column_stack([np.interp(t, s, path[:, k]) for k in range(3)])
-    w = np.full(n, total / (n - 1))
-    w[[0, -1]] *= 0.5
-    return pts, w
-
-
 class ExposureMeter:
     """Observers and the world's ray-casting scene, built once, for many paths."""
 
@@ -98,7 +84,10 @@ class ExposureMeter:
     def __call__(self, path_xyz: np.ndarray) -> Exposure:
         """Exposure of a path of ground points (K, 3) in the world frame (metres)."""
         path_xyz = np.asarray(path_xyz, dtype=np.float64)
-        pts, w = _resample(path_xyz, self.config.sample_step_m)
+        pts = resample_polyline(path_xyz, self.config.sample_step_m)
+        w = np.ones(len(pts))  # equally spaced samples: trapezoid weights, half at the ends
+        if len(w) > 1:
+            w[[0, -1]] = 0.5
         ground = self.world.relief.height(pts[:, 0], pts[:, 1])
         targets = np.column_stack([pts[:, :2], ground + self.config.target_height_m])
         count = self.seen_by(targets)
