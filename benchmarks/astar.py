@@ -1,10 +1,11 @@
 """Benchmark: our compiled A* against scipy's Dijkstra, networkx's A* and pyastar2d.
 
-Every contender searches the same CSR graph with the same edge costs (eq. 3: the kappa
-of the end node times the 3-D edge length), in the same process:
+Every contender searches the same CSR graph with the same edge costs, in the same process:
 
 - terrain graphs of the built-in world at about 250 k and 1 M nodes (cell sizes chosen
-  for that), missions 1 and 5 of Table I, from r0 to the goal disk;
+  for that), missions 1 and 5 of Table I, from r0 to the goal disk; edge costs are the
+  planner's own (eq. 3 integrated along each edge, ``SearchGraph.edge_costs``, computed
+  once per mission and not timed; their time is printed apart);
   contenders: ours, ``scipy.sparse.csgraph.dijkstra`` (full single source, C) and
   ``networkx.astar_path`` (250 k only: a 1 M-node networkx graph does not fit the time);
 - a plain 8-connected grid of 1000 x 1000 cells whose cell weights are kappa of the
@@ -108,13 +109,16 @@ def main() -> None:
             nxg = nx.DiGraph()
             src = g.edge_sources()
             nxg.add_weighted_edges_from(zip(src.tolist(), g.indices.tolist(), g.lengths.tolist()), weight="len")
+        ones = np.ones(g.n_nodes)
         for mission in MISSIONS:
             cost = TacticalCost(*TABLE_I[mission])
-            kap = cost.kappa(g.obstacle_distance)
+            t1 = time.perf_counter()
+            w32 = g.edge_costs(cost)
+            t_costs = time.perf_counter() - t1
             h = cost.heuristic(g.positions, goal)
-            t_ours, res = median_time(lambda: astar_csr(g.indptr, g.indices, g.lengths, kap, h, is_goal, start),
+            t_ours, res = median_time(lambda: astar_csr(g.indptr, g.indices, w32, ones, h, is_goal, start),
                                       args.repeats)
-            w = kap[g.indices] * g.lengths
+            w = w32.astype(np.float64)
             mat = csr_matrix((w, g.indices, g.indptr), shape=(g.n_nodes, g.n_nodes))
             t_sp, dist = median_time(lambda: dijkstra(mat, indices=start), args.repeats)
             assert abs(dist[is_goal].min() - res.cost) <= 1e-6 * res.cost, "A* and Dijkstra disagree"
@@ -124,8 +128,9 @@ def main() -> None:
             if nxg is not None:
                 import networkx as nx
 
-                for u, v, d in nxg.edges(data=True):
-                    d["w"] = kap[v] * d["len"]
+                adj = nxg.adj
+                for u, v, c in zip(src.tolist(), g.indices.tolist(), w.tolist()):
+                    adj[u][v]["w"] = c
                 goal_nodes = np.flatnonzero(is_goal)
                 sink = g.n_nodes
                 nxg.add_weighted_edges_from(((int(u), sink, 0.0) for u in goal_nodes), weight="w")
@@ -136,7 +141,8 @@ def main() -> None:
                 assert len(p) >= 2
                 record("terrain", g.n_nodes, mission, "networkx_astar", t_nx)
             print(f"{'terrain ' + label:>14s} {g.n_nodes:9,d} {mission:>9s} {t_ours:8.3f} {t_sp:8.3f} "
-                  f"{t_nx:9.3f} {t_ours / t_sp:10.3f} {t_nx / t_ours:8.1f}  {res.expanded:,}")
+                  f"{t_nx:9.3f} {t_ours / t_sp:10.3f} {t_nx / t_ours:8.1f}  {res.expanded:,} "
+                  f"(edge costs {t_costs:.3f} s)")
         del nxg
 
     n = 1000

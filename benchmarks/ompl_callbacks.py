@@ -53,7 +53,7 @@ def main() -> None:
 
     # 1. isValid from C++: OMPL's discrete motion validator calls it along every motion
     si = ob.SpaceInformation(prob.space)
-    checker = TerrainValidityChecker(si, prob.lookup)
+    checker = TerrainValidityChecker(si, prob.layer)
     si.setStateValidityChecker(checker)
     ss, _ = _rrtstar(si, world)
     t0 = time.perf_counter()

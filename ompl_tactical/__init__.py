@@ -1,11 +1,24 @@
-"""ompl_tactical: tactical motion planning for UGVs over point-cloud terrain.
+"""ompl_tactical: tactical motion planning for UGVs over point-cloud terrain, as an OMPL plugin.
 
-Importing the package is cheap and silent: heavy dependencies (Open3D, OMPL, FCL,
-matplotlib) are imported by the modules that use them, when they are used.
+The nouns a user needs, from cloud to trajectory::
+
+    import ompl_tactical as ot
+
+    cloud = ot.read_cloud("tile.las")
+    labels = ot.segment_cloud(cloud)                     # Algorithm 1
+    config = ot.mission_config("mission5")               # Table I's mu values over the defaults
+    tmap = ot.build_terrain_map(cloud, labels, config)   # eq. (1), Delaunay, incenters
+    result = ot.TacticalPlanner(tmap, config.vehicle, config.planner).plan(start, goal)
+    traj = ot.trajectory_for(result, tmap, config)       # eqs. (6)-(17), Algorithm 2
+
+Importing the package is cheap and silent: every name below is loaded on first use,
+and heavy dependencies (Open3D, OMPL, FCL, numba, matplotlib) only by the modules that
+need them. ``TerrainProblem`` imports OMPL.
 """
 
 from __future__ import annotations
 
+import importlib
 import logging
 
 from .errors import (
@@ -15,16 +28,53 @@ from .errors import (
     ConfigError,
     PlanningError,
     SegmentationError,
+    SimulationError,
     TacticalError,
     TerrainError,
+    TrajectoryError,
 )
+from .status import DriveStatus, PlanStatus, Status
 
-__version__ = "0.1.0"
+from ._version import __version__
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())
 
+#: Public name -> the module that defines it (imported on first access).
+_LAZY = {
+    "TacticalConfig": ".config",
+    "load_config": ".config",
+    "DEFAULT_CONFIG_PATH": ".config",
+    "PointCloud": ".pointcloud",
+    "read_cloud": ".pointcloud",
+    "write_cloud": ".pointcloud",
+    "segment_cloud": ".terrain",
+    "segmentation_scores": ".terrain",
+    "build_terrain_map": ".terrain",
+    "TerrainMap": ".terrain",
+    "TraversabilityMap": ".terrain",
+    "Grid": ".terrain",
+    "mission_config": ".planning",
+    "TacticalCost": ".planning",
+    "GoalDisk": ".planning",
+    "TacticalPlanner": ".planning",
+    "PlanResult": ".planning",
+    "plan": ".pipeline",
+    "trajectory_for": ".pipeline",
+    "build_trajectory": ".trajectory",
+    "Trajectory": ".trajectory",
+    "GuidanceLoop": ".guidance",
+    "DriveResult": ".guidance",
+    "build_world": ".world",
+    "builtin_cloud": ".world",
+    "TerrainProblem": ".ompl_plugin",
+}
+
 __all__ = [
     "__version__",
+    *_LAZY,
+    "Status",
+    "PlanStatus",
+    "DriveStatus",
     "TacticalError",
     "ConfigError",
     "CloudFileNotFoundError",
@@ -33,4 +83,18 @@ __all__ = [
     "SegmentationError",
     "TerrainError",
     "PlanningError",
+    "TrajectoryError",
+    "SimulationError",
 ]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

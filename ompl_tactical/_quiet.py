@@ -1,14 +1,23 @@
-"""Silencing third-party console output (Open3D now; OMPL's logger later)."""
+"""Silencing third-party console output: Open3D, OMPL, C libraries writing to fds 1/2.
+
+OMPL logs from C++ (not through Python's streams); ``ompl.util.setLogLevel`` silences
+it. At interpreter exit nanobind reports OMPL objects still alive through reference
+cycles (space information -> Python checker -> space information); redirecting file
+descriptor 2 to /dev/null in an ``atexit`` handler silences that report (and anything
+else written to stderr after it), which is what the CLI does by default.
+"""
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import ctypes
+import functools
 import os
 import sys
 from collections.abc import Iterator
 
-__all__ = ["open3d_quiet", "silence_fds", "silence_stderr_fd"]
+__all__ = ["open3d_quiet", "silence_fds", "silence_stderr_fd", "quiet_ompl", "silence_exit_leak_report"]
 
 
 @contextlib.contextmanager
@@ -62,3 +71,25 @@ def _flush_c_stdio() -> None:
         ctypes.CDLL(None).fflush(None)
     except (OSError, AttributeError):  # pragma: no cover - no libc symbol table
         pass
+
+
+def quiet_ompl(verbose: bool = False) -> None:
+    """Set OMPL's log level: information and above when ``verbose``, nothing otherwise."""
+    from ompl import util as ou
+
+    ou.setLogLevel(ou.LOG_INFO if verbose else ou.LOG_NONE)
+
+
+@functools.cache
+def silence_exit_leak_report() -> None:
+    """At exit, send fd 2 to /dev/null before nanobind prints its leak report (once per process)."""
+
+    def _mute() -> None:
+        try:
+            sys.stderr.flush()
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, 2)
+        except OSError:  # pragma: no cover
+            pass
+
+    atexit.register(_mute)

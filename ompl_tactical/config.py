@@ -34,12 +34,24 @@ __all__ = [
     "TacticalConfig",
     "load_config",
     "config_from_dict",
+    "DEFAULT_CONFIG_PATH",
+    "MISSIONS_DIR",
     "SEGMENTATION_MODES",
     "UNSEEN_RULES",
+    "OBSTACLE_DISTANCES",
+    "PLANNERS",
+    "DEFAULT_PLANNERS",
 ]
 
 UNSEEN_RULES = ("auto", "traversable", "airborne")
 SEGMENTATION_MODES = ("whole-map", "per-scan", "single-plane", "csf", "patchwork++")
+OBSTACLE_DISTANCES = ("points", "cells")
+#: Planner names the OMPL plugin accepts (``TerrainProblem.make_planner``): our A*
+#: (``astar``, ``astar_shortcut``) and OMPL's geometric planners by class name.
+PLANNERS = ("astar", "astar_shortcut", "RRTstar", "InformedRRTstar", "BITstar", "FMT", "RRTConnect", "PRMstar")
+#: The benchmark's default planners. PRM/PRM* are left out: with Python callbacks they
+#: deadlock (PRM's second thread holds the graph mutex and waits for the GIL).
+DEFAULT_PLANNERS = ("astar", "astar_shortcut", "RRTstar", "InformedRRTstar", "BITstar", "FMT")
 
 
 def _require(cond: bool, name: str, expected: str, value: Any) -> None:
@@ -167,10 +179,15 @@ class TerrainConfig:
     ``gap_fill_m`` of a terrain return, and so is every cell where fewer than
     ``min_return_share`` of the cells around returned anything, as over water;
     ``auto``: airborne for LAS/LAZ input); see
-    :mod:`ompl_tactical.terrain.voxel_map`.
+    :mod:`ompl_tactical.terrain.voxel_map`. ``obstacle_distance`` is what kappa's
+    :math:`d_2` is on the traversability layer: ``points``, the 3-D distance from the
+    ground at each cell centre to the nearest obstacle point (default), or ``cells``,
+    the distance to the nearest blocked cell, as the online map measures it (see
+    :mod:`ompl_tactical.terrain.traversability`).
     """
 
     cell_size_m: float | None = None
+    obstacle_distance: str = "points"
     obstacle_distance_cap_m: float = 50.0
     obstacle_voxel_m: float = 0.25
     unseen: str = "auto"
@@ -182,6 +199,8 @@ class TerrainConfig:
             _positive(self, "cell_size_m")
         _positive(self, "obstacle_distance_cap_m", "obstacle_voxel_m")
         _require(self.unseen in UNSEEN_RULES, "unseen", f"one of {UNSEEN_RULES}", self.unseen)
+        _require(self.obstacle_distance in OBSTACLE_DISTANCES, "obstacle_distance", f"one of {OBSTACLE_DISTANCES}",
+                 self.obstacle_distance)
         _require(isinstance(self.gap_fill_m, (int, float)) and self.gap_fill_m >= 0, "gap_fill_m", ">= 0",
                  self.gap_fill_m)
         _require(isinstance(self.min_return_share, (int, float)) and 0 <= self.min_return_share <= 1,
@@ -434,6 +453,11 @@ def _coerce(value: Any, tp: Any, path: str) -> Any:
             raise ConfigError(f"`{path}` must be a list of {len(args)} numbers, got {value!r}")
         return tuple(_coerce(v, a, f"{path}[{i}]") for i, (v, a) in enumerate(zip(value, args)))
     if tp is float:
+        if isinstance(value, str):  # YAML 1.1 reads 1e9 (no dot) as a string
+            try:
+                value = float(value)
+            except ValueError:
+                raise ConfigError(f"`{path}` must be a number, got {value!r}") from None
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"`{path}` must be a number, got {value!r}")
         return float(value)
@@ -484,17 +508,44 @@ def config_from_dict(data: dict | None, source: str = "<dict>") -> TacticalConfi
         raise ConfigError(f"{source}: {exc}") from None
 
 
-def load_config(path: str | Path | None = None) -> TacticalConfig:
-    """Load and validate a YAML configuration; ``None`` gives the defaults."""
+#: The packaged default configuration (every field with its default), also ``configs/default.yaml``.
+DEFAULT_CONFIG_PATH = Path(__file__).with_name("configs") / "default.yaml"
+#: The packaged mission files (Table I and the presets), also ``configs/missions``.
+MISSIONS_DIR = Path(__file__).with_name("configs") / "missions"
+
+
+def _merge(base: dict, over: dict) -> dict:
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def load_config(path: str | Path | None = None, base: TacticalConfig | None = None) -> TacticalConfig:
+    """Load and validate a YAML configuration; ``None`` gives the defaults (or ``base``).
+
+    The file's fields override ``base`` (default: the built-in defaults), section by
+    section, so a mission file can be laid over a configuration. The packaged default
+    file is :data:`DEFAULT_CONFIG_PATH` (``load_config(DEFAULT_CONFIG_PATH)`` equals
+    ``load_config()``).
+    """
     if path is None:
-        return TacticalConfig()
+        return base if base is not None else TacticalConfig()
     import yaml
 
+    if not isinstance(path, (str, Path)):
+        raise ConfigError(f"`path` must be a file path, got {path!r}")
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"{path}: configuration file not found")
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not a text (UTF-8) YAML file (byte {exc.start})") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read the configuration ({exc.strerror})") from None
     except yaml.YAMLError as exc:
         raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if base is not None and isinstance(data, dict):
+        data = _merge(dataclasses.asdict(base), data)
     return config_from_dict(data, str(path))

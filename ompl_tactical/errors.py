@@ -17,6 +17,7 @@ __all__ = [
     "TerrainError",
     "PlanningError",
     "TrajectoryError",
+    "SimulationError",
 ]
 
 
@@ -49,8 +50,19 @@ class TerrainError(TacticalError, ValueError):
 
 
 class PlanningError(TacticalError, ValueError):
-    """A plan could not be made: start or goal invalid, or the goal unreachable."""
+    """A plan could not be made: start or goal invalid, or the goal unreachable.
+
+    ``status`` is the :class:`~ompl_tactical.status.PlanStatus` of the failure, when known.
+    """
+
+    def __init__(self, message: str, status=None) -> None:
+        super().__init__(message)
+        self.status = status
 
 
 class TrajectoryError(TacticalError, ValueError):
     """A trajectory cannot be made from the given waypoints or limits."""
+
+
+class SimulationError(TacticalError, RuntimeError):
+    """The online loop was asked for something it cannot do (bad seed, no world)."""

@@ -18,22 +18,14 @@ from .pointcloud.cloud import PointCloud
 from .terrain import TerrainMap, build_terrain_map, segment_cloud
 from .trajectory import Trajectory, build_trajectory
 
-__all__ = ["progress_bar", "TerrainStage", "terrain_from_cloud", "mission_summary", "plan_missions", "trajectory_for",
+__all__ = ["plan", "TerrainStage", "terrain_from_cloud", "mission_summary", "plan_missions", "trajectory_for",
            "trajectory_summary"]
-
-
-def progress_bar(total: int, desc: str, unit: str, enabled: bool = True):
-    """A tqdm bar on stderr, shown only when stderr is a terminal and ``enabled``."""
-    import sys
-
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc=desc, unit=unit, leave=False,
-                disable=not (enabled and sys.stderr.isatty()))
 
 
 @dataclass(eq=False)
 class TerrainStage:
+    """The labels of a cloud, its terrain map and the seconds each took."""
+
     labels: np.ndarray
     tmap: TerrainMap
     segmentation_s: float
@@ -102,3 +94,25 @@ def trajectory_summary(result: PlanResult, tmap: TerrainMap, config: TacticalCon
     fields["timing"] = s["timing"]
     fields["timings"] = {s["timing"]: s, other_name: other.summary()}
     return chosen, fields
+
+
+def plan(cloud: PointCloud | str, start_xy, goal_xy, mission: str = "mission1", config: TacticalConfig | None = None,
+         goal_radius_m: float | None = None, seed: int = 0) -> PlanResult:
+    """One tactical plan from a cloud: segment, build the terrain map, A* (eqs. 2-5).
+
+    ``cloud`` is a :class:`PointCloud` or a file path (read with :func:`read_cloud`);
+    ``start_xy``, ``goal_xy`` and ``goal_radius_m`` are in the cloud's local metric frame
+    (``cloud.from_native`` converts from the file's frame and units). ``mission`` is a
+    mission name or YAML file laid over ``config``. Returns the :class:`PlanResult`
+    (check ``bool(result)`` or call ``result.raise_for_status()``).
+    """
+    from .planning import mission_config
+
+    if not isinstance(cloud, PointCloud):
+        from .pointcloud import read_cloud
+
+        cloud = read_cloud(cloud)
+    cfg = mission_config(mission, config)
+    stage = terrain_from_cloud(cloud, cfg, seed)
+    planner = TacticalPlanner(stage.tmap, cfg.vehicle, cfg.planner)
+    return planner.plan(start_xy, goal_xy, goal_radius_m, TacticalCost.from_config(cfg.planner))

@@ -39,6 +39,41 @@ def builtin_segmented(builtin):
     return segment_cloud(cloud, seed=0)
 
 
+def flat_field(size_xy, walls, n_ground: int, seed: int):
+    """A labelled terrain map of flat ground with box obstacles (the tests' small scenes).
+
+    ``walls``: (x0, x1, y0, y1, n_points) boxes of obstacle points 0.3-1.5 m high.
+    """
+    from ompl_tactical.pointcloud import prepare_cloud
+    from ompl_tactical.terrain import build_terrain_map
+
+    rng = np.random.default_rng(seed)
+    g = rng.uniform([0, 0], size_xy, (n_ground, 2))
+    parts = [np.column_stack([g, np.zeros(len(g))])]
+    for x0, x1, y0, y1, n in walls:
+        parts.append(np.column_stack([rng.uniform(x0, x1, n), rng.uniform(y0, y1, n), rng.uniform(0.3, 1.5, n)]))
+    labels = np.r_[np.zeros(n_ground), np.ones(sum(w[4] for w in walls))].astype(np.int8)
+    return build_terrain_map(prepare_cloud(np.vstack(parts), labels), labels)
+
+
+@pytest.fixture(scope="session")
+def wall_field():
+    """60 m x 40 m flat field, a wall across x = 30 that leaves a gap at y in [28, 40]."""
+    return flat_field([60, 40], [(29.5, 30.5, 0, 28, 3000)], 40000, 0)
+
+
+@pytest.fixture(scope="session")
+def wall_and_box_field():
+    """``wall_field``'s layout plus an 8 m box (a house) at x in [50, 58], y in [2, 10]."""
+    return flat_field([60, 40], [(29.5, 30.5, 0, 28, 3000), (50, 58, 2, 10, 3000)], 40000, 0)
+
+
+@pytest.fixture(scope="session")
+def cut_off_field():
+    """60 m x 40 m flat field split by a wall across x = 30 from edge to edge."""
+    return flat_field([60, 40], [(29.5, 30.5, -1, 41, 4000)], 30000, 1)
+
+
 def shared_file(name: str) -> Path:
     path = SHARED_DATA / name
     if not path.is_file():

@@ -189,7 +189,8 @@ def test_help_for_every_command(capsys):
     "extra, message",
     [
         (["--runs", "0"], r"`--runs` must be >= 1, got 0"),
-        (["--time", "0"], r"`--time` must be > 0, got 0.0"),
+        (["--time", "0"], r"`--time` must be a finite number of seconds > 0, got 0.0"),
+        (["--time", "inf"], r"`--time` must be a finite number of seconds > 0, got inf"),
         (["--planners", "astar,PRM"], r"PRM is not run: PRM and PRM\* deadlock"),
         (["--planners", "astar,Dijkstra"], r"`planners` must be a comma-separated subset"),
     ],

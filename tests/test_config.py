@@ -9,7 +9,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_default_yaml_matches_defaults():
-    assert load_config(ROOT / "configs" / "default.yaml") == TacticalConfig()
+    assert load_config(ROOT / "configs" / "default.yaml") == TacticalConfig()  # the repository link
 
 
 def test_cell_size_follows_vehicle():
@@ -51,3 +51,57 @@ def test_missing_and_invalid_files(tmp_path):
     top.write_text("- 1\n- 2\n")
     with pytest.raises(ConfigError, match="top level must be a mapping"):
         load_config(top)
+
+
+def test_mission_file_keeps_the_base_configuration(tmp_path):
+    """The --mission + --config bug: a mission YAML laid over a configuration keeps the
+    configuration's other fields (it used to drop them and take the defaults)."""
+    from ompl_tactical.config import MISSIONS_DIR
+    from ompl_tactical.planning import mission_config
+
+    cfg = tmp_path / "wide.yaml"
+    cfg.write_text("vehicle:\n  width_m: 3.0\nplanner:\n  goal_radius_m: 7.0\n")
+    base = load_config(cfg)
+    m = mission_config(MISSIONS_DIR / "mission1.yaml", base)
+    assert m.vehicle.width_m == 3.0 and m.planner.goal_radius_m == 7.0
+    assert (m.planner.mu1, m.planner.mu2, m.planner.mu3) == (2.0, 0.0, 2.0) and m.name == "mission1"
+    assert mission_config("mission1", base).vehicle.width_m == 3.0  # names did already
+    assert load_config(cfg, base=TacticalConfig()) == base
+
+
+def test_cli_mission_file_with_config(tmp_path, capsys):
+    """End to end: with --config setting max_slope_deg 1 on a 5 deg incline, planning with a
+    mission *file* must refuse (every node too steep); with the bug it planned on 30 deg."""
+    import numpy as np
+
+    from ompl_tactical.cli.main import main
+    from ompl_tactical.config import MISSIONS_DIR
+
+    rng = np.random.default_rng(0)
+    xy = rng.uniform(0, 40, (20000, 2))
+    np.save(tmp_path / "incline.npy", np.column_stack([xy, np.tan(np.deg2rad(5.0)) * xy[:, 0]]))
+    cfg = tmp_path / "flat_only.yaml"
+    cfg.write_text("vehicle:\n  max_slope_deg: 1.0\n")
+    argv = ["plan", str(tmp_path / "incline.npy"), "--start", "5", "5", "--goal", "35", "35",
+            "--mission", str(MISSIONS_DIR / "mission1.yaml"), "--out", str(tmp_path / "p")]
+    assert main(argv + ["--config", str(cfg)]) == 2
+    assert "too close to obstacles or too steep" in capsys.readouterr().err
+    assert main(argv) == 0
+
+
+def test_yaml_numbers_without_a_dot_and_binary_files(tmp_path):
+    f = tmp_path / "sci.yaml"
+    f.write_text("terrain:\n  obstacle_distance_cap_m: 5e1\n")
+    assert load_config(f).terrain.obstacle_distance_cap_m == 50.0
+    b = tmp_path / "bin.yaml"
+    b.write_bytes(b"\xff\xfe\x00vehicle")
+    with pytest.raises(ConfigError, match=r"bin\.yaml: not a text \(UTF-8\) YAML file"):
+        load_config(b)
+    with pytest.raises(ConfigError, match=r"`path` must be a file path, got 3"):
+        load_config(3)
+
+
+def test_obstacle_distance_choice_is_validated():
+    assert config_from_dict({"terrain": {"obstacle_distance": "cells"}}).terrain.obstacle_distance == "cells"
+    with pytest.raises(ConfigError, match=r"`terrain.obstacle_distance` must be one of \('points', 'cells'\)"):
+        config_from_dict({"terrain": {"obstacle_distance": "voxels"}})

@@ -4,7 +4,8 @@ import pytest
 from ompl_tactical.config import VehicleConfig
 from ompl_tactical.pointcloud import prepare_cloud
 from ompl_tactical.terrain import build_terrain_map
-from ompl_tactical.terrain.footprint import HEADING_BINS, FootprintGrid, heading_bin
+from ompl_tactical.terrain._traversability_kernels import heading_bin
+from ompl_tactical.terrain.footprint import HEADING_BINS, FootprintGrid
 
 pytest.importorskip("fcl")
 
@@ -21,20 +22,21 @@ def wall_map():
 
 
 def test_heading_bins():
-    assert heading_bin(np.array([1.0]), np.array([0.0]))[0] == 0
-    assert heading_bin(np.array([-1.0]), np.array([0.0]))[0] == 0  # a half turn is the same box
-    assert heading_bin(np.array([0.0]), np.array([1.0]))[0] == HEADING_BINS // 2
+    assert heading_bin(1.0, 0.0, HEADING_BINS) == 0
+    assert heading_bin(-1.0, 0.0, HEADING_BINS) == 0  # a half turn is the same box
+    assert heading_bin(0.0, 1.0, HEADING_BINS) == HEADING_BINS // 2
+    assert heading_bin(1.0, 1e-9, HEADING_BINS) == heading_bin(1.0, -1e-9, HEADING_BINS) == 0
 
 
 def test_fcl_box_depends_on_heading_near_a_wall(wall_map):
     fg = FootprintGrid.build(wall_map, VehicleConfig(length_m=3.0, width_m=2.0))
     assert fg.fcl_checks > 0 and fg.band_cells > 0
-    r, c, _ = wall_map.voxels.cell_index(np.array([[27.5, 20.0]]))  # 1.5 m from the wall face
+    r, c, _ = wall_map.voxels.grid.index(np.array([[27.5, 20.0]]))  # 1.5 m from the wall face
     along_x, along_y = fg.valid[r[0], c[0], 0], fg.valid[r[0], c[0], HEADING_BINS // 2]
     assert along_y and not along_x  # parallel to the wall it fits; nose-on, 1.5 m half length hits
-    far = wall_map.voxels.cell_index(np.array([[10.5, 20.5]]))
+    far = wall_map.voxels.grid.index(np.array([[10.5, 20.5]]))
     assert fg.valid[far[0][0], far[1][0]].all()
-    inside = wall_map.voxels.cell_index(np.array([[30.0, 20.0]]))
+    inside = wall_map.voxels.grid.index(np.array([[30.0, 20.0]]))
     assert not fg.valid[inside[0][0], inside[1][0]].any()
     # a smaller vehicle fits nose-on at the same spot
     small = FootprintGrid.build(wall_map, VehicleConfig(length_m=2.0, width_m=1.6, height_m=1.5))
@@ -51,7 +53,7 @@ def test_canopy_above_the_box_does_not_block():
     labels = np.r_[np.zeros(len(ground)), np.ones(3500)].astype(np.int8)
     tmap = build_terrain_map(prepare_cloud(pts, labels), labels)
     fg = FootprintGrid.build(tmap, VehicleConfig())
-    r, c, _ = tmap.voxels.cell_index(np.array([[17.5, 15.5], [12.5, 15.5]]))
+    r, c, _ = tmap.voxels.grid.index(np.array([[17.5, 15.5], [12.5, 15.5]]))
     assert fg.valid[r, c].any(axis=1).all()  # under the crown, next to the trunk, the box fits
-    rt, ct, _ = tmap.voxels.cell_index(np.array([[15.0, 15.0]]))
+    rt, ct, _ = tmap.voxels.grid.index(np.array([[15.0, 15.0]]))
     assert not fg.valid[rt[0], ct[0]].any()

@@ -38,17 +38,17 @@ def test_wall_occupies_canopy_does_not():
     assert m.occupied[12:18, 30].all()  # the wall
     assert not m.occupied[40:44, 40:44].any()  # a canopy over seen ground leaves it free
     assert not m.valid[15, 29:32].any()
-    # every edge into an invalid cell is blocked (infinite length)
+    # every edge into an invalid cell is blocked (infinite cost)
     n = m.shape[0]
     target = m.indices.reshape(n, n, 8)
-    finite = np.isfinite(m.lengths)
+    finite = np.isfinite(m.costs)
     assert m.valid.reshape(-1)[target[finite]].all()
     assert m.valid.reshape(-1)[np.repeat(np.arange(n * n).reshape(n, n, 1), 8, 2)[finite]].all()
 
 
 def test_local_updates_match_a_global_recompute(world):
-    """After scans folded in one by one, the distance field and the edges equal those
-    recomputed over the whole grid from the same per-cell state."""
+    """After scans folded in one by one, occupancy, the distance field, the layer and the
+    edge costs equal those derived over the whole grid from the same per-cell state."""
     cfg = mission_config("mission5")
     loop = GuidanceLoop(world, cfg, seed=0)
     for heading in (0.3, 1.2, 2.5):
@@ -58,21 +58,25 @@ def test_local_updates_match_a_global_recompute(world):
         loop.state[:2] += [15.0, 6.0]
         loop.estimate = loop.state.copy()
     m = loop.map
-    dist, lengths, valid = m.distance.copy(), m.lengths.copy(), m.valid.copy()
+    dist, costs, valid, occ = m.distance.copy(), m.costs.copy(), m.valid.copy(), m.occupied.copy()
+    assert np.isfinite(costs).sum() > 0.5 * costs.size
     full = slice(0, m.shape[0])
-    m._distance(full, full)
-    m._edges(full, full)
+    m._derive(full, full)
+    np.testing.assert_array_equal(m.occupied, occ)
     np.testing.assert_allclose(m.distance, dist)
     np.testing.assert_array_equal(m.valid, valid)
-    np.testing.assert_array_equal(m.lengths, lengths)
+    np.testing.assert_array_equal(m.costs, costs)
 
 
 def test_online_path_steps_between_valid_neighbours(world):
     loop = GuidanceLoop(world, mission_config("mission1"), seed=0)
     local, _ = loop.scan()
     loop.map.add_scan(loop.align(local), loop.segment(local))
-    path, expanded = loop.plan()
-    assert path is not None and expanded > 0
+    planned = loop.plan()
+    assert planned and planned.expanded_nodes > 0
+    path = planned.waypoints
+    # the loop's A* cost is eq. (3) along its path on the online layer
+    assert planned.cost == pytest.approx(loop.cost.path_cost(loop.map.layer, path), rel=2e-7)
     cells = loop.map.cell_of(path[:, :2])
     n = loop.map.shape[0]
     r, c = np.divmod(cells, n)

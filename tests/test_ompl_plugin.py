@@ -17,15 +17,14 @@ pytest.importorskip("ompl")
 
 @pytest.fixture(autouse=True, scope="module")
 def _quiet():
-    from ompl_tactical.ompl_plugin.quiet import quiet_ompl
+    from ompl_tactical._quiet import quiet_ompl
 
     quiet_ompl(False)
 
 
 @pytest.fixture(scope="module")
-def field_map():
-    """60 m x 40 m flat field, a wall across x = 30 with a gap at y in [30, 40]."""
-    return _field()
+def field_map(wall_field):
+    return wall_field
 
 
 def _problem(tmap, mission=(2.0, 0.0, 2.0)):
@@ -63,6 +62,26 @@ def test_astar_path_is_valid_for_the_ompl_motion_validator(field_map):
     assert not mv.checkMotion(a, b)
 
 
+@pytest.mark.parametrize("mission", [(2.0, 0.0, 2.0), (1.0, 0.9, 0.7), (0.1, 0.5, 0.5)])
+def test_objective_cost_of_the_astar_path_is_astar_cost(field_map, mission):
+    """One cost: the OMPL objective's (unscaled) eq. (3) cost of the A* path equals A*'s own
+    reported cost to 1e-9, and the graph's stored edge weights add up to it within their
+    float32 rounding (always from above)."""
+    from ompl_tactical.planning import TacticalCost
+
+    prob = _problem(field_map, mission)
+    cost = TacticalCost(*mission)
+    res = prob.astar.plan((10, 10), (50, 10), 3.0, cost).raise_for_status()
+    ompl_cost = prob.objective.path_cost(res.waypoints[:, :2])
+    assert ompl_cost == pytest.approx(res.cost, rel=1e-9)
+    scaled = 0.0
+    a, b = prob.si.allocState(), prob.si.allocState()
+    for p, q in zip(res.waypoints[:-1], res.waypoints[1:]):
+        a[0], a[1], b[0], b[1] = float(p[0]), float(p[1]), float(q[0]), float(q[1])
+        scaled += prob.objective.motionCost(a, b).value()
+    assert scaled * (1 - mission[1]) == pytest.approx(res.cost, rel=1e-9)
+
+
 @pytest.mark.parametrize("mission", [(2.0, 0.0, 2.0), (1.0, 0.9, 0.7)])
 def test_shortcut_astar_is_valid_and_never_costs_more(field_map, mission):
     """A* + shortcut: every motion passes the OMPL motion validator, and the eq. (3) cost is
@@ -85,12 +104,12 @@ def test_shortcut_astar_is_valid_and_never_costs_more(field_map, mission):
 @given(x1=st.floats(1, 59), y1=st.floats(1, 39), x2=st.floats(1, 59), y2=st.floats(1, 39),
        mu=st.tuples(st.floats(0.05, 3), st.floats(0, 0.95), st.floats(0.05, 3)))
 def test_objective_is_admissible_for_the_euclidean_cost_to_go(field_map, x1, y1, x2, y2, mu):
-    from ompl_tactical.ompl_plugin.lookup import TerrainLookup
     from ompl_tactical.ompl_plugin.objective import KappaObjective
+    from ompl_tactical.terrain import TraversabilityMap
     from ompl_tactical.planning import TacticalCost
 
     prob = _objective_problem(field_map)
-    obj = KappaObjective(prob.si, prob.lookup, TacticalCost(*mu))
+    obj = KappaObjective(prob.si, prob.layer, TacticalCost(*mu))
     a, b = prob.si.allocState(), prob.si.allocState()
     a[0], a[1], b[0], b[1] = x1, y1, x2, y2
     cost = obj.motionCost(a, b).value()
@@ -99,7 +118,7 @@ def test_objective_is_admissible_for_the_euclidean_cost_to_go(field_map, x1, y1,
     assert obj.motionCostHeuristic(a, b).value() <= cost + 1e-9
     # same minimisers: the scaled cost is the eq. (3) cost / (1 - mu2)
     assert cost == pytest.approx(obj.segment_cost(x1, y1, x2, y2) / (1 - mu[1]))
-    assert isinstance(prob.lookup, TerrainLookup)
+    assert isinstance(prob.layer, TraversabilityMap) and prob.layer is prob.astar.layer
 
 
 _PROBLEMS = {}
@@ -119,7 +138,7 @@ def test_mu2_one_is_handled(field_map, caplog):
 
     prob = _objective_problem(field_map)
     with caplog.at_level(logging.WARNING):
-        obj = KappaObjective(prob.si, prob.lookup, TacticalCost(1.0, 1.0, 1.0))
+        obj = KappaObjective(prob.si, prob.layer, TacticalCost(1.0, 1.0, 1.0))
     assert obj.scale == 1.0 and "no admissible cost-to-go" in caplog.text
 
 
@@ -160,7 +179,7 @@ def test_validity_checker_returns_python_bool_to_cpp(field_map):
 
     prob = _objective_problem(field_map)
     si = ob.SpaceInformation(prob.space)  # no custom motion validator: C++ calls isValid itself
-    checker = TerrainValidityChecker(si, prob.lookup)
+    checker = TerrainValidityChecker(si, prob.layer)
     si.setStateValidityChecker(checker)
     si.setup()
     s = si.allocState()
@@ -196,25 +215,14 @@ BENCH_SCRIPT = textwrap.dedent("""
     import sys
     import numpy as np
     sys.path.insert(0, {tests!r})
-    from test_ompl_plugin import _field, _problem
+    from conftest import flat_field
+    from test_ompl_plugin import _problem
     from ompl_tactical.ompl_plugin.benchmark import run_benchmark, read_runs
-    prob = _problem(_field())
+    prob = _problem(flat_field([60, 40], [(29.5, 30.5, 0, 28, 3000)], 40000, 0))
     paths = run_benchmark(prob, ["astar", "RRTstar", "BITstar"], 0.3, 3, {out!r}, progress=False)
     runs = read_runs(paths["db"])
     print("RUNS", len(runs), sum(r.solved for r in runs if r.planner == "TacticalAStar"))
 """)
-
-
-def _field():
-    from ompl_tactical.pointcloud import prepare_cloud
-    from ompl_tactical.terrain import build_terrain_map
-
-    rng = np.random.default_rng(0)
-    g = rng.uniform([0, 0], [60, 40], (40000, 2))
-    ground = np.column_stack([g, np.zeros(len(g))])
-    wall = np.column_stack([rng.uniform(29.5, 30.5, 3000), rng.uniform(0, 28, 3000), rng.uniform(0.3, 1.5, 3000)])
-    labels = np.r_[np.zeros(len(ground)), np.ones(len(wall))].astype(np.int8)
-    return build_terrain_map(prepare_cloud(np.vstack([ground, wall]), labels), labels)
 
 
 def test_python_planner_inside_ompl_benchmark_survives_repeated_runs(tmp_path):
@@ -308,3 +316,47 @@ def test_cli_benchmark_on_a_cloud_file(tmp_path):
                          capture_output=True, text=True, timeout=300)
     assert bad.returncode == 2 and "--start X Y and --goal X Y are required" in bad.stderr
     assert len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_bad_start_or_goal_is_refused_before_ompl_sees_it(field_map):
+    """Regression: a NaN start passed the cell test and crashed the validity checker; now the
+    problem refuses it (and starts in obstacles, off-map goals) with the library's error."""
+    from ompl_tactical.errors import ConfigError, PlanningError
+    from ompl_tactical.ompl_plugin.problem import TerrainProblem
+    from ompl_tactical.planning import GoalDisk, mission_config
+    from ompl_tactical.status import PlanStatus
+
+    cfg = mission_config("mission5")
+    with pytest.raises(PlanningError, match=r"`start` must be two finite numbers") as e:
+        TerrainProblem(field_map, cfg, (float("nan"), 10.0), GoalDisk((50.0, 10.0), 3.0))
+    assert e.value.status is PlanStatus.INVALID_START
+    strict = mission_config("mission5", config_from_dict({"planner": {"snap_radius_m": 0.5}}))
+    with pytest.raises(PlanningError, match=r"start \(30.00, 10.00\) m is in an obstacle") as e:
+        TerrainProblem(field_map, strict, (30.0, 10.0), GoalDisk((50.0, 10.0), 3.0))
+    with pytest.raises(PlanningError, match=r"goal disk .* is outside the map") as e:
+        TerrainProblem(field_map, cfg, (10.0, 10.0), GoalDisk((500.0, 10.0), 3.0))
+    assert e.value.status is PlanStatus.INVALID_GOAL
+    with pytest.raises(ConfigError, match=r"`goal` centre must be two finite numbers"):
+        GoalDisk((float("nan"), 1.0), 3.0)
+    with pytest.raises(ConfigError, match=r"`goal` centre must be two finite numbers"):
+        GoalDisk(("a", 1.0), 3.0)
+    # the checkers themselves are safe for NaN
+    prob = _objective_problem(field_map)
+    s = prob.si.allocState()
+    s[0], s[1] = float("nan"), 10.0
+    assert prob.checker.isValid(s) is False
+
+
+def test_astar_reports_infeasible_as_infeasible(cut_off_field):
+    """A goal cut off by a wall: our A* inside OMPL answers INFEASIBLE (it was TIMEOUT)."""
+    from ompl import base as ob
+
+    from ompl_tactical.ompl_plugin.problem import TerrainProblem
+    from ompl_tactical.planning import GoalDisk, mission_config
+
+    tmap = cut_off_field
+    prob = TerrainProblem(tmap, mission_config("mission1"), (10.0, 20.0), GoalDisk((50.0, 20.0), 3.0))
+    ss = prob.simple_setup()
+    ss.setPlanner(prob.make_planner("astar"))
+    status = ss.solve(1.0)
+    assert status.getStatus() == ob.PlannerStatus.INFEASIBLE

@@ -57,22 +57,39 @@ def test_mu2_one_warns(caplog):
     assert c.kappa_min == 0.0
 
 
+def _random_layer(rng, size_m=50.0, cell_m=1.0):
+    """A traversability layer with random relief and a random d2 field, every cell valid."""
+    from ompl_tactical.terrain import Grid, TraversabilityMap
+
+    n = int(size_m / cell_m)
+    grid = Grid((0.0, 0.0), cell_m, (n, n))
+    ground = np.cumsum(rng.normal(0, 0.05, (n, n)), axis=0)
+    layer = TraversabilityMap.open_field(grid, ground, 89.0, 20.0)
+    layer.known[:] = True
+    layer.d2[:] = rng.uniform(0.2, 20, (n, n))
+    return layer
+
+
 def _random_graph(rng, n, p_edge):
-    pos = np.column_stack([rng.uniform(0, 50, (n, 2)), rng.uniform(0, 5, n)])
+    """A random Delaunay graph over a random layer, its nodes on the layer's ground."""
     from scipy.spatial import Delaunay
 
-    tri = Delaunay(pos[:, :2]).simplices
+    layer = _random_layer(rng)
+    xy = rng.uniform(0.5, 49.5, (n, 2))
+    pos = np.column_stack([xy, layer.height(xy)])
+    tri = Delaunay(xy).simplices
     e = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
     e.sort(axis=1)
     e = np.unique(e, axis=0)
     e = e[rng.random(len(e)) < p_edge]
-    return SearchGraph.from_edges(pos, e, rng.uniform(0.2, 20, n))
+    return SearchGraph.from_edges(pos, e, layer=layer)
 
 
 @settings(max_examples=40, deadline=None)
 @given(seed=st.integers(0, 10_000), mu=mus, n=st.integers(5, 300), p=st.floats(0.5, 1.0),
        radius=st.floats(0.5, 15))
 def test_astar_cost_equals_dijkstra(seed, mu, n, p, radius):
+    """On the planner's own edge costs (eq. 3 along each motion), A* finds Dijkstra's optimum."""
     from scipy.sparse.csgraph import dijkstra
 
     rng = np.random.default_rng(seed)
@@ -80,19 +97,19 @@ def test_astar_cost_equals_dijkstra(seed, mu, n, p, radius):
     cost = TacticalCost(*mu)
     goal = GoalDisk(tuple(rng.uniform(0, 50, 2)), radius)
     is_goal = goal.contains(g.positions)
-    kap = cost.kappa(g.obstacle_distance)
+    w = g.edge_costs(cost)
     h = cost.heuristic(g.positions, goal)
     start = int(rng.integers(0, n))
-    res = astar_csr(g.indptr, g.indices, g.lengths, kap, h, is_goal, start)
-    w = kap[g.indices] * g.lengths
-    ref = dijkstra(g.to_scipy(w), indices=start)
+    res = astar_csr(g.indptr, g.indices, w, np.ones(g.n_nodes), h, is_goal, start)
+    ref = dijkstra(g.to_scipy(w.astype(np.float64)), indices=start)
     best = ref[is_goal].min() if is_goal.any() else np.inf
     if np.isinf(best):
         assert res.goal == -1
     else:
         assert res.cost == pytest.approx(best, rel=1e-9, abs=1e-9)
-        # the path's own cost (eq. 3) is the reported cost
-        assert cost.path_cost(g.positions[res.path], g.obstacle_distance[res.path]) == pytest.approx(res.cost)
+        # eq. (3) along the path in float64 is the search's sum, up to the float32 rounding up
+        exact = cost.path_cost(g.layer, g.positions[res.path])
+        assert exact <= res.cost + 1e-9 and exact == pytest.approx(res.cost, rel=2e-7, abs=1e-9)
         # admissible: h(start) <= true cost to the goal set
         assert h[start] <= best + 1e-9
 
@@ -100,15 +117,41 @@ def test_astar_cost_equals_dijkstra(seed, mu, n, p, radius):
 @settings(max_examples=30, deadline=None)
 @given(seed=st.integers(0, 10_000), mu=mus, radius=st.floats(0.5, 15))
 def test_heuristic_is_consistent(seed, mu, radius):
+    """h(u) <= c(u, v) + h(v) on every edge, with the stored (float32) costs; h = 0 in the goal."""
     rng = np.random.default_rng(seed)
     g = _random_graph(rng, 200, 1.0)
     cost = TacticalCost(*mu)
     goal = GoalDisk(tuple(rng.uniform(0, 50, 2)), radius)
     h = cost.heuristic(g.positions, goal)
     src = g.edge_sources()
-    w = cost.kappa(g.obstacle_distance)[g.indices] * g.lengths
+    w = g.edge_costs(cost).astype(np.float64)
     assert np.all(h[src] <= w + h[g.indices] + 1e-9)
     assert np.all(h[goal.contains(g.positions)] == 0)
+
+
+@settings(max_examples=100, deadline=None)
+@given(seed=st.integers(0, 10_000), mu=mus, span=st.floats(0.01, 12.0), angle=st.floats(0, 2 * np.pi))
+def test_segment_cost_against_fine_sampling(seed, mu, span, angle):
+    """The exact cell-by-cell eq. (3) kernel against an independent fine Riemann sum of
+    kappa(d2 of the cell under each sample) times the 3-D length."""
+    rng = np.random.default_rng(seed)
+    layer = _random_layer(rng)
+    cost = TacticalCost(*mu)
+    a = rng.uniform(13, 37, 2)
+    b = a + span * np.array([np.cos(angle), np.sin(angle)])
+    dz = float(layer.height(b[None])[0] - layer.height(a[None])[0])
+    length = np.hypot(span, dz)
+    t = (np.arange(20000) + 0.5) / 20000
+    ref = float(cost.kappa(layer.obstacle_distance(a + (b - a) * t[:, None])).mean()) * length
+    got = cost.path_cost(layer, np.vstack([a, b]))
+    assert got == pytest.approx(ref, rel=2e-3, abs=1e-9)  # the sum's error: a few cells x 1/20000
+    assert got >= cost.kappa_min * span - 1e-12
+    # on flat ground the integral is additive: splitting the motion does not change its cost
+    layer.ground[:] = 0.0
+    mid = a + (b - a) * rng.uniform(0.1, 0.9)
+    whole = cost.path_cost(layer, np.vstack([a, b]))
+    split = cost.path_cost(layer, np.vstack([a, mid])) + cost.path_cost(layer, np.vstack([mid, b]))
+    assert split == pytest.approx(whole, rel=1e-9)
 
 
 def test_mission_files_match_table_i():
@@ -136,20 +179,8 @@ def test_mission_file_errors(tmp_path):
 
 
 @pytest.fixture(scope="module")
-def small_map():
-    """A 60 m x 40 m flat field with a wall across x = 30 that leaves a gap at y in [30, 40]."""
-    from ompl_tactical.pointcloud import prepare_cloud
-    from ompl_tactical.terrain import build_terrain_map
-
-    rng = np.random.default_rng(0)
-    g = rng.uniform([0, 0], [60, 40], (40000, 2))
-    ground = np.column_stack([g, np.zeros(len(g))])
-    wall = np.column_stack([rng.uniform(29.5, 30.5, 3000), rng.uniform(0, 28, 3000), rng.uniform(0.3, 1.5, 3000)])
-    box = np.column_stack([rng.uniform(50, 58, 3000), rng.uniform(2, 10, 3000), rng.uniform(0.3, 1.5, 3000)])
-    pts = np.vstack([ground, wall, box])
-    labels = np.r_[np.zeros(len(ground)), np.ones(6000)].astype(np.int8)
-    cloud = prepare_cloud(pts, labels)
-    return build_terrain_map(cloud, labels)
+def small_map(wall_and_box_field):
+    return wall_and_box_field
 
 
 def test_planner_goes_round_the_wall(small_map):
@@ -198,16 +229,8 @@ def test_goal_on_a_roof_is_recentred(small_map):
         small.plan((10, 10), (54, 6), 2.0).raise_for_status()
 
 
-def test_goal_cut_off():
-    from ompl_tactical.pointcloud import prepare_cloud
-    from ompl_tactical.terrain import build_terrain_map
-
-    rng = np.random.default_rng(1)
-    g = rng.uniform([0, 0], [60, 40], (30000, 2))
-    ground = np.column_stack([g, np.zeros(len(g))])
-    wall = np.column_stack([rng.uniform(29.5, 30.5, 4000), rng.uniform(-1, 41, 4000), rng.uniform(0.3, 1.5, 4000)])
-    labels = np.r_[np.zeros(len(ground)), np.ones(len(wall))].astype(np.int8)
-    tmap = build_terrain_map(prepare_cloud(np.vstack([ground, wall]), labels), labels)
+def test_goal_cut_off(cut_off_field):
+    tmap = cut_off_field
     r = TacticalPlanner(tmap, VehicleConfig()).plan((10, 20), (50, 20), 3.0)
     assert r.status is PlanStatus.INFEASIBLE
     assert re.search(r"goal disk is cut off from the start: the search expanded all [\d,]+ reachable nodes "

@@ -188,9 +188,9 @@ def test_atomic_write_leaves_nothing_on_failure(tmp_path, monkeypatch):
 
 
 def test_pointcloud_validates_shapes():
-    with pytest.raises(ValueError, match=r"`points` must have shape \(N, 3\)"):
+    with pytest.raises(CloudContentError, match=r"`points` must have shape \(N, 3\)"):
         PointCloud(points=np.zeros((4, 2)))
-    with pytest.raises(ValueError, match=r"`labels` must have 4 entries, got 3"):
+    with pytest.raises(CloudContentError, match=r"`labels` must have 4 entries, got 3"):
         PointCloud(points=np.zeros((4, 3)), labels=np.zeros(3))
 
 

@@ -75,7 +75,7 @@ def test_autzen_paths_avoid_blocked_cells(autzen_plans):
     for out, _ in autzen_plans.values():
         native = np.loadtxt(out / "path.csv", delimiter=",", skiprows=1)
         local = (native[:, :2] - AUTZEN_OFFSET) * FT
-        r, c, inside = tmap.voxels.cell_index(local)
+        r, c, inside = tmap.voxels.grid.index(local)
         assert inside.all()
         assert not tmap.voxels.blocked[r, c].any()
 
@@ -221,7 +221,7 @@ def test_start_and_goal_in_trees_on_autzen_snap():
     tmap = build_terrain_map(cloud, segment_cloud(cloud))
     planner = TacticalPlanner(tmap, VehicleConfig())
     v = tmap.voxels
-    centres = v.cell_centres()
+    centres = v.grid.centres()
     park = (centres[..., 1] < -20) & (centres[..., 0] > -60)  # the park, south of the trees
     usable = planner.graph.positions[planner._usable, :2]
     from scipy.spatial import cKDTree

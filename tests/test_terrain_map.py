@@ -67,17 +67,27 @@ def test_incenter_is_equidistant_from_the_three_edges(tri):
     assert np.allclose(i, (edges[0] * a + edges[1] * b + edges[2] * c) / sum(edges))
 
 
-def test_triangulation_matches_scipy_and_queries_are_exact():
-    from scipy.spatial import Delaunay
+def test_triangulation_is_delaunay_and_queries_are_exact():
+    """Against the definition, not another call of Qhull: the triangles tile the convex hull,
+    no point lies inside any triangle's circumcircle, and queries on a plane are exact."""
+    from scipy.spatial import ConvexHull, cKDTree
 
     rng = np.random.default_rng(2)
     xy = rng.uniform(0, 30, (400, 2))
     z = 0.3 * xy[:, 0] - 0.1 * xy[:, 1] + 2.0  # a plane
     mesh = TerrainMesh.triangulate(np.column_stack([xy, z]))
-    ref = Delaunay(xy, qhull_options="Qbb Qc Qz Q12")
-    ours = {tuple(sorted(t)) for t in mesh.triangles.tolist()}
-    theirs = {tuple(sorted(t)) for t in ref.simplices.tolist()}
-    assert ours == theirs
+    p = xy[mesh.triangles]  # (T, 3, 2)
+    cross = (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (p[:, 1, 1] - p[:, 0, 1]) * (p[:, 2, 0] - p[:, 0, 0])
+    assert np.abs(cross).sum() / 2 == pytest.approx(ConvexHull(xy).volume, rel=1e-9)  # tiles the hull
+    a, b, c = p[:, 0], p[:, 1], p[:, 2]
+    d = 2 * (a[:, 0] * (b[:, 1] - c[:, 1]) + b[:, 0] * (c[:, 1] - a[:, 1]) + c[:, 0] * (a[:, 1] - b[:, 1]))
+    sq = [np.sum(v ** 2, axis=1) for v in (a, b, c)]
+    ux = (sq[0] * (b[:, 1] - c[:, 1]) + sq[1] * (c[:, 1] - a[:, 1]) + sq[2] * (a[:, 1] - b[:, 1])) / d
+    uy = (sq[0] * (c[:, 0] - b[:, 0]) + sq[1] * (a[:, 0] - c[:, 0]) + sq[2] * (b[:, 0] - a[:, 0])) / d
+    centre = np.column_stack([ux, uy])
+    radius = np.linalg.norm(a - centre, axis=1)
+    inside = cKDTree(xy).query_ball_point(centre, radius * (1 - 1e-9))
+    assert all(len(set(ids) - set(tri)) == 0 for ids, tri in zip(inside, mesh.triangles.tolist()))
     q = rng.uniform(5, 25, (1000, 2))
     np.testing.assert_allclose(mesh.height_at(q), 0.3 * q[:, 0] - 0.1 * q[:, 1] + 2.0, atol=1e-9)
     n = mesh.normal_at(q)
@@ -108,7 +118,7 @@ def test_build_terrain_map_nodes():
     assert len(tmap.nodes) == len(tmap.obstacle_distance)
     assert (tmap.obstacle_distance >= 0).all()
     # no node stands on an occupied cell
-    r, c, _ = tmap.voxels.cell_index(tmap.nodes[tmap.node_kind != NODE_INCENTER, :2])
+    r, c, _ = tmap.voxels.grid.index(tmap.nodes[tmap.node_kind != NODE_INCENTER, :2])
     assert not tmap.voxels.occupied[r, c].any()
     # incenters lie on the mesh
     inc = tmap.nodes[tmap.node_kind == NODE_INCENTER]

@@ -44,37 +44,61 @@ def test_frames_orthonormal_right_handed(wp):
 @settings(max_examples=40, deadline=None)
 @given(wp=waypoint_sets)
 def test_spline_is_c2_at_knots(wp):
+    """Through the public evaluation only: at every interior knot the value, first and second
+    derivatives agree from both sides (up to what the bounded third derivative allows
+    over the probe distance); the third derivative may jump; natural ends: r'' = 0."""
     if not _distinct(wp):
         return
     sp = WaypointSpline.through(wp)
-    c = sp._spline.c  # (4, K-1, 3): cubic pieces, highest power first, in local coordinates
-    h = np.diff(sp.knots)[:-1, None]
-    left = c[:, :-1]  # piece j evaluated at its right end ...
-    right = c[:, 1:]  # ... against piece j + 1 at its left end
-    value = (left[0] * h ** 3 + left[1] * h ** 2 + left[2] * h + left[3], right[3])
-    first = (3 * left[0] * h ** 2 + 2 * left[1] * h + left[2], right[2])
-    second = (6 * left[0] * h + 2 * left[1], 2 * right[1])
-    for lhs, rhs in (value, first, second):
-        scale = 1.0 + np.abs(lhs).max()
-        assert np.abs(lhs - rhs).max() <= 1e-9 * scale
-    np.testing.assert_allclose(sp(sp.knots), sp.waypoints, atol=1e-9 * (1 + np.abs(wp).max()))
+    k = sp.knots[1:-1]
+    delta = 1e-6 * max(1.0, sp.knots[-1])
+    scale = 1.0 + np.abs(wp).max()
+    jerk = np.abs(sp(np.linspace(0, sp.knots[-1], 2001), 3)).max() + 1.0
+    for order, bound in ((0, 1e-9 * scale), (1, 1e-7 * scale), (2, 4 * jerk * delta)):
+        lo, hi = sp(k - delta, order), sp(k + delta, order)
+        if order < 2:  # value and slope: first-order Taylor terms over 2 delta
+            bound += 2 * delta * (np.abs(sp(k, order + 1)).max() + 1.0)
+        assert np.abs(lo - hi).max() <= bound, (order, np.abs(lo - hi).max(), bound)
+    np.testing.assert_allclose(sp(sp.knots), sp.waypoints, atol=1e-9 * scale)
+    if len(sp.knots) > 2:
+        np.testing.assert_allclose(sp(sp.knots[[0, -1]], 2), 0.0, atol=1e-7 * scale)
 
 
-def test_spline_matches_scipy_and_arc_length_inverts():
-    from scipy.interpolate import CubicSpline
+def _natural_spline_reference(knots, y, x):
+    """The natural cubic spline by its second-derivative moments (an independent oracle):
+    h_{i-1} M_{i-1} + 2 (h_{i-1} + h_i) M_i + h_i M_{i+1} = 6 (slope_i - slope_{i-1}), M_0 = M_K = 0."""
+    h = np.diff(knots)
+    n = len(knots)
+    A = np.zeros((n, n))
+    b = np.zeros((n, y.shape[1]))
+    A[0, 0] = A[-1, -1] = 1.0
+    slope = np.diff(y, axis=0) / h[:, None]
+    for i in range(1, n - 1):
+        A[i, i - 1], A[i, i], A[i, i + 1] = h[i - 1], 2 * (h[i - 1] + h[i]), h[i]
+        b[i] = 6 * (slope[i] - slope[i - 1])
+    M = np.linalg.solve(A, b)
+    j = np.clip(np.searchsorted(knots, x, side="right") - 1, 0, n - 2)
+    hj, a, c = h[j][:, None], (knots[j + 1] - x)[:, None], (x - knots[j])[:, None]
+    return (M[j] * a ** 3 + M[j + 1] * c ** 3) / (6 * hj) + (y[j] / hj - M[j] * hj / 6) * a \
+        + (y[j + 1] / hj - M[j + 1] * hj / 6) * c
 
+
+def test_spline_matches_the_moment_equations_and_arc_length_inverts():
     rng = np.random.default_rng(0)
     wp = np.cumsum(rng.normal(0, 3, (30, 3)), axis=0)
     sp = WaypointSpline.through(wp)
-    ref = CubicSpline(sp.knots, wp, bc_type="natural")
     xi = np.linspace(0, sp.knots[-1], 1000)
-    np.testing.assert_allclose(sp(xi), ref(xi), atol=1e-12)
-    dense = np.linspace(0, sp.knots[-1], 200001)
-    sd = np.linalg.norm(ref(dense, 1), axis=1)
-    trap = np.r_[0, np.cumsum((sd[1:] + sd[:-1]) / 2 * np.diff(dense))]
-    assert sp.length == pytest.approx(trap[-1], rel=1e-6)
+    np.testing.assert_allclose(sp(xi), _natural_spline_reference(sp.knots, wp, xi), atol=1e-9)
+    # arc length against the length of a dense polyline on the curve
+    dense = sp(np.linspace(0, sp.knots[-1], 200001))
+    assert sp.length == pytest.approx(np.linalg.norm(np.diff(dense, axis=0), axis=1).sum(), rel=1e-6)
     s = np.linspace(0, sp.length, 777)
     np.testing.assert_allclose(sp.arc_length(sp.xi_at(s)), s, atol=1e-8)
+    # a straight line is reproduced exactly, at unit speed in xi
+    line = np.outer(np.linspace(0, 10, 7) ** 1.5, [1.0, 2.0, -0.5])
+    sl = WaypointSpline.through(line)
+    t = np.linspace(0, sl.knots[-1], 300)
+    np.testing.assert_allclose(sl(t), np.outer(t, [1.0, 2.0, -0.5]) / np.linalg.norm([1.0, 2.0, -0.5]), atol=1e-9)
 
 
 def test_repeated_waypoints_and_straight_lines_give_no_nan():

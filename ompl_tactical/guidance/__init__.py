@@ -2,5 +2,7 @@
 
 from .loop import STAGES, Cycle, DriveResult, GuidanceLoop
 from .online_map import MapUpdate, OnlineMap
+from .report import drive_summary, stage_percentiles
 
-__all__ = ["GuidanceLoop", "DriveResult", "Cycle", "STAGES", "OnlineMap", "MapUpdate"]
+__all__ = ["GuidanceLoop", "DriveResult", "Cycle", "STAGES", "OnlineMap", "MapUpdate", "drive_summary",
+           "stage_percentiles"]

@@ -11,9 +11,9 @@ The vehicle starts knowing only what its sensors see from r0. Each cycle:
    window the scan reached (eq. 1, ground, d2, graph edges);
 4. **plan**: A* (eqs. 2-5) from the current cell over the fixed-topology grid graph.
    *Replanning reuses work*: the graph's CSR topology and node positions never change,
-   so an update rewrites edge lengths in place, and the heuristic of eq. (4) depends
-   only on the fixed cell positions and the goal, so it is computed once and reused
-   every cycle; kappa is a vectorised pass over the distance grid. We chose this over
+   so an update rewrites the eq. (3) edge costs of its window in place (the cost kernel
+   offline A* and OMPL use), and the heuristic of eq. (4) depends only on the fixed
+   cell positions and the goal, so it is computed once and reused every cycle. We chose this over
    D* Lite/LPA*: tactical kappa lowers costs near every newly seen obstacle (kappa's
    minimum sits next to obstacles), so a scan changes edge costs in a 20 m band around
    everything it saw, in both directions, and an incremental search would repair
@@ -37,13 +37,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._polyline import resample_polyline
 from ..config import TacticalConfig
-from ..errors import TacticalError
+from ..errors import SimulationError, TacticalError
 from ..planning.astar import astar_csr
 from ..planning.cost import GoalDisk, TacticalCost
-from ..planning.path_metrics import resample_polyline
+from ..planning.planner import PlanResult
 from ..planning.simplify import simplify_path
 from ..pointcloud.cloud import PointCloud
+from ..status import DriveStatus, PlanStatus
 from ..terrain.segmentation import make_segmenter
 from ..trajectory import Trajectory, build_trajectory
 from ..world.builtin import BuiltinWorld, pose_on_ground
@@ -72,7 +74,7 @@ class Cycle:
 class DriveResult:
     """Everything a run produced (local metres, the world frame I)."""
 
-    status: str  # "reached_goal" | "collision" | "no_path" | "max_cycles" | "interrupted"
+    status: DriveStatus
     message: str
     cycles: list[Cycle] = field(default_factory=list)
     driven: list[np.ndarray] = field(default_factory=list)  # trajectory table rows (CSV_COLUMNS)
@@ -82,12 +84,15 @@ class DriveResult:
 
     @property
     def reached_goal(self) -> bool:
-        return self.status == "reached_goal"
+        """The drive ended in the goal disk."""
+        return self.status is DriveStatus.REACHED_GOAL
 
     def driven_table(self) -> np.ndarray:
+        """(K, 14) the driven trajectory rows (``trajectory.CSV_COLUMNS``)."""
         return np.vstack(self.driven) if self.driven else np.zeros((0, 14))
 
     def driven_xyz(self) -> np.ndarray:
+        """(K, 3) the driven positions, metres."""
         return self.driven_table()[:, 1:4]
 
 
@@ -95,6 +100,8 @@ class GuidanceLoop:
     """The loop on a built-in world for one mission (``config.planner`` holds its mu)."""
 
     def __init__(self, world: BuiltinWorld, config: TacticalConfig, seed: int = 0):
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise SimulationError(f"`seed` must be an integer >= 0, got {seed!r}")
         self.world = world
         self.config = config
         self.g = config.guidance
@@ -106,10 +113,11 @@ class GuidanceLoop:
         start = world.start_xyz
         self.map = OnlineMap(world.config.size_m, config, start_height_m=float(start[2]),
                              distance_cap_m=self.g.distance_cap_m, margin_m=self.g.clearance_margin_m,
-                             obstacle_floor_m=self.g.obstacle_floor_m)
+                             obstacle_floor_m=self.g.obstacle_floor_m, cost=self.cost)
         # reused every cycle: the heuristic of eq. (4) over the fixed cell positions
         self.heuristic = self.cost.heuristic(self.map.centres.reshape(-1, 2), self.goal)
         self.is_goal_xy = self.goal.contains(self.map.centres.reshape(-1, 2))
+        self._ones = np.ones(self.map.grid.size)  # edge costs carry kappa; nodes weigh 1
         self.segmenter = make_segmenter(config.segmentation, self.g.segmentation)
         self.state = np.array([*world.config.start_xy_m,
                                np.arctan2(*(np.subtract(world.config.goal_xy_m, world.config.start_xy_m)[::-1]))])
@@ -157,22 +165,24 @@ class GuidanceLoop:
         pose = pose_on_ground(self.world.relief, *self.estimate)
         return local @ pose[:3, :3].T + pose[:3, 3]
 
-    def plan(self) -> tuple[np.ndarray | None, int]:
+    def plan(self) -> PlanResult:
+        """A* from the estimated pose's cell over the online grid (eqs. 2-5)."""
         m = self.map
         start = int(m.cell_of(self.estimate[None, :2])[0])
         if not m.valid.reshape(-1)[start]:
             start = self._snap(start)
             if start < 0:
-                return None, 0
+                return PlanResult(PlanStatus.INVALID_START, "no valid cell within the snap radius of the vehicle")
         is_goal = self.is_goal_xy & m.valid.reshape(-1)
         if not is_goal.any():
-            return None, 0
-        kappa = self.cost.kappa(m.distance.reshape(-1))
-        res = astar_csr(m.indptr, m.indices, m.lengths.reshape(-1), kappa, self.heuristic, is_goal, start)
+            return PlanResult(PlanStatus.INVALID_GOAL, "every cell of the goal disk is blocked on the map seen so far")
+        res = astar_csr(m.indptr, m.indices, m.costs.reshape(-1), self._ones, self.heuristic, is_goal, start)
         if res.goal < 0:
-            return None, res.expanded
+            return PlanResult(PlanStatus.INFEASIBLE, "the goal disk is cut off on the map seen so far",
+                              expanded_nodes=res.expanded, planning_time_s=res.seconds)
         xy = m.centres.reshape(-1, 2)[res.path]
-        return np.column_stack([xy, m.ground.reshape(-1)[res.path]]), res.expanded
+        return PlanResult(PlanStatus.EXACT_SOLUTION, "", np.column_stack([xy, m.ground.reshape(-1)[res.path]]),
+                          res.cost, res.expanded, res.seconds)
 
     def _snap(self, start: int) -> int:
         """Nearest valid cell within the planner's snap radius, or -1."""
@@ -250,7 +260,7 @@ class GuidanceLoop:
 
     # -- the loop --------------------------------------------------------------------
     def run(self, progress=None) -> DriveResult:
-        result = DriveResult("max_cycles", f"stopped after {self.g.max_cycles} cycles")
+        result = DriveResult(DriveStatus.MAX_CYCLES, f"stopped after {self.g.max_cycles} cycles")
         try:
             for i in range(self.g.max_cycles):
                 sec: dict[str, float] = {}
@@ -261,16 +271,18 @@ class GuidanceLoop:
                 t2 = time.perf_counter()
                 upd = self.map.add_scan(self.align(local), labels)
                 t3 = time.perf_counter()
-                path, expanded = self.plan()
+                planned = self.plan()
                 t4 = time.perf_counter()
                 sec.update(scan=t1 - t0, segment=t2 - t1, map=t3 - t2, plan=t4 - t3)
-                if path is None:
+                expanded = planned.expanded_nodes
+                if not planned:
                     sec["trajectory"] = 0.0
                     result.cycles.append(Cycle(i, sec, False, expanded, float("nan"), 0, tuple(self.state[:2])))
-                    result.status, result.message = "no_path", (
-                        f"cycle {i}: no path from ({self.state[0]:.1f}, {self.state[1]:.1f}) to the goal disk "
-                        f"on the map seen so far ({expanded:,} nodes expanded)")
+                    result.status, result.message = DriveStatus.NO_PATH, (
+                        f"cycle {i}: no path from ({self.state[0]:.1f}, {self.state[1]:.1f}) to the goal disk: "
+                        f"{planned.message} ({expanded:,} nodes expanded)")
                     break
+                path = planned.waypoints
                 traj = self.trajectory(path)
                 t5 = time.perf_counter()
                 sec["trajectory"] = t5 - t4
@@ -286,15 +298,15 @@ class GuidanceLoop:
                     progress.update(1)
                 if hit:
                     result.collisions += 1
-                    result.status, result.message = "collision", (
+                    result.status, result.message = DriveStatus.COLLISION, (
                         f"cycle {i}: the vehicle's footprint touched a true obstacle near "
                         f"({self.state[0]:.1f}, {self.state[1]:.1f})")
                     break
                 if self.goal.contains(self.state[None, :2])[0]:
-                    result.status, result.message = "reached_goal", f"reached the goal disk in {i + 1} cycles"
+                    result.status, result.message = DriveStatus.REACHED_GOAL, f"reached the goal disk in {i + 1} cycles"
                     break
         except KeyboardInterrupt:
-            result.status, result.message = "interrupted", "interrupted (Ctrl-C): kept what was driven"
+            result.status, result.message = DriveStatus.INTERRUPTED, "interrupted (Ctrl-C): kept what was driven"
         if result.snapshots and (not result.plans or result.snapshots[-1][0] != len(result.cycles) - 1):
             result.snapshots.append(self._snapshot(len(result.cycles) - 1,
                                                    result.plans[-1] if result.plans else np.zeros((0, 3))))

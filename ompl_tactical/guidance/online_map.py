@@ -17,16 +17,23 @@ derived values can change:
   around (normalised Gaussian) in the touched window, the start's height elsewhere;
 * the obstacle distance :math:`d_2`: the Euclidean distance transform of the occupied
   cells (minus half a cell, capped at ``distance_cap_m``), recomputed in the window
-  that a change can reach;
+  that a change can reach. Offline, d2 is the distance to obstacle *points*; online the
+  map keeps no points (a KD-tree over a million points per scan costs more than the
+  cycle), so it measures to occupied cells: ``terrain.obstacle_distance: cells`` gives
+  the offline planner the same definition (the README measures the difference);
+* the traversability layer (:class:`~ompl_tactical.terrain.traversability.TraversabilityMap`)
+  over the whole grid, rewritten in the window: ground, known ground, ``cell_ok`` (not
+  occupied, slope within ``max_slope_deg`` or unknown), clearance = d2, and the
+  footprint rule of the disc (clearance at least half the vehicle width plus
+  ``margin_m``, at every heading: with 8-connected moves, a per-heading box rule leaves
+  cells where the box fits only between the grid's headings, dead ends; measured);
 * the search graph: the cells, 8-connected, with fixed CSR topology (edge ``8 i + k``
   goes from cell ``i`` to its ``k``-th neighbour). On a regular grid the cell centres are
   co-circular, so both diagonals of a square are Delaunay edges; incenters would only
-  repeat the cell centres' half-way points, so the online graph keeps the cells.
-  A cell is a valid node when it is not occupied, its clearance is at least half the
-  vehicle width plus ``margin_m`` and its slope within ``max_slope_deg``; an edge has
-  its 3-D length when both ends are valid and its grade is within the limit, else
-  infinite length. Where either end's ground is unseen, slope and grade are unknown:
-  the edge is traversable and horizontal.
+  repeat the cell centres' half-way points, so the online graph keeps the cells. Each
+  edge weighs the eq. (3) cost of its motion when the layer's motion rule accepts it
+  (the same kernels as offline A* and OMPL), infinity otherwise; where either end's
+  ground is unseen, the motion is horizontal and its grade unchecked.
 
 Unseen cells are traversable, as in the paper. What an update touched is returned, so
 the planner knows whether its path is affected.
@@ -40,8 +47,11 @@ import numpy as np
 
 from ..config import TacticalConfig
 from ..planning.astar import csr_lengths
+from ..planning.cost import TacticalCost
 from ..pointcloud.cloud import OBSTACLE, TERRAIN
-from ..terrain.segmentation import GroundSurface
+from ..terrain.grid import Grid
+from ..terrain.ground_surface import GroundSurface
+from ..terrain.traversability import TraversabilityMap, slope_ok
 
 __all__ = ["OnlineMap", "MapUpdate", "NEIGHBOURS"]
 
@@ -61,17 +71,22 @@ class MapUpdate:
 
 
 class OnlineMap:
-    """A growing voxel map over ``size_m`` x ``size_m`` with its search graph (see module doc)."""
+    """A growing voxel map over ``size_m`` x ``size_m`` with its layer and search graph (module doc).
+
+    ``cost`` (default: ``config.planner``'s kappa) weighs the graph's edges.
+    """
 
     def __init__(self, size_m: float, config: TacticalConfig, start_height_m: float = 0.0,
-                 distance_cap_m: float = 20.0, margin_m: float = 0.0, obstacle_floor_m: float | None = None):
+                 distance_cap_m: float = 20.0, margin_m: float = 0.0, obstacle_floor_m: float | None = None,
+                 cost: TacticalCost | None = None):
         self.config = config
         self.cell_m = float(config.cell_size_m)
         n = int(np.ceil(size_m / self.cell_m))
-        self.shape = (n, n)
-        self.origin = np.zeros(2)
+        self.grid = Grid((0.0, 0.0), self.cell_m, (n, n))
+        self.shape = self.grid.shape
         self.distance_cap_m = float(distance_cap_m)
         self.margin_m = float(margin_m)
+        self.cost = cost or TacticalCost.from_config(config.planner)
         v = config.vehicle
         self.obstacle_floor_m = float(v.ground_clearance_m if obstacle_floor_m is None else obstacle_floor_m)
         self.t_n = np.zeros(self.shape, np.int32)
@@ -79,32 +94,45 @@ class OnlineMap:
         self.o_n = np.zeros(self.shape, np.int32)
         self.o_lo = np.full(self.shape, np.inf)
         self.o_hi = np.full(self.shape, -np.inf)
-        self.ground = np.full(self.shape, float(start_height_m))
         self.occupied = np.zeros(self.shape, bool)
-        self.distance = np.full(self.shape, self.distance_cap_m)
-        self.valid = np.ones(self.shape, bool)
+        self.layer = TraversabilityMap.open_field(self.grid, np.full(self.shape, float(start_height_m)),
+                                                  v.max_slope_deg, self.distance_cap_m, bins=1)
         self.points_total = 0
+        self.centres = self.grid.centres()
         iy, ix = np.mgrid[0:n, 0:n]
-        self.centres = np.stack([ix, iy], -1) * self.cell_m + 0.5 * self.cell_m
         self.indptr = np.arange(0, 8 * n * n + 1, 8, dtype=np.int32)
         nb = np.stack([iy[..., None] + NEIGHBOURS[:, 0], ix[..., None] + NEIGHBOURS[:, 1]], -1)  # (n, n, 8, 2)
         inside = (nb >= 0).all(-1) & (nb < n).all(-1)
-        self._inside = inside
         self.indices = np.where(inside, nb[..., 0] * n + nb[..., 1], (iy * n + ix)[..., None]).astype(np.int32)
         self.indices = self.indices.reshape(-1)
-        self.lengths = np.full((n, n, 8), np.inf, dtype=np.float32)  # the A* kernel's layout
+        self.costs = np.full((n, n, 8), np.inf, dtype=np.float32)  # the A* kernel's layout (csr_lengths)
+        self.kfield = np.empty(self.shape)  # kappa (eq. 5) of d2 per cell, for the cost kernel
         self._refresh(slice(0, n), slice(0, n))
 
     # -- queries ---------------------------------------------------------------------
     @property
     def seen(self) -> np.ndarray:
+        """(n, n) bool: cells with any return."""
         return (self.t_n > 0) | (self.o_n > 0)
+
+    @property
+    def ground(self) -> np.ndarray:
+        """(n, n) metres: the fused ground height."""
+        return self.layer.ground
+
+    @property
+    def distance(self) -> np.ndarray:
+        """(n, n) metres: d2, the capped distance to the nearest occupied cell."""
+        return self.layer.d2
+
+    @property
+    def valid(self) -> np.ndarray:
+        """(n, n) bool: the layer's valid cells (nodes of the graph)."""
+        return self.layer.valid
 
     def cell_of(self, xy: np.ndarray) -> np.ndarray:
         """(N,) flat cell index of points (clipped to the grid)."""
-        f = np.floor(np.asarray(xy, float).reshape(-1, 2) / self.cell_m).astype(np.int64)
-        f = np.clip(f, 0, self.shape[0] - 1)
-        return f[:, 1] * self.shape[1] + f[:, 0]
+        return self.grid.flat_index(np.asarray(xy, float).reshape(-1, 2))
 
     def distance_at(self, points: np.ndarray) -> np.ndarray:
         """d2 at points (..., >=2), looked up in the grid (for eq. 17's speeds)."""
@@ -122,20 +150,16 @@ class OnlineMap:
     def add_scan(self, points: np.ndarray, labels: np.ndarray) -> MapUpdate:
         """Fold labelled points (in I, metres) into the map; recompute the touched window."""
         pts = np.asarray(points, float)
-        n = self.shape[0]
-        f = np.floor(pts[:, :2] / self.cell_m).astype(np.int64)
-        ok = (f >= 0).all(1) & (f < n).all(1)
-        pts, f, labels = pts[ok], f[ok], np.asarray(labels)[ok]
+        r, c, ok = self.grid.index(pts[:, :2])
+        pts, r, c, labels = pts[ok], r[ok], c[ok], np.asarray(labels)[ok]
         if len(pts) == 0:
             return MapUpdate(slice(0, 0), slice(0, 0), 0, 0, 0)
-        flat = f[:, 1] * n + f[:, 0]
+        flat = r * self.shape[1] + c
         # the window whose derived values can change: the scan's cells, plus the
         # distance cap and the ground fill's reach around them (nothing outside changes)
         margin = int(np.ceil((self.distance_cap_m + 4.0) / self.cell_m)) + 2
-        r0, c0 = f[:, 1].min(), f[:, 0].min()
-        r1, c1 = f[:, 1].max() + 1, f[:, 0].max() + 1
-        rows = slice(max(0, r0 - margin), min(n, r1 + margin))
-        cols = slice(max(0, c0 - margin), min(n, c1 + margin))
+        rows, cols = self.grid.window(slice(int(r.min()), int(r.max()) + 1), slice(int(c.min()), int(c.max()) + 1),
+                                      margin)
         seen_before = self.seen[rows, cols]
         occ_before = self.occupied[rows, cols].copy()
         t = labels == TERRAIN
@@ -151,59 +175,61 @@ class OnlineMap:
                          int((self.occupied[rows, cols] & ~occ_before).sum()))
 
     def _refresh(self, rows: slice, cols: slice) -> None:
-        """Recompute ground, occupancy, distance, validity and edge lengths in a window."""
-        v = self.config.vehicle
-        cell = self.cell_m
+        """Re-fuse the ground in a window, then re-derive everything that follows from it."""
         tn = self.t_n[rows, cols]
         known = tn > 0
-        height = np.where(known, self.t_sz[rows, cols] / np.maximum(tn, 1), np.nan)
         if known.any():
-            surf = GroundSurface(np.zeros(2), cell, height.copy())
+            surf = GroundSurface(np.zeros(2), self.cell_m, np.where(known, self.t_sz[rows, cols] / np.maximum(tn, 1),
+                                                                   np.nan))
             surf.fill_holes()
-            self.ground[rows, cols] = surf.z
-        g = self.ground[rows, cols]
+            self.layer.ground[rows, cols] = surf.z
+        self._derive(rows, cols)
+
+    def _derive(self, rows: slice, cols: slice) -> None:
+        """Occupancy, d2, the layer and the edge costs in a window, from the per-cell state and ground."""
+        v = self.config.vehicle
+        ground = self.layer.ground
+        g = ground[rows, cols]
         on = self.o_n[rows, cols] > 0
         lo, hi = self.o_lo[rows, cols], self.o_hi[rows, cols]
-        band = (hi > g + self.obstacle_floor_m) & (lo <= g + v.height_m)
-        self.occupied[rows, cols] = on & band
-        self._distance(rows, cols)
-        self._edges(rows, cols)
+        self.occupied[rows, cols] = on & (hi > g + self.obstacle_floor_m) & (lo <= g + v.height_m)
+        d2 = self.layer.d2.copy()
+        d2[rows, cols] = self._distance(rows, cols)
+        # the layer in the window grown by one cell (its slopes read the window's ground),
+        # slopes by central differences over one more cell, as over the whole grid
+        R, C = self.grid.window(rows, cols, 1)
+        R2, C2 = self.grid.window(rows, cols, 2)
+        inner = (slice(R.start - R2.start, R.stop - R2.start), slice(C.start - C2.start, C.stop - C2.start))
+        ok = slope_ok(ground[R2, C2], (self.t_n > 0)[R2, C2], self.cell_m, v.max_slope_deg)[inner]
+        clear = d2[R, C]
+        self.layer.set_window(R, C, ground=ground[R, C], known=self.t_n[R, C] > 0,
+                              cell_ok=~self.occupied[R, C] & ok, clearance=clear,
+                              footprint=(clear >= 0.5 * v.width_m + self.margin_m)[:, :, None], d2=clear)
+        self.kfield[R, C] = self.cost.kappa(clear)
+        self._edges(R, C)
 
-    def _distance(self, rows: slice, cols: slice) -> None:
+    def _distance(self, rows: slice, cols: slice) -> np.ndarray:
+        """d2 in the window: the capped distance transform of the occupied cells around it."""
         from scipy import ndimage
 
-        n = self.shape[0]
         reach = int(np.ceil(self.distance_cap_m / self.cell_m)) + 1
-        R = slice(max(0, rows.start - reach), min(n, rows.stop + reach))
-        C = slice(max(0, cols.start - reach), min(n, cols.stop + reach))
+        R, C = self.grid.window(rows, cols, reach)
         occ = self.occupied[R, C]
         if occ.any():
             d = ndimage.distance_transform_edt(~occ) * self.cell_m - 0.5 * self.cell_m
             d = np.clip(d, 0.0, self.distance_cap_m)
         else:
             d = np.full(occ.shape, self.distance_cap_m)
-        self.distance[rows, cols] = d[rows.start - R.start: rows.stop - R.start,
-                                      cols.start - C.start: cols.stop - C.start]
+        return d[rows.start - R.start: rows.stop - R.start, cols.start - C.start: cols.stop - C.start]
 
-    def _edges(self, rows: slice, cols: slice) -> None:
-        v = self.config.vehicle
-        n = self.shape[0]
-        # node validity in the window grown by one cell (edges into the window need it)
-        R = slice(max(0, rows.start - 1), min(n, rows.stop + 1))
-        C = slice(max(0, cols.start - 1), min(n, cols.stop + 1))
-        gy, gx = np.gradient(self.ground[R, C], self.cell_m)
-        known = self.t_n > 0  # unseen ground has no known slope: traversable, as in the paper
-        slope_ok = ~known[R, C] | (np.hypot(gx, gy) <= np.tan(np.deg2rad(v.max_slope_deg)))
-        clear = self.distance[R, C] >= 0.5 * v.width_m + self.margin_m
-        self.valid[R, C] = ~self.occupied[R, C] & clear & slope_ok
-        # outgoing edges of every cell in R x C
-        iy, ix = np.mgrid[R, C]
-        grade_max = np.tan(np.deg2rad(v.max_slope_deg))
-        for k, (dy, dx) in enumerate(NEIGHBOURS):
-            jy, jx = np.clip(iy + dy, 0, n - 1), np.clip(ix + dx, 0, n - 1)
-            inside = self._inside[R, C, k]
-            horiz = self.cell_m * np.hypot(dy, dx)
-            both = known[R, C] & known[jy, jx]
-            dz = np.where(both, self.ground[jy, jx] - self.ground[R, C], 0.0)
-            ok = inside & self.valid[R, C] & self.valid[jy, jx] & (np.abs(dz) <= grade_max * horiz)
-            self.lengths[R, C, k] = csr_lengths(np.where(ok, np.sqrt(horiz ** 2 + dz ** 2), np.inf))
+    def _edges(self, R: slice, C: slice) -> None:
+        """Eq. (3) costs of the outgoing edges of every cell in R x C (inf where not traversable)."""
+        from ..planning._cost_kernels import grid_edge_costs
+
+        out = np.empty((R.stop - R.start, C.stop - C.start, 8))
+        grid_edge_costs(*self.layer.kernel_args, self.kfield, _DYS, _DXS, R.start, R.stop, C.start, C.stop, out)
+        self.costs[R, C] = csr_lengths(out.reshape(-1)).reshape(out.shape)
+
+
+_DYS = np.ascontiguousarray(NEIGHBOURS[:, 0], np.int64)
+_DXS = np.ascontiguousarray(NEIGHBOURS[:, 1], np.int64)

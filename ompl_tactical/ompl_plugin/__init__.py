@@ -5,27 +5,25 @@ Importing this package imports OMPL. Use from your own OMPL code::
     from ompl_tactical.ompl_plugin import TerrainProblem, KappaObjective, TerrainGoal
 """
 
+from ..config import DEFAULT_PLANNERS, PLANNERS
 from .astar_planner import TacticalAStar
-from .benchmark import read_runs, run_benchmark
+from .benchmark import benchmark_problem, format_runs, read_runs, run_benchmark
 from .checkers import TerrainMotionValidator, TerrainValidityChecker
 from .goal import TerrainGoal
-from .lookup import TerrainLookup
 from .objective import KappaObjective
-from .problem import DEFAULT_PLANNERS, PLANNERS, TerrainProblem
-from .quiet import quiet_ompl, silence_exit_leak_report
+from .problem import TerrainProblem
 
 __all__ = [
     "TerrainProblem",
-    "TerrainLookup",
     "TerrainValidityChecker",
     "TerrainMotionValidator",
     "KappaObjective",
     "TerrainGoal",
     "TacticalAStar",
+    "benchmark_problem",
     "run_benchmark",
     "read_runs",
+    "format_runs",
     "PLANNERS",
     "DEFAULT_PLANNERS",
-    "quiet_ompl",
-    "silence_exit_leak_report",
 ]

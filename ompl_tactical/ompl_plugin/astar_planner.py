@@ -23,48 +23,50 @@ import numpy as np
 from ompl import base as ob
 from ompl import geometric as og
 
+from ..errors import ConfigError
 from ..planning.cost import GoalDisk, TacticalCost
 from ..planning.planner import TacticalPlanner
+from ..status import PlanStatus
 
 __all__ = ["TacticalAStar"]
 
 
 class TacticalAStar(ob.Planner):
-    def __init__(self, si, planner: TacticalPlanner, cost: TacticalCost, goal: GoalDisk, lookup=None,
+    """Our A* on the terrain graph (``shortcut=True``: then the cost-non-increasing shortcut)."""
+
+    def __init__(self, si, planner: TacticalPlanner, cost: TacticalCost, goal: GoalDisk,
                  shortcut: bool = False, max_skip: int = 80):
         super().__init__(si, "TacticalAStarShortcut" if shortcut else "TacticalAStar")
-        if shortcut and lookup is None:
-            raise ValueError("shortcut=True needs the problem's TerrainLookup")
+        if max_skip < 2:
+            raise ConfigError(f"`max_skip` must be >= 2, got {max_skip!r}")
         self.planner = planner
         self.cost = cost
         self.goal = goal
-        self.lookup = lookup
         self.shortcut = shortcut
+        self._field = None  # kappa over the layer, made on the first shortcut
         self.max_skip = int(max_skip)
         self.last_result = None
 
     def _shortcut(self, xy: np.ndarray) -> np.ndarray:
-        from . import _kernels
+        from ..planning._cost_kernels import shortcut
 
-        lk, c = self.lookup, self.cost
-        keep = _kernels.shortcut(np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1]), lk.valid,
-                                 lk.valid_heading, lk.ground, lk.distance, lk.origin[0], lk.origin[1], lk.cell_m,
-                                 lk.max_grade, c.mu1, c.mu2, c.mu3, self.max_skip)
+        layer = self.planner.layer
+        if self._field is None:
+            self._field = self.cost.field(layer)
+        keep = shortcut(np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1]), *layer.kernel_args,
+                        self._field, self.max_skip)
         return xy[keep]
 
     def solve(self, ptc):  # noqa: ARG002 (A* does not need the termination condition)
         si = self.getSpaceInformation()
         start = self.getPlannerInputStates().nextStart()
         if start is None:
-            return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
+            return PlanStatus.INVALID_START.to_ompl()
         sx, sy = float(start[0]), float(start[1])
         result = self.planner.plan((sx, sy), self.goal.centre_xy, self.goal.radius_m, self.cost)
         self.last_result = result
         if not result:
-            code = {"Invalid start": ob.PlannerStatus.INVALID_START,
-                    "Invalid goal": ob.PlannerStatus.INVALID_GOAL}.get(result.status.value,
-                                                                      ob.PlannerStatus.TIMEOUT)
-            return ob.PlannerStatus(code)
+            return result.status.to_ompl()
         # the true start, then the graph path (whose first node is the snapped start)
         xy = np.vstack([[sx, sy], result.waypoints[:, :2]])
         if self.shortcut:
@@ -75,7 +77,7 @@ class TacticalAStar(ob.Planner):
             st[0], st[1] = float(x), float(y)
             path.append(st)
         self.getProblemDefinition().addSolutionPath(path, False, 0.0, self.getName())
-        return ob.PlannerStatus(ob.PlannerStatus.EXACT_SOLUTION)
+        return PlanStatus.EXACT_SOLUTION.to_ompl()
 
     def clear(self):
         super().clear()  # without this, later runs get no start state

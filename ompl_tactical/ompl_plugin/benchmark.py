@@ -21,11 +21,16 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic_write import atomic_path
+from .._atomic import atomic_path
+from .._progress import progress_bar
+from ..config import DEFAULT_PLANNERS, PLANNERS, TacticalConfig
 from ..errors import ConfigError
-from .problem import DEFAULT_PLANNERS, PLANNERS, TerrainProblem
+from ..planning.cost import GoalDisk
+from ..pointcloud.cloud import PointCloud
+from .problem import TerrainProblem
 
-__all__ = ["run_benchmark", "merge_run_columns", "read_runs", "BenchmarkRun", "EXTRA_COLUMNS"]
+__all__ = ["benchmark_problem", "run_benchmark", "merge_run_columns", "read_runs", "format_runs", "parse_planners",
+           "BenchmarkRun", "EXTRA_COLUMNS"]
 
 EXTRA_COLUMNS = ("solution cost REAL", "path length 3d REAL")
 DEADLOCKING = ("PRM", "PRMstar")
@@ -33,6 +38,8 @@ DEADLOCKING = ("PRM", "PRMstar")
 
 @dataclass(frozen=True)
 class BenchmarkRun:
+    """One run of the database: planner, outcome, seconds, eq. (3) cost and 3-D length (m)."""
+
     planner: str
     solved: bool
     time_s: float
@@ -42,6 +49,7 @@ class BenchmarkRun:
 
 
 def parse_planners(text: str) -> list[str]:
+    """Planner names from a comma-separated list, checked against ``PLANNERS``."""
     names = [p.strip() for p in text.split(",") if p.strip()]
     for n in names:
         if n in DEADLOCKING:
@@ -121,6 +129,35 @@ def read_runs(db_path: str | Path) -> list[BenchmarkRun]:
     return out
 
 
+def benchmark_problem(cloud: PointCloud, config: TacticalConfig, start_xy, goal_xy, goal_radius_m: float,
+                      seed: int = 0, ground_truth: bool = False) -> TerrainProblem:
+    """The OMPL problem of one benchmark: segment ``cloud`` (or take its labels), build its
+    terrain map and set up the :class:`TerrainProblem` (local metres)."""
+    from ..pipeline import terrain_from_cloud
+    from ..planning import compile_astar
+
+    stage = terrain_from_cloud(cloud, config, seed, None, ground_truth)
+    compile_astar()
+    return TerrainProblem(stage.tmap, config, tuple(start_xy), GoalDisk(tuple(goal_xy), goal_radius_m), seed=seed)
+
+
+def format_runs(runs: list[BenchmarkRun]) -> list[str]:
+    """The per-planner table: success, median time to first solution, median and best cost, length."""
+    names = list(dict.fromkeys(r.planner for r in runs))
+    w = max([len("planner"), *map(len, names)])
+    lines = [f"{'planner':{w}s} {'success':>8s} {'first sol.':>11s} {'cost med':>9s} {'cost best':>10s} {'length':>8s}"]
+    for name in names:
+        rr = [r for r in runs if r.planner == name]
+        ok = [r for r in rr if r.solved]
+        if ok:
+            lines.append(f"{name:{w}s} {len(ok) / len(rr):8.0%} {np.median([r.first_solution_s for r in ok]):10.3f}s "
+                         f"{np.median([r.cost for r in ok]):9.1f} {min(r.cost for r in ok):10.1f} "
+                         f"{np.median([r.length_m for r in ok]):8.1f}")
+        else:
+            lines.append(f"{name:{w}s} {0:8.0%} {'-':>11s} {'-':>9s} {'-':>10s} {'-':>8s}")
+    return lines
+
+
 def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, runs: int, out_dir: str | Path,
                   experiment: str = "ompl_tactical", progress: bool = True) -> dict[str, Path]:
     """Run ``planners`` ``runs`` times each for ``time_s`` seconds on ``problem``.
@@ -130,9 +167,7 @@ def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, r
     """
     from ompl import tools as ot
 
-    from ..pipeline import progress_bar
-
-    if not (time_s > 0):
+    if not (0 < time_s < float("inf")):
         raise ConfigError(f"`time` must be > 0 seconds, got {time_s!r}")
     if not (isinstance(runs, int) and runs >= 1):
         raise ConfigError(f"`runs` must be an integer >= 1, got {runs!r}")

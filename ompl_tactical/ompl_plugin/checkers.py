@@ -1,48 +1,47 @@
 """The OMPL extension points for terrain validity: a state validity checker and a
-motion validator, with the rules A*'s graph uses (:mod:`ompl_tactical.planning.graph`).
+motion validator, reading the traversability layer (:mod:`ompl_tactical.terrain.traversability`)
+with the kernels A*'s graph uses, so both accept the same states and motions.
 
-A state (x, y) is valid when it lies on the map and the vehicle's box fits in its cell
-at some heading (FCL table), on the mesh and within the slope limit. A motion is valid
-when both ends are, its grade |dz| / horizontal length is within the vehicle's limit,
-and the box, heading along the motion, fits at both ends and every half cell along it:
-the vehicle's footprint swept along it stays clear.
+A state (x, y) is valid when the layer's cell is (on the terrain, not blocked, slope
+within the limit, the vehicle's box fits at some heading). A motion is valid when
+both ends are, its grade is within the vehicle's limit, and the box, heading along
+the motion, fits at both ends and every half cell along it.
 """
 
 from __future__ import annotations
 
 from ompl import base as ob
 
-from . import _kernels
-from .lookup import TerrainLookup
+from ..terrain import _traversability_kernels as tk
+from ..terrain.traversability import TraversabilityMap
 
 __all__ = ["TerrainValidityChecker", "TerrainMotionValidator"]
 
 
 class TerrainValidityChecker(ob.StateValidityChecker):
-    """``isValid`` indexes :attr:`TerrainLookup.valid`; counts its calls."""
+    """``isValid`` reads :attr:`TraversabilityMap.valid`; counts its calls."""
 
-    def __init__(self, si, lookup: TerrainLookup):
+    def __init__(self, si, layer: TraversabilityMap):
         super().__init__(si)
-        self.lookup = lookup
+        self.layer = layer
+        ox, oy = layer.grid.origin
+        self._args = (layer.valid, ox, oy, layer.grid.cell_m)
         self.calls = 0
 
     def isValid(self, state) -> bool:  # noqa: N802 (OMPL's name)
         self.calls += 1
-        lk = self.lookup
-        return bool(_kernels.cell_valid(lk.valid, lk.origin[0], lk.origin[1], lk.cell_m, state[0], state[1]))
+        return bool(tk.cell_valid(*self._args, state[0], state[1]))
 
 
 class TerrainMotionValidator(ob.MotionValidator):
-    """``checkMotion(s1, s2)``: grade limit and validity every half cell along the segment."""
+    """``checkMotion(s1, s2)``: the layer's motion rule (:func:`motion_valid`)."""
 
-    def __init__(self, si, lookup: TerrainLookup):
+    def __init__(self, si, layer: TraversabilityMap):
         super().__init__(si)
-        self.lookup = lookup
+        self.layer = layer
+        self._args = layer.kernel_args
         self.calls = 0
 
     def checkMotion(self, s1, s2) -> bool:  # noqa: N802 (OMPL's name)
         self.calls += 1
-        lk = self.lookup
-        return bool(_kernels.check_motion(lk.valid, lk.valid_heading, lk.ground, lk.origin[0], lk.origin[1],
-                                          lk.cell_m,
-                                          lk.max_grade, s1[0], s1[1], s2[0], s2[1]))
+        return bool(tk.motion_valid(*self._args, s1[0], s1[1], s2[0], s2[1]))

@@ -17,6 +17,8 @@ __all__ = ["TerrainGoal"]
 
 
 class TerrainGoal(ob.GoalSampleableRegion):
+    """The goal disk; samples are valid terrain-map nodes inside it (see the module docstring)."""
+
     def __init__(self, si, disk: GoalDisk, candidates_xy: np.ndarray, seed: int = 0, max_samples: int = 20):
         super().__init__(si)
         self.setThreshold(1e-9)

@@ -1,10 +1,9 @@
 r"""The kappa objective as an OMPL optimization objective.
 
-``motionCost(a, b)`` integrates eq. (3) along the straight motion in the limit of fine
-steps: :math:`\int_a^b \kappa(d_2(r(s), \mathcal{O}))\,ds` over the 3-D segment on the
-terrain, by the midpoint rule on sub-steps of at most half a cell, with the same
-kappa (eq. 5) and the same d2 (the KD-tree distance, tabulated on the map's cells)
-A* uses.
+``motionCost(a, b)`` is eq. (3) along the straight motion,
+:math:`\int_a^b \kappa(d_2(r(s), \mathcal{O}))\,ds` over the 3-D segment on the terrain:
+the kernel (``planning._cost_kernels.segment_cost``) that gives A*'s edge costs, on
+the same traversability layer, so the objective's cost of an A* path is A*'s cost.
 
 Informed planners need an admissible cost-to-go, and the bindings give one only
 through ``PathLengthOptimizationObjective`` (the Euclidean distance to the goal),
@@ -25,9 +24,9 @@ import math
 import numpy as np
 from ompl import base as ob
 
+from ..planning import _cost_kernels as ck
 from ..planning.cost import TacticalCost
-from . import _kernels
-from .lookup import TerrainLookup
+from ..terrain.traversability import TraversabilityMap
 
 __all__ = ["KappaObjective"]
 
@@ -37,10 +36,12 @@ log = logging.getLogger(__name__)
 class KappaObjective(ob.PathLengthOptimizationObjective):
     """Eq. (3) as an OMPL objective, scaled by 1 / (1 - mu2) (see the module docstring)."""
 
-    def __init__(self, si, lookup: TerrainLookup, cost: TacticalCost):
+    def __init__(self, si, layer: TraversabilityMap, cost: TacticalCost):
         super().__init__(si)
-        self.lookup = lookup
+        self.layer = layer
         self.cost = cost
+        self.field = cost.field(layer)
+        self._args = layer.cost_args(self.field)
         if cost.mu2 < 1.0:
             self.scale = 1.0 / (1.0 - cost.mu2)
         else:
@@ -51,9 +52,7 @@ class KappaObjective(ob.PathLengthOptimizationObjective):
 
     def segment_cost(self, x1: float, y1: float, x2: float, y2: float) -> float:
         """Eq. (3) on the segment, unscaled (metres of kappa-weighted length)."""
-        lk, c = self.lookup, self.cost
-        return _kernels.segment_cost(lk.distance, lk.ground, lk.origin[0], lk.origin[1], lk.cell_m,
-                                     c.mu1, c.mu2, c.mu3, x1, y1, x2, y2)
+        return ck.segment_cost(*self._args, x1, y1, x2, y2)
 
     def motionCost(self, s1, s2):  # noqa: N802 (OMPL's name)
         self.calls += 1
@@ -64,6 +63,4 @@ class KappaObjective(ob.PathLengthOptimizationObjective):
 
     def path_cost(self, xy: np.ndarray) -> float:
         """Unscaled eq. (3) cost of a polyline (K, 2+), the same for every planner."""
-        xy = np.asarray(xy, float)
-        return float(sum(self.segment_cost(xy[i, 0], xy[i, 1], xy[i + 1, 0], xy[i + 1, 1])
-                         for i in range(len(xy) - 1)))
+        return self.cost.path_cost(self.layer, np.asarray(xy, float), self.field)

@@ -17,25 +17,26 @@ from typing import Any
 
 import numpy as np
 
-from ..config import TacticalConfig
-from ..errors import ConfigError
+from .._polyline import polyline_length
+from .._quiet import quiet_ompl
+from ..config import DEFAULT_PLANNERS, PLANNERS, TacticalConfig
+from ..errors import ConfigError, PlanningError
 from ..planning.cost import GoalDisk, TacticalCost
-from ..planning.planner import TacticalPlanner
+from ..planning.planner import TacticalPlanner, _finite_xy
+from ..status import PlanStatus
 from ..terrain.terrain_map import TerrainMap
-from .lookup import TerrainLookup
+from ..terrain.traversability import TraversabilityMap
 
 __all__ = ["TerrainProblem", "PLANNERS", "DEFAULT_PLANNERS"]
-
-#: Planner names accepted by :meth:`TerrainProblem.make_planner`.
-PLANNERS = ("astar", "astar_shortcut", "RRTstar", "InformedRRTstar", "BITstar", "FMT", "RRTConnect", "PRMstar")
-#: PRM/PRM* are left out by default: with Python callbacks they deadlock (PRM's second
-#: thread holds the graph mutex and waits for the GIL the main thread holds).
-DEFAULT_PLANNERS = ("astar", "astar_shortcut", "RRTstar", "InformedRRTstar", "BITstar", "FMT")
 
 
 @dataclass(eq=False)
 class TerrainProblem:
-    """Everything OMPL needs, kept alive together (the bindings keep raw pointers)."""
+    """Everything OMPL needs, kept alive together (the bindings keep raw pointers).
+
+    ``astar`` is the graph A* (:class:`TacticalPlanner`) and ``layer`` its traversability
+    layer, which the validity checker, motion validator and objective read.
+    """
 
     tmap: TerrainMap
     config: TacticalConfig
@@ -43,7 +44,7 @@ class TerrainProblem:
     goal: GoalDisk
     seed: int = 0
     verbose: bool = False
-    lookup: TerrainLookup = None
+    layer: TraversabilityMap = None
     astar: TacticalPlanner = None
     space: Any = None
     si: Any = None
@@ -60,15 +61,15 @@ class TerrainProblem:
         from .goal import TerrainGoal
         from .objective import KappaObjective
 
-        from ._kernels import warm_up
-        from .quiet import quiet_ompl
-
         quiet_ompl(self.verbose)  # OMPL's console stays quiet unless asked for
-        warm_up()
         cfg = self.config
+        self.start_xy = tuple(_finite_xy(self.start_xy, "start"))
+        if not isinstance(self.goal, GoalDisk):
+            raise ConfigError(f"`goal` must be a GoalDisk, got {self.goal!r}")
         self.astar = TacticalPlanner(self.tmap, cfg.vehicle, cfg.planner)
-        self.lookup = TerrainLookup.build(self.tmap, cfg.vehicle, cfg.planner, self.astar.graph.footprint)
-        x0, x1, y0, y1 = self.tmap.voxels.extent
+        self.layer = self.astar.layer
+        self.astar.snap_start(self.start_xy)  # raises PlanningError (INVALID_START) with the reason
+        x0, x1, y0, y1 = self.tmap.voxels.grid.extent
         self.space = ob.RealVectorStateSpace(2)
         bounds = ob.RealVectorBounds(2)
         bounds.setLow(0, x0)
@@ -77,19 +78,24 @@ class TerrainProblem:
         bounds.setHigh(1, y1)
         self.space.setBounds(bounds)
         self.si = ob.SpaceInformation(self.space)
-        self.checker = TerrainValidityChecker(self.si, self.lookup)
+        self.checker = TerrainValidityChecker(self.si, self.layer)
         self.si.setStateValidityChecker(self.checker)
-        self.motion_validator = TerrainMotionValidator(self.si, self.lookup)
+        self.motion_validator = TerrainMotionValidator(self.si, self.layer)
         self.si.setMotionValidator(self.motion_validator)
         self.si.setup()
         self.cost = TacticalCost.from_config(cfg.planner)
-        self.objective = KappaObjective(self.si, self.lookup, self.cost)
+        self.objective = KappaObjective(self.si, self.layer, self.cost)
         g = self.astar.graph
         usable = g.node_valid & (np.diff(g.indptr) > 0) & self.goal.contains(g.positions)
         cand = g.positions[usable, :2]
-        cand = cand[[self.lookup.is_valid(x, y) for x, y in cand]] if len(cand) else cand
         if len(cand) == 0:
-            raise ConfigError(f"goal disk at {self.goal.centre_xy} holds no valid terrain node")
+            if not self.tmap.voxels.grid.contains(np.asarray(self.goal.centre_xy)[None])[0]:
+                x0, x1, y0, y1 = self.tmap.voxels.grid.extent
+                why = f"is outside the map [{x0:.1f}, {x1:.1f}] x [{y0:.1f}, {y1:.1f}] m"
+            else:
+                why = "holds no valid terrain node (obstacles, too steep, or off the terrain)"
+            raise PlanningError(f"goal disk (r = {self.goal.radius_m:g} m at {self.goal.centre_xy[0]:.2f}, "
+                                f"{self.goal.centre_xy[1]:.2f}) {why}", PlanStatus.INVALID_GOAL)
         self.goal_region = TerrainGoal(self.si, self.goal, cand, seed=self.seed)
 
     def simple_setup(self):
@@ -106,6 +112,7 @@ class TerrainProblem:
         return ss
 
     def make_planner(self, name: str):
+        """A planner by name (``PLANNERS``): our A* (``astar``, ``astar_shortcut``) or OMPL's."""
         from ompl import geometric as og
 
         from .astar_planner import TacticalAStar
@@ -113,16 +120,19 @@ class TerrainProblem:
         if name == "astar":
             return TacticalAStar(self.si, self.astar, self.cost, self.goal)
         if name == "astar_shortcut":
-            return TacticalAStar(self.si, self.astar, self.cost, self.goal, lookup=self.lookup, shortcut=True)
+            return TacticalAStar(self.si, self.astar, self.cost, self.goal, shortcut=True)
         if name not in PLANNERS:
             raise ConfigError(f"`planners` must be a comma-separated subset of {', '.join(PLANNERS)}, got {name!r}")
         return getattr(og, name)(self.si)
 
     def path_xy(self, ss) -> np.ndarray:
+        """(K, 2) states of the setup's solution path, or a PlanningError when it has none."""
+        if not ss.haveSolutionPath():
+            raise PlanningError("the planner found no solution path", PlanStatus.TIMEOUT)
         path = ss.getSolutionPath()
         return np.array([[path.getState(i)[0], path.getState(i)[1]] for i in range(path.getStateCount())])
 
     def path_length_3d(self, xy: np.ndarray) -> float:
-        z = self.lookup.height(xy[:, 0], xy[:, 1])
-        p = np.column_stack([xy, z])
-        return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) if len(p) > 1 else 0.0
+        """3-D length (m) of a (K, 2) polyline on the layer's ground."""
+        xy = np.asarray(xy, float)
+        return polyline_length(np.column_stack([xy, self.layer.height(xy)]))

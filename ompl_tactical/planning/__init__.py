@@ -5,7 +5,8 @@ from .cost import GoalDisk, TacticalCost, kappa
 from .graph import SearchGraph, build_search_graph
 from .missions import PRESETS, TABLE_I, mission_config
 from .path_metrics import PathMetrics, path_metrics
-from .planner import PlanResult, PlanStatus, TacticalPlanner
+from ..status import PlanStatus
+from .planner import PlanResult, TacticalPlanner
 
 __all__ = [
     "kappa",

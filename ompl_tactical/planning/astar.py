@@ -14,7 +14,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import PlanningError
+
 __all__ = ["astar_csr", "AStarResult", "compile_astar", "csr_lengths", "csr_indptr"]
+
 
 def _kernel():
     from ._astar_kernel import astar_kernel
@@ -46,7 +49,7 @@ def csr_indptr(indptr: np.ndarray) -> np.ndarray:
     if p.dtype == np.int32:
         return np.ascontiguousarray(p)
     if len(p) and int(p[-1]) >= 2 ** 31:
-        raise ValueError(f"A* takes graphs below 2**31 edges, got {int(p[-1])}")
+        raise PlanningError(f"A* takes graphs below 2**31 edges, got {int(p[-1])}")
     return p.astype(np.int32)
 
 
@@ -69,13 +72,7 @@ class AStarResult:
     path: np.ndarray  # (K,) node indices, start first; empty when goal == -1
     expanded: int
     seconds: float
-    _g_raw: np.ndarray = field(repr=False, default=None)
     _reached: np.ndarray = field(repr=False, default=None)
-
-    @property
-    def g(self) -> np.ndarray:
-        """(N,) cost-to-come of every reached node, inf elsewhere."""
-        return np.where(self._reached, self._g_raw, np.inf)
 
     @property
     def reached(self) -> np.ndarray:
@@ -107,9 +104,8 @@ def astar_csr(indptr: np.ndarray, indices: np.ndarray, lengths: np.ndarray, node
     seconds = time.perf_counter() - t0
     reached = pos != -1
     if goal < 0:
-        return AStarResult(-1, float("inf"), np.zeros(0, np.int64), int(expanded), seconds, g, reached)
+        return AStarResult(-1, float("inf"), np.zeros(0, np.int64), int(expanded), seconds, reached)
     path = [int(goal)]
     while path[-1] != start:
         path.append(int(parent[path[-1]]))
-    return AStarResult(int(goal), float(g[goal]), np.array(path[::-1], np.int64), int(expanded), seconds, g,
-                       reached)
+    return AStarResult(int(goal), float(g[goal]), np.array(path[::-1], np.int64), int(expanded), seconds, reached)

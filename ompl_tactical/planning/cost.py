@@ -8,13 +8,17 @@ By the AM-GM inequality :math:`\mu_3\alpha + \mu_1/\alpha \ge 2\sqrt{\mu_1\mu_3}
 exponent is never positive: :math:`\kappa \in [1 - \mu_2, 1)`, with its minimum
 :math:`1 - \mu_2` at :math:`\alpha^* = \sqrt{\mu_1/\mu_3}`.
 
-The cost-to-come (eq. 3) weighs each step by kappa at its end point,
-:math:`g_k = \sum_q \kappa(d_2(\hat r_q, \mathcal{O}))\, d_2(\hat r_q, \hat r_{q-1})`, and the
-heuristic (eq. 4) is :math:`h_k = (1 - \mu_2)\, d_2(\hat r_k, \mathcal{G})`, where the goal
-set :math:`\mathcal{G}` is a horizontal disk and the distance is the horizontal distance
-to it (zero inside). Since every step costs at least :math:`(1 - \mu_2)` times its 3-D
-length, which is at least its horizontal length, h is admissible; since the distance
-to a disk is 1-Lipschitz, it is also consistent.
+The cost-to-come (eq. 3) weighs each step by kappa,
+:math:`g_k = \sum_q \kappa(d_2(\hat r_q, \mathcal{O}))\, d_2(\hat r_q, \hat r_{q-1})`; a step
+(a graph edge, an OMPL motion, a grid move online) is costed in the limit of fine
+sub-steps, :math:`\int \kappa(d_2(r(s), \mathcal{O}))\, ds` along its 3-D length, exactly
+for the traversability layer's per-cell d2 (each cell the motion crosses adds kappa of
+its d2 times the length inside it), by one numba kernel (``_cost_kernels.segment_cost``)
+that A*, the OMPL objective and the online loop all call. The heuristic (eq. 4) is :math:`h_k = (1 - \mu_2)\, d_2(\hat r_k, \mathcal{G})`,
+where the goal set :math:`\mathcal{G}` is a horizontal disk and the distance is the
+horizontal distance to it (zero inside). Since every step costs at least
+:math:`(1 - \mu_2)` times its 3-D length, which is at least its horizontal length, h is
+admissible; since the distance to a disk is 1-Lipschitz, it is also consistent.
 """
 
 from __future__ import annotations
@@ -33,9 +37,14 @@ log = logging.getLogger(__name__)
 
 
 def kappa(alpha: np.ndarray, mu1: float, mu2: float, mu3: float) -> np.ndarray:
-    """Eq. (5), vectorised; ``alpha`` (metres) is clipped to at least 1e-6 m."""
-    a = np.maximum(np.asarray(alpha, dtype=np.float64), 1e-6)
-    return 1.0 - mu2 * np.exp(4.0 * mu1 * mu3 - (mu3 * a + mu1 / a) ** 2)
+    """Eq. (5) at obstacle distances ``alpha`` (metres, clipped to at least 1e-6 m), any shape.
+
+    The numba kernel ``_cost_kernels.kappa`` over the array: the one definition of kappa.
+    """
+    from ._cost_kernels import kappa_array
+
+    a = np.asarray(alpha, dtype=np.float64)
+    return kappa_array(np.ascontiguousarray(a.reshape(-1)), float(mu1), float(mu2), float(mu3)).reshape(a.shape)
 
 
 @dataclass(frozen=True)
@@ -58,6 +67,7 @@ class TacticalCost:
 
     @classmethod
     def from_config(cls, planner: PlannerConfig) -> TacticalCost:
+        """kappa's parameters from a planner configuration."""
         return cls(planner.mu1, planner.mu2, planner.mu3)
 
     def kappa(self, alpha: np.ndarray) -> np.ndarray:
@@ -66,24 +76,30 @@ class TacticalCost:
 
     @property
     def kappa_min(self) -> float:
+        """The smallest value of kappa, 1 - mu2."""
         return 1.0 - self.mu2
-
-    @property
-    def best_distance_m(self) -> float:
-        """The minimiser of kappa, sqrt(mu1 / mu3)."""
-        return float(np.sqrt(self.mu1 / self.mu3))
 
     def heuristic(self, xy: np.ndarray, goal: GoalDisk) -> np.ndarray:
         """Eq. (4) for (N, 2+) positions."""
         return (1.0 - self.mu2) * goal.distance(xy)
 
-    def path_cost(self, path_xyz: np.ndarray, obstacle_distance: np.ndarray) -> float:
-        """Eq. (3) along a waypoint sequence, with d2 given at each waypoint."""
-        path_xyz = np.asarray(path_xyz, float)
-        if len(path_xyz) < 2:
+    def field(self, layer) -> np.ndarray:
+        """(ny, nx) kappa of a traversability layer's per-cell d2 (what the eq. (3) kernels integrate)."""
+        return self.kappa(layer.d2)
+
+    def path_cost(self, layer, path_xy: np.ndarray, field: np.ndarray | None = None) -> float:
+        """Eq. (3) along a polyline (K, 2+) over a traversability layer: the sum of its motions' costs.
+
+        The same kernel A*'s edge costs, the OMPL objective and the online loop use;
+        ``field`` is :meth:`field` of the layer, when the caller already has it.
+        """
+        from ._cost_kernels import path_cost
+
+        xy = np.asarray(path_xy, dtype=np.float64)
+        if len(xy) < 2:
             return 0.0
-        step = np.linalg.norm(np.diff(path_xyz, axis=0), axis=1)
-        return float(np.sum(self.kappa(np.asarray(obstacle_distance)[1:]) * step))
+        kf = self.field(layer) if field is None else field
+        return float(path_cost(*layer.cost_args(kf), np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1])))
 
 
 @dataclass(frozen=True)
@@ -94,8 +110,15 @@ class GoalDisk:
     radius_m: float
 
     def __post_init__(self) -> None:
-        if not (self.radius_m > 0):
-            raise ConfigError(f"`goal_radius_m` must be > 0, got {self.radius_m!r}")
+        c = self.centre_xy
+        ok = (isinstance(c, (tuple, list, np.ndarray)) and len(c) == 2
+              and all(isinstance(v, (int, float, np.floating, np.integer)) and np.isfinite(v) for v in c))
+        if not ok:
+            raise ConfigError(f"`goal` centre must be two finite numbers (x, y) in metres, got {c!r}")
+        object.__setattr__(self, "centre_xy", (float(c[0]), float(c[1])))
+        r = self.radius_m
+        if not (isinstance(r, (int, float, np.floating, np.integer)) and np.isfinite(r) and r > 0):
+            raise ConfigError(f"`goal_radius_m` must be a finite number > 0, got {r!r}")
 
     def distance(self, xy: np.ndarray) -> np.ndarray:
         """Horizontal distance (N,) from (N, 2+) points to the disk, zero inside."""
@@ -103,5 +126,6 @@ class GoalDisk:
         return np.maximum(np.linalg.norm(xy - np.asarray(self.centre_xy), axis=1) - self.radius_m, 0.0)
 
     def contains(self, xy: np.ndarray) -> np.ndarray:
+        """(N,) bool: the (N, 2+) points lie in the disk (horizontally)."""
         xy = np.asarray(xy, dtype=np.float64).reshape(-1, np.shape(xy)[-1])[:, :2]
         return np.linalg.norm(xy - np.asarray(self.centre_xy), axis=1) <= self.radius_m

@@ -1,7 +1,8 @@
 """The paper's Table I missions and the Section II-C presets, as planner configurations.
 
-``configs/missions/*.yaml`` hold the same values (a test checks they agree); a name
-given to ``--mission`` resolves here, a path is loaded as a YAML configuration.
+The packaged ``configs/missions/*.yaml`` (:data:`~ompl_tactical.config.MISSIONS_DIR`) hold
+the same values (a test checks they agree); a name given to ``--mission`` resolves
+here, a path is loaded as a YAML configuration laid over the base configuration.
 """
 
 from __future__ import annotations
@@ -36,8 +37,11 @@ PRESETS: dict[str, tuple[float, float, float]] = {
 
 def mission_config(mission: str | Path, base: TacticalConfig | None = None) -> TacticalConfig:
     """A full configuration for a mission name (``mission1``..``mission5``, ``reckless``,
-    ``tactical``) or a YAML file; names keep ``base``'s other sections."""
+    ``tactical``) or a YAML file; both keep ``base``'s other fields (a file overrides
+    only what it sets)."""
     base = base or TacticalConfig()
+    if not isinstance(mission, (str, Path)):
+        raise ConfigError(f"`mission` must be a mission name or a YAML file path, got {mission!r}")
     key = str(mission)
     table = {**TABLE_I, **PRESETS}
     if key in table:
@@ -46,7 +50,7 @@ def mission_config(mission: str | Path, base: TacticalConfig | None = None) -> T
     path = Path(mission)
     if path.suffix.lower() not in (".yaml", ".yml"):
         raise ConfigError(f"`mission` must be a YAML file or one of {', '.join(table)}, got {key!r}")
-    cfg = load_config(path)
+    cfg = load_config(path, base=replace(base, name=""))
     _require_mu(path)
     return cfg if cfg.name else replace(cfg, name=path.stem)
 

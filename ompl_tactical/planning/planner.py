@@ -8,7 +8,6 @@ in an obstacle, goal blocked or cut off, and how far the search got).
 
 from __future__ import annotations
 
-import enum
 import logging
 import time
 from dataclasses import dataclass, field
@@ -17,7 +16,9 @@ import numpy as np
 
 from ..config import PlannerConfig, VehicleConfig
 from ..errors import PlanningError
+from ..status import PlanStatus
 from ..terrain.terrain_map import TerrainMap
+from ..terrain.traversability import TraversabilityMap
 from .astar import astar_csr
 from .cost import GoalDisk, TacticalCost
 from .graph import SearchGraph, build_search_graph
@@ -29,23 +30,17 @@ __all__ = ["TacticalPlanner", "PlanResult", "PlanStatus"]
 log = logging.getLogger(__name__)
 
 
-class PlanStatus(enum.Enum):
-    """Mirrors ``ompl.base.PlannerStatus``."""
-
-    EXACT_SOLUTION = "Exact solution"
-    INVALID_START = "Invalid start"
-    INVALID_GOAL = "Invalid goal"
-    INFEASIBLE = "Infeasible"
-
-
 @dataclass(frozen=True)
 class PlanResult:
-    """One plan: waypoints on the terrain (local metres) and what it cost."""
+    """One plan: waypoints on the terrain (local metres) and what it cost.
+
+    ``cost`` is eq. (3) along ``waypoints`` (float64, the kernel the OMPL objective uses);
+    ``bool(result)`` is True for an exact solution.
+    """
 
     status: PlanStatus
     message: str = ""
     waypoints: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    nodes: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     cost: float = float("inf")
     expanded_nodes: int = 0
     planning_time_s: float = 0.0
@@ -65,72 +60,85 @@ class PlanResult:
 
     @property
     def reached_goal(self) -> bool:
+        """The plan ends in the goal disk (an exact solution)."""
         return bool(self)
 
     def raise_for_status(self) -> PlanResult:
+        """``self`` when solved; else raise :class:`PlanningError` with the reason and status."""
         if not self:
-            raise PlanningError(self.message)
+            raise PlanningError(self.message, self.status)
         return self
 
 
 class TacticalPlanner:
     """Kappa-weighted A* (eqs. 2-5) on a terrain map's search graph.
 
-    The graph is built once per terrain map and vehicle; each :meth:`plan` call only
-    computes the per-node kappa and heuristic for its parameters and searches.
+    The traversability layer and the graph are built once per terrain map and vehicle;
+    each :meth:`plan` call computes the edge costs for its kappa parameters (once per
+    parameter set, then kept) and the heuristic for its goal, and searches.
     """
 
     def __init__(self, tmap: TerrainMap, vehicle: VehicleConfig, planner: PlannerConfig | None = None,
-                 graph: SearchGraph | None = None) -> None:
+                 graph: SearchGraph | None = None, layer: TraversabilityMap | None = None) -> None:
         self.tmap = tmap
         self.vehicle = vehicle
         self.planner_config = planner or PlannerConfig()
         t0 = time.perf_counter()
-        self.graph = graph if graph is not None else build_search_graph(tmap, vehicle, self.planner_config)
+        if graph is None:
+            if layer is None:
+                layer = TraversabilityMap.from_terrain_map(tmap, vehicle, self.planner_config.footprint_margin_m)
+            graph = build_search_graph(tmap, vehicle, self.planner_config, layer)
+        self.graph = graph
+        self.layer = graph.layer
         self.graph_time_s = time.perf_counter() - t0
         degree = np.diff(self.graph.indptr)
         self._usable = np.flatnonzero(self.graph.node_valid & (degree > 0))
         from scipy.spatial import cKDTree
 
         self._tree = cKDTree(self.graph.positions[self._usable, :2])
+        self._ones = np.ones(self.graph.n_nodes)
 
     def _inside(self, xy) -> bool:
-        x0, x1, y0, y1 = self.tmap.voxels.extent
-        return x0 <= xy[0] <= x1 and y0 <= xy[1] <= y1
+        return bool(self.tmap.voxels.grid.contains(np.asarray(xy, float)[None, :2])[0])
 
-    def snap_start(self, start_xy) -> tuple[int, float] | PlanResult:
-        """The usable node nearest to ``start_xy`` within ``snap_radius_m``, or a failed result."""
-        start_xy = np.asarray(start_xy, float)[:2]
+    def snap_start(self, start_xy) -> tuple[int, float]:
+        """(node, distance in metres): the usable node nearest to ``start_xy`` within ``snap_radius_m``.
+
+        Raises
+        ------
+        PlanningError
+            With status ``INVALID_START`` and why: outside the map, in an obstacle, ...
+        """
+        start_xy = _finite_xy(start_xy, "start")
         if not self._inside(start_xy):
-            x0, x1, y0, y1 = self.tmap.voxels.extent
-            return PlanResult(PlanStatus.INVALID_START,
-                              f"start ({start_xy[0]:.2f}, {start_xy[1]:.2f}) m is outside the map "
-                              f"[{x0:.1f}, {x1:.1f}] x [{y0:.1f}, {y1:.1f}] m")
+            x0, x1, y0, y1 = self.tmap.voxels.grid.extent
+            raise PlanningError(f"start ({start_xy[0]:.2f}, {start_xy[1]:.2f}) m is outside the map "
+                                f"[{x0:.1f}, {x1:.1f}] x [{y0:.1f}, {y1:.1f}] m", PlanStatus.INVALID_START)
         d, i = self._tree.query(start_xy)
         radius = self.planner_config.snap_radius_m
         if not np.isfinite(d) or d > max(radius, 0.75 * self.tmap.voxels.cell_m):
-            r, c, _ = self.tmap.voxels.cell_index(start_xy[None])
+            r, c, _ = self.tmap.voxels.grid.index(start_xy[None])
             v = self.tmap.voxels
             why = ("in an obstacle" if v.occupied[r[0], c[0]] else
                    "in a seen area without returns (water, a roof)" if v.void[r[0], c[0]] else
                    "too close to obstacles or too steep")
-            return PlanResult(PlanStatus.INVALID_START,
-                              f"start ({start_xy[0]:.2f}, {start_xy[1]:.2f}) m is {why}, and no valid node lies "
-                              f"within snap_radius_m = {radius:g} m (nearest: {d:.1f} m)")
+            raise PlanningError(f"start ({start_xy[0]:.2f}, {start_xy[1]:.2f}) m is {why}, and no valid node "
+                                f"lies within snap_radius_m = {radius:g} m (nearest: {d:.1f} m)",
+                                PlanStatus.INVALID_START)
         return int(self._usable[i]), float(d)
 
     def plan(self, start_xy, goal_xy, goal_radius_m: float | None = None,
              cost: TacticalCost | None = None) -> PlanResult:
         """Plan from ``start_xy`` to the goal disk around ``goal_xy`` (local metres)."""
         cost = cost or TacticalCost.from_config(self.planner_config)
-        goal = GoalDisk(tuple(float(v) for v in np.asarray(goal_xy, float)[:2]),
-                        float(goal_radius_m or self.planner_config.goal_radius_m))
-        snapped = self.snap_start(start_xy)
-        if isinstance(snapped, PlanResult):
-            return snapped
-        start, snap_d = snapped
+        goal = GoalDisk(tuple(_finite_xy(goal_xy, "goal")),
+                        goal_radius_m if goal_radius_m is not None else self.planner_config.goal_radius_m)
+        try:
+            start, snap_d = self.snap_start(start_xy)
+        except PlanningError as exc:
+            return PlanResult(exc.status, str(exc))
         if not self._inside(goal.centre_xy):
-            x0, x1, y0, y1 = self.tmap.voxels.extent
+            x0, x1, y0, y1 = self.tmap.voxels.grid.extent
             return PlanResult(PlanStatus.INVALID_GOAL,
                               f"goal ({goal.centre_xy[0]:.2f}, {goal.centre_xy[1]:.2f}) m is outside the map "
                               f"[{x0:.1f}, {x1:.1f}] x [{y0:.1f}, {y1:.1f}] m")
@@ -148,7 +156,7 @@ class TacticalPlanner:
         if not is_goal.any():
             n = int(in_disk.sum())
             v = self.tmap.voxels
-            n_occ = int((v.occupied & goal.contains(v.cell_centres().reshape(-1, 2)).reshape(v.shape)).sum())
+            n_occ = int((v.occupied & goal.contains(v.grid.centres().reshape(-1, 2)).reshape(v.shape)).sum())
             if n:
                 detail = f"all {n} terrain nodes in it are too close to obstacles or too steep"
             elif n_occ:
@@ -159,9 +167,9 @@ class TacticalPlanner:
                               f"goal disk (r = {goal.radius_m:g} m at {goal.centre_xy[0]:.2f}, "
                               f"{goal.centre_xy[1]:.2f}) is blocked: {detail}, and no valid node lies within "
                               f"snap_radius_m = {self.planner_config.snap_radius_m:g} m of it")
-        node_kappa = cost.kappa(g.obstacle_distance)
         h = cost.heuristic(g.positions, goal)
-        res = astar_csr(g.indptr, g.indices, g.lengths, node_kappa, h, is_goal, start)
+        # eq. (3) edge costs as the weights; every node weighs 1 (the kernel's node factor)
+        res = astar_csr(g.indptr, g.indices, g.edge_costs(cost), self._ones, h, is_goal, start)
         if res.goal < 0:
             reached = res.reached
             closest = float(goal.distance(g.positions[reached]).min())
@@ -172,6 +180,19 @@ class TacticalPlanner:
         waypoints = g.positions[res.path]
         ref = simplify_path(waypoints, self.planner_config.waypoint_tolerance_m,
                             self.planner_config.max_waypoint_spacing_m)
-        return PlanResult(PlanStatus.EXACT_SOLUTION, "", waypoints, res.path, res.cost, res.expanded,
-                          res.seconds, path_metrics(waypoints, self.tmap.distance), snap_d, ref,
+        # the search sums float32 costs rounded up; report eq. (3) in float64 along the path
+        return PlanResult(PlanStatus.EXACT_SOLUTION, "", waypoints, cost.path_cost(self.layer, waypoints),
+                          res.expanded, res.seconds, path_metrics(waypoints, self.tmap.distance), snap_d, ref,
                           goal_snapped_m=goal_snap, goal_xy=goal.centre_xy)
+
+
+def _finite_xy(xy, name: str) -> np.ndarray:
+    """(2,) float64 from the first two entries of ``xy``, or a PlanningError naming ``name``."""
+    try:
+        a = np.asarray(xy, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        a = np.zeros(0)
+    if a.size < 2 or not np.isfinite(a[:2]).all():
+        status = PlanStatus.INVALID_START if name == "start" else PlanStatus.INVALID_GOAL
+        raise PlanningError(f"`{name}` must be two finite numbers (x, y) in metres, got {xy!r}", status)
+    return a[:2]

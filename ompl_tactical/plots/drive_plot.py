@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic_write import atomic_path
+from .._atomic import atomic_path
 from .terrain_plot import save_figure
 
 __all__ = ["plot_drive", "animate_drive"]

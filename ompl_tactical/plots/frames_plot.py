@@ -36,6 +36,8 @@ def frame_comparison(traj: Trajectory) -> dict[str, np.ndarray]:
 
 def plot_frames(traj: Trajectory, path: str | Path, title: str = "Frenet-Serret vs rotation-minimizing frame"
                 ) -> Path:
+    """Frenet-Serret and rotation-minimizing frames along ``traj`` (Fig. 3), with roll, pitch,
+    yaw and steering; saved to ``path``."""
     import matplotlib
 
     matplotlib.use("Agg")

@@ -62,7 +62,7 @@ def plot_paths_3d(tmap: TerrainMap, paths: list[tuple[str, np.ndarray]], path: s
 
     v = tmap.voxels
     k = max(1, int(round(step_m / v.cell_m)))
-    c = v.cell_centres()[::k, ::k]
+    c = v.grid.centres()[::k, ::k]
     z = v.ground[::k, ::k]
     fig = plt.figure(figsize=(12, 9), dpi=110)
     ax = fig.add_subplot(projection="3d")
@@ -80,7 +80,7 @@ def plot_paths_3d(tmap: TerrainMap, paths: list[tuple[str, np.ndarray]], path: s
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
     zr = np.nanmax(v.ground) - np.nanmin(v.ground)
-    ext = v.extent
+    ext = v.grid.extent
     ax.set_box_aspect((ext[1] - ext[0], ext[3] - ext[2], max(zr * 4, 40)))
     ax.view_init(elev=38, azim=-120)
     ax.legend(loc="upper left", fontsize=8)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic_write import atomic_path
+from .._atomic import atomic_path
 from ..terrain.terrain_map import NODE_INCENTER, TerrainMap
 
 __all__ = ["plot_terrain_map", "draw_map", "save_figure"]
@@ -23,7 +23,7 @@ def draw_map(ax, tmap: TerrainMap, unexplored: bool = True):
     from matplotlib.patches import Patch
 
     v = tmap.voxels
-    ext = v.extent
+    ext = v.grid.extent
     z = v.ground
     ls = LightSource(azdeg=315, altdeg=45)
     rgb = ls.shade(z, cmap=plt.get_cmap("terrain"), vert_exag=2.0, blend_mode="soft",
@@ -50,7 +50,7 @@ def draw_map(ax, tmap: TerrainMap, unexplored: bool = True):
 
 def map_figsize(tmap: TerrainMap, width_in: float = 10.0, extra_in: float = 1.6) -> tuple[float, float]:
     """A figure size that fits the map's aspect ratio (no empty bands around a long map)."""
-    x0, x1, y0, y1 = tmap.voxels.extent
+    x0, x1, y0, y1 = tmap.voxels.grid.extent
     aspect = (y1 - y0) / max(x1 - x0, 1e-9)
     return width_in, float(np.clip(0.8 * width_in * aspect + extra_in, 3.5, 1.1 * width_in))
 
@@ -78,7 +78,7 @@ def plot_terrain_map(tmap: TerrainMap, path: str | Path, title: str = "Terrain m
     from matplotlib.patches import Circle, Rectangle
 
     v = tmap.voxels
-    ext = v.extent
+    ext = v.grid.extent
     w, hgt = map_figsize(tmap, 12.0)
     fig, (ax, ins) = plt.subplots(1, 2, figsize=(w, hgt), dpi=110, gridspec_kw={"width_ratios": [4, 1]})
     handles, sm = draw_map(ax, tmap)
@@ -127,7 +127,7 @@ def _interesting_spot(tmap: TerrainMap) -> tuple[float, float]:
     """A cell next to an obstacle, near the map's centre (deterministic)."""
     v = tmap.voxels
     occ = np.argwhere(v.occupied)
-    centre = v.cell_centres()
+    centre = v.grid.centres()
     if len(occ) == 0:
         ny, nx = v.shape
         return tuple(centre[ny // 2, nx // 2])

@@ -7,6 +7,8 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import CloudContentError
+
 __all__ = ["PointCloud", "TERRAIN", "OBSTACLE", "UNLABELLED"]
 
 #: Per-point label values used throughout the library.
@@ -55,7 +57,7 @@ class PointCloud:
     def __post_init__(self) -> None:
         pts = np.ascontiguousarray(self.points, dtype=np.float64)
         if pts.ndim != 2 or pts.shape[1] != 3:
-            raise ValueError(f"`points` must have shape (N, 3), got {pts.shape}")
+            raise CloudContentError(f"`points` must have shape (N, 3), got {pts.shape}")
         object.__setattr__(self, "points", pts)
         object.__setattr__(self, "offset", np.asarray(self.offset, dtype=np.float64).reshape(3))
         for name, dtype in (("labels", np.int8), ("scan_ids", np.int32)):
@@ -63,7 +65,7 @@ class PointCloud:
             if arr is not None:
                 arr = np.asarray(arr, dtype=dtype).reshape(-1)
                 if arr.shape[0] != pts.shape[0]:
-                    raise ValueError(f"`{name}` must have {pts.shape[0]} entries, got {arr.shape[0]}")
+                    raise CloudContentError(f"`{name}` must have {pts.shape[0]} entries, got {arr.shape[0]}")
                 object.__setattr__(self, name, arr)
 
     def __len__(self) -> int:

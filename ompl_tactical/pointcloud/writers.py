@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic_write import atomic_path
+from .._atomic import atomic_path
 from ..errors import CloudFormatError
 from .cloud import OBSTACLE, TERRAIN, PointCloud
 

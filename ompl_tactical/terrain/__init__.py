@@ -1,10 +1,14 @@
-"""Terrain: segmentation (Algorithm 1), voxel map (eq. 1), Delaunay mesh, obstacle distance."""
+"""Terrain: segmentation (Algorithm 1), voxel map (eq. 1), Delaunay mesh, obstacle distance,
+and the traversability layer every planner reads."""
 
+from .footprint import FootprintGrid
+from .grid import Grid
 from .ground_filters import CSFSegmenter, PatchworkSegmenter
+from .ground_surface import GroundSurface
 from .mesh import TerrainMesh, incenters
 from .obstacle_distance import ObstacleDistance
 from .ransac import Plane, fit_plane_ransac
-from .scoring import segmentation_scores
+from .scoring import format_scores, segmentation_scores
 from .segmentation import (
     PerScanSegmenter,
     Segmenter,
@@ -14,9 +18,15 @@ from .segmentation import (
     segment_cloud,
 )
 from .terrain_map import NODE_INCENTER, NODE_TERRAIN, NODE_UNEXPLORED, TerrainMap, build_terrain_map
+from .traversability import TraversabilityMap
 from .voxel_map import VoxelMap
 
 __all__ = [
+    "Grid",
+    "GroundSurface",
+    "FootprintGrid",
+    "TraversabilityMap",
+    "format_scores",
     "Plane",
     "fit_plane_ransac",
     "Segmenter",

@@ -13,8 +13,8 @@ transform of the occupied cells: a cell closer than half the width to an occupie
 collides at every heading (the box contains that disc), and a cell farther than half
 the box's diagonal is clear at every heading (the disc contains the box). Everything
 between — a ring about a metre wide around each obstacle — is checked with FCL, once,
-when the map is built. A* (edges use the bin of their heading, nodes any bin) and the
-OMPL validity checker and motion validator read the same table.
+when the map is built. The traversability layer (:mod:`ompl_tactical.terrain.traversability`) holds the
+table; A*, the OMPL checkers and the online map read it through the same kernels.
 """
 
 from __future__ import annotations
@@ -25,15 +25,19 @@ import numpy as np
 
 from ..config import VehicleConfig
 
-__all__ = ["FootprintGrid", "HEADING_BINS", "heading_bin"]
+__all__ = ["FootprintGrid", "HEADING_BINS", "clearance_grid"]
 
 HEADING_BINS = 8
 
 
-def heading_bin(dx: np.ndarray, dy: np.ndarray, bins: int = HEADING_BINS) -> np.ndarray:
-    """Bin (int) of the heading atan2(dy, dx), modulo a half turn."""
-    a = np.mod(np.arctan2(dy, dx), np.pi)
-    return np.minimum((a / np.pi * bins + 0.5).astype(np.int64) % bins, bins - 1)
+def clearance_grid(blocked: np.ndarray, cell_m: float) -> np.ndarray:
+    """(ny, nx) metres from each cell centre to the nearest blocked cell's edge (inf if none)."""
+    from scipy import ndimage
+
+    if not blocked.any():
+        return np.full(blocked.shape, np.inf)
+    edt = ndimage.distance_transform_edt(~blocked) * cell_m
+    return np.maximum(edt - 0.5 * cell_m, 0.0)
 
 
 @dataclass(eq=False)
@@ -54,10 +58,8 @@ class FootprintGrid:
     def build(cls, tmap, vehicle: VehicleConfig, margin_m: float = 0.0, obstacle_points: np.ndarray | None = None,
               bins: int = HEADING_BINS) -> FootprintGrid:
         """FCL checks in the band between the inscribed and the circumscribed radius."""
-        from ..planning.graph import clearance_grid
-
         v = tmap.voxels
-        clear = clearance_grid(tmap)
+        clear = clearance_grid(v.blocked, v.cell_m)
         inner = 0.5 * vehicle.width_m + margin_m
         outer = float(np.hypot(0.5 * vehicle.length_m, 0.5 * vehicle.width_m)) + margin_m
         valid = np.repeat((clear >= inner)[:, :, None], bins, axis=2)
@@ -69,7 +71,7 @@ class FootprintGrid:
         import fcl
 
         rows, cols = np.nonzero(band)
-        centres = v.cell_centres()[rows, cols]
+        centres = v.grid.centres()[rows, cols]
         normals = tmap.mesh.normal_at(centres)
         ground = v.ground[rows, cols]
         # only obstacle voxels near the band can touch a box there

@@ -25,7 +25,7 @@ from .._quiet import silence_fds
 from ..config import SegmentationConfig
 from ..errors import SegmentationError
 from ..pointcloud.cloud import OBSTACLE, TERRAIN, PointCloud
-from .segmentation import scans_in_sensor_frames
+from ..pointcloud.scans import scans_in_sensor_frames
 
 __all__ = ["CSFSegmenter", "PatchworkSegmenter"]
 

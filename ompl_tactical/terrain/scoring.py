@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import CloudContentError
 from ..pointcloud.cloud import OBSTACLE, TERRAIN
 
-__all__ = ["segmentation_scores"]
+__all__ = ["segmentation_scores", "format_scores"]
 
 
 def segmentation_scores(predicted: np.ndarray, truth: np.ndarray) -> dict[str, dict[str, float]]:
@@ -18,7 +19,7 @@ def segmentation_scores(predicted: np.ndarray, truth: np.ndarray) -> dict[str, d
     predicted = np.asarray(predicted)
     truth = np.asarray(truth)
     if predicted.shape != truth.shape:
-        raise ValueError(f"`predicted` and `truth` must have the same shape, got {predicted.shape} "
+        raise CloudContentError(f"`predicted` and `truth` must have the same shape, got {predicted.shape} "
                          f"and {truth.shape}")
     known = truth >= 0
     p, t = predicted[known], truth[known]
@@ -32,3 +33,10 @@ def segmentation_scores(predicted: np.ndarray, truth: np.ndarray) -> dict[str, d
         f1 = 2 * prec * rec / (prec + rec) if prec + rec else 0.0
         out[name] = {"precision": prec, "recall": rec, "f1": f1, "support": int(tp + fn)}
     return out
+
+
+def format_scores(name: str, scores: dict) -> str:
+    """:func:`segmentation_scores` in one line, prefixed by ``name``."""
+    t, o = scores["terrain"], scores["obstacle"]
+    return (f"{name}: terrain P {t['precision']:.3f} R {t['recall']:.3f} F1 {t['f1']:.3f} | "
+            f"obstacle P {o['precision']:.3f} R {o['recall']:.3f} F1 {o['f1']:.3f}")

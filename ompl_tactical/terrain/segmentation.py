@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
-from collections.abc import Iterator
 from typing import Protocol
 
 import numpy as np
@@ -45,6 +44,9 @@ import numpy as np
 from ..config import SegmentationConfig
 from ..errors import SegmentationError
 from ..pointcloud.cloud import OBSTACLE, TERRAIN, PointCloud
+from ..pointcloud.scans import scans_in_sensor_frames
+from .grid import Grid
+from .ground_surface import GroundSurface, _nanmedian0, _shift, raised_components
 from .ransac import fit_plane_ransac, well_shaped
 
 __all__ = [
@@ -52,8 +54,6 @@ __all__ = [
     "SinglePlaneSegmenter",
     "PerScanSegmenter",
     "WholeMapSegmenter",
-    "scans_in_sensor_frames",
-    "raised_components",
     "make_segmenter",
     "segment_cloud",
 ]
@@ -90,28 +90,6 @@ class SinglePlaneSegmenter:
         except SegmentationError as exc:
             raise SegmentationError(f"{cloud.source}: {exc}") from None
         return _labels_from_mask(inliers)
-
-
-def scans_in_sensor_frames(cloud: PointCloud, mode: str) -> Iterator[tuple[np.ndarray, np.ndarray]]:
-    """(indices, points in the scan's sensor frame J) for every scan of 3 or more points.
-
-    Raises
-    ------
-    SegmentationError
-        When the cloud has no scan ids or poses (a merged map file, an airborne tile).
-    """
-    if cloud.scan_ids is None or cloud.scan_poses is None:
-        raise SegmentationError(
-            f"{cloud.source}: {mode} segmentation needs scan ids and sensor poses; "
-            "this cloud has none (use mode whole-map)"
-        )
-    order = np.argsort(cloud.scan_ids, kind="stable")
-    bounds = np.flatnonzero(np.diff(cloud.scan_ids[order])) + 1
-    for idx in np.split(order, bounds):
-        if len(idx) < 3:
-            continue
-        pose = cloud.scan_poses[cloud.scan_ids[idx[0]]]
-        yield idx, (cloud.points[idx] - pose[:3, 3]) @ pose[:3, :3]  # into J
 
 
 @dataclass(frozen=True)
@@ -155,7 +133,7 @@ class WholeMapSegmenter:
         pts = cloud.points
         c = self.config
         lo = pts[:, :2].min(axis=0)
-        tiles = TileGrid.covering(pts[:, :2], lo, c.tile_size_m)
+        tiles = Grid.covering(pts[:, :2], c.tile_size_m, origin=lo)
         planes, best_tilt = self._tile_planes(pts, tiles, rng)
         if not np.isfinite(planes[:, 2]).any():
             raise SegmentationError(
@@ -165,9 +143,9 @@ class WholeMapSegmenter:
             )
         accepted = self._ground_components(planes, tiles) & self._raised_tiles_removed(planes, tiles)
         # Stage 3: a ground surface from the accepted planes' inliers, then reclassify.
-        tile_of_point = tiles.tile_index(pts[:, :2])
+        tile_of_point = tiles.flat_index(pts[:, :2])
         a, b, z0 = planes[:, 0], planes[:, 1], planes[:, 2]
-        centre = tiles.centres()[tile_of_point]
+        centre = tiles.flat_centres()[tile_of_point]
         pred = z0[tile_of_point] + a[tile_of_point] * (pts[:, 0] - centre[:, 0]) \
             + b[tile_of_point] * (pts[:, 1] - centre[:, 1])
         inlier = accepted[tile_of_point] & (np.abs(pts[:, 2] - pred) <= c.distance_threshold_m)
@@ -188,7 +166,7 @@ class WholeMapSegmenter:
                                            c.refine_threshold_m, c.foot_height_m, c.foot_min_points)
         return _labels_from_mask(terrain)
 
-    def _tile_planes(self, pts: np.ndarray, tiles: TileGrid, rng: np.random.Generator
+    def _tile_planes(self, pts: np.ndarray, tiles: Grid, rng: np.random.Generator
                      ) -> tuple[np.ndarray, float]:
         """Per tile (a, b, z_centre, score) of the best admissible plane z = z0 + a dx + b dy,
         and the smallest tilt (degrees from Z) of any hypothesis drawn.
@@ -196,14 +174,14 @@ class WholeMapSegmenter:
         Tiles with too few points, or no admissible hypothesis, get NaN.
         """
         c = self.config
-        tid = tiles.tile_index(pts[:, :2])
+        tid = tiles.flat_index(pts[:, :2])
         order = np.argsort(tid, kind="stable")
         counts = np.bincount(tid, minlength=tiles.size)
         starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
         out = np.full((tiles.size, 4), np.nan)
         good = np.flatnonzero(counts >= c.min_tile_points)
         cos_cone = np.cos(np.deg2rad(c.cone_angle_deg))
-        centres = tiles.centres()
+        centres = tiles.flat_centres()
         h, m = c.iterations, self.score_points
         flattest = -1.0  # largest n_z of any hypothesis: the best tilt, for the error message
         for chunk in np.array_split(good, max(1, int(np.ceil(len(good) / self.hypotheses_chunk)))):
@@ -239,7 +217,7 @@ class WholeMapSegmenter:
             out[chunk[ok]] = np.column_stack([a, b, z0, s_b])[ok]
         return out, float(np.rad2deg(np.arccos(np.clip(flattest, -1.0, 1.0))))
 
-    def _raised_tiles_removed(self, planes: np.ndarray, tiles: TileGrid) -> np.ndarray:
+    def _raised_tiles_removed(self, planes: np.ndarray, tiles: Grid) -> np.ndarray:
         """Reject single tiles that stand above their neighbours (a crown, a wall top).
 
         For each of the 8 neighbours the step is this tile's plane minus the
@@ -270,7 +248,7 @@ class WholeMapSegmenter:
             accepted &= ~raised
         return accepted.reshape(-1)
 
-    def _ground_components(self, planes: np.ndarray, tiles: TileGrid) -> np.ndarray:
+    def _ground_components(self, planes: np.ndarray, tiles: Grid) -> np.ndarray:
         """Accept the tiles that belong to the ground: reject raised plateaus (roofs, crowns).
 
         Two 4-neighbouring tiles are *continuous* when their planes, evaluated at the
@@ -306,51 +284,10 @@ class WholeMapSegmenter:
         return have.reshape(-1) & ~raised
 
 
-def _plane_grids(planes: np.ndarray, tiles: TileGrid) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _plane_grids(planes: np.ndarray, tiles: Grid) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The tile planes' slopes a, b and centre heights z as (ny, nx) grids."""
     ny, nx = tiles.shape
     return tuple(planes[:, k].reshape(ny, nx) for k in range(3))
-
-
-def raised_components(pairs: np.ndarray, steps: np.ndarray, max_step: float, n_nodes: int,
-                      max_nodes: int) -> np.ndarray:
-    """Nodes of raised plateaus, from the height steps between neighbouring nodes.
-
-    ``pairs`` (E, 2) are neighbouring nodes (tiles or cells) and ``steps`` (E,) the
-    height of the first above the second where they meet. Pairs within ``max_step``
-    are continuous and join components. A component of S nodes is *raised* when,
-    counting only breaks to components not yet raised, it stands above along more of
-    its rim than it lies below, and along at least sqrt(S) breaks (a quarter of a
-    compact rim: the wide ground, which stands above a stray low cell here and there,
-    is not a plateau), and has fewer than ``max_nodes`` nodes; repeated until nothing
-    changes, so a lower roof leaning on a higher one is judged against the ground.
-    Returns an (n_nodes,) bool mask.
-    """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    cont = np.abs(steps) <= max_step
-    graph = coo_matrix((np.ones(int(cont.sum())), (pairs[cont, 0], pairs[cont, 1])),
-                       shape=(n_nodes, n_nodes))
-    n_comp, comp = connected_components(graph, directed=False)
-    brk = ~cont
-    up = steps[brk] > 0
-    high = np.where(up, comp[pairs[brk, 0]], comp[pairs[brk, 1]])
-    low = np.where(up, comp[pairs[brk, 1]], comp[pairs[brk, 0]])
-    in_pairs = np.zeros(n_nodes, bool)
-    in_pairs[pairs.reshape(-1)] = True
-    size = np.bincount(comp[in_pairs], minlength=n_comp)
-    small = size < max_nodes
-    raised = np.zeros(n_comp, bool)
-    for _ in range(n_comp):
-        live = ~raised[high] & ~raised[low]
-        above = np.bincount(high[live], minlength=n_comp)
-        below = np.bincount(low[live], minlength=n_comp)
-        new = small & ~raised & (above > below) & (above >= np.sqrt(size))
-        if not new.any():
-            break
-        raised |= new
-    return raised[comp] & in_pairs
 
 
 def _feet_of_obstacles(xy: np.ndarray, height: np.ndarray, origin: np.ndarray, cell_m: float,
@@ -367,189 +304,6 @@ def _feet_of_obstacles(xy: np.ndarray, height: np.ndarray, origin: np.ndarray, c
     rising = (height > low_m) & (height <= high_m)
     counts = np.bincount(flat[rising], minlength=int(flat.max()) + 1)
     return counts[flat] >= min_points
-
-
-def _nanmedian0(stack: np.ndarray) -> np.ndarray:
-    """NaN-ignoring median over axis 0; NaN where every entry is NaN (no warning)."""
-    with np.errstate(all="ignore"):
-        srt = np.sort(stack, axis=0)  # NaNs sort last
-    n = np.isfinite(stack).sum(axis=0)
-    lo = np.clip((n - 1) // 2, 0, None)
-    hi = np.clip(n // 2, 0, None)
-    a = np.take_along_axis(srt, lo[None], 0)[0]
-    b = np.take_along_axis(srt, hi[None], 0)[0]
-    out = 0.5 * (a + b)
-    out[n == 0] = np.nan
-    return out
-
-
-def _shift(arr: np.ndarray, dy: int, dx: int) -> np.ndarray:
-    """out[i, j] = arr[i + dy, j + dx] (NaN outside)."""
-    out = np.full(arr.shape, np.nan)
-    ny, nx = arr.shape
-    ys = slice(max(0, -dy), ny - max(0, dy))
-    xs = slice(max(0, -dx), nx - max(0, dx))
-    ys2 = slice(max(0, dy), ny - max(0, -dy))
-    xs2 = slice(max(0, dx), nx - max(0, -dx))
-    out[ys, xs] = arr[ys2, xs2]
-    return out
-
-
-@dataclass(frozen=True)
-class TileGrid:
-    """A regular grid of square tiles over the XY plane (row-major, y rows)."""
-
-    origin: np.ndarray  # (2,) metres
-    tile_m: float
-    shape: tuple[int, int]  # (ny, nx)
-
-    @classmethod
-    def covering(cls, xy: np.ndarray, origin: np.ndarray, tile_m: float) -> TileGrid:
-        span = xy.max(axis=0) - origin
-        nx, ny = (np.floor(span / tile_m).astype(int) + 1).tolist()
-        return cls(np.asarray(origin, float), float(tile_m), (ny, nx))
-
-    @property
-    def size(self) -> int:
-        return self.shape[0] * self.shape[1]
-
-    def tile_index(self, xy: np.ndarray) -> np.ndarray:
-        ij = np.floor((xy - self.origin) / self.tile_m).astype(np.int64)
-        ix = np.clip(ij[:, 0], 0, self.shape[1] - 1)
-        iy = np.clip(ij[:, 1], 0, self.shape[0] - 1)
-        return iy * self.shape[1] + ix
-
-    def centres(self) -> np.ndarray:
-        ny, nx = self.shape
-        iy, ix = np.divmod(np.arange(self.size), nx)
-        return self.origin + (np.column_stack([ix, iy]) + 0.5) * self.tile_m
-
-
-@dataclass
-class GroundSurface:
-    """A ground elevation grid (cell means of ground points), bilinearly interpolated."""
-
-    origin: np.ndarray
-    cell_m: float
-    z: np.ndarray  # (ny, nx), NaN where no ground point fell
-
-    @classmethod
-    def lowest(cls, pts: np.ndarray, origin: np.ndarray, cell_m: float, hi: np.ndarray,
-               band_m: float) -> GroundSurface:
-        """Per cell, the mean height of the points within ``band_m`` of the cell's lowest point.
-
-        The lowest-surface statistic: a wall foot or a rock flank that reaches into a
-        cell does not lift its ground height, as a plain mean would.
-        """
-        nx, ny = (np.floor((hi - origin) / cell_m).astype(int) + 1).tolist()
-        z = np.full(nx * ny, np.nan)
-        if len(pts):
-            ij = np.floor((pts[:, :2] - origin) / cell_m).astype(np.int64)
-            flat = np.clip(ij[:, 1], 0, ny - 1) * nx + np.clip(ij[:, 0], 0, nx - 1)
-            order = np.argsort(flat, kind="stable")
-            fs = flat[order]
-            first = np.flatnonzero(np.r_[True, fs[1:] != fs[:-1]])
-            cell_min = np.minimum.reduceat(pts[order, 2], first)
-            low = np.full(nx * ny, np.inf)
-            low[fs[first]] = cell_min
-            keep = pts[:, 2] <= low[flat] + band_m
-            cnt = np.bincount(flat[keep], minlength=nx * ny)
-            tot = np.bincount(flat[keep], weights=pts[keep, 2], minlength=nx * ny)
-            has = cnt > 0
-            z[has] = tot[has] / cnt[has]
-        return cls(np.asarray(origin, float), float(cell_m), z.reshape(ny, nx))
-
-    def cell_centres(self) -> np.ndarray:
-        ny, nx = self.z.shape
-        iy, ix = np.divmod(np.arange(nx * ny), nx)
-        return self.origin + (np.column_stack([ix, iy]) + 0.5) * self.cell_m
-
-    def add_planes(self, tiles: TileGrid, planes: np.ndarray) -> None:
-        """Turn residual heights into heights: add each cell's tile plane at its centre."""
-        xy = self.cell_centres()
-        t = tiles.tile_index(xy)
-        c = tiles.centres()[t]
-        pz = planes[t, 2] + planes[t, 0] * (xy[:, 0] - c[:, 0]) + planes[t, 1] * (xy[:, 1] - c[:, 1])
-        self.z = self.z + pz.reshape(self.z.shape)
-
-    def reject_plateaus(self, step_m: float, max_side_m: float, max_gap_m: float) -> None:
-        """Clear raised plateaus of cells (see :func:`raised_components`): roofs, low boxes.
-
-        Each cell is paired with the next known cell along its row and its column, up
-        to ``max_gap_m`` away (a roof is often ringed by cells with no ground at all);
-        a pair is continuous when the two differ by at most ``step_m`` (the caller
-        allows for the steepest admissible slope over one cell), so a wall of any
-        height breaks continuity. Cleared cells are filled from their rims later.
-        """
-        ny, nx = self.z.shape
-        max_gap = max(1, int(np.ceil(max_gap_m / self.cell_m)))
-        pairs, steps = [], []
-        for grid, to_flat in ((self.z, lambda r, c: r * nx + c), (self.z.T, lambda r, c: c * nx + r)):
-            rows, cols = np.nonzero(np.isfinite(grid))  # row-major: cols ascend within a row
-            nxt = (rows[1:] == rows[:-1]) & (cols[1:] - cols[:-1] <= max_gap)
-            i = np.flatnonzero(nxt)
-            a, b = to_flat(rows[i], cols[i]), to_flat(rows[i + 1], cols[i + 1])
-            pairs.append(np.column_stack([a, b]))
-            steps.append(self.z.reshape(-1)[a] - self.z.reshape(-1)[b])
-        raised = raised_components(np.vstack(pairs), np.concatenate(steps), step_m, ny * nx,
-                                   int(max_side_m ** 2 / self.cell_m ** 2))
-        self.z[raised.reshape(ny, nx)] = np.nan
-
-    def reject_bumps(self, step_m: float) -> None:
-        """Clear cells standing more than ``step_m`` above what their neighbours predict.
-
-        The prediction is the median, over the four lines through the cell (row, column,
-        two diagonals), of the mean of the two opposite neighbours: exact on any plane,
-        so a steep slope is no bump, and defined at the map's edge (one line) too.
-        """
-        lines = np.stack([0.5 * (_shift(self.z, dy, dx) + _shift(self.z, -dy, -dx))
-                          for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1))])
-        have = np.isfinite(lines).sum(axis=0)
-        pred = _nanmedian0(lines)
-        bump = (have >= 1) & np.isfinite(self.z) & (self.z - pred > step_m)
-        self.z[bump] = np.nan
-
-    def fill_holes(self) -> None:
-        """Fill empty cells by normalised Gaussian convolution of the known cells.
-
-        Widths double (1, 2, 4, ... cells) until every hole is filled, so small holes
-        take their close neighbours and large ones a smooth blend of their rims.
-        """
-        from scipy import ndimage
-
-        known = np.isfinite(self.z)
-        if known.all() or not known.any():
-            return
-        z0 = np.where(known, self.z, 0.0)
-        w0 = known.astype(np.float64)
-        out = self.z.copy()
-        sigma = 1.0
-        while True:
-            num = ndimage.gaussian_filter(z0, sigma, mode="nearest", truncate=3.0)
-            den = ndimage.gaussian_filter(w0, sigma, mode="nearest", truncate=3.0)
-            fill = ~np.isfinite(out) & (den > 1e-3)
-            out[fill] = num[fill] / den[fill]
-            if np.isfinite(out).all() or sigma > max(self.z.shape):
-                break
-            sigma *= 2.0
-        out[~np.isfinite(out)] = np.nanmean(self.z)
-        self.z = out
-
-    def height_at(self, xy: np.ndarray) -> np.ndarray:
-        """Bilinear ground height at (N, 2) points.
-
-        Within half a cell of the grid's edge the surface is extrapolated linearly
-        from the last two cells (clamping there would flatten a slope at the border).
-        """
-        from scipy import ndimage
-
-        z = self.z
-        if min(z.shape) >= 2:
-            z = np.pad(z, 1, mode="reflect", reflect_type="odd")
-            f = (xy - self.origin) / self.cell_m + 0.5
-        else:
-            f = (xy - self.origin) / self.cell_m - 0.5
-        return ndimage.map_coordinates(z, [f[:, 1], f[:, 0]], order=1, mode="nearest")
 
 
 def make_segmenter(config: SegmentationConfig, mode: str | None = None) -> Segmenter:

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic_write import atomic_path
+from .._atomic import atomic_path
 from ..config import TacticalConfig
 from ..errors import TerrainError
 from ..pointcloud.cloud import OBSTACLE, PointCloud
@@ -44,8 +44,6 @@ class TerrainMap:
     mesh : TerrainMesh
     nodes : (K, 3) float64, metres — terrain cells, unexplored cells, then incenters
     node_kind : (K,) int8 — NODE_TERRAIN, NODE_UNEXPLORED or NODE_INCENTER
-    node_vertex : (K,) int64 — mesh vertex of a cell node, -1 for incenters
-    node_triangle : (K,) int64 — mesh triangle of an incenter node, -1 for cells
     obstacle_distance : (K,) float64, metres — :math:`d_2(node, \\mathcal{O})`, capped
     distance : ObstacleDistance — for queries anywhere
     offset, unit_scale — to go back to the input's frame (see :class:`PointCloud`)
@@ -56,8 +54,6 @@ class TerrainMap:
     mesh: TerrainMesh
     nodes: np.ndarray
     node_kind: np.ndarray
-    node_vertex: np.ndarray
-    node_triangle: np.ndarray
     obstacle_distance: np.ndarray
     distance: ObstacleDistance
     offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -65,6 +61,7 @@ class TerrainMap:
     timings_s: dict = field(default_factory=dict)
     obstacle_voxel_m: float = 0.25
     unseen_rule: str = "traversable"
+    obstacle_distance_mode: str = "points"
 
     def summary(self) -> dict:
         v = self.voxels
@@ -72,7 +69,7 @@ class TerrainMap:
         return {
             "cell_size_m": v.cell_m,
             "grid": [nx, ny],
-            "extent_m": [round(e, 3) for e in v.extent],
+            "extent_m": [round(e, 3) for e in v.grid.extent],
             "terrain_cells": int(v.terrain_cells.sum()),
             "occupied_cells": int(v.occupied.sum()),
             "unexplored_cells": int(v.unexplored.sum()),
@@ -169,13 +166,11 @@ def build_terrain_map(cloud: PointCloud, labels: np.ndarray, config: TacticalCon
     nodes = np.concatenate([cell_nodes, mesh.incenters])
     node_dist = distance(nodes)
     timings["obstacle_distance"] = time.perf_counter() - t0
-    n_cells, n_tri = len(cell_nodes), len(mesh.incenters)
+    n_tri = len(mesh.incenters)
     return TerrainMap(
         voxels=vox, mesh=mesh, nodes=nodes,
         node_kind=np.concatenate([cell_kind, np.full(n_tri, NODE_INCENTER, np.int8)]),
-        node_vertex=np.concatenate([np.arange(n_cells), np.full(n_tri, -1)]).astype(np.int64),
-        node_triangle=np.concatenate([np.full(n_cells, -1), np.arange(n_tri)]).astype(np.int64),
         obstacle_distance=node_dist, distance=distance, offset=cloud.offset,
         unit_scale=cloud.unit_scale, timings_s=timings, obstacle_voxel_m=config.terrain.obstacle_voxel_m,
-        unseen_rule=unseen_rule(cloud, config.terrain.unseen),
+        unseen_rule=unseen_rule(cloud, config.terrain.unseen), obstacle_distance_mode=config.terrain.obstacle_distance,
     )

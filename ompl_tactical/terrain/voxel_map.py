@@ -49,7 +49,8 @@ import numpy as np
 from ..config import VehicleConfig
 from ..errors import TerrainError
 from ..pointcloud.cloud import OBSTACLE, TERRAIN
-from .segmentation import GroundSurface
+from .grid import Grid
+from .ground_surface import GroundSurface
 
 __all__ = ["VoxelMap"]
 
@@ -97,25 +98,10 @@ class VoxelMap:
         """(ny, nx) bool: the cells of :math:`\\mathcal{M}_\\mathcal{T}` (eq. 1, v = 0)."""
         return (self.terrain_count > 0) & ~self.occupied & ~self.void
 
-    def cell_index(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(row, col, inside) for (N, 2) points; row/col are clipped to the grid."""
-        f = np.floor((np.asarray(xy, float) - self.origin) / self.cell_m).astype(np.int64)
-        ny, nx = self.shape
-        inside = (f[:, 0] >= 0) & (f[:, 0] < nx) & (f[:, 1] >= 0) & (f[:, 1] < ny)
-        return np.clip(f[:, 1], 0, ny - 1), np.clip(f[:, 0], 0, nx - 1), inside
-
-    def cell_centres(self) -> np.ndarray:
-        """(ny, nx, 2) cell centre coordinates."""
-        ny, nx = self.shape
-        ix, iy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="xy")
-        return self.origin + (np.stack([ix, iy], -1) + 0.5) * self.cell_m
-
     @property
-    def extent(self) -> tuple[float, float, float, float]:
-        """(xmin, xmax, ymin, ymax) in metres."""
-        ny, nx = self.shape
-        return (float(self.origin[0]), float(self.origin[0] + nx * self.cell_m),
-                float(self.origin[1]), float(self.origin[1] + ny * self.cell_m))
+    def grid(self) -> Grid:
+        """The map's grid (origin, cell size, shape; indexing and cell centres)."""
+        return Grid(tuple(self.origin), self.cell_m, self.shape)
 
     @classmethod
     def build(cls, points: np.ndarray, labels: np.ndarray, cell_m: float, vehicle: VehicleConfig,
@@ -136,19 +122,15 @@ class VoxelMap:
         is_t = labels == TERRAIN
         if not is_t.any():
             raise TerrainError("no terrain points: the segmentation labelled every point an obstacle")
-        if origin is None:
-            origin = np.floor(points[:, :2].min(axis=0) / cell_m) * cell_m
-        origin = np.asarray(origin, dtype=np.float64)
-        if shape is None:
-            span = points[:, :2].max(axis=0) - origin
-            nx, ny = (np.floor(span / cell_m).astype(int) + 1).tolist()
-            shape = (ny, nx)
-        ny, nx = shape
+        grid = Grid.covering(points[:, :2], cell_m, origin)
+        if shape is not None:
+            grid = Grid(grid.origin, cell_m, shape)
+        origin = grid.origin_xy
+        ny, nx = grid.shape
         if ny * nx > 50_000_000:
             raise TerrainError(f"a {nx} x {ny} map at {cell_m:g} m cells is too large; raise `cell_size_m`")
-        f = np.floor((points[:, :2] - origin) / cell_m).astype(np.int64)
-        inside = (f[:, 0] >= 0) & (f[:, 0] < nx) & (f[:, 1] >= 0) & (f[:, 1] < ny)
-        flat = f[:, 1] * nx + f[:, 0]
+        rows, cols, inside = grid.index(points[:, :2])
+        flat = rows * nx + cols
         size = nx * ny
         any_count = np.bincount(flat[inside], minlength=size)
         t_sel = inside & is_t
@@ -170,8 +152,7 @@ class VoxelMap:
         no_ground = t_count[of] == 0
         hit = (h_above > vehicle.ground_clearance_m) & ((h_above <= vehicle.height_m) | no_ground)
         occupied = (np.bincount(of[hit], minlength=size) > 0).reshape(ny, nx)
-        centres = origin + (np.stack(np.meshgrid(np.arange(nx), np.arange(ny), indexing="xy"), -1)
-                            + 0.5) * cell_m
+        centres = grid.centres()
         txy = np.where((t_count > 0).reshape(ny, nx, 1),
                        np.stack([mx, my], -1).reshape(ny, nx, 2), centres)
         no_return = (any_count == 0).reshape(ny, nx)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic_write import atomic_path
+from .._atomic import atomic_path
 from ..attitude import (
     body_z_curvature,
     euler_321,
@@ -83,6 +83,7 @@ class Trajectory:
 
 
 def timing_summary(traj: Trajectory) -> dict:
+    """Duration, speeds and accelerations of a trajectory, for ``summary.json``."""
     a = np.linalg.norm(traj.acceleration, axis=1)
     sp = traj.speed
     out = {"timing": traj.timing.method, "duration_s": round(traj.timing.duration_s, 3),

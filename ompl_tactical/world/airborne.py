@@ -28,6 +28,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from ..errors import ConfigError
 from ..pointcloud.cloud import OBSTACLE, TERRAIN, PointCloud
 
 __all__ = ["AIRBORNE_KINDS", "airborne_scene"]
@@ -124,7 +125,7 @@ def airborne_scene(kind: str = "city", seed: int = 0, size_m: float = 160.0,
                    density_per_m2: float = 4.0, noise_m: float = 0.03) -> PointCloud:
     """A labelled synthetic airborne tile of ``size_m`` x ``size_m`` metres (see module doc)."""
     if kind not in AIRBORNE_KINDS:
-        raise ValueError(f"`kind` must be one of {AIRBORNE_KINDS}, got {kind!r}")
+        raise ConfigError(f"`kind` must be one of {AIRBORNE_KINDS}, got {kind!r}")
     rng = np.random.default_rng(seed)
     ground = _relief(kind, size_m)
     n = int(density_per_m2 * size_m * size_m)

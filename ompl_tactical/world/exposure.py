@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import ExposureConfig
-from ..planning.path_metrics import resample_polyline
+from .._polyline import resample_polyline
 from .builtin import BuiltinWorld
 
 __all__ = ["Exposure", "place_observers", "path_exposure", "ExposureMeter"]
@@ -29,6 +29,8 @@ __all__ = ["Exposure", "place_observers", "path_exposure", "ExposureMeter"]
 
 @dataclass(frozen=True)
 class Exposure:
+    """Share of a path seen by at least one observer, mean observers per sample, sample count."""
+
     share: float
     mean_observers: float
     samples: int

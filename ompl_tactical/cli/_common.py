@@ -1,0 +1,82 @@
+"""What the subcommands share: reading the CLOUD argument, endpoints, printing, small writers."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from ..errors import TacticalError
+
+__all__ = ["BUILTIN", "load", "read", "endpoints", "say", "say_notes", "write_path_csv",
+           "write_json"]
+
+BUILTIN = "builtin"
+
+
+def load(args):
+    """The configuration of ``--config`` (defaults without it)."""
+    from ..config import load_config
+
+    return load_config(getattr(args, "config", None))
+
+
+def read(args, config):
+    """(cloud, world or None) for a CLOUD argument."""
+    if args.cloud == BUILTIN:
+        from ..world import builtin_cloud
+
+        world, cloud = builtin_cloud(config.world, progress=sys.stderr.isatty())
+        return cloud, world
+    from ..pointcloud import read_cloud
+
+    return read_cloud(args.cloud, units=args.units), None
+
+
+def endpoints(args, cloud, world, config):
+    """(start, goal, radius) in the local frame: from --start/--goal/--goal-radius, given in the
+    cloud's frame and units, or the built-in world's r0 and goal disk."""
+    import numpy as np
+
+    if world is not None:
+        start = np.array(args.start if args.start else world.config.start_xy_m, float)
+        goal = np.array(args.goal if args.goal else world.config.goal_xy_m, float)
+    else:
+        if args.start is None or args.goal is None:
+            raise TacticalError("--start X Y and --goal X Y are required for a cloud file")
+        start, goal = cloud.from_native(np.array(args.start)), cloud.from_native(np.array(args.goal))
+    if args.goal_radius is None:
+        return start, goal, config.planner.goal_radius_m
+    if not (np.isfinite(args.goal_radius) and args.goal_radius > 0):
+        raise TacticalError(f"`--goal-radius` must be a finite number > 0, got {args.goal_radius}")
+    return start, goal, args.goal_radius * cloud.unit_scale
+
+
+def say(msg: str) -> None:
+    """One line of the command's report, on stdout."""
+    print(msg, flush=True)
+
+
+def say_notes(cloud) -> None:
+    """The reader's notes about a cloud (dropped rows, units, ...)."""
+    for note in cloud.notes:
+        say(note if note.startswith("built-in") else f"{cloud.source}: {note}")
+
+
+def write_path_csv(path: Path, xyz) -> None:
+    """``x,y,z`` rows, atomically."""
+    from .._atomic import atomic_path
+
+    with atomic_path(path) as tmp:
+        with tmp.open("w") as fh:
+            fh.write("x,y,z\n")
+            for x, y, z in xyz:
+                fh.write(f"{x:.4f},{y:.4f},{z:.4f}\n")
+
+
+def write_json(path: Path, data) -> None:
+    """Indented JSON, atomically."""
+    from .._atomic import atomic_path
+
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(data, indent=2))

@@ -1,0 +1,46 @@
+"""``ompl-tactical benchmark``: our A* against OMPL's planners with OMPL's benchmark tooling."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..errors import TacticalError
+from ._common import BUILTIN, endpoints, load, read, say
+
+__all__ = ["run"]
+
+
+def run(args) -> int:
+    """Carry out ``benchmark``; returns the exit status."""
+    from .._quiet import quiet_ompl, silence_exit_leak_report
+    from ..planning import mission_config
+
+    if args.runs < 1:
+        raise TacticalError(f"`--runs` must be >= 1, got {args.runs}")
+    if not (0 < args.time < float("inf")):
+        raise TacticalError(f"`--time` must be a finite number of seconds > 0, got {args.time}")
+    config = mission_config(args.mission, load(args))
+    quiet_ompl(args.verbose)
+    if not args.verbose:
+        silence_exit_leak_report()
+    from ..ompl_plugin.benchmark import benchmark_problem, format_runs, parse_planners, read_runs, run_benchmark
+    from ..plots import plot_benchmark
+
+    planners = parse_planners(args.planners)
+    from ompl import util as ou
+
+    ou.RNG.setSeed(int(args.seed) + 1)  # once, before any OMPL object exists (OMPL rejects seed 0)
+    cloud, world = read(argparse.Namespace(cloud=args.cloud or BUILTIN, units=args.units), config)
+    start, goal, radius = endpoints(args, cloud, world, config)
+    problem = benchmark_problem(cloud, config, start, goal, radius, seed=args.seed, ground_truth=args.ground_truth)
+    out = Path(args.out)
+    paths = run_benchmark(problem, planners, args.time, args.runs, out, experiment=f"{config.name or 'mission'}",
+                          progress=True)
+    runs = read_runs(paths["db"])
+    plot_benchmark(runs, out / "benchmark.png", title=f"{config.name}: {args.runs} runs x {args.time:g} s per planner")
+    for line in format_runs(runs):
+        say(line)
+    say(f"wrote {paths['log']}, {paths['db']}, {out / 'benchmark.png'}")
+    del problem
+    return 0

@@ -1,0 +1,48 @@
+"""``ompl-tactical demo``: Table I on the built-in world (what ``make demo`` runs)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ..errors import TacticalError
+from ._common import load, say, write_json, write_path_csv
+
+__all__ = ["run"]
+
+
+def run(args) -> int:
+    """Carry out ``demo``; returns the exit status."""
+    from ..plots import plot_frames, plot_paths_3d, plot_paths_top, plot_terrain_map
+    from ..table_i import format_table_i, mission_paths, run_table_i
+
+    config = load(args)
+    out = Path(args.out)
+    table = run_table_i(config, args.seed, progress=sys.stderr.isatty(), say=say)
+    say("")
+    for line in format_table_i(table):
+        say(line)
+    out.mkdir(parents=True, exist_ok=True)
+    tmap, w = table.stage.tmap, table.world.config
+    start, goal, radius = w.start_xy_m, w.goal_xy_m, w.goal_radius_m
+    paths = mission_paths(table)
+    plot_paths_top(tmap, paths, out / "fig2_paths_top.png", start, goal, radius,
+                   title="Built-in world: Table I missions, top-down (cf. Fig. 2)")
+    plot_paths_3d(tmap, paths, out / "fig1_paths_3d.png", table.cloud.points[table.stage.labels == 1],
+                  title="Built-in world: Table I missions (cf. Fig. 1)")
+    plot_terrain_map(tmap, out / "terrain.png", title="Built-in world: terrain map", start_xy=start,
+                     goal_xy=goal, goal_radius_m=radius)
+    tmap.save(out)
+    write_json(out / "summary.json", table.summary())
+    for name, _, res in table.results:
+        if res:
+            write_path_csv(out / name / "path.csv", res.waypoints)
+            table.trajectories[name].to_csv(out / name / "trajectory.csv")
+    if "mission5" in table.trajectories:
+        plot_frames(table.trajectories["mission5"], out / "fig3_frames.png",
+                    title="Mission 5: Frenet-Serret vs rotation-minimizing frame (cf. Fig. 3)")
+    say(f"\nwrote {out}/summary.json, fig1_paths_3d.png, fig2_paths_top.png, fig3_frames.png, terrain.png, "
+        f"<mission>/path.csv, <mission>/trajectory.csv")
+    if not table.reached_all:
+        raise TacticalError("not every mission reached the goal disk")
+    return 0

@@ -1,0 +1,52 @@
+"""``ompl-tactical plan``: one tactical path on a cloud (A*, eqs. 2-5), its trajectory and figures."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ._common import endpoints, load, read, say, say_notes, write_json, write_path_csv
+
+__all__ = ["run"]
+
+
+def run(args) -> int:
+    """Carry out ``plan``; returns the exit status."""
+    from ..pipeline import mission_summary, terrain_from_cloud, trajectory_summary
+    from ..planning import TacticalCost, TacticalPlanner, mission_config
+    from ..plots import plot_frames, plot_paths_3d, plot_paths_top
+
+    config = mission_config(args.mission, load(args))
+    cost = TacticalCost.from_config(config.planner)
+    cloud, world = read(args, config)
+    say_notes(cloud)
+    start, goal, radius = endpoints(args, cloud, world, config)
+    stage = terrain_from_cloud(cloud, config, args.seed, args.mode, args.ground_truth)
+    from ..planning import compile_astar
+
+    compile_astar()
+    planner = TacticalPlanner(stage.tmap, config.vehicle, config.planner)
+    result = planner.plan(start, goal, radius, cost).raise_for_status()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_path_csv(out / "path.csv", cloud.to_native(result.waypoints))
+    traj, tsum = trajectory_summary(result, stage.tmap, config)
+    traj.to_csv(out / "trajectory.csv", offset_m=cloud.offset * cloud.unit_scale)
+    summary = mission_summary(config.name, cost, result)
+    summary.update(tsum)
+    summary.update(cloud=cloud.source, units_to_m=cloud.unit_scale, start_snapped_m=round(result.start_snapped_m, 3),
+                   goal_snapped_m=round(result.goal_snapped_m, 3), unseen_rule=stage.tmap.unseen_rule,
+                   segmentation_s=round(stage.segmentation_s, 3), terrain_build_s=round(stage.terrain_s, 3),
+                   graph_build_s=round(planner.graph_time_s, 3))
+    write_json(out / "summary.json", summary)
+    goal_xy = result.goal_xy or goal
+    plot_paths_top(stage.tmap, [(config.name, result.waypoints)], out / "path_top.png", start, goal_xy, radius,
+                   title=f"{config.name} on {cloud.source}")
+    plot_paths_3d(stage.tmap, [(config.name, result.waypoints)], out / "path_3d.png",
+                  obstacle_points=stage.tmap.distance.points, title=f"{config.name} on {cloud.source}")
+    plot_frames(traj, out / "attitude.png", title=f"{config.name}: Frenet-Serret vs rotation-minimizing frame")
+    m = result.metrics
+    say(f"{config.name}: reached the goal; {m.path_length_m:.1f} m, mean distance to obstacles "
+         f"{m.mean_obstacle_distance_m:.2f} m, {100 * m.share_within_3m:.1f} % within 3 m; "
+         f"A* {result.planning_time_s:.3f} s, {result.expanded_nodes:,} nodes expanded; trajectory "
+         f"{tsum['duration_s']:.1f} s ({tsum['timing']}) -> {out}/")
+    return 0

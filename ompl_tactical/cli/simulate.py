@@ -1,0 +1,85 @@
+"""``ompl-tactical simulate``: the online drive, the map growing as the vehicle scans."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .._atomic import atomic_path
+from ..errors import TacticalError
+from ._common import load, say
+
+__all__ = ["run"]
+
+
+def run(args) -> int:
+    """Carry out ``simulate``; returns the exit status."""
+    import dataclasses
+
+    from ..guidance import GuidanceLoop
+    from .._progress import progress_bar
+    from ..guidance.report import drive_summary
+    from ..pipeline import terrain_from_cloud
+    from ..status import DriveStatus
+    from ..planning import TacticalPlanner, mission_config
+    from ..world import build_world, builtin_cloud
+    from ..world.exposure import ExposureMeter
+
+    config = mission_config(args.mission, load(args))
+    if args.cycles is not None:
+        if args.cycles < 1:
+            raise TacticalError(f"`--cycles` must be >= 1, got {args.cycles}")
+        config = dataclasses.replace(config, guidance=dataclasses.replace(config.guidance, max_cycles=args.cycles))
+    out = Path(args.out)
+    world = build_world(config.world)
+    loop = GuidanceLoop(world, config, seed=args.seed)
+    loop.warm_up()
+    with progress_bar(config.guidance.max_cycles, f"{config.name} online", "cycle") as bar:
+        result = loop.run(progress=bar)
+    full_path = None
+    if not args.no_full_map and result.status is not DriveStatus.INTERRUPTED:
+        _, cloud = builtin_cloud(config.world)
+        stage = terrain_from_cloud(cloud, config, args.seed)
+        ref = TacticalPlanner(stage.tmap, config.vehicle, config.planner).plan(
+            world.config.start_xy_m, world.config.goal_xy_m, world.config.goal_radius_m)
+        full_path = ref.waypoints if ref else None
+    summary = drive_summary(result, loop, full_path, ExposureMeter(world, config.exposure))
+    _write_drive(out, result, loop, summary, full_path, gif=not args.no_gif)
+    p = summary["stage_seconds"].get("cycle", {})
+    full = summary["planned_length_full_map_m"]
+    say(f"{config.name}: {result.message}; driven {summary['driven_length_m']:.1f} m in {summary['cycles']} "
+         f"cycles (full-map plan {'-' if full is None else f'{full:.1f} m'}), {summary['collisions']} collisions; "
+         f"cycle p50 {p.get('p50', float('nan')):.3f} s, p95 {p.get('p95', float('nan')):.3f} s; exposure "
+         f"{100 * (summary['exposure_share'] or 0):.1f} % -> {out}/")
+    if result.status is DriveStatus.INTERRUPTED:
+        return 130
+    return 0 if result.reached_goal else 1
+
+
+def _write_drive(out: Path, result: DriveResult, loop: GuidanceLoop, summary: dict,
+                full_map_path: np.ndarray | None, gif: bool = True) -> list[Path]:
+    """Write simulate.json, drive.csv, drive.png and (unless ``gif`` is False) drive.gif."""
+    from ..plots.drive_plot import animate_drive, plot_drive
+    from ..trajectory.reference import CSV_COLUMNS
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    w = loop.world.config
+    written = []
+    with atomic_path(out / "drive.csv") as tmp:
+        np.savetxt(tmp, result.driven_table(), delimiter=",", header=",".join(CSV_COLUMNS), comments="",
+                   fmt="%.6f")
+    written.append(out / "drive.csv")
+    title = f"{loop.config.name or 'mission'}: online drive ({str(result.status).replace('_', ' ')})"
+    written.append(plot_drive(loop.map.seen, loop.map.occupied, w.size_m, result.driven_xyz()[:, :2],
+                              full_map_path, w.start_xy_m, w.goal_xy_m, w.goal_radius_m, out / "drive.png",
+                              title=title))
+    if gif and result.snapshots:
+        written.append(animate_drive(result.snapshots, w.size_m, w.goal_xy_m, w.goal_radius_m, out / "drive.gif",
+                                     title=loop.config.name or "online drive"))
+    with atomic_path(out / "simulate.json") as tmp:
+        tmp.write_text(json.dumps(summary, indent=2))
+    written.append(out / "simulate.json")
+    return written

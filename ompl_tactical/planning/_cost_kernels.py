@@ -1,0 +1,181 @@
+r"""numba kernels of the tactical cost: kappa (eq. 5) and the eq. (3) cost of a motion.
+
+Written once; the A* graph's edge costs, the OMPL objective, the shortcut and the
+online grid all call them. Imported lazily (numba's import takes most of a second).
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..terrain._traversability_kernels import motion_dz, motion_valid
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def kappa(alpha, mu1, mu2, mu3):  # pragma: no cover (JIT)
+    """Eq. (5) at obstacle distance ``alpha`` (metres, clipped to at least 1e-6 m)."""
+    a = max(alpha, 1e-6)
+    q = mu3 * a + mu1 / a
+    return 1.0 - mu2 * math.exp(4.0 * mu1 * mu3 - q * q)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def kappa_array(alpha, mu1, mu2, mu3):  # pragma: no cover (JIT)
+    """Eq. (5) over a 1-D array."""
+    out = np.empty(alpha.shape[0])
+    for i in range(alpha.shape[0]):
+        out[i] = kappa(alpha[i], mu1, mu2, mu3)
+    return out
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def segment_cost(kfield, ground, known, ox, oy, cell, x1, y1, x2, y2):  # pragma: no cover (JIT)
+    r"""Eq. (3) along the straight motion: :math:`\int \kappa(d_2(r(s)))\,ds` over its 3-D length.
+
+    ``kfield`` is kappa of the layer's per-cell d2 (:func:`kappa_array` over the grid, once
+    per mission), so the integral is exact: the motion is walked cell by cell
+    (Amanatides-Woo traversal) and each cell adds its kappa times the share of the
+    motion inside it (a motion through a cell corner touches neither of the corner's
+    other cells). Points off the grid read the nearest edge cell. The 3-D
+    length uses the ground height change (0 where the ground is unknown, as the validity
+    rule). Since kappa >= 1 - mu2 and the 3-D length is at least the horizontal one, the
+    cost is at least (1 - mu2) x the horizontal length: the eq. (4) heuristic stays consistent.
+    """
+    dx = x2 - x1
+    dy = y2 - y1
+    horiz = math.sqrt(dx * dx + dy * dy)
+    if horiz <= 0.0:
+        return 0.0
+    dz = motion_dz(ground, known, ox, oy, cell, x1, y1, x2, y2)
+    length = math.sqrt(horiz * horiz + dz * dz)
+    ny, nx = kfield.shape
+    fx = (x1 - ox) / cell
+    fy = (y1 - oy) / cell
+    cx = int(math.floor(fx))
+    cy = int(math.floor(fy))
+    inf = math.inf
+    if dx > 0.0:
+        step_x, t_x, dt_x = 1, ((cx + 1) * cell + ox - x1) / dx, cell / dx
+    elif dx < 0.0:
+        step_x, t_x, dt_x = -1, (cx * cell + ox - x1) / dx, -cell / dx
+    else:
+        step_x, t_x, dt_x = 0, inf, inf
+    if dy > 0.0:
+        step_y, t_y, dt_y = 1, ((cy + 1) * cell + oy - y1) / dy, cell / dy
+    elif dy < 0.0:
+        step_y, t_y, dt_y = -1, (cy * cell + oy - y1) / dy, -cell / dy
+    else:
+        step_y, t_y, dt_y = 0, inf, inf
+    t = 0.0
+    acc = 0.0
+    for _ in range(nx + ny + 4 + int(horiz / cell) * 2):
+        t_next = min(t_x, t_y, 1.0)
+        r = min(max(cy, 0), ny - 1)
+        c = min(max(cx, 0), nx - 1)
+        acc += kfield[r, c] * (t_next - t)
+        t = t_next
+        if t >= 1.0:
+            break
+        if t_x <= t_y:
+            if t_y == t_x:
+                cy += step_y
+                t_y += dt_y
+            cx += step_x
+            t_x += dt_x
+        else:
+            cy += step_y
+            t_y += dt_y
+    return acc * length
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def path_cost(kfield, ground, known, ox, oy, cell, xs, ys):  # pragma: no cover (JIT)
+    """Eq. (3) along a polyline: the sum of its segments' costs (float64)."""
+    acc = 0.0
+    for i in range(xs.shape[0] - 1):
+        acc += segment_cost(kfield, ground, known, ox, oy, cell, xs[i], ys[i], xs[i + 1], ys[i + 1])
+    return acc
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def grid_edge_costs(valid, valid3, ground, known, ox, oy, cell, max_grade, kfield,
+                    dys, dxs, r0, r1, c0, c1, out):  # pragma: no cover (JIT)
+    """Costs of the outgoing edges of cells [r0, r1) x [c0, c1) of an 8-connected grid.
+
+    ``out[r - r0, c - c0, k]`` is the eq. (3) cost of the motion from cell (r, c) to its
+    neighbour (r + dys[k], c + dxs[k]) when :func:`motion_valid` accepts it, else inf.
+    """
+    ny, nx = valid.shape
+    for r in range(r0, r1):
+        for c in range(c0, c1):
+            x1 = ox + (c + 0.5) * cell
+            y1 = oy + (r + 0.5) * cell
+            for k in range(dys.shape[0]):
+                rr = r + dys[k]
+                cc = c + dxs[k]
+                if rr < 0 or rr >= ny or cc < 0 or cc >= nx:
+                    out[r - r0, c - c0, k] = np.inf
+                    continue
+                x2 = ox + (cc + 0.5) * cell
+                y2 = oy + (rr + 0.5) * cell
+                if motion_valid(valid, valid3, ground, known, ox, oy, cell, max_grade, x1, y1, x2, y2):
+                    out[r - r0, c - c0, k] = segment_cost(kfield, ground, known, ox, oy, cell, x1, y1, x2, y2)
+                else:
+                    out[r - r0, c - c0, k] = np.inf
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def shortcut(xs, ys, valid, valid3, ground, known, ox, oy, cell, max_grade, kfield, max_skip):  # pragma: no cover
+    """Indices of a greedy shortcut of the polyline (xs, ys) that never raises its cost.
+
+    From each kept point, jump to the farthest later point (at most ``max_skip`` ahead)
+    whose straight motion is valid (:func:`motion_valid`) and costs (eq. 3,
+    :func:`segment_cost`) no more than the stretch of path it replaces.
+    """
+    k = xs.shape[0]
+    cum = np.zeros(k)
+    for i in range(k - 1):
+        cum[i + 1] = cum[i] + segment_cost(kfield, ground, known, ox, oy, cell, xs[i], ys[i], xs[i + 1], ys[i + 1])
+    out = np.empty(k, np.int64)
+    out[0] = 0
+    m = 1
+    i = 0
+    while i < k - 1:
+        nxt = i + 1
+        for j in range(min(k - 1, i + max_skip), i + 1, -1):
+            if not motion_valid(valid, valid3, ground, known, ox, oy, cell, max_grade, xs[i], ys[i], xs[j], ys[j]):
+                continue
+            c = segment_cost(kfield, ground, known, ox, oy, cell, xs[i], ys[i], xs[j], ys[j])
+            if c <= cum[j] - cum[i] + 1e-9:
+                nxt = j
+                break
+        out[m] = nxt
+        m += 1
+        i = nxt
+    return out[:m]
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def graph_edge_costs(kfield, ground, known, ox, oy, cell, positions, pairs, pair_of_edge):  # pragma: no cover
+    """(E,) float32 eq. (3) costs of a CSR graph's directed edges, rounded up.
+
+    One :func:`segment_cost` per undirected edge ``pairs`` (M, 2) between node
+    ``positions`` (N, 3+); ``pair_of_edge`` (E,) maps each directed edge to its pair.
+    Rounding up to float32 keeps every stored cost >= the true one (see ``csr_lengths``).
+    """
+    m = pairs.shape[0]
+    half = np.empty(m, np.float32)
+    for i in range(m):
+        a = pairs[i, 0]
+        b = pairs[i, 1]
+        v = segment_cost(kfield, ground, known, ox, oy, cell, positions[a, 0], positions[a, 1],
+                         positions[b, 0], positions[b, 1])
+        f = np.float32(v)
+        if np.float64(f) < v:
+            f = np.nextafter(f, np.float32(np.inf))
+        half[i] = f
+    out = np.empty(pair_of_edge.shape[0], np.float32)
+    for e in range(pair_of_edge.shape[0]):
+        out[e] = half[pair_of_edge[e]]
+    return out

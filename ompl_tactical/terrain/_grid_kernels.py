@@ -1,0 +1,36 @@
+"""numba readers of per-cell grids (see :class:`ompl_tactical.terrain.grid.Grid`).
+
+Imported lazily: numba's import takes most of a second.
+"""
+
+from numba import njit
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def cell_at(ox, oy, cell, ny, nx, x, y):  # pragma: no cover (JIT)
+    """Flat row-major index of the cell holding (x, y), or -1 off the grid (NaN included)."""
+    if not (x >= ox and y >= oy):  # also false for NaN
+        return -1
+    c = int((x - ox) / cell)
+    r = int((y - oy) / cell)
+    if r >= ny or c >= nx:
+        return -1
+    return r * nx + c
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def bilinear(grid, ox, oy, cell, x, y):  # pragma: no cover (JIT)
+    """Bilinear value of ``grid`` (ny, nx) at (x, y): between cell centres, clamped beyond."""
+    ny, nx = grid.shape
+    fx = (x - ox) / cell - 0.5
+    fy = (y - oy) / cell - 0.5
+    fx = min(max(fx, 0.0), nx - 1.0)
+    fy = min(max(fy, 0.0), ny - 1.0)
+    x0 = min(int(fx), max(nx - 2, 0))
+    y0 = min(int(fy), max(ny - 2, 0))
+    tx = fx - x0
+    ty = fy - y0
+    x1 = min(x0 + 1, nx - 1)
+    y1 = min(y0 + 1, ny - 1)
+    return ((grid[y0, x0] * (1 - tx) + grid[y0, x1] * tx) * (1 - ty)
+            + (grid[y1, x0] * (1 - tx) + grid[y1, x1] * tx) * ty)

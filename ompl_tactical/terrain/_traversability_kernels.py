@@ -1,0 +1,86 @@
+"""numba readers of the traversability layer (:mod:`ompl_tactical.terrain.traversability`).
+
+One rule, read the same way by the A* graph, the OMPL validity checker and motion
+validator, and the online grid: every caller passes the layer's arrays
+(``TraversabilityMap.kernel_args``) followed by the query.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ._grid_kernels import bilinear, cell_at
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def heading_bin(dx, dy, bins):  # pragma: no cover (JIT)
+    """Bin of the heading atan2(dy, dx) modulo a half turn (the box is symmetric under it)."""
+    a = math.atan2(dy, dx) % math.pi
+    return int(a / math.pi * bins + 0.5) % bins
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def cell_valid(valid, ox, oy, cell, x, y):  # pragma: no cover (JIT)
+    """The vehicle fits at (x, y) at some heading (False off the grid and for NaN)."""
+    i = cell_at(ox, oy, cell, valid.shape[0], valid.shape[1], x, y)
+    if i < 0:
+        return False
+    return valid.flat[i]
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _fits(valid3, ox, oy, cell, x, y, b):  # pragma: no cover (JIT)
+    ny, nx, _ = valid3.shape
+    i = cell_at(ox, oy, cell, ny, nx, x, y)
+    if i < 0:
+        return False
+    return valid3[i // nx, i % nx, b]
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def motion_dz(ground, known, ox, oy, cell, x1, y1, x2, y2):  # pragma: no cover (JIT)
+    """Height change along the motion; 0 where either end's ground is unknown (unseen)."""
+    ny, nx = ground.shape
+    i = cell_at(ox, oy, cell, ny, nx, x1, y1)
+    j = cell_at(ox, oy, cell, ny, nx, x2, y2)
+    if i < 0 or j < 0 or not (known.flat[i] and known.flat[j]):
+        return 0.0
+    return bilinear(ground, ox, oy, cell, x2, y2) - bilinear(ground, ox, oy, cell, x1, y1)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def motion_valid(valid, valid3, ground, known, ox, oy, cell, max_grade, x1, y1, x2, y2):  # pragma: no cover
+    """The straight motion (x1, y1) -> (x2, y2) is traversable.
+
+    Both ends valid; the grade |dz| / horizontal length within ``max_grade`` (where the
+    ground at both ends is known); the box, heading along the motion, fits at both ends
+    and at every half cell between them (the footprint swept along it stays clear).
+    """
+    if not (cell_valid(valid, ox, oy, cell, x1, y1) and cell_valid(valid, ox, oy, cell, x2, y2)):
+        return False
+    dx = x2 - x1
+    dy = y2 - y1
+    horiz = math.sqrt(dx * dx + dy * dy)
+    if horiz <= 1e-12:
+        return True
+    b = heading_bin(dx, dy, valid3.shape[2])
+    if not (_fits(valid3, ox, oy, cell, x1, y1, b) and _fits(valid3, ox, oy, cell, x2, y2, b)):
+        return False
+    if abs(motion_dz(ground, known, ox, oy, cell, x1, y1, x2, y2)) > max_grade * horiz:
+        return False
+    n = int(horiz / (0.5 * cell))
+    for k in range(1, n + 1):
+        t = k / (n + 1)
+        if not _fits(valid3, ox, oy, cell, x1 + dx * t, y1 + dy * t, b):
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def motions_valid(valid, valid3, ground, known, ox, oy, cell, max_grade, xa, ya, xb, yb):  # pragma: no cover
+    """:func:`motion_valid` for (E,) motions."""
+    out = np.empty(xa.shape[0], np.bool_)
+    for e in range(xa.shape[0]):
+        out[e] = motion_valid(valid, valid3, ground, known, ox, oy, cell, max_grade, xa[e], ya[e], xb[e], yb[e])
+    return out

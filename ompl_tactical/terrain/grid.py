@@ -1,0 +1,129 @@
+r"""A regular 2-D grid over the XY plane: the one indexing every map of the library uses.
+
+Cells are square, ``cell_m`` metres wide, row-major with rows along y: cell ``(r, c)``
+covers :math:`[o_x + c\,h,\ o_x + (c+1)\,h) \times [o_y + r\,h,\ o_y + (r+1)\,h)`, where
+:math:`o` is ``origin`` (the lower-left corner of cell (0, 0)) and :math:`h` = ``cell_m``.
+The voxel map (eq. 1), the segmenter's tiles and ground surface, the traversability
+layer and the online map are all such grids; values stored per cell are read back at
+any point by :meth:`Grid.bilinear` (between cell centres, clamped at the border), the
+same interpolation the numba readers of :mod:`ompl_tactical.terrain._grid_kernels` use.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import TerrainError
+
+__all__ = ["Grid"]
+
+
+@dataclass(frozen=True)
+class Grid:
+    """Origin (2,) metres, cell size in metres and shape ``(ny, nx)``."""
+
+    origin: tuple[float, float]
+    cell_m: float
+    shape: tuple[int, int]
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.cell_m) and self.cell_m > 0):
+            raise TerrainError(f"`cell_m` must be > 0, got {self.cell_m!r}")
+        object.__setattr__(self, "origin", (float(self.origin[0]), float(self.origin[1])))
+        object.__setattr__(self, "cell_m", float(self.cell_m))
+        object.__setattr__(self, "shape", (int(self.shape[0]), int(self.shape[1])))
+
+    @classmethod
+    def covering(cls, xy: np.ndarray, cell_m: float, origin: np.ndarray | None = None) -> Grid:
+        """The smallest grid of ``cell_m`` cells holding every (N, 2) point.
+
+        ``origin`` defaults to the points' lower-left bound floored to a multiple of ``cell_m``.
+        """
+        xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        if origin is None:
+            origin = np.floor(xy.min(axis=0) / cell_m) * cell_m
+        origin = np.asarray(origin, dtype=np.float64)
+        span = xy.max(axis=0) - origin
+        nx, ny = (np.floor(span / cell_m).astype(np.int64) + 1).tolist()
+        return cls((origin[0], origin[1]), cell_m, (ny, nx))
+
+    # -- geometry ----------------------------------------------------------------------
+    @property
+    def origin_xy(self) -> np.ndarray:
+        """(2,) float64: the lower-left corner of cell (0, 0)."""
+        return np.asarray(self.origin, dtype=np.float64)
+
+    @property
+    def size(self) -> int:
+        """Number of cells."""
+        return self.shape[0] * self.shape[1]
+
+    @property
+    def extent(self) -> tuple[float, float, float, float]:
+        """(xmin, xmax, ymin, ymax) in metres."""
+        ny, nx = self.shape
+        ox, oy = self.origin
+        return (ox, ox + nx * self.cell_m, oy, oy + ny * self.cell_m)
+
+    def contains(self, xy: np.ndarray) -> np.ndarray:
+        """(N,) bool: the (N, 2) points lie on the grid (closed at the far edges)."""
+        xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        x0, x1, y0, y1 = self.extent
+        return (xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1)
+
+    def index(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(row, col, inside) of (N, 2) points; row and col are clipped to the grid."""
+        f = np.floor((np.asarray(xy, dtype=np.float64).reshape(-1, 2) - self.origin_xy) / self.cell_m)
+        f = np.nan_to_num(f, nan=-1.0, posinf=-1.0, neginf=-1.0).astype(np.int64)
+        ny, nx = self.shape
+        inside = (f[:, 0] >= 0) & (f[:, 0] < nx) & (f[:, 1] >= 0) & (f[:, 1] < ny)
+        return np.clip(f[:, 1], 0, ny - 1), np.clip(f[:, 0], 0, nx - 1), inside
+
+    def flat_index(self, xy: np.ndarray) -> np.ndarray:
+        """(N,) row-major cell index of (N, 2) points, clipped to the grid."""
+        r, c, _ = self.index(xy)
+        return r * self.shape[1] + c
+
+    def centres(self) -> np.ndarray:
+        """(ny, nx, 2) float64: cell centre coordinates."""
+        ny, nx = self.shape
+        ix, iy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="xy")
+        return self.origin_xy + (np.stack([ix, iy], -1) + 0.5) * self.cell_m
+
+    def flat_centres(self) -> np.ndarray:
+        """(ny * nx, 2) float64: cell centres in row-major order."""
+        return self.centres().reshape(-1, 2)
+
+    # -- values on the grid ------------------------------------------------------------
+    def bilinear(self, values: np.ndarray, xy: np.ndarray) -> np.ndarray:
+        """(N,) bilinear interpolation of per-cell ``values`` (ny, nx) at (N, 2) points.
+
+        Between cell centres; clamped to the outermost centres beyond them (the numba
+        reader :func:`ompl_tactical.terrain._grid_kernels.bilinear` is the same formula).
+        """
+        values = np.asarray(values)
+        if values.shape != self.shape:
+            raise TerrainError(f"`values` must have the grid's shape {self.shape}, got {values.shape}")
+        xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        ny, nx = self.shape
+        fx = np.clip((xy[:, 0] - self.origin[0]) / self.cell_m - 0.5, 0.0, nx - 1.0)
+        fy = np.clip((xy[:, 1] - self.origin[1]) / self.cell_m - 0.5, 0.0, ny - 1.0)
+        x0 = np.minimum(fx.astype(np.int64), max(nx - 2, 0))
+        y0 = np.minimum(fy.astype(np.int64), max(ny - 2, 0))
+        tx, ty = fx - x0, fy - y0
+        x1, y1 = np.minimum(x0 + 1, nx - 1), np.minimum(y0 + 1, ny - 1)
+        return ((values[y0, x0] * (1 - tx) + values[y0, x1] * tx) * (1 - ty)
+                + (values[y1, x0] * (1 - tx) + values[y1, x1] * tx) * ty)
+
+    def window(self, rows: slice, cols: slice, margin: int = 0) -> tuple[slice, slice]:
+        """The row and column slices grown by ``margin`` cells and clipped to the grid."""
+        ny, nx = self.shape
+        return (slice(max(0, rows.start - margin), min(ny, rows.stop + margin)),
+                slice(max(0, cols.start - margin), min(nx, cols.stop + margin)))
+
+    def sub(self, rows: slice, cols: slice) -> Grid:
+        """The grid of the cells in ``rows`` x ``cols``."""
+        return Grid((self.origin[0] + cols.start * self.cell_m, self.origin[1] + rows.start * self.cell_m),
+                    self.cell_m, (rows.stop - rows.start, cols.stop - cols.start))
