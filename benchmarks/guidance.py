@@ -7,8 +7,8 @@ cycle, three ways to replan on the same map:
 
 * ``reuse``   - what the loop does: A* on the fixed-topology graph whose edges the map
   update rewrote in place, with the eq. (4) heuristic computed once and reused;
-* ``scratch`` - a from-scratch replan on the same grid: build the CSR of the valid
-  edges and compute the heuristic anew, then A*;
+* ``scratch`` - a from-scratch replan on the same grid: kappa over the whole layer, the
+  eq. (3) cost of every grid edge, the CSR of the valid ones and the heuristic anew, then A*;
 * ``offline`` - (every ``--offline-every`` cycles) the offline pipeline on every point
   seen so far: voxel map, Delaunay + incenters, KD-tree distances, search graph with the
   FCL footprint table, then A*.
@@ -36,17 +36,23 @@ from ompl_tactical.world import build_world
 
 def scratch_replan(loop: GuidanceLoop) -> float:
     """Seconds for a from-scratch replan on the loop's current grid."""
+    from ompl_tactical.guidance.online_map import NEIGHBOURS
+    from ompl_tactical.planning._cost_kernels import grid_edge_costs
+
     m = loop.map
     t0 = time.perf_counter()
     start = int(m.cell_of(loop.estimate[None, :2])[0])
-    lengths = m.lengths.reshape(-1)
-    keep = np.isfinite(lengths)
-    src = np.repeat(np.arange(m.shape[0] * m.shape[1]), 8)[keep]
-    indptr = np.concatenate([[0], np.cumsum(np.bincount(src, minlength=m.shape[0] * m.shape[1]))])
+    ny, nx = m.shape
+    costs = np.empty((ny, nx, 8))
+    grid_edge_costs(*m.layer.kernel_args, loop.cost.field(m.layer), NEIGHBOURS[:, 0].copy(), NEIGHBOURS[:, 1].copy(),
+                    0, ny, 0, nx, costs)
+    costs = costs.reshape(-1)
+    keep = np.isfinite(costs)
+    src = np.repeat(np.arange(ny * nx), 8)[keep]
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(src, minlength=ny * nx))])
     h = loop.cost.heuristic(m.centres.reshape(-1, 2), loop.goal)
     is_goal = loop.goal.contains(m.centres.reshape(-1, 2)) & m.valid.reshape(-1)
-    kappa = loop.cost.kappa(m.distance.reshape(-1))
-    astar_csr(indptr, m.indices[keep], lengths[keep], kappa, h, is_goal, start)
+    astar_csr(indptr, m.indices[keep], costs[keep], np.ones(ny * nx), h, is_goal, start)
     return time.perf_counter() - t0
 
 
@@ -99,7 +105,7 @@ def main() -> None:
         inst.run()
         med = {k: float(np.median(v)) for k, v in times.items() if v}
         xyz = res.driven_xyz()
-        out[name] = {"status": res.status, "cycles": len(res.cycles), "wall_s": round(wall, 2),
+        out[name] = {"status": res.status.value, "cycles": len(res.cycles), "wall_s": round(wall, 2),
                      "driven_length_m": round(float(np.linalg.norm(np.diff(xyz, axis=0), axis=1).sum()), 1),
                      "stages": pct, "replan_median_s": med,
                      "replan_samples": {k: len(v) for k, v in times.items()}}

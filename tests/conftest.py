@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 
 SHARED_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 
@@ -72,6 +74,31 @@ def wall_and_box_field():
 def cut_off_field():
     """60 m x 40 m flat field split by a wall across x = 30 from edge to edge."""
     return flat_field([60, 40], [(29.5, 30.5, -1, 41, 4000)], 30000, 1)
+
+
+#: Hypothesis strategy: random 3-D waypoint sequences (3-25 points, steps up to 50 m).
+waypoint_sets = arrays(np.float64, st.tuples(st.integers(3, 25), st.just(3)),
+                       elements=st.floats(-50, 50, allow_nan=False)).map(lambda a: np.cumsum(a, axis=0))
+
+
+def distinct_waypoints(wp) -> bool:
+    """No two consecutive waypoints closer than 1 mm (a spline needs distinct knots)."""
+    return bool(np.linalg.norm(np.diff(wp, axis=0), axis=1).min() > 1e-3)
+
+
+def check_frames(frames, tol=1e-9):
+    """Every (3, 3) frame is orthonormal and right-handed, to ``tol``."""
+    eye = np.einsum("nji,njk->nik", frames, frames)
+    assert np.abs(eye - np.eye(3)).max() < tol
+    assert np.abs(np.linalg.det(frames) - 1.0).max() < tol  # right-handed
+
+
+def s_curve():
+    """An S: two opposite arcs of radius 20 m joined at an inflection."""
+    a = np.linspace(0, np.pi / 2, 40)
+    first = np.column_stack([20 * np.sin(a), 20 - 20 * np.cos(a), np.zeros_like(a)])
+    second = np.column_stack([40 - 20 * np.cos(a[1:]), 20 + 20 * np.sin(a[1:]), np.zeros_like(a[1:])])
+    return np.vstack([first, second])
 
 
 def shared_file(name: str) -> Path:

@@ -1,11 +1,16 @@
 import json
+import resource
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import shared_file
+
 from ompl_tactical.cli.main import main
 from ompl_tactical.pointcloud import prepare_cloud, read_cloud, write_cloud
+from ompl_tactical.terrain import build_terrain_map
 
 
 def _run(capsys, *argv):
@@ -97,6 +102,7 @@ def test_terrain_command_outputs(tmp_path, capsys):
         assert z["occupied"][10:12, 10:12].all()
 
 
+@pytest.mark.slow
 def test_demo_table_i(builtin, tmp_path, capsys):
     code, out, _ = _run(capsys, "demo", "--out", str(tmp_path / "demo"))
     assert code == 0, out
@@ -202,3 +208,91 @@ def test_benchmark_argument_errors(tmp_path, capsys, extra, message):
     assert code == 2 and re.search(message, err), err
     assert len(err.strip().splitlines()) == 1
     assert not (tmp_path / "b").exists()
+
+
+CLI = [sys.executable, "-m", "ompl_tactical.cli.main"]
+
+
+FT = 0.3048
+
+
+AUTZEN_OFFSET = np.array([636590.0, 849217.0])
+
+
+def _cli(*args, cwd=None):
+    return subprocess.run([*CLI, *map(str, args)], capture_output=True, text=True, cwd=cwd)
+
+
+def _native(xy_m):
+    """autzen_trim.las local metres -> the file's own frame (international feet)."""
+    return np.asarray(xy_m) / FT + AUTZEN_OFFSET
+
+
+@pytest.fixture(scope="module")
+def autzen_plans(tmp_path_factory):
+    """Missions 1 and 5 across the park, ~270 m apart, from the command line."""
+    path = shared_file("autzen_trim.las")
+    out = tmp_path_factory.mktemp("autzen")
+    start, goal = _native((-120, -40)), _native((140, -70))
+    runs = {}
+    for mission in ("mission1", "mission5"):
+        p = _cli("plan", path, "--start", *start, "--goal", *goal, "--mission", mission, "--out", out / mission)
+        assert p.returncode == 0, p.stderr
+        runs[mission] = (out / mission, p.stdout + p.stderr)
+    return runs
+
+
+@pytest.mark.slow
+def test_plan_on_autzen_end_to_end(autzen_plans):
+    for mission, (out, log) in autzen_plans.items():
+        assert 'units from the file (WKT UNIT["foot",0.3048])' in log
+        for name in ("path.csv", "trajectory.csv", "summary.json", "path_top.png", "path_3d.png", "attitude.png"):
+            assert (out / name).stat().st_size > 0, (mission, name)
+        s = json.loads((out / "summary.json").read_text())
+        assert s["reached_goal"] and s["unseen_rule"] == "airborne"
+        assert 250 < s["path_length_m"] < 400, s["path_length_m"]
+        for key in ("segmentation_s", "terrain_build_s", "graph_build_s", "planning_time_s", "duration_s"):
+            assert s[key] > 0, key
+        path = np.loadtxt(out / "path.csv", delimiter=",", skiprows=1)
+        # in the file's frame and units (feet), starting near the requested start
+        assert np.hypot(*(path[0, :2] - _native((-120, -40)))) < 5 / FT
+        assert np.hypot(*(path[-1, :2] - _native((140, -70)))) <= 5 / FT + 1e-6
+    s1 = json.loads((autzen_plans["mission1"][0] / "summary.json").read_text())
+    s5 = json.loads((autzen_plans["mission5"][0] / "summary.json").read_text())
+    assert s1["path_length_m"] < s5["path_length_m"]
+    assert s5["share_within_3m"] > s1["share_within_3m"]
+
+
+@pytest.mark.slow
+def test_autzen_paths_avoid_blocked_cells(autzen_plans):
+    """No waypoint on an occupied cell or on a seen cell without returns (the river)."""
+    cloud = read_cloud(shared_file("autzen_trim.las"))
+    from ompl_tactical.terrain import segment_cloud
+
+    tmap = build_terrain_map(cloud, segment_cloud(cloud))
+    assert tmap.voxels.void.sum() > 5000  # the river: seen from the air, few or no returns
+    for out, _ in autzen_plans.values():
+        native = np.loadtxt(out / "path.csv", delimiter=",", skiprows=1)
+        local = (native[:, :2] - AUTZEN_OFFSET) * FT
+        r, c, inside = tmap.voxels.grid.index(local)
+        assert inside.all()
+        assert not tmap.voxels.blocked[r, c].any()
+
+
+@pytest.mark.slow
+def test_ten_million_points_stay_under_4_gb(tmp_path):
+    """`ompl-tactical terrain` on a 10 M point LAS file: it completes, and its peak memory
+    (resident set of the child process) stays under 4 GB."""
+    from ompl_tactical.world.airborne import airborne_scene
+
+    cloud = airborne_scene("flat", seed=4, size_m=1000.0, density_per_m2=10.0)
+    assert len(cloud) >= 10_000_000
+    path = write_cloud(tmp_path / "big.las", cloud)
+    del cloud
+    p = _cli("terrain", path, "--out", tmp_path / "t")
+    peak_gb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1e6  # the largest child so far
+    assert p.returncode == 0, p.stderr
+    assert peak_gb < 4.0, peak_gb
+    meta = json.loads((tmp_path / "t" / "terrain.json").read_text())
+    assert meta["terrain_cells"] > 900_000
+    assert Path(tmp_path / "t" / "terrain.png").stat().st_size > 0

@@ -86,6 +86,7 @@ def test_online_path_steps_between_valid_neighbours(world):
     assert len(NEIGHBOURS) == 8
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("mission", "full_map_m"), [("mission1", 427.4), ("mission3", 431.9)])
 def test_drives_to_the_goal_without_collision(world, mission, full_map_m):
     """Mission 3 is a regression case: with obstacles counted only from 0.55 m above the
@@ -120,6 +121,7 @@ def test_odometry_drift_misaligns_the_estimate(world):
     assert np.hypot(*(loop.estimate[:2] - loop.state[:2])) > 0.05
 
 
+@pytest.mark.slow
 def test_simulate_writes_its_outputs(tmp_path, capsys):
     code = main(["simulate", "--mission", "mission5", "--cycles", "4", "--no-full-map", "--out", str(tmp_path / "s")])
     assert code == 1  # 4 cycles do not reach the goal
@@ -138,6 +140,7 @@ def test_simulate_writes_its_outputs(tmp_path, capsys):
     assert "mission5: stopped after 4 cycles" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_ctrl_c_keeps_what_was_driven(tmp_path, monkeypatch, capsys):
     calls = {"n": 0}
     real = GuidanceLoop.plan

@@ -105,8 +105,8 @@ def test_shortcut_astar_is_valid_and_never_costs_more(field_map, mission):
        mu=st.tuples(st.floats(0.05, 3), st.floats(0, 0.95), st.floats(0.05, 3)))
 def test_objective_is_admissible_for_the_euclidean_cost_to_go(field_map, x1, y1, x2, y2, mu):
     from ompl_tactical.ompl_plugin.objective import KappaObjective
-    from ompl_tactical.terrain import TraversabilityMap
     from ompl_tactical.planning import TacticalCost
+    from ompl_tactical.terrain import TraversabilityMap
 
     prob = _objective_problem(field_map)
     obj = KappaObjective(prob.si, prob.layer, TacticalCost(*mu))
@@ -154,7 +154,9 @@ def test_goal_samples_lie_in_the_disk_and_are_valid(field_map):
     assert prob.goal_region.distanceGoal(s) == pytest.approx(40.0 - 3.0)
 
 
-@pytest.mark.parametrize("name", ["RRTstar", "InformedRRTstar", "BITstar", "FMT", "RRTConnect"])
+@pytest.mark.parametrize("name", [pytest.param("RRTstar", marks=pytest.mark.slow),
+                                  pytest.param("InformedRRTstar", marks=pytest.mark.slow),
+                                  "BITstar", "FMT", "RRTConnect"])
 def test_sampling_planners_solve_on_an_iteration_budget(field_map, name):
     from ompl import util as ou
 
@@ -225,6 +227,7 @@ BENCH_SCRIPT = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow
 def test_python_planner_inside_ompl_benchmark_survives_repeated_runs(tmp_path):
     """Regression: a Python planner in ompl.tools.Benchmark read a freed start state on its second
     run and segfaulted (getStartState ownership), and got no start at all when clear() skipped
@@ -275,6 +278,7 @@ def test_prm_is_refused_with_the_reason():
     assert parse_planners("astar, RRTstar") == ["astar", "RRTstar"]
 
 
+@pytest.mark.slow
 def test_cli_benchmark_is_quiet(tmp_path):
     """No OMPL log lines and no nanobind leak report in normal output."""
     cfg = tmp_path / "small.yaml"
@@ -290,6 +294,7 @@ def test_cli_benchmark_is_quiet(tmp_path):
     assert (tmp_path / "b" / "benchmark.png").stat().st_size > 5000
 
 
+@pytest.mark.slow
 def test_cli_benchmark_on_a_cloud_file(tmp_path):
     """`benchmark --cloud` plans between the given points of a user's cloud (its frame and units)."""
     rng = np.random.default_rng(3)

@@ -169,7 +169,12 @@ def test_version_and_python_m():
 
 
 def test_packaged_configs_and_markers():
-    from ompl_tactical.config import DEFAULT_CONFIG_PATH, MISSIONS_DIR, TacticalConfig, load_config
+    from ompl_tactical.config import (
+        DEFAULT_CONFIG_PATH,
+        MISSIONS_DIR,
+        TacticalConfig,
+        load_config,
+    )
 
     assert DEFAULT_CONFIG_PATH.is_file() and DEFAULT_CONFIG_PATH.parent.parent == PKG
     assert load_config(DEFAULT_CONFIG_PATH) == TacticalConfig()

@@ -1,12 +1,21 @@
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import shared_file
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ompl_tactical.config import PlannerConfig, VehicleConfig, config_from_dict
-from ompl_tactical.errors import ConfigError, PlanningError
+from ompl_tactical.config import (
+    PlannerConfig,
+    VehicleConfig,
+    config_from_dict,
+)
+from ompl_tactical.errors import (
+    ConfigError,
+    PlanningError,
+)
 from ompl_tactical.planning import (
     GoalDisk,
     PlanStatus,
@@ -18,7 +27,9 @@ from ompl_tactical.planning import (
     mission_config,
 )
 from ompl_tactical.planning.missions import PRESETS, TABLE_I
-from pathlib import Path
+from ompl_tactical.planning.simplify import simplify_path
+from ompl_tactical.pointcloud import read_cloud
+from ompl_tactical.terrain import build_terrain_map
 
 ROOT = Path(__file__).resolve().parents[1]
 mus = st.tuples(st.floats(0.01, 5), st.floats(0, 1), st.floats(0.01, 5))
@@ -252,3 +263,53 @@ def test_kernel_lengths_round_up(values):
     finite = np.isfinite(x)
     assert (y[finite] - x[finite] <= 1.2e-7 * x[finite]).all()
     assert np.isinf(y[-1])
+
+
+@pytest.mark.slow
+def test_start_and_goal_in_trees_on_autzen_snap():
+    """A start in a tree crown and a goal disk inside another crown move to the nearest
+    valid terrain node (within planner.snap_radius_m); deep inside the river they fail."""
+    from ompl_tactical.errors import PlanningError
+    from ompl_tactical.terrain import segment_cloud
+
+    cloud = read_cloud(shared_file("autzen_trim.las"))
+    tmap = build_terrain_map(cloud, segment_cloud(cloud))
+    planner = TacticalPlanner(tmap, VehicleConfig())
+    v = tmap.voxels
+    centres = v.grid.centres()
+    park = (centres[..., 1] < -20) & (centres[..., 0] > -60)  # the park, south of the trees
+    usable = planner.graph.positions[planner._usable, :2]
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    g = planner.graph
+    n = len(g.positions)
+    _, comp = connected_components(csr_matrix((np.ones(len(g.indices)), g.indices, g.indptr), shape=(n, n)))
+    main = np.bincount(comp[planner._usable]).argmax()  # the park's component
+    near, which = cKDTree(usable).query(centres[v.occupied & park])
+    ok = (near > 1.5) & (near < 3.0) & (comp[planner._usable[which]] == main)
+    trees = centres[v.occupied & park][ok]
+    assert len(trees) >= 2
+    start, goal = trees[0], trees[-1]
+    res = planner.plan(start, goal, 1.0, TacticalCost(2, 0, 2)).raise_for_status()
+    assert 1.5 < res.start_snapped_m < 3.0
+    assert res.goal_snapped_m > 0.5
+    river = centres[v.void][np.argmax(cKDTree(usable).query(centres[v.void])[0])]
+    with pytest.raises(PlanningError, match=r"in a seen area without returns \(water, a roof\), and no valid node "
+                                            r"lies within snap_radius_m = 5 m"):
+        planner.plan(river, goal, 1.0).raise_for_status()
+
+
+def test_simplify_keeps_shape_and_spacing():
+    t = np.linspace(0, 100, 400)
+    pts = np.column_stack([t, 5 * np.sin(t / 10) + 0.05 * (-1) ** np.arange(400), np.zeros(400)])
+    idx = simplify_path(pts, 0.3, 8.0)
+    assert idx[0] == 0 and idx[-1] == 399 and len(idx) < 100
+    kept = pts[idx]
+    from ompl_tactical.planning.simplify import _point_segment_distance
+
+    for a, b, i, j in zip(kept[:-1], kept[1:], idx[:-1], idx[1:]):
+        assert _point_segment_distance(pts[i:j + 1], a, b).max() <= 0.3 + 1e-9
+    s = np.r_[0, np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))]
+    assert np.diff(s[idx]).max() <= 8.0 + 0.5

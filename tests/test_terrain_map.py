@@ -1,14 +1,26 @@
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from ompl_tactical.config import TacticalConfig, VehicleConfig
+from ompl_tactical.config import TacticalConfig, VehicleConfig, config_from_dict
 from ompl_tactical.errors import TerrainError
-from ompl_tactical.pointcloud import prepare_cloud
-from ompl_tactical.terrain import ObstacleDistance, TerrainMesh, VoxelMap, build_terrain_map, incenters
-from ompl_tactical.terrain.terrain_map import NODE_INCENTER, NODE_TERRAIN, NODE_UNEXPLORED
+from ompl_tactical.planning import TacticalCost, TacticalPlanner
+from ompl_tactical.pointcloud import prepare_cloud, read_cloud, write_cloud
+from ompl_tactical.terrain import (
+    ObstacleDistance,
+    TerrainMesh,
+    VoxelMap,
+    build_terrain_map,
+    incenters,
+)
+from ompl_tactical.terrain.terrain_map import (
+    NODE_INCENTER,
+    NODE_TERRAIN,
+    NODE_UNEXPLORED,
+)
 
 VEHICLE = VehicleConfig()
 
@@ -148,3 +160,60 @@ def test_builtin_terrain_map(builtin, builtin_segmented):
     assert s["grid"] == [500, 500]
     assert s["occupied_cells"] > 1000 and s["unexplored_cells"] > 1000
     assert s["incenters"] == s["mesh_triangles"]
+
+
+def _field_with_house(tmp_path, roof_returns: bool):
+    """A 60 m x 40 m field, sampled from the air, with a 16 m x 20 m house in the middle."""
+    rng = np.random.default_rng(5)
+    xy = rng.uniform([0, 0], [60, 40], (12000, 2))
+    house = (np.abs(xy[:, 0] - 30) < 8) & (np.abs(xy[:, 1] - 20) < 10)
+    z = np.where(house, 6.0, 0.0) + rng.normal(0, 0.02, len(xy))
+    pts = np.column_stack([xy, z])
+    labels = house.astype(np.int8)
+    if not roof_returns:  # a glass roof: nothing came back from it
+        pts, labels = pts[~house], labels[~house]
+    return write_cloud(tmp_path / f"house_{roof_returns}.las", prepare_cloud(pts + [5e5, 4e6, 100], labels))
+
+
+@pytest.mark.parametrize("roof_returns", [True, False])
+def test_no_path_through_a_house(tmp_path, roof_returns):
+    """Airborne rule: a house is blocked whether its roof returned points (occupied) or not
+    (void); the paper's rule for vehicle maps would let the glass-roofed one through."""
+    cloud = read_cloud(_field_with_house(tmp_path, roof_returns))
+    tmap = build_terrain_map(cloud, cloud.labels)
+    assert tmap.unseen_rule == "airborne"
+    def local(x, y):  # native metres (the house's field sits at 5e5, 4e6) -> the recentred frame
+        return np.array([x + 5e5, y + 4e6]) - cloud.offset[:2]
+
+    start, goal, house_c = local(10, 20), local(50, 20), local(30, 20)
+    res = TacticalPlanner(tmap, VehicleConfig()).plan(start, goal, 2.0, TacticalCost(2, 0, 2)).raise_for_status()
+    inside = (np.abs(res.waypoints[:, 0] - house_c[0]) < 8) & (np.abs(res.waypoints[:, 1] - house_c[1]) < 10)
+    assert not inside.any()
+    assert res.metrics.path_length_m > 45  # round the house, not straight through (40 m)
+    if not roof_returns:
+        paper = build_terrain_map(cloud, cloud.labels, config_from_dict({"terrain": {"unseen": "traversable"}}))
+        through = TacticalPlanner(paper, VehicleConfig()).plan(start, goal, 2.0, TacticalCost(2, 0, 2))
+        assert through.metrics.path_length_m < 42  # unexplored = traversable: straight across
+
+
+def test_sampling_gaps_stay_traversable():
+    """A sparse but uniform survey (1 point per m^2, so ~37 % of 1 m cells are empty) has no void."""
+    rng = np.random.default_rng(2)
+    xy = rng.uniform(0, 80, (6400, 2))
+    cloud = prepare_cloud(np.column_stack([xy, np.zeros(len(xy))]), np.zeros(len(xy), np.int8))
+    cfg = config_from_dict({"terrain": {"unseen": "airborne"}})
+    tmap = build_terrain_map(cloud, cloud.labels, cfg)
+    assert tmap.voxels.unexplored.sum() > 1000
+    assert tmap.voxels.void.sum() <= 5  # of 6400 cells
+
+
+def test_unseen_rule_is_validated():
+    from ompl_tactical.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"`terrain\.unseen` must be one of \('auto', 'traversable', 'airborne'\)"):
+        config_from_dict({"terrain": {"unseen": "maybe"}})
+    with pytest.raises(ConfigError, match=r"`terrain\.min_return_share` must be in \[0, 1\], got 1\.5"):
+        config_from_dict({"terrain": {"min_return_share": 1.5}})
+    with pytest.raises(ConfigError, match=r"`terrain\.gap_fill_m` must be >= 0, got -1"):
+        config_from_dict({"terrain": {"gap_fill_m": -1}})
+    assert TacticalConfig().terrain.unseen == "auto"

@@ -1,44 +1,20 @@
 import numpy as np
 import pytest
+from conftest import check_frames as _check_frames
+from conftest import distinct_waypoints as _distinct
+from conftest import s_curve as _s_curve
+from conftest import waypoint_sets
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from hypothesis.extra.numpy import arrays
 
-from ompl_tactical.attitude import euler_321, frame_roll_rate, frenet_serret, rotation_minimizing, terrain_aligned
 from ompl_tactical.config import AttitudeConfig, SpeedConfig
 from ompl_tactical.errors import TrajectoryError
-from ompl_tactical.planning.simplify import simplify_path
-from ompl_tactical.trajectory import CSV_COLUMNS, WaypointSpline, build_trajectory, segment_speeds
-
-waypoint_sets = arrays(np.float64, st.tuples(st.integers(3, 25), st.just(3)),
-                       elements=st.floats(-50, 50, allow_nan=False)).map(lambda a: np.cumsum(a, axis=0))
-
-
-def _check_frames(frames, tol=1e-9):
-    eye = np.einsum("nji,njk->nik", frames, frames)
-    assert np.abs(eye - np.eye(3)).max() < tol
-    assert np.abs(np.linalg.det(frames) - 1.0).max() < tol  # right-handed
-
-
-def _distinct(wp):
-    return np.linalg.norm(np.diff(wp, axis=0), axis=1).min() > 1e-3
-
-
-@settings(max_examples=40, deadline=None)
-@given(wp=waypoint_sets)
-def test_frames_orthonormal_right_handed(wp):
-    if not _distinct(wp):
-        return
-    sp = WaypointSpline.through(wp)
-    xi = np.linspace(0, sp.knots[-1], 400)
-    d1, d2, d3 = sp(xi, 1), sp(xi, 2), sp(xi, 3)
-    fs, curv, tors = frenet_serret(d1, d2, d3)
-    _check_frames(fs)
-    rmf = rotation_minimizing(sp(xi), d1 / np.linalg.norm(d1, axis=1, keepdims=True))
-    _check_frames(rmf)
-    normals = np.column_stack([np.sin(xi / 7) * 0.2, np.zeros_like(xi), np.ones_like(xi)])
-    _check_frames(terrain_aligned(d1, normals))
-    assert np.isfinite(curv).all() and np.isfinite(tors).all()
+from ompl_tactical.trajectory import (
+    CSV_COLUMNS,
+    WaypointSpline,
+    build_trajectory,
+    segment_speeds,
+)
 
 
 @settings(max_examples=40, deadline=None)
@@ -113,37 +89,6 @@ def test_repeated_waypoints_and_straight_lines_give_no_nan():
         WaypointSpline.through(np.zeros((4, 2)))
 
 
-def _s_curve():
-    """An S: two opposite arcs of radius 20 m joined at an inflection."""
-    a = np.linspace(0, np.pi / 2, 40)
-    first = np.column_stack([20 * np.sin(a), 20 - 20 * np.cos(a), np.zeros_like(a)])
-    second = np.column_stack([40 - 20 * np.cos(a[1:]), 20 + 20 * np.sin(a[1:]), np.zeros_like(a[1:])])
-    return np.vstack([first, second])
-
-
-def test_rmf_does_not_roll_where_frenet_flips():
-    wp = _s_curve()
-    traj = build_trajectory(wp, lambda p: np.full(len(p), 2.0), attitude=AttitudeConfig(frame="rmf"))
-    sp = traj.spline
-    d1, d2, d3 = sp(traj.xi, 1), sp(traj.xi, 2), sp(traj.xi, 3)
-    fs, _, _ = frenet_serret(d1, d2, d3)
-    fs_roll = frame_roll_rate(fs, traj.s)
-    rmf_roll = frame_roll_rate(traj.frames, traj.s)
-    assert np.abs(rmf_roll).max() < 1e-3
-    assert np.abs(fs_roll).max() > 1.0  # the normal flips at the inflection: a jump of pi in roll
-    # the flip is at the inflection, half way along
-    assert abs(traj.s[np.argmax(np.abs(fs_roll))] - traj.s[-1] / 2) < 3.0
-    # a level S: the RMF keeps the vehicle level and its yaw follows the tangent
-    yaw, pitch, roll = traj.euler_ypr.T
-    assert np.abs(roll).max() < 1e-6 and np.abs(pitch).max() < 1e-6
-    tang = d1 / np.linalg.norm(d1, axis=1, keepdims=True)
-    np.testing.assert_allclose(np.cos(yaw), tang[:, 0], atol=1e-9)
-    # steering: left on the first arc (kappa_z = +1/20), right on the second
-    n = len(traj.t)
-    assert traj.steering[n // 8] == pytest.approx(np.arctan(2.0 / 20.0), rel=0.05)
-    assert traj.steering[7 * n // 8] == pytest.approx(-np.arctan(2.0 / 20.0), rel=0.05)
-
-
 @settings(max_examples=20, deadline=None)
 @given(seed=st.integers(0, 1000), eta=st.floats(0.1, 2.0))
 def test_paper_timing_speed_and_duration(seed, eta):
@@ -198,23 +143,3 @@ def test_csv_columns_and_terrain_frame(tmp_path):
         build_trajectory(wp, lambda p: np.ones(len(p)), attitude=AttitudeConfig(frame="terrain"))
 
 
-def test_simplify_keeps_shape_and_spacing():
-    t = np.linspace(0, 100, 400)
-    pts = np.column_stack([t, 5 * np.sin(t / 10) + 0.05 * (-1) ** np.arange(400), np.zeros(400)])
-    idx = simplify_path(pts, 0.3, 8.0)
-    assert idx[0] == 0 and idx[-1] == 399 and len(idx) < 100
-    kept = pts[idx]
-    from ompl_tactical.planning.simplify import _point_segment_distance
-
-    for a, b, i, j in zip(kept[:-1], kept[1:], idx[:-1], idx[1:]):
-        assert _point_segment_distance(pts[i:j + 1], a, b).max() <= 0.3 + 1e-9
-    s = np.r_[0, np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))]
-    assert np.diff(s[idx]).max() <= 8.0 + 0.5
-
-
-def test_euler_321_round_trip():
-    from scipy.spatial.transform import Rotation
-
-    ypr = np.array([[0.3, -0.2, 0.1], [-2.0, 0.4, -0.5]])
-    frames = Rotation.from_euler("ZYX", ypr).as_matrix()
-    np.testing.assert_allclose(euler_321(frames), ypr, atol=1e-12)

@@ -9,7 +9,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..terrain._traversability_kernels import motion_dz, motion_valid
+from ..terrain._traversability_kernels import heading_bin, motion_dz, motion_valid, motion_valid_given
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -42,12 +42,18 @@ def segment_cost(kfield, ground, known, ox, oy, cell, x1, y1, x2, y2):  # pragma
     rule). Since kappa >= 1 - mu2 and the 3-D length is at least the horizontal one, the
     cost is at least (1 - mu2) x the horizontal length: the eq. (4) heuristic stays consistent.
     """
+    return segment_cost_given(kfield, ox, oy, cell, x1, y1, x2, y2,
+                              motion_dz(ground, known, ox, oy, cell, x1, y1, x2, y2))
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def segment_cost_given(kfield, ox, oy, cell, x1, y1, x2, y2, dz):  # pragma: no cover (JIT)
+    """:func:`segment_cost` with the motion's height change ``dz`` known."""
     dx = x2 - x1
     dy = y2 - y1
     horiz = math.sqrt(dx * dx + dy * dy)
     if horiz <= 0.0:
         return 0.0
-    dz = motion_dz(ground, known, ox, oy, cell, x1, y1, x2, y2)
     length = math.sqrt(horiz * horiz + dz * dz)
     ny, nx = kfield.shape
     fx = (x1 - ox) / cell
@@ -107,6 +113,9 @@ def grid_edge_costs(valid, valid3, ground, known, ox, oy, cell, max_grade, kfiel
     neighbour (r + dys[k], c + dxs[k]) when :func:`motion_valid` accepts it, else inf.
     """
     ny, nx = valid.shape
+    bins = np.empty(dys.shape[0], np.int64)
+    for k in range(dys.shape[0]):
+        bins[k] = heading_bin(float(dxs[k]), float(dys[k]), valid3.shape[2])
     for r in range(r0, r1):
         for c in range(c0, c1):
             x1 = ox + (c + 0.5) * cell
@@ -114,13 +123,15 @@ def grid_edge_costs(valid, valid3, ground, known, ox, oy, cell, max_grade, kfiel
             for k in range(dys.shape[0]):
                 rr = r + dys[k]
                 cc = c + dxs[k]
-                if rr < 0 or rr >= ny or cc < 0 or cc >= nx:
+                if rr < 0 or rr >= ny or cc < 0 or cc >= nx or not valid[r, c] or not valid[rr, cc]:
                     out[r - r0, c - c0, k] = np.inf
                     continue
                 x2 = ox + (cc + 0.5) * cell
                 y2 = oy + (rr + 0.5) * cell
-                if motion_valid(valid, valid3, ground, known, ox, oy, cell, max_grade, x1, y1, x2, y2):
-                    out[r - r0, c - c0, k] = segment_cost(kfield, ground, known, ox, oy, cell, x1, y1, x2, y2)
+                # at cell centres the bilinear ground is the cell's own value
+                dz = ground[rr, cc] - ground[r, c] if known[r, c] and known[rr, cc] else 0.0
+                if motion_valid_given(valid, valid3, ox, oy, cell, max_grade, x1, y1, x2, y2, bins[k], dz):
+                    out[r - r0, c - c0, k] = segment_cost_given(kfield, ox, oy, cell, x1, y1, x2, y2, dz)
                 else:
                     out[r - r0, c - c0, k] = np.inf
 

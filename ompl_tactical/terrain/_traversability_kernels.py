@@ -57,6 +57,17 @@ def motion_valid(valid, valid3, ground, known, ox, oy, cell, max_grade, x1, y1, 
     ground at both ends is known); the box, heading along the motion, fits at both ends
     and at every half cell between them (the footprint swept along it stays clear).
     """
+    dx = x2 - x1
+    dy = y2 - y1
+    return motion_valid_given(valid, valid3, ox, oy, cell, max_grade, x1, y1, x2, y2,
+                              heading_bin(dx, dy, valid3.shape[2]),
+                              motion_dz(ground, known, ox, oy, cell, x1, y1, x2, y2))
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def motion_valid_given(valid, valid3, ox, oy, cell, max_grade, x1, y1, x2, y2, b, dz):  # pragma: no cover
+    """:func:`motion_valid` with the motion's heading bin ``b`` and height change ``dz`` known
+    (a grid's eight moves have eight bins; the caller may need dz for the cost too)."""
     if not (cell_valid(valid, ox, oy, cell, x1, y1) and cell_valid(valid, ox, oy, cell, x2, y2)):
         return False
     dx = x2 - x1
@@ -64,10 +75,9 @@ def motion_valid(valid, valid3, ground, known, ox, oy, cell, max_grade, x1, y1, 
     horiz = math.sqrt(dx * dx + dy * dy)
     if horiz <= 1e-12:
         return True
-    b = heading_bin(dx, dy, valid3.shape[2])
     if not (_fits(valid3, ox, oy, cell, x1, y1, b) and _fits(valid3, ox, oy, cell, x2, y2, b)):
         return False
-    if abs(motion_dz(ground, known, ox, oy, cell, x1, y1, x2, y2)) > max_grade * horiz:
+    if abs(dz) > max_grade * horiz:
         return False
     n = int(horiz / (0.5 * cell))
     for k in range(1, n + 1):

@@ -1,8 +1,14 @@
+import struct
+
 import numpy as np
 import pytest
-
 from conftest import shared_file
-from ompl_tactical.errors import CloudContentError, CloudFileNotFoundError, CloudFormatError
+
+from ompl_tactical.errors import (
+    CloudContentError,
+    CloudFileNotFoundError,
+    CloudFormatError,
+)
 from ompl_tactical.pointcloud import parse_units, prepare_cloud, read_cloud, write_cloud
 from ompl_tactical.pointcloud.cloud import PointCloud
 
@@ -202,3 +208,59 @@ def test_truncated_binary_ply(tmp_path):
     cut.write_bytes(data[: len(data) - 100])
     with pytest.raises(CloudFormatError, match=r"cut\.ply: truncated PLY: the header declares 300 vertices"):
         read_cloud(cut)
+
+
+def _las_with_wkt_unit(tmp_path, name, value):
+    import laspy
+
+    pts = np.random.default_rng(0).uniform(0, 50, (500, 3))
+    cloud = prepare_cloud(pts, np.zeros(500, np.int8))
+    path = write_cloud(tmp_path / f"{name}.las", cloud)
+    las = laspy.read(str(path))
+    wkt = f'PROJCS["test",GEOGCS["g",UNIT["degree",0.0174532925199433]],UNIT["{name}",{value}]]'
+    las.header.vlrs.append(laspy.vlrs.known.WktCoordinateSystemVlr(wkt))
+    las.write(str(path))
+    return path
+
+
+def test_odd_declared_units(tmp_path):
+    furlong = read_cloud(_las_with_wkt_unit(tmp_path, "furlong", 201.168))  # odd, but a length
+    assert furlong.unit_scale == pytest.approx(201.168)
+    assert any("furlong" in n for n in furlong.notes)
+    bad = _las_with_wkt_unit(tmp_path, "nothing", 0.0)
+    with pytest.raises(CloudFormatError, match=r"nothing\.las: the file declares a linear unit of 0 m .* pass --units"):
+        read_cloud(bad)
+    fixed = read_cloud(bad, units="ft")  # the override wins
+    assert fixed.unit_scale == pytest.approx(0.3048)
+
+
+def test_odd_las_scales(tmp_path):
+    pts = np.random.default_rng(0).uniform(0, 50, (500, 3))
+    path = write_cloud(tmp_path / "s.las", prepare_cloud(pts, np.zeros(500, np.int8)))
+    raw = bytearray(path.read_bytes())
+    # LAS 1.2 header: x, y, z scale factors are doubles at byte offsets 131, 139, 147
+    coarse = raw.copy()
+    for off in (131, 139, 147):
+        coarse[off:off + 8] = struct.pack("<d", 0.5)
+    (tmp_path / "coarse.las").write_bytes(bytes(coarse))
+    cloud = read_cloud(tmp_path / "coarse.las")
+    assert any("quantise coordinates to 0.5 m" in n for n in cloud.notes)
+    zero = raw.copy()
+    zero[131:139] = struct.pack("<d", 0.0)
+    (tmp_path / "zero.las").write_bytes(bytes(zero))
+    with pytest.raises(CloudFormatError, match=r"zero\.las: the LAS header's scale factors \[0\.0, .* must be finite and > 0"):
+        read_cloud(tmp_path / "zero.las")
+
+
+def test_truncated_laz(tmp_path):
+    pts = np.random.default_rng(0).uniform(0, 50, (3000, 3))
+    path = write_cloud(tmp_path / "c.laz", prepare_cloud(pts, np.zeros(3000, np.int8)))
+    data = path.read_bytes()
+    (tmp_path / "cut.laz").write_bytes(data[: len(data) * 2 // 3])
+    with pytest.raises(CloudFormatError, match=r"cut\.laz: cannot read as LAS/LAZ"):
+        read_cloud(tmp_path / "cut.laz")
+    garbage = bytearray(data)
+    garbage[len(data) // 2:] = bytes(len(data) - len(data) // 2)  # zeroed chunks
+    (tmp_path / "zeroed.laz").write_bytes(bytes(garbage))
+    with pytest.raises(CloudFormatError, match=r"zeroed\.laz: cannot read as LAS/LAZ"):
+        read_cloud(tmp_path / "zeroed.laz")

@@ -4,8 +4,8 @@ import sys
 
 import numpy as np
 import pytest
-
 from conftest import shared_file
+
 from ompl_tactical.config import SegmentationConfig, config_from_dict
 from ompl_tactical.errors import ConfigError, SegmentationError
 from ompl_tactical.pointcloud import read_cloud

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
-
 from conftest import shared_file
+
 from ompl_tactical.config import SegmentationConfig
 from ompl_tactical.errors import SegmentationError
 from ompl_tactical.pointcloud import prepare_cloud, read_cloud
