@@ -29,11 +29,17 @@ import time
 from dataclasses import replace
 
 import numpy as np
-
 from _common import median_time  # benchmarks/ is on sys.path when run as a script
 
 from ompl_tactical.config import TacticalConfig, TerrainConfig
-from ompl_tactical.planning import TABLE_I, GoalDisk, SearchGraph, TacticalCost, astar_csr, compile_astar
+from ompl_tactical.planning import (
+    TABLE_I,
+    GoalDisk,
+    SearchGraph,
+    TacticalCost,
+    astar_csr,
+    compile_astar,
+)
 from ompl_tactical.planning.graph import build_search_graph
 from ompl_tactical.terrain import build_terrain_map
 from ompl_tactical.world import builtin_cloud

@@ -13,11 +13,16 @@ cost each planner minimised, and the cost of the *other* definition's path under
 from __future__ import annotations
 
 import argparse
-from dataclasses import replace
 
 from ompl_tactical.config import TacticalConfig
 from ompl_tactical.pipeline import terrain_from_cloud
-from ompl_tactical.planning import TABLE_I, TacticalCost, TacticalPlanner, compile_astar, mission_config
+from ompl_tactical.planning import (
+    TABLE_I,
+    TacticalCost,
+    TacticalPlanner,
+    compile_astar,
+    mission_config,
+)
 from ompl_tactical.terrain import TraversabilityMap
 from ompl_tactical.world import builtin_cloud
 

@@ -16,7 +16,6 @@ import argparse
 import json
 
 import numpy as np
-
 from _common import median_time  # benchmarks/ is on sys.path when run as a script
 
 from ompl_tactical.config import TacticalConfig

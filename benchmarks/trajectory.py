@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-
 from _common import median_time  # benchmarks/ is on sys.path when run as a script
 
 from ompl_tactical.config import AttitudeConfig, SpeedConfig

@@ -21,6 +21,7 @@ from __future__ import annotations
 import importlib
 import logging
 
+from ._version import __version__
 from .errors import (
     CloudContentError,
     CloudFileNotFoundError,
@@ -34,8 +35,6 @@ from .errors import (
     TrajectoryError,
 )
 from .status import DriveStatus, PlanStatus, Status
-
-from ._version import __version__
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())
 

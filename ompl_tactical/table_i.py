@@ -16,7 +16,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .config import TacticalConfig
-from .pipeline import TerrainStage, mission_summary, plan_missions, terrain_from_cloud, trajectory_summary
+from .pipeline import (
+    TerrainStage,
+    mission_summary,
+    plan_missions,
+    terrain_from_cloud,
+    trajectory_summary,
+)
 from .planning import TABLE_I, TacticalPlanner, compile_astar, mission_config
 from .planning.cost import TacticalCost
 from .planning.missions import TABLE_I_LENGTHS_M

@@ -313,3 +313,25 @@ def test_simplify_keeps_shape_and_spacing():
         assert _point_segment_distance(pts[i:j + 1], a, b).max() <= 0.3 + 1e-9
     s = np.r_[0, np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))]
     assert np.diff(s[idx]).max() <= 8.0 + 0.5
+
+
+def test_plan_in_one_call(tmp_path):
+    """ompl_tactical.plan: a cloud (or its file) to a PlanResult, with the mission laid over the config."""
+    import ompl_tactical as ot
+
+    rng = np.random.default_rng(3)
+    g = rng.uniform([0, 0], [50, 30], (20000, 2))
+    ground = np.column_stack([g, np.zeros(len(g))])
+    wall = np.column_stack([rng.uniform(24.5, 25.5, 2000), rng.uniform(0, 20, 2000), rng.uniform(0.3, 1.5, 2000)])
+    np.save(tmp_path / "c.npy", np.vstack([ground, wall]))
+    res = ot.plan(tmp_path / "c.npy", (5, 5), (45, 5), mission="mission5", goal_radius_m=3.0)
+    assert res and res.status is ot.PlanStatus.EXACT_SOLUTION
+    assert res.waypoints[:, 1].max() > 19  # round the wall's end
+    cloud = ot.read_cloud(tmp_path / "c.npy")
+    again = ot.plan(cloud, (5, 5), (45, 5), mission="mission5", goal_radius_m=3.0)
+    np.testing.assert_array_equal(again.waypoints, res.waypoints)  # deterministic
+    # the configuration is used: a 24 m wide vehicle cannot pass the 10 m gap at the wall's end
+    wide = ot.plan(cloud, (5, 5), (45, 5), mission="mission1", goal_radius_m=3.0,
+                   config=config_from_dict({"vehicle": {"width_m": 24.0, "length_m": 25.0},
+                                            "terrain": {"cell_size_m": 1.0}}))
+    assert wide.status is ot.PlanStatus.INFEASIBLE, wide.message

@@ -24,7 +24,13 @@ def run(args) -> int:
     quiet_ompl(args.verbose)
     if not args.verbose:
         silence_exit_leak_report()
-    from ..ompl_plugin.benchmark import benchmark_problem, format_runs, parse_planners, read_runs, run_benchmark
+    from ..ompl_plugin.benchmark import (
+        benchmark_problem,
+        format_runs,
+        parse_planners,
+        read_runs,
+        run_benchmark,
+    )
     from ..plots import plot_benchmark
 
     planners = parse_planners(args.planners)

@@ -4,12 +4,16 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .._atomic import atomic_path
 from ..errors import TacticalError
 from ._common import load, say
+
+if TYPE_CHECKING:
+    from ..guidance import DriveResult, GuidanceLoop
 
 __all__ = ["run"]
 
@@ -18,12 +22,12 @@ def run(args) -> int:
     """Carry out ``simulate``; returns the exit status."""
     import dataclasses
 
-    from ..guidance import GuidanceLoop
     from .._progress import progress_bar
+    from ..guidance import GuidanceLoop
     from ..guidance.report import drive_summary
     from ..pipeline import terrain_from_cloud
-    from ..status import DriveStatus
     from ..planning import TacticalPlanner, mission_config
+    from ..status import DriveStatus
     from ..world import build_world, builtin_cloud
     from ..world.exposure import ExposureMeter
 

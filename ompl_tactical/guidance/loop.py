@@ -126,9 +126,9 @@ class GuidanceLoop:
 
     def warm_up(self) -> None:
         """Load the numba kernels (A*, RMF) so the first cycle's times are the loop's own."""
-        from ..planning import compile_astar
-
         import open3d as o3d
+
+        from ..planning import compile_astar
 
         compile_astar()
         ray = o3d.core.Tensor(np.array([[0, 0, 100, 0, 0, -1]], np.float32))

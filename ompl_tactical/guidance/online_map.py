@@ -49,6 +49,7 @@ from ..config import TacticalConfig
 from ..planning.astar import csr_lengths
 from ..planning.cost import TacticalCost
 from ..pointcloud.cloud import OBSTACLE, TERRAIN
+from ..terrain.footprint import clearance_grid
 from ..terrain.grid import Grid
 from ..terrain.ground_surface import GroundSurface
 from ..terrain.traversability import TraversabilityMap, slope_ok
@@ -210,16 +211,9 @@ class OnlineMap:
 
     def _distance(self, rows: slice, cols: slice) -> np.ndarray:
         """d2 in the window: the capped distance transform of the occupied cells around it."""
-        from scipy import ndimage
-
         reach = int(np.ceil(self.distance_cap_m / self.cell_m)) + 1
         R, C = self.grid.window(rows, cols, reach)
-        occ = self.occupied[R, C]
-        if occ.any():
-            d = ndimage.distance_transform_edt(~occ) * self.cell_m - 0.5 * self.cell_m
-            d = np.clip(d, 0.0, self.distance_cap_m)
-        else:
-            d = np.full(occ.shape, self.distance_cap_m)
+        d = np.minimum(clearance_grid(self.occupied[R, C], self.cell_m), self.distance_cap_m)
         return d[rows.start - R.start: rows.stop - R.start, cols.start - C.start: cols.stop - C.start]
 
     def _edges(self, R: slice, C: slice) -> None:

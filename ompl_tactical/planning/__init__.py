@@ -1,11 +1,11 @@
 """Tactical path planning (Section II-C): cost terms, search graph, A*, planner."""
 
+from ..status import PlanStatus
 from .astar import AStarResult, astar_csr, compile_astar
 from .cost import GoalDisk, TacticalCost, kappa
 from .graph import SearchGraph, build_search_graph
 from .missions import PRESETS, TABLE_I, mission_config
 from .path_metrics import PathMetrics, path_metrics
-from ..status import PlanStatus
 from .planner import PlanResult, TacticalPlanner
 
 __all__ = [

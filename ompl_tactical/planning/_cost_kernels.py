@@ -9,7 +9,12 @@ import math
 import numpy as np
 from numba import njit
 
-from ..terrain._traversability_kernels import heading_bin, motion_dz, motion_valid, motion_valid_given
+from ..terrain._traversability_kernels import (
+    heading_bin,
+    motion_dz,
+    motion_valid,
+    motion_valid_given,
+)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -60,19 +65,8 @@ def segment_cost_given(kfield, ox, oy, cell, x1, y1, x2, y2, dz):  # pragma: no 
     fy = (y1 - oy) / cell
     cx = int(math.floor(fx))
     cy = int(math.floor(fy))
-    inf = math.inf
-    if dx > 0.0:
-        step_x, t_x, dt_x = 1, ((cx + 1) * cell + ox - x1) / dx, cell / dx
-    elif dx < 0.0:
-        step_x, t_x, dt_x = -1, (cx * cell + ox - x1) / dx, -cell / dx
-    else:
-        step_x, t_x, dt_x = 0, inf, inf
-    if dy > 0.0:
-        step_y, t_y, dt_y = 1, ((cy + 1) * cell + oy - y1) / dy, cell / dy
-    elif dy < 0.0:
-        step_y, t_y, dt_y = -1, (cy * cell + oy - y1) / dy, -cell / dy
-    else:
-        step_y, t_y, dt_y = 0, inf, inf
+    step_x, t_x, dt_x = _axis_crossings(cx, ox, x1, dx, cell)
+    step_y, t_y, dt_y = _axis_crossings(cy, oy, y1, dy, cell)
     t = 0.0
     acc = 0.0
     for _ in range(nx + ny + 4 + int(horiz / cell) * 2):
@@ -93,6 +87,17 @@ def segment_cost_given(kfield, ox, oy, cell, x1, y1, x2, y2, dz):  # pragma: no 
             cy += step_y
             t_y += dt_y
     return acc * length
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _axis_crossings(c, o, p, d, cell):  # pragma: no cover (JIT)
+    """Along one axis of a motion from coordinate ``p`` (cell ``c``) by ``d``: the cell step,
+    the motion parameter t of the first cell border crossed, and t between borders."""
+    if d > 0.0:
+        return 1, ((c + 1) * cell + o - p) / d, cell / d
+    if d < 0.0:
+        return -1, (c * cell + o - p) / d, -cell / d
+    return 0, math.inf, math.inf
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -168,20 +173,33 @@ def shortcut(xs, ys, valid, valid3, ground, known, ox, oy, cell, max_grade, kfie
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def graph_edge_costs(kfield, ground, known, ox, oy, cell, positions, pairs, pair_of_edge):  # pragma: no cover
+def pair_dz(ground, known, ox, oy, cell, positions, pairs):  # pragma: no cover (JIT)
+    """(M,) the height change :func:`motion_dz` of each undirected edge (mission-independent)."""
+    out = np.empty(pairs.shape[0])
+    for i in range(pairs.shape[0]):
+        a = pairs[i, 0]
+        b = pairs[i, 1]
+        out[i] = motion_dz(ground, known, ox, oy, cell, positions[a, 0], positions[a, 1], positions[b, 0],
+                           positions[b, 1])
+    return out
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def graph_edge_costs(kfield, ox, oy, cell, positions, pairs, dz, pair_of_edge):  # pragma: no cover (JIT)
     """(E,) float32 eq. (3) costs of a CSR graph's directed edges, rounded up.
 
-    One :func:`segment_cost` per undirected edge ``pairs`` (M, 2) between node
-    ``positions`` (N, 3+); ``pair_of_edge`` (E,) maps each directed edge to its pair.
-    Rounding up to float32 keeps every stored cost >= the true one (see ``csr_lengths``).
+    One :func:`segment_cost_given` per undirected edge ``pairs`` (M, 2) between node
+    ``positions`` (N, 3+) with its height change ``dz`` (:func:`pair_dz`); ``pair_of_edge``
+    (E,) maps each directed edge to its pair. Rounding up to float32 keeps every stored
+    cost >= the true one (see ``csr_lengths``).
     """
     m = pairs.shape[0]
     half = np.empty(m, np.float32)
     for i in range(m):
         a = pairs[i, 0]
         b = pairs[i, 1]
-        v = segment_cost(kfield, ground, known, ox, oy, cell, positions[a, 0], positions[a, 1],
-                         positions[b, 0], positions[b, 1])
+        v = segment_cost_given(kfield, ox, oy, cell, positions[a, 0], positions[a, 1], positions[b, 0],
+                               positions[b, 1], dz[i])
         f = np.float32(v)
         if np.float64(f) < v:
             f = np.nextafter(f, np.float32(np.inf))

@@ -91,10 +91,13 @@ class SearchGraph:
             raise PlanningError("edge costs need the traversability layer; build the graph with build_search_graph")
         key = (cost.mu1, cost.mu2, cost.mu3)
         if key not in self._costs:
-            from ._cost_kernels import graph_edge_costs
+            from ._cost_kernels import graph_edge_costs, pair_dz
 
-            self._costs[key] = graph_edge_costs(*self.layer.cost_args(cost.field(self.layer)), self.positions,
-                                                self.pairs, self.pair_of_edge)
+            kf, ground, known, ox, oy, cell = self.layer.cost_args(cost.field(self.layer))
+            if "dz" not in self._costs:  # mission-independent: the edges' height changes
+                self._costs["dz"] = pair_dz(ground, known, ox, oy, cell, self.positions, self.pairs)
+            self._costs[key] = graph_edge_costs(kf, ox, oy, cell, self.positions, self.pairs, self._costs["dz"],
+                                                self.pair_of_edge)
         return self._costs[key]
 
     def to_scipy(self, weights: np.ndarray):

@@ -17,7 +17,13 @@ from .segmentation import (
     make_segmenter,
     segment_cloud,
 )
-from .terrain_map import NODE_INCENTER, NODE_TERRAIN, NODE_UNEXPLORED, TerrainMap, build_terrain_map
+from .terrain_map import (
+    NODE_INCENTER,
+    NODE_TERRAIN,
+    NODE_UNEXPLORED,
+    TerrainMap,
+    build_terrain_map,
+)
 from .traversability import TraversabilityMap
 from .voxel_map import VoxelMap
 

@@ -3,6 +3,7 @@
 Imported lazily: numba's import takes most of a second.
 """
 
+import numpy as np
 from numba import njit
 
 
@@ -34,3 +35,12 @@ def bilinear(grid, ox, oy, cell, x, y):  # pragma: no cover (JIT)
     y1 = min(y0 + 1, ny - 1)
     return ((grid[y0, x0] * (1 - tx) + grid[y0, x1] * tx) * (1 - ty)
             + (grid[y1, x0] * (1 - tx) + grid[y1, x1] * tx) * ty)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def bilinear_many(grid, ox, oy, cell, xs, ys):  # pragma: no cover (JIT)
+    """:func:`bilinear` at (N,) points."""
+    out = np.empty(xs.shape[0])
+    for i in range(xs.shape[0]):
+        out[i] = bilinear(grid, ox, oy, cell, xs[i], ys[i])
+    return out

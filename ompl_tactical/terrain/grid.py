@@ -75,11 +75,15 @@ class Grid:
 
     def index(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(row, col, inside) of (N, 2) points; row and col are clipped to the grid."""
-        f = np.floor((np.asarray(xy, dtype=np.float64).reshape(-1, 2) - self.origin_xy) / self.cell_m)
-        f = np.nan_to_num(f, nan=-1.0, posinf=-1.0, neginf=-1.0).astype(np.int64)
+        f = np.asarray(xy, dtype=np.float64).reshape(-1, 2) - self.origin_xy
+        f /= self.cell_m
+        np.floor(f, out=f)
+        with np.errstate(invalid="ignore"):  # NaN, inf and huge values cast to INT64_MIN: outside
+            ij = f.astype(np.int64)
         ny, nx = self.shape
-        inside = (f[:, 0] >= 0) & (f[:, 0] < nx) & (f[:, 1] >= 0) & (f[:, 1] < ny)
-        return np.clip(f[:, 1], 0, ny - 1), np.clip(f[:, 0], 0, nx - 1), inside
+        col, row = ij[:, 0], ij[:, 1]
+        inside = (col >= 0) & (col < nx) & (row >= 0) & (row < ny)
+        return np.clip(row, 0, ny - 1, out=row), np.clip(col, 0, nx - 1, out=col), inside
 
     def flat_index(self, xy: np.ndarray) -> np.ndarray:
         """(N,) row-major cell index of (N, 2) points, clipped to the grid."""
@@ -100,22 +104,17 @@ class Grid:
     def bilinear(self, values: np.ndarray, xy: np.ndarray) -> np.ndarray:
         """(N,) bilinear interpolation of per-cell ``values`` (ny, nx) at (N, 2) points.
 
-        Between cell centres; clamped to the outermost centres beyond them (the numba
-        reader :func:`ompl_tactical.terrain._grid_kernels.bilinear` is the same formula).
+        Between cell centres; clamped to the outermost centres beyond them: the numba
+        reader :func:`ompl_tactical.terrain._grid_kernels.bilinear` the kernels use.
         """
         values = np.asarray(values)
         if values.shape != self.shape:
             raise TerrainError(f"`values` must have the grid's shape {self.shape}, got {values.shape}")
+        from ._grid_kernels import bilinear_many
+
         xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-        ny, nx = self.shape
-        fx = np.clip((xy[:, 0] - self.origin[0]) / self.cell_m - 0.5, 0.0, nx - 1.0)
-        fy = np.clip((xy[:, 1] - self.origin[1]) / self.cell_m - 0.5, 0.0, ny - 1.0)
-        x0 = np.minimum(fx.astype(np.int64), max(nx - 2, 0))
-        y0 = np.minimum(fy.astype(np.int64), max(ny - 2, 0))
-        tx, ty = fx - x0, fy - y0
-        x1, y1 = np.minimum(x0 + 1, nx - 1), np.minimum(y0 + 1, ny - 1)
-        return ((values[y0, x0] * (1 - tx) + values[y0, x1] * tx) * (1 - ty)
-                + (values[y1, x0] * (1 - tx) + values[y1, x1] * tx) * ty)
+        return bilinear_many(np.ascontiguousarray(values, np.float64), self.origin[0], self.origin[1], self.cell_m,
+                             np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1]))
 
     def window(self, rows: slice, cols: slice, margin: int = 0) -> tuple[slice, slice]:
         """The row and column slices grown by ``margin`` cells and clipped to the grid."""

@@ -298,11 +298,10 @@ def _feet_of_obstacles(xy: np.ndarray, height: np.ndarray, origin: np.ndarray, c
     same column rises above it: those near-ground points belong to the obstacle.
     A canopy (higher than ``high_m``) does not mark the ground beneath it.
     """
-    ij = np.floor((xy - origin) / cell_m).astype(np.int64)
-    nx = int(ij[:, 0].max()) + 1
-    flat = ij[:, 1] * nx + ij[:, 0]
+    grid = Grid.covering(xy, cell_m, origin)
+    flat = grid.flat_index(xy)
     rising = (height > low_m) & (height <= high_m)
-    counts = np.bincount(flat[rising], minlength=int(flat.max()) + 1)
+    counts = np.bincount(flat[rising], minlength=grid.size)
     return counts[flat] >= min_points
 
 

@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import ExposureConfig
 from .._polyline import resample_polyline
+from ..config import ExposureConfig
 from .builtin import BuiltinWorld
 
 __all__ = ["Exposure", "place_observers", "path_exposure", "ExposureMeter"]
