@@ -1,7 +1,8 @@
 r"""A* over a CSR graph, compiled with numba (no per-node Python).
 
-The search expands nodes by :math:`f = g + h` (eq. 2), relaxes edges with the cost of
-eq. (3) — the kappa of the edge's end node times the edge's 3-D length — and stops
+The search expands nodes by :math:`f = g + h` (eq. 2), relaxes edges with the cost
+``node_kappa[v] * lengths[e]`` — the tactical planner passes eq. (3)'s cost of each edge's
+motion as ``lengths`` and 1 for every node; grid benchmarks pass cell weights — and stops
 when it pops a goal node. With a consistent heuristic a closed node is never
 reopened, so the result is optimal on the graph. The open list is an indexed 4-ary
 heap with decrease-key (``_astar_kernel.py``).
@@ -89,7 +90,8 @@ def astar_csr(indptr: np.ndarray, indices: np.ndarray, lengths: np.ndarray, node
     indptr, indices, lengths : CSR arrays; ``lengths`` (E,) metres (inf: the edge is blocked).
         The kernel reads int32 row pointers and float32 lengths rounded up
         (:func:`csr_indptr`, :func:`csr_lengths`); pass them so to avoid a copy per call.
-    node_kappa : (N,) float64 — kappa(d2(node, O)), the weight of entering each node (eq. 3)
+    node_kappa : (N,) float64 — a weight of entering each node, multiplying the edge's entry
+        (the tactical planner: ones, its edge entries already hold eq. (3) costs)
     heuristic : (N,) float64 — h of eq. (4); must be consistent for optimality
     is_goal : (N,) bool
     start : int
