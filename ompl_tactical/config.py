@@ -41,6 +41,7 @@ __all__ = [
     "OBSTACLE_DISTANCES",
     "PLANNERS",
     "DEFAULT_PLANNERS",
+    "REFUSED_PLANNERS",
 ]
 
 UNSEEN_RULES = ("auto", "traversable", "airborne")
@@ -48,7 +49,11 @@ SEGMENTATION_MODES = ("whole-map", "per-scan", "single-plane", "csf", "patchwork
 OBSTACLE_DISTANCES = ("points", "cells")
 #: Planner names the OMPL plugin accepts (``TerrainProblem.make_planner``): our A*
 #: (``astar``, ``astar_shortcut``) and OMPL's geometric planners by class name.
-PLANNERS = ("astar", "astar_shortcut", "RRTstar", "InformedRRTstar", "BITstar", "FMT", "RRTConnect", "PRMstar")
+PLANNERS = ("astar", "astar_shortcut", "RRTstar", "InformedRRTstar", "BITstar", "FMT", "RRTConnect")
+#: Planners refused everywhere, with the reason (a library call would hang, not fail).
+REFUSED_PLANNERS = {name: ("PRM and PRM* deadlock with Python callbacks in OMPL 2.0.1's bindings (PRM's second "
+                           "thread holds its graph mutex and waits for the GIL the planning thread holds)")
+                    for name in ("PRM", "PRMstar", "LazyPRM", "LazyPRMstar")}
 #: The benchmark's default planners. PRM/PRM* are left out: with Python callbacks they
 #: deadlock (PRM's second thread holds the graph mutex and waits for the GIL).
 DEFAULT_PLANNERS = ("astar", "astar_shortcut", "RRTstar", "InformedRRTstar", "BITstar", "FMT")

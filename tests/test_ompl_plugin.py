@@ -365,3 +365,11 @@ def test_astar_reports_infeasible_as_infeasible(cut_off_field):
     ss.setPlanner(prob.make_planner("astar"))
     status = ss.solve(1.0)
     assert status.getStatus() == ob.PlannerStatus.INFEASIBLE
+
+
+def test_prm_is_refused_by_the_library_too(field_map):
+    """Regression: make_planner('PRMstar') was accepted and solve() never returned."""
+    prob = _objective_problem(field_map)
+    for name in ("PRM", "PRMstar"):
+        with pytest.raises(ConfigError, match=rf"planner '{name}' is refused: PRM and PRM\* deadlock"):
+            prob.make_planner(name)

@@ -64,8 +64,8 @@ def test_unknown_extension(tmp_path):
 @pytest.mark.parametrize(
     "name, content, message",
     [
-        ("c.las", b"not a las file at all" * 10, r"cannot read as LAS/LAZ"),
-        ("c.laz", b"LASF" + b"\x00" * 50, r"cannot read as LAS/LAZ"),
+        ("c.las", b"not a las file at all" * 10, r"not a LAS/LAZ file \(no LASF signature and 227-byte header\)"),
+        ("c.laz", b"LASF" + b"\x00" * 50, r"not a LAS/LAZ file \(no LASF signature and 227-byte header\)"),
         ("c.ply", b"hello\n", r"not a PLY file"),
         ("c.ply", b"ply\nformat ascii 1.0\nelement vertex 5\nproperty float x\nproperty float y\n"
                   b"property float z\nend_header\n1 2 3\n",
@@ -91,7 +91,8 @@ def test_truncated_las(tmp_path):
     data = path.read_bytes()
     cut = tmp_path / "cut.las"
     cut.write_bytes(data[: len(data) // 2])
-    with pytest.raises(CloudFormatError, match=r"cut\.las: cannot read as LAS/LAZ"):
+    with pytest.raises(CloudFormatError, match=r"cut\.las: truncated LAS: the header declares 500 points of "
+                                               r"\d+ bytes \(\d+ bytes\) but \d+ bytes follow the header"):
         read_cloud(cut)
 
 
@@ -264,3 +265,51 @@ def test_truncated_laz(tmp_path):
     (tmp_path / "zeroed.laz").write_bytes(bytes(garbage))
     with pytest.raises(CloudFormatError, match=r"zeroed\.laz: cannot read as LAS/LAZ"):
         read_cloud(tmp_path / "zeroed.laz")
+
+
+def test_hostile_las_headers_are_refused_fast(tmp_path):
+    """Regression: a VLR count of 0xFFFFFFFF made laspy loop with memory growing, and LASF
+    followed by random bytes hung; the header is now checked against the file first."""
+    import struct
+    import time
+
+    src = shared_file("4_6_crop.las")
+    b = bytearray(src.read_bytes())
+    b[100:104] = struct.pack("<I", 0xFFFFFFFF)
+    (tmp_path / "vlr.las").write_bytes(bytes(b))
+    (tmp_path / "rand.las").write_bytes(b"LASF" + np.random.default_rng(0).bytes(400))
+    short = bytearray(src.read_bytes())[: len(b) // 2]
+    (tmp_path / "half.las").write_bytes(bytes(short))
+    cases = {"vlr.las": r"declares 4294967295 VLRs, but only \d+ fit before the point data",
+             "rand.las": r"LAS version \d+\.\d+ is not 1\.0-1\.4",
+             "half.las": r"truncated LAS: the header declares \d+ points of \d+ bytes"}
+    for name, message in cases.items():
+        t0 = time.perf_counter()
+        with pytest.raises(CloudFormatError, match=message):
+            read_cloud(tmp_path / name)
+        assert time.perf_counter() - t0 < 2.0
+
+
+
+def test_hostile_pcd_headers_are_refused_fast(tmp_path):
+    """Regression: 'FIELDS x y z' over 5,000 random bytes made Open3D allocate 24 GB."""
+    import open3d as o3d
+
+    (tmp_path / "rand.pcd").write_bytes(b"FIELDS x y z\n" + np.random.default_rng(0).bytes(5000))
+    with pytest.raises(CloudFormatError, match=r"rand\.pcd: PCD header line 2 .* does not start with one of"):
+        read_cloud(tmp_path / "rand.pcd")
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.random.default_rng(1).uniform(0, 9, (300, 3))))
+    o3d.io.write_point_cloud(str(tmp_path / "ok.pcd"), pc)  # binary
+    assert len(read_cloud(tmp_path / "ok.pcd")) == 300
+    data = (tmp_path / "ok.pcd").read_bytes()
+    (tmp_path / "cut.pcd").write_bytes(data[: len(data) - 400])
+    with pytest.raises(CloudFormatError, match=r"truncated PCD: the header declares 300 points of 12 bytes"):
+        read_cloud(tmp_path / "cut.pcd")
+    lie = data.replace(b"POINTS 300", b"POINTS 999999999")
+    (tmp_path / "lie.pcd").write_bytes(lie)
+    with pytest.raises(CloudFormatError, match=r"PCD POINTS 999999999 is not WIDTH x HEIGHT = 300"):
+        read_cloud(tmp_path / "lie.pcd")
+    huge = data.replace(b"WIDTH 300", b"WIDTH 2000000000").replace(b"POINTS 300", b"POINTS 2000000000")
+    (tmp_path / "huge.pcd").write_bytes(huge)
+    with pytest.raises(CloudFormatError, match=r"truncated PCD: the header declares 2000000000 points"):
+        read_cloud(tmp_path / "huge.pcd")

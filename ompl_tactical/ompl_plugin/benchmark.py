@@ -23,7 +23,7 @@ import numpy as np
 
 from .._atomic import atomic_path
 from .._progress import progress_bar
-from ..config import DEFAULT_PLANNERS, PLANNERS, TacticalConfig
+from ..config import DEFAULT_PLANNERS, PLANNERS, REFUSED_PLANNERS, TacticalConfig
 from ..errors import ConfigError
 from ..planning.cost import GoalDisk
 from ..pointcloud.cloud import PointCloud
@@ -33,7 +33,6 @@ __all__ = ["benchmark_problem", "run_benchmark", "merge_run_columns", "read_runs
            "BenchmarkRun", "EXTRA_COLUMNS"]
 
 EXTRA_COLUMNS = ("solution cost REAL", "path length 3d REAL")
-DEADLOCKING = ("PRM", "PRMstar")
 
 
 @dataclass(frozen=True)
@@ -52,9 +51,8 @@ def parse_planners(text: str) -> list[str]:
     """Planner names from a comma-separated list, checked against ``PLANNERS``."""
     names = [p.strip() for p in text.split(",") if p.strip()]
     for n in names:
-        if n in DEADLOCKING:
-            raise ConfigError(f"`planners`: {n} is not run: PRM and PRM* deadlock with Python callbacks in "
-                              "OMPL 2.0.1's bindings (PRM's second thread waits for the GIL)")
+        if n in REFUSED_PLANNERS:
+            raise ConfigError(f"`planners`: {n} is not run: {REFUSED_PLANNERS[n]}")
         if n not in PLANNERS:
             raise ConfigError(f"`planners` must be a comma-separated subset of {', '.join(DEFAULT_PLANNERS)}"
                               f" (or RRTConnect), got {n!r}")

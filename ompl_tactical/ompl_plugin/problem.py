@@ -19,7 +19,7 @@ import numpy as np
 
 from .._polyline import polyline_length
 from .._quiet import quiet_ompl
-from ..config import DEFAULT_PLANNERS, PLANNERS, TacticalConfig
+from ..config import DEFAULT_PLANNERS, PLANNERS, REFUSED_PLANNERS, TacticalConfig
 from ..errors import ConfigError, PlanningError
 from ..planning.cost import GoalDisk, TacticalCost
 from ..planning.planner import TacticalPlanner, _finite_xy
@@ -117,6 +117,8 @@ class TerrainProblem:
 
         from .astar_planner import TacticalAStar
 
+        if name in REFUSED_PLANNERS:
+            raise ConfigError(f"planner {name!r} is refused: {REFUSED_PLANNERS[name]}")
         if name == "astar":
             return TacticalAStar(self.si, self.astar, self.cost, self.goal)
         if name == "astar_shortcut":

@@ -162,9 +162,66 @@ def _check_geometry(xyz: np.ndarray, source: str) -> None:
             )
 
 
+#: Smallest point record length (bytes) of each LAS point data format (LAS 1.4 R15, Table 7 ff.).
+_LAS_MIN_RECORD = {0: 20, 1: 28, 2: 26, 3: 34, 4: 57, 5: 63, 6: 30, 7: 36, 8: 38, 9: 59, 10: 67}
+
+
+def _check_las_header(path: Path) -> None:
+    """Check a LAS/LAZ public header and its VLR chain against the file size before laspy reads it.
+
+    laspy trusts the header: a VLR count of 0xFFFFFFFF or random bytes after ``LASF``
+    made it loop or allocate for minutes. Checked: signature, version, header size,
+    point data offset, every VLR fitting before the point data, point format and record
+    length, and (uncompressed) the declared point count against the bytes present.
+    """
+    import struct
+
+    size = path.stat().st_size
+    with path.open("rb") as fh:
+        head = fh.read(375)
+        if len(head) < 227 or head[:4] != b"LASF":
+            raise CloudFormatError(f"{path}: not a LAS/LAZ file (no LASF signature and 227-byte header)")
+        major, minor = head[24], head[25]
+        hsize, offset, n_vlr = struct.unpack_from("<HII", head, 94)
+        fmt_id, rec_len, legacy_n = struct.unpack_from("<BHI", head, 104)
+        if major != 1 or minor > 4:
+            raise CloudFormatError(f"{path}: LAS version {major}.{minor} is not 1.0-1.4 (corrupt header?)")
+        if not (227 <= hsize <= 375 + 1024) or hsize > size:
+            raise CloudFormatError(f"{path}: LAS header size {hsize} bytes is not valid (227..{min(size, 1399)})")
+        if not (hsize <= offset <= size):
+            raise CloudFormatError(f"{path}: LAS point data offset {offset} lies outside [{hsize}, {size}] "
+                                   "(the header size and the file size)")
+        if n_vlr > (offset - hsize) // 54:
+            raise CloudFormatError(f"{path}: the LAS header declares {n_vlr} VLRs, but only "
+                                   f"{(offset - hsize) // 54} fit before the point data at byte {offset}")
+        pos = hsize
+        for k in range(n_vlr):
+            fh.seek(pos + 20)  # reserved (2), user id (16), record id (2), then the record length
+            raw = fh.read(2)
+            if len(raw) < 2:
+                raise CloudFormatError(f"{path}: truncated LAS: VLR {k} header ends the file")
+            pos += 54 + struct.unpack("<H", raw)[0]
+            if pos > offset:
+                raise CloudFormatError(f"{path}: LAS VLR {k} ends at byte {pos}, past the point data at {offset}")
+    compressed = bool(fmt_id & 0x80) or bool(fmt_id & 0x40)
+    fmt = fmt_id & 0x3F
+    if fmt not in _LAS_MIN_RECORD:
+        raise CloudFormatError(f"{path}: LAS point data format {fmt} is not 0-10")
+    if rec_len < _LAS_MIN_RECORD[fmt]:
+        raise CloudFormatError(f"{path}: LAS point records of {rec_len} bytes are shorter than format {fmt}'s "
+                               f"{_LAS_MIN_RECORD[fmt]}")
+    n = legacy_n
+    if minor >= 4 and len(head) >= 255:
+        n = max(n, struct.unpack_from("<Q", head, 247)[0])
+    if not compressed and path.suffix.lower() == ".las" and n * rec_len > size - offset:
+        raise CloudFormatError(f"{path}: truncated LAS: the header declares {n} points of {rec_len} bytes "
+                               f"({n * rec_len} bytes) but {size - offset} bytes follow the header")
+
+
 def _read_las(path: Path):
     import laspy
 
+    _check_las_header(path)
     try:
         las = laspy.read(str(path))
     except Exception as exc:  # laspy raises several types for bad files
@@ -196,6 +253,8 @@ def _read_open3d(path: Path, ext: str):
         raise CloudFormatError(f"{path}: not a PCD file (missing PCD header)")
     if ext == ".ply":
         _check_ply_layout(path)
+    else:
+        _check_pcd_header(path)
     from .._quiet import open3d_quiet, silence_stderr_fd
 
     with open3d_quiet(), silence_stderr_fd():
@@ -265,6 +324,86 @@ def _check_ply_layout(path: Path) -> None:
         if rows < n_vertex:
             raise CloudFormatError(f"{path}: truncated PLY: the header declares {n_vertex} vertices, "
                                    f"the body has {rows} rows")
+
+
+_PCD_KEYS = ("VERSION", "FIELDS", "SIZE", "TYPE", "COUNT", "WIDTH", "HEIGHT", "VIEWPOINT", "POINTS", "DATA")
+
+
+def _check_pcd_header(path: Path) -> None:
+    """Check a PCD header (FIELDS/SIZE/TYPE/COUNT/WIDTH/HEIGHT/POINTS/DATA) against the file size.
+
+    Open3D trusts the header: ``FIELDS x y z`` over random bytes made it allocate 24 GB.
+    """
+    with path.open("rb") as fh:
+        head = fh.read(65536)
+    meta: dict[str, list[str]] = {}
+    body_start = None
+    pos = 0
+    for number, raw in enumerate(head.split(b"\n"), start=1):
+        line = raw.decode("ascii", errors="replace").strip()
+        pos += len(raw) + 1
+        if not line or line.startswith("#"):
+            continue
+        key, *vals = line.split()
+        if key not in _PCD_KEYS:
+            raise CloudFormatError(f"{path}: PCD header line {number} ({raw[:24]!r}) does not start with one of "
+                                   f"{', '.join(_PCD_KEYS)} (a header must end with DATA)")
+        meta[key] = vals
+        if key == "DATA":
+            body_start = pos
+            break
+    if body_start is None:
+        raise CloudFormatError(f"{path}: PCD header has no DATA line (corrupt or truncated)")
+    fields = meta.get("FIELDS", [])
+    if not all(c in fields for c in ("x", "y", "z")):
+        raise CloudFormatError(f"{path}: PCD FIELDS must include x, y, z, got {fields}")
+    n = len(fields)
+    sizes, types = meta.get("SIZE", []), meta.get("TYPE", [])
+    counts = meta.get("COUNT", ["1"] * n)
+    for name, vals, ok in (("SIZE", sizes, {"1", "2", "4", "8"}), ("TYPE", types, {"I", "U", "F"})):
+        if len(vals) != n or not set(vals) <= ok:
+            raise CloudFormatError(f"{path}: PCD {name} must give one of {sorted(ok)} per field ({n}), got {vals}")
+    if len(counts) != n or not all(c.isdigit() and int(c) >= 1 for c in counts):
+        raise CloudFormatError(f"{path}: PCD COUNT must give an integer >= 1 per field ({n}), got {counts}")
+    dims = {}
+    for key in ("WIDTH", "HEIGHT", "POINTS"):
+        vals = meta.get(key)
+        if vals is not None and (len(vals) != 1 or not vals[0].isdigit()):
+            raise CloudFormatError(f"{path}: PCD {key} must be one integer >= 0, got {vals}")
+        dims[key] = int(vals[0]) if vals else None
+    if dims["WIDTH"] is None or dims["HEIGHT"] is None:
+        raise CloudFormatError(f"{path}: PCD header needs WIDTH and HEIGHT")
+    points = dims["POINTS"] if dims["POINTS"] is not None else dims["WIDTH"] * dims["HEIGHT"]
+    if points != dims["WIDTH"] * dims["HEIGHT"]:
+        raise CloudFormatError(f"{path}: PCD POINTS {points} is not WIDTH x HEIGHT = "
+                               f"{dims['WIDTH'] * dims['HEIGHT']}")
+    if points == 0:
+        raise CloudContentError(f"{path}: the cloud is empty (0 points)")
+    data = (meta["DATA"] or [""])[0]
+    row = sum(int(sz) * int(c) for sz, c in zip(sizes, counts))
+    body = path.stat().st_size - body_start
+    if data == "binary":
+        if body < points * row:
+            raise CloudFormatError(f"{path}: truncated PCD: the header declares {points} points of {row} bytes "
+                                   f"({points * row} bytes) but {body} bytes follow it")
+    elif data == "binary_compressed":
+        import struct
+
+        with path.open("rb") as fh:
+            fh.seek(body_start)
+            raw = fh.read(8)
+        if len(raw) < 8:
+            raise CloudFormatError(f"{path}: truncated PCD: no compressed block after the header")
+        packed, unpacked = struct.unpack("<II", raw)
+        if packed > body - 8 or unpacked != points * row:
+            raise CloudFormatError(f"{path}: PCD compressed block of {packed} -> {unpacked} bytes does not fit "
+                                   f"the file ({body - 8} bytes) or {points} points of {row} bytes")
+    elif data == "ascii":
+        if body < points * (2 * n - 1):  # a digit and a separator per value at the least
+            raise CloudFormatError(f"{path}: truncated PCD: {points} points of {n} values cannot fit in "
+                                   f"{body} bytes")
+    else:
+        raise CloudFormatError(f"{path}: PCD DATA must be ascii, binary or binary_compressed, got {data!r}")
 
 
 def _labels_from_values(raw: np.ndarray, path: Path, column: str) -> np.ndarray:
