@@ -296,3 +296,18 @@ def test_ten_million_points_stay_under_4_gb(tmp_path):
     meta = json.loads((tmp_path / "t" / "terrain.json").read_text())
     assert meta["terrain_cells"] > 900_000
     assert Path(tmp_path / "t" / "terrain.png").stat().st_size > 0
+
+
+def test_start_inside_the_goal_disk_says_so(tmp_path, capsys):
+    """start == goal used to fail with 'a trajectory needs at least 2 distinct waypoints' and leave
+    path.csv behind; now one line says the start is in the goal disk, and nothing is written."""
+    r = np.random.default_rng(0)
+    xyz = np.column_stack([r.uniform(0, 30, 5000), r.uniform(0, 30, 5000), r.normal(0, 0.02, 5000)])
+    np.save(tmp_path / "c.npy", xyz)
+    code, _, err = _run(capsys, "plan", str(tmp_path / "c.npy"), "--start", "15", "15", "--goal", "15", "15",
+                        "--mission", "mission1", "--out", str(tmp_path / "p"))
+    assert code == 2 and "the start is already inside the goal disk (0 units from its centre, radius 5)" in err
+    assert not (tmp_path / "p").exists()
+    code, _, err = _run(capsys, "plan", str(tmp_path / "c.npy"), "--start", "5", "5", "--goal", "25", "25",
+                        "--goal-radius", "inf", "--mission", "mission1", "--out", str(tmp_path / "q"))
+    assert code == 2 and "`--goal-radius` must be a finite number > 0, got inf" in err

@@ -158,7 +158,7 @@ def test_parse_units():
     assert parse_units("0.5") == 0.5
     with pytest.raises(CloudFormatError, match=r"`units` must be one of"):
         parse_units("furlong")
-    with pytest.raises(CloudFormatError, match=r"positive number"):
+    with pytest.raises(CloudFormatError, match=r"between 0.001 and 10000 metres per unit \(1 mm .. 10 km\), got '-2'"):
         parse_units("-2")
 
 
@@ -313,3 +313,21 @@ def test_hostile_pcd_headers_are_refused_fast(tmp_path):
     (tmp_path / "huge.pcd").write_bytes(huge)
     with pytest.raises(CloudFormatError, match=r"truncated PCD: the header declares 2000000000 points"):
         read_cloud(tmp_path / "huge.pcd")
+
+
+def test_units_bounds_and_bad_arguments(tmp_path):
+    """--units outside 1 mm .. 10 km per unit is refused up front with the range; read_cloud(None)
+    and a negative PLY vertex count give the library's error, naming what was wrong."""
+    from ompl_tactical.pointcloud import parse_units
+
+    assert parse_units("ft") == pytest.approx(0.3048) and parse_units("0.5") == 0.5
+    for bad in ("1e6", "1e-9", "0", "-1", "nan"):
+        with pytest.raises(CloudFormatError, match=r"`units` must be between 0.001 and 10000 metres per unit"):
+            parse_units(bad)
+    with pytest.raises(CloudFormatError, match=r"`path` must be a file path, got None"):
+        read_cloud(None)
+    (tmp_path / "neg.ply").write_bytes(b"ply\nformat ascii 1.0\nelement vertex -5\nproperty float x\n"
+                                       b"property float y\nproperty float z\nend_header\n1 2 3\n")
+    with pytest.raises(CloudFormatError, match=r"neg\.ply: PLY `element vertex` count must be an integer >= 0, "
+                                               r"got '-5'"):
+        read_cloud(tmp_path / "neg.ply")

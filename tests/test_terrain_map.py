@@ -217,3 +217,13 @@ def test_unseen_rule_is_validated():
     with pytest.raises(ConfigError, match=r"`terrain\.gap_fill_m` must be >= 0, got -1"):
         config_from_dict({"terrain": {"gap_fill_m": -1}})
     assert TacticalConfig().terrain.unseen == "auto"
+
+
+def test_obstacle_distance_refuses_nan():
+    from ompl_tactical.errors import TerrainError
+    from ompl_tactical.terrain import ObstacleDistance
+
+    d = ObstacleDistance.from_points(np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]), voxel_m=0)
+    assert d(np.array([[0.0, 2.0, 0.0]]))[0] == pytest.approx(2.0)
+    with pytest.raises(TerrainError, match=r"`query` must hold finite \(x, y, z\) points, got 1 with NaN or inf"):
+        d(np.array([[np.nan, 0.0, 0.0], [1.0, 1.0, 1.0]]))

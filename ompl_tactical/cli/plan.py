@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
+from ..errors import TacticalError
 from ._common import endpoints, load, read, say, say_notes, write_json, write_path_csv
 
 __all__ = ["run"]
@@ -26,6 +29,10 @@ def run(args) -> int:
     compile_astar()
     planner = TacticalPlanner(stage.tmap, config.vehicle, config.planner)
     result = planner.plan(start, goal, radius, cost).raise_for_status()
+    if len(result.waypoints) < 2:
+        d = float(np.hypot(*(np.asarray(start, float)[:2] - np.asarray(result.goal_xy or goal, float)[:2])))
+        raise TacticalError(f"the start is already inside the goal disk ({d / cloud.unit_scale:g} units from its "
+                            f"centre, radius {radius / cloud.unit_scale:g}): nothing to plan")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     write_path_csv(out / "path.csv", cloud.to_native(result.waypoints))

@@ -114,7 +114,9 @@ class GoalDisk:
         ok = (isinstance(c, (tuple, list, np.ndarray)) and len(c) == 2
               and all(isinstance(v, (int, float, np.floating, np.integer)) and np.isfinite(v) for v in c))
         if not ok:
-            raise ConfigError(f"`goal` centre must be two finite numbers (x, y) in metres, got {c!r}")
+            shown = tuple(float(v) if isinstance(v, (np.floating, np.integer)) else v for v in c) \
+                if isinstance(c, (tuple, list, np.ndarray)) else c
+            raise ConfigError(f"`goal` centre must be two finite numbers (x, y) in metres, got {shown!r}")
         object.__setattr__(self, "centre_xy", (float(c[0]), float(c[1])))
         r = self.radius_m
         if not (isinstance(r, (int, float, np.floating, np.integer)) and np.isfinite(r) and r > 0):

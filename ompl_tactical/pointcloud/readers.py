@@ -14,7 +14,7 @@ import numpy as np
 
 from ..errors import CloudContentError, CloudFileNotFoundError, CloudFormatError
 from .cloud import OBSTACLE, TERRAIN, UNLABELLED, PointCloud
-from .units import las_declared_units, parse_units
+from .units import MAX_UNIT_M, MIN_UNIT_M, las_declared_units, parse_units
 
 __all__ = ["read_cloud", "prepare_cloud", "SUPPORTED_EXTENSIONS", "RECENTRE_THRESHOLD"]
 
@@ -30,7 +30,6 @@ LAS_TERRAIN_CLASSES = (2,)
 
 
 #: Declared linear units outside this range (metres per unit) are refused.
-MIN_UNIT_M, MAX_UNIT_M = 1e-3, 1e4
 #: LAS quantisation coarser than this (metres) is reported.
 COARSE_QUANTUM_M = 0.1
 
@@ -51,6 +50,8 @@ def read_cloud(path: str | Path, units: str | None = None) -> PointCloud:
     PointCloud
         In metres, recentred when far from the origin; ``notes`` says what was done.
     """
+    if not isinstance(path, (str, Path)):
+        raise CloudFormatError(f"`path` must be a file path, got {path!r}")
     path = Path(path)
     ext = path.suffix.lower()
     if ext not in SUPPORTED_EXTENSIONS:
@@ -307,7 +308,10 @@ def _check_ply_layout(path: Path) -> None:
                 props.append((tok[-1], _PLY_SIZES.get(tok[1])))
     names = [n for n, _ in props]
     missing = [c for c in ("x", "y", "z") if c not in names]
-    if n_vertex < 0 or missing:
+    if n_vertex < 0:
+        count = next((ln.split()[2] for ln in lines if ln.split()[:2] == ["element", "vertex"]), "?")
+        raise CloudFormatError(f"{path}: PLY `element vertex` count must be an integer >= 0, got {count!r}")
+    if missing:
         raise CloudFormatError(f"{path}: PLY vertices must have properties x, y, z; missing {missing}")
     if n_vertex == 0:
         raise CloudContentError(f"{path}: the cloud is empty (0 points)")

@@ -38,6 +38,10 @@ PROJ_LINEAR_UNITS_KEY = 3076
 VERTICAL_UNITS_KEY = 4099
 
 
+#: The plausible range of a linear unit, metres per unit (1 mm .. 10 km).
+MIN_UNIT_M, MAX_UNIT_M = 1e-3, 1e4
+
+
 def parse_units(text: str) -> float:
     """Metres per unit for a ``--units`` value: a name in :data:`UNIT_NAMES` or a number."""
     key = text.strip().lower()
@@ -49,8 +53,9 @@ def parse_units(text: str) -> float:
         raise CloudFormatError(
             f"`units` must be one of {', '.join(sorted(UNIT_NAMES))} or metres per unit, got {text!r}"
         ) from None
-    if not (value > 0 and value < 1e6):
-        raise CloudFormatError(f"`units` must be a positive number of metres per unit, got {text!r}")
+    if not (MIN_UNIT_M <= value <= MAX_UNIT_M):
+        raise CloudFormatError(f"`units` must be between {MIN_UNIT_M:g} and {MAX_UNIT_M:g} metres per unit "
+                               f"(1 mm .. 10 km), got {text!r}")
     return value
 
 

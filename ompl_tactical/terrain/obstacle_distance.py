@@ -16,6 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import TerrainError
+
 __all__ = ["ObstacleDistance"]
 
 
@@ -41,6 +43,9 @@ class ObstacleDistance:
     def __call__(self, query: np.ndarray) -> np.ndarray:
         """(N,) distance from each (N, 3) query point to the nearest obstacle, <= ``cap_m``."""
         query = np.asarray(query, dtype=np.float64).reshape(-1, 3)
+        if not np.isfinite(query).all():
+            raise TerrainError(f"`query` must hold finite (x, y, z) points, got {int((~np.isfinite(query)).any(1).sum())} "
+                               "with NaN or inf")
         if len(self.points) == 0:
             return np.full(len(query), self.cap_m)
         if self._tree is None:
