@@ -1,16 +1,23 @@
-"""Atomic output files: write to a temporary sibling, then rename over the target.
+"""Atomic outputs: a file or a whole directory is written beside its target, then renamed over it.
 
-A failure while writing leaves no partial file behind, and a reader never sees one.
+A failure or an interrupt while writing leaves no partial file or directory behind, a
+reader never sees one, and an output directory is replaced as a set (never a new
+``path.csv`` beside an old ``summary.json``). Concurrent writers of one directory are
+refused (an advisory lock on a ``.NAME.lock`` file beside it, which is kept).
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import shutil
+import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["atomic_path"]
+from .errors import OutputError
+
+__all__ = ["atomic_path", "atomic_directory"]
 
 
 @contextlib.contextmanager
@@ -32,3 +39,47 @@ def atomic_path(target: str | os.PathLike[str]) -> Iterator[Path]:
     finally:
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
+
+
+@contextlib.contextmanager
+def atomic_directory(target: str | os.PathLike[str]) -> Iterator[Path]:
+    """Yield an empty temporary directory beside ``target``; on success it replaces ``target`` whole.
+
+    Checked before any work: ``target`` is not a file, its parent can be created and written,
+    and no other process is writing it. On any exception (Ctrl-C included) the temporary
+    directory is removed and ``target`` is left as it was.
+    """
+    import fcntl
+
+    target = Path(target)
+    if target.exists() and not target.is_dir():
+        raise OutputError(f"{target}: is a file; the output must be a directory")
+    parent = target.parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        lock = open(parent / f".{target.name}.lock", "w")  # noqa: SIM115 (held for the block)
+    except OSError as exc:
+        raise OutputError(f"{target}: cannot write here ({exc.strerror or exc})") from None
+    try:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise OutputError(f"{target}: another process is writing this output directory") from None
+        try:
+            tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp", dir=parent))
+        except OSError as exc:
+            raise OutputError(f"{target}: cannot write here ({exc.strerror or exc})") from None
+        try:
+            yield tmp
+            if target.exists():
+                old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old", dir=parent))
+                os.replace(target, old / "previous")
+                os.replace(tmp, target)
+                shutil.rmtree(old, ignore_errors=True)
+            else:
+                os.replace(tmp, target)
+        finally:
+            if tmp.exists():
+                shutil.rmtree(tmp, ignore_errors=True)
+    finally:
+        lock.close()

@@ -18,6 +18,7 @@ __all__ = [
     "PlanningError",
     "TrajectoryError",
     "SimulationError",
+    "OutputError",
 ]
 
 
@@ -62,6 +63,10 @@ class PlanningError(TacticalError, ValueError):
 
 class TrajectoryError(TacticalError, ValueError):
     """A trajectory cannot be made from the given waypoints or limits."""
+
+
+class OutputError(TacticalError, OSError):
+    """An output cannot be written where asked (a file in the way, no permission, busy)."""
 
 
 class SimulationError(TacticalError, RuntimeError):

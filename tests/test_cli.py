@@ -311,3 +311,71 @@ def test_start_inside_the_goal_disk_says_so(tmp_path, capsys):
     code, _, err = _run(capsys, "plan", str(tmp_path / "c.npy"), "--start", "5", "5", "--goal", "25", "25",
                         "--goal-radius", "inf", "--mission", "mission1", "--out", str(tmp_path / "q"))
     assert code == 2 and "`--goal-radius` must be a finite number > 0, got inf" in err
+
+
+def _small_cloud(tmp_path):
+    r = np.random.default_rng(0)
+    xyz = np.column_stack([r.uniform(0, 40, 8000), r.uniform(0, 40, 8000), r.normal(0, 0.02, 8000)])
+    np.save(tmp_path / "c.npy", xyz)
+    return tmp_path / "c.npy"
+
+
+def _plan_argv(cloud, out, mission="mission1"):
+    return ["plan", str(cloud), "--start", "5", "5", "--goal", "35", "35", "--mission", mission, "--out", str(out)]
+
+
+def _leftovers(parent):
+    return sorted(p.name for p in parent.iterdir() if p.name.startswith(".") and not p.name.endswith(".lock"))
+
+
+def test_output_directory_is_written_as_a_set(tmp_path, capsys):
+    """A rerun replaces the directory whole; a failed rerun leaves the old one as it was; a file
+    in the way and a directory another process is writing are refused before any work."""
+    import fcntl
+
+    cloud = _small_cloud(tmp_path)
+    out = tmp_path / "p"
+    assert main(_plan_argv(cloud, out)) == 0
+    (out / "stale.txt").write_text("from an older run")
+    assert main(_plan_argv(cloud, out, "mission5")) == 0
+    assert not (out / "stale.txt").exists() and json.loads((out / "summary.json").read_text())["name"] == "mission5"
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert main(_plan_argv(cloud, out, "mission9")) == 2  # fails: the old set stays, untouched
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert _leftovers(tmp_path) == []
+    (tmp_path / "afile").write_text("x")
+    assert main(_plan_argv(cloud, tmp_path / "afile")) == 2
+    assert "afile: is a file; the output must be a directory" in capsys.readouterr().err
+    with open(tmp_path / ".p.lock", "w") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        assert main(_plan_argv(cloud, out)) == 2
+        assert "p: another process is writing this output directory" in capsys.readouterr().err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+def test_sigterm_during_plan_leaves_nothing(tmp_path):
+    """SIGTERM while the outputs are being written: exit 143, no output directory, no temporaries."""
+    import signal
+    import subprocess
+    import sys
+    import textwrap
+
+    cloud = _small_cloud(tmp_path)
+    script = textwrap.dedent(f"""
+        import sys, time
+        import ompl_tactical.cli.plan as plan
+        real = plan.write_json
+        def slow(*a, **k):
+            real(*a, **k)
+            print("writing", flush=True)
+            time.sleep(60)
+        plan.write_json = slow
+        from ompl_tactical.cli.main import main
+        sys.exit(main({_plan_argv(cloud, tmp_path / "p")!r}))
+    """)
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "writing"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143 and "terminated" in err, err
+    assert not (tmp_path / "p").exists() and _leftovers(tmp_path) == []

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from .._atomic import atomic_directory
 from ..errors import TacticalError
 from ._common import BUILTIN, endpoints, load, read, say
 
@@ -12,7 +13,13 @@ __all__ = ["run"]
 
 
 def run(args) -> int:
-    """Carry out ``benchmark``; returns the exit status."""
+    """Carry out ``benchmark``; returns the exit status. Its outputs are written as one set
+    (:func:`~ompl_tactical._atomic.atomic_directory`): complete, or not at all."""
+    with atomic_directory(args.out) as out:
+        return _work(args, out)
+
+
+def _work(args, out: Path) -> int:
     from .._quiet import quiet_ompl, silence_exit_leak_report
     from ..planning import mission_config
 
@@ -40,13 +47,13 @@ def run(args) -> int:
     cloud, world = read(argparse.Namespace(cloud=args.cloud or BUILTIN, units=args.units), config)
     start, goal, radius = endpoints(args, cloud, world, config)
     problem = benchmark_problem(cloud, config, start, goal, radius, seed=args.seed, ground_truth=args.ground_truth)
-    out = Path(args.out)
     paths = run_benchmark(problem, planners, args.time, args.runs, out, experiment=f"{config.name or 'mission'}",
                           progress=True)
     runs = read_runs(paths["db"])
     plot_benchmark(runs, out / "benchmark.png", title=f"{config.name}: {args.runs} runs x {args.time:g} s per planner")
     for line in format_runs(runs):
         say(line)
-    say(f"wrote {paths['log']}, {paths['db']}, {out / 'benchmark.png'}")
+    final = Path(args.out)
+    say(f"wrote {final / paths['log'].name}, {final / paths['db'].name}, {final / 'benchmark.png'}")
     del problem
     return 0

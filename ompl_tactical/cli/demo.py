@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from .._atomic import atomic_directory
 from ..errors import TacticalError
 from ._common import load, say, write_json, write_path_csv
 
@@ -12,17 +13,24 @@ __all__ = ["run"]
 
 
 def run(args) -> int:
-    """Carry out ``demo``; returns the exit status."""
+    """Carry out ``demo``; returns the exit status. Its outputs are written as one set
+    (:func:`~ompl_tactical._atomic.atomic_directory`): complete, or not at all."""
+    with atomic_directory(args.out) as out:
+        table = _work(args, out)
+    if not table.reached_all:
+        raise TacticalError("not every mission reached the goal disk")
+    return 0
+
+
+def _work(args, out: Path):
     from ..plots import plot_frames, plot_paths_3d, plot_paths_top, plot_terrain_map
     from ..table_i import format_table_i, mission_paths, run_table_i
 
     config = load(args)
-    out = Path(args.out)
     table = run_table_i(config, args.seed, progress=sys.stderr.isatty(), say=say)
     say("")
     for line in format_table_i(table):
         say(line)
-    out.mkdir(parents=True, exist_ok=True)
     tmap, w = table.stage.tmap, table.world.config
     start, goal, radius = w.start_xy_m, w.goal_xy_m, w.goal_radius_m
     paths = mission_paths(table)
@@ -41,8 +49,6 @@ def run(args) -> int:
     if "mission5" in table.trajectories:
         plot_frames(table.trajectories["mission5"], out / "fig3_frames.png",
                     title="Mission 5: Frenet-Serret vs rotation-minimizing frame (cf. Fig. 3)")
-    say(f"\nwrote {out}/summary.json, fig1_paths_3d.png, fig2_paths_top.png, fig3_frames.png, terrain.png, "
+    say(f"\nwrote {args.out}/summary.json, fig1_paths_3d.png, fig2_paths_top.png, fig3_frames.png, terrain.png, "
         f"<mission>/path.csv, <mission>/trajectory.csv")
-    if not table.reached_all:
-        raise TacticalError("not every mission reached the goal disk")
-    return 0
+    return table

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import signal
 import sys
 
 from .._version import __version__
@@ -157,11 +158,21 @@ def _setup_logging(verbose: bool) -> None:
     logging.basicConfig(level=level, format=fmt, stream=sys.stderr)
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the program is, so it unwinds (and cleans up) like Ctrl-C."""
+
+
+def _terminate(signum, frame) -> None:  # noqa: ARG001 (signal handler signature)
+    raise Terminated()
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit status (0 ok, 1 goal not reached, 2 error, 130 Ctrl-C)."""
+    """Run the command line; returns the exit status (0 ok, 1 goal not reached, 2 error,
+    130 Ctrl-C, 143 SIGTERM). Outputs are complete or absent after any of them."""
     parser = build_parser()
     args = parser.parse_args(argv)
     _setup_logging(args.verbose)
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         command = importlib.import_module(f".{COMMANDS[args.command]}", __package__)
         if args.verbose:
@@ -173,9 +184,14 @@ def main(argv: list[str] | None = None) -> int:
     except TacticalError as exc:
         print(f"ompl-tactical {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except Terminated:
+        print(f"ompl-tactical {args.command}: terminated", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print(f"ompl-tactical {args.command}: interrupted", file=sys.stderr)
         return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":  # pragma: no cover

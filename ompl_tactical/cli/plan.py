@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._atomic import atomic_directory
 from ..errors import TacticalError
 from ._common import endpoints, load, read, say, say_notes, write_json, write_path_csv
 
@@ -13,7 +14,13 @@ __all__ = ["run"]
 
 
 def run(args) -> int:
-    """Carry out ``plan``; returns the exit status."""
+    """Carry out ``plan``; returns the exit status. Its outputs are written as one set
+    (:func:`~ompl_tactical._atomic.atomic_directory`): complete, or not at all."""
+    with atomic_directory(args.out) as out:
+        return _work(args, out)
+
+
+def _work(args, out: Path) -> int:
     from ..pipeline import mission_summary, terrain_from_cloud, trajectory_summary
     from ..planning import TacticalCost, TacticalPlanner, mission_config
     from ..plots import plot_frames, plot_paths_3d, plot_paths_top
@@ -33,8 +40,6 @@ def run(args) -> int:
         d = float(np.hypot(*(np.asarray(start, float)[:2] - np.asarray(result.goal_xy or goal, float)[:2])))
         raise TacticalError(f"the start is already inside the goal disk ({d / cloud.unit_scale:g} units from its "
                             f"centre, radius {radius / cloud.unit_scale:g}): nothing to plan")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     write_path_csv(out / "path.csv", cloud.to_native(result.waypoints))
     traj, tsum = trajectory_summary(result, stage.tmap, config)
     traj.to_csv(out / "trajectory.csv", offset_m=cloud.offset * cloud.unit_scale)
@@ -55,5 +60,5 @@ def run(args) -> int:
     say(f"{config.name}: reached the goal; {m.path_length_m:.1f} m, mean distance to obstacles "
          f"{m.mean_obstacle_distance_m:.2f} m, {100 * m.share_within_3m:.1f} % within 3 m; "
          f"A* {result.planning_time_s:.3f} s, {result.expanded_nodes:,} nodes expanded; trajectory "
-         f"{tsum['duration_s']:.1f} s ({tsum['timing']}) -> {out}/")
+         f"{tsum['duration_s']:.1f} s ({tsum['timing']}) -> {args.out}/")
     return 0

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .._atomic import atomic_path
+from .._atomic import atomic_directory, atomic_path
 from ..errors import TacticalError
 from ._common import load, say
 
@@ -19,7 +19,13 @@ __all__ = ["run"]
 
 
 def run(args) -> int:
-    """Carry out ``simulate``; returns the exit status."""
+    """Carry out ``simulate``; returns the exit status. Its outputs are written as one set
+    (:func:`~ompl_tactical._atomic.atomic_directory`): complete, or not at all."""
+    with atomic_directory(args.out) as out:
+        return _work(args, out)
+
+
+def _work(args, out: Path) -> int:
     import dataclasses
 
     from .._progress import progress_bar
@@ -36,7 +42,6 @@ def run(args) -> int:
         if args.cycles < 1:
             raise TacticalError(f"`--cycles` must be >= 1, got {args.cycles}")
         config = dataclasses.replace(config, guidance=dataclasses.replace(config.guidance, max_cycles=args.cycles))
-    out = Path(args.out)
     world = build_world(config.world)
     loop = GuidanceLoop(world, config, seed=args.seed)
     loop.warm_up()
@@ -56,7 +61,7 @@ def run(args) -> int:
     say(f"{config.name}: {result.message}; driven {summary['driven_length_m']:.1f} m in {summary['cycles']} "
          f"cycles (full-map plan {'-' if full is None else f'{full:.1f} m'}), {summary['collisions']} collisions; "
          f"cycle p50 {p.get('p50', float('nan')):.3f} s, p95 {p.get('p95', float('nan')):.3f} s; exposure "
-         f"{100 * (summary['exposure_share'] or 0):.1f} % -> {out}/")
+         f"{100 * (summary['exposure_share'] or 0):.1f} % -> {args.out}/")
     if result.status is DriveStatus.INTERRUPTED:
         return 130
     return 0 if result.reached_goal else 1
@@ -69,7 +74,6 @@ def _write_drive(out: Path, result: DriveResult, loop: GuidanceLoop, summary: di
     from ..trajectory.reference import CSV_COLUMNS
 
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     w = loop.world.config
     written = []
     with atomic_path(out / "drive.csv") as tmp:

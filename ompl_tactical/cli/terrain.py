@@ -5,13 +5,20 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from .._atomic import atomic_directory
 from ._common import load, read, say, say_notes
 
 __all__ = ["run"]
 
 
 def run(args) -> int:
-    """Carry out ``terrain``; returns the exit status."""
+    """Carry out ``terrain``; returns the exit status. Its outputs are written as one set
+    (:func:`~ompl_tactical._atomic.atomic_directory`): complete, or not at all."""
+    with atomic_directory(args.out) as out:
+        return _work(args, out)
+
+
+def _work(args, out: Path) -> int:
     from ..pipeline import terrain_from_cloud
     from ..plots import plot_terrain_map
 
@@ -23,7 +30,6 @@ def run(args) -> int:
     stage = terrain_from_cloud(cloud, config, args.seed, args.mode, args.ground_truth)
     tmap = stage.tmap
     tmap.timings_s = {"read": t_read, "segmentation": stage.segmentation_s, **tmap.timings_s}
-    out = Path(args.out)
     tmap.save(out)
     kw = {}
     if world is not None:
@@ -34,5 +40,5 @@ def run(args) -> int:
     say(f"terrain map: {s['grid'][0]} x {s['grid'][1]} cells of {s['cell_size_m']:g} m, "
          f"{s['terrain_cells']:,} terrain, {s['occupied_cells']:,} occupied, {s['unexplored_cells']:,} "
          f"unexplored; {s['mesh_triangles']:,} triangles; read, segmented and built in "
-         f"{sum(tmap.timings_s.values()):.2f} s -> {out}/")
+         f"{sum(tmap.timings_s.values()):.2f} s -> {args.out}/")
     return 0
