@@ -83,9 +83,10 @@ def trajectory_for(result: PlanResult, tmap: TerrainMap, config: TacticalConfig,
                             terrain_normal=tmap.mesh.normal_at, timing=timing)
 
 
-def trajectory_summary(result: PlanResult, tmap: TerrainMap, config: TacticalConfig
+def trajectory_summary(result: PlanResult, tmap: TerrainMap, config: TacticalConfig, layer=None
                        ) -> tuple[Trajectory, dict]:
-    """The configured trajectory and the summary fields of both timings, side by side."""
+    """The configured trajectory and the summary fields of both timings, side by side; with the
+    planner's traversability ``layer``, also its drivability measures (``drivability``)."""
     chosen = trajectory_for(result, tmap, config)
     other_name = "toppra" if config.speed.timing == "paper" else "paper"
     other = trajectory_for(result, tmap, config, timing=other_name)
@@ -93,6 +94,11 @@ def trajectory_summary(result: PlanResult, tmap: TerrainMap, config: TacticalCon
     fields = {k: s[k] for k in ("duration_s", "max_speed_mps", "min_speed_mps", "max_accel_mps2")}
     fields["timing"] = s["timing"]
     fields["timings"] = {s["timing"]: s, other_name: other.summary()}
+    if layer is not None:
+        from .trajectory.drivability import drivability
+
+        fields["drivability"] = drivability(chosen, layer, tmap.voxels.blocked)
+        fields["timings"][other_name]["drivability"] = drivability(other, layer, tmap.voxels.blocked)
     return chosen, fields
 
 

@@ -101,7 +101,7 @@ def run_table_i(config: TacticalConfig, seed: int = 0, progress: bool = False, s
         row = mission_summary(name, cost, res)
         if res:
             row.update(exposure(res.waypoints).as_dict())
-            trajectories[name], tsum = trajectory_summary(res, stage.tmap, missions[name])
+            trajectories[name], tsum = trajectory_summary(res, stage.tmap, missions[name], planner.layer)
             row.update(tsum)
         rows.append(row)
     return TableI(config, world, cloud, stage, scores, planner, results, rows, trajectories, seconds)

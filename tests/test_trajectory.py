@@ -143,3 +143,22 @@ def test_csv_columns_and_terrain_frame(tmp_path):
         build_trajectory(wp, lambda p: np.ones(len(p)), attitude=AttitudeConfig(frame="terrain"))
 
 
+
+
+def test_drivability_measures(wall_field):
+    """Known answers: a straight line 5 m from the wall's cells keeps exactly 5 m of clearance, no
+    curvature or steering, and stays in the corridor; a line through the wall leaves it."""
+    from ompl_tactical.config import VehicleConfig
+    from ompl_tactical.terrain import TraversabilityMap
+    from ompl_tactical.trajectory.drivability import drivability
+
+    layer = TraversabilityMap.from_terrain_map(wall_field, VehicleConfig())
+    blocked = wall_field.voxels.blocked
+    wall_x = wall_field.voxels.grid.centres()[blocked][:, 0].min() - 0.5 * wall_field.voxels.cell_m
+    line = np.column_stack([np.full(30, wall_x - 5.0), np.linspace(5, 20, 30), np.zeros(30)])
+    d = drivability(build_trajectory(line, lambda p: np.full(len(p), 5.0)), layer, blocked)
+    assert d["samples_outside_corridor"] == 0 and d["min_clearance_m"] == pytest.approx(5.0, abs=1e-6)
+    assert d["max_curvature_per_m"] < 1e-6 and d["max_steering_deg"] < 1e-3 and d["max_lateral_accel_mps2"] < 1e-6
+    across = np.column_stack([np.linspace(20, 40, 30), np.full(30, 10.0), np.zeros(30)])
+    d = drivability(build_trajectory(across, lambda p: np.full(len(p), 5.0)), layer, blocked)
+    assert d["samples_outside_corridor"] > 0 and d["min_clearance_m"] == 0.0

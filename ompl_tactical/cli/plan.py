@@ -41,7 +41,7 @@ def _work(args, out: Path) -> int:
         raise TacticalError(f"the start is already inside the goal disk ({d / cloud.unit_scale:g} units from its "
                             f"centre, radius {radius / cloud.unit_scale:g}): nothing to plan")
     write_path_csv(out / "path.csv", cloud.to_native(result.waypoints))
-    traj, tsum = trajectory_summary(result, stage.tmap, config)
+    traj, tsum = trajectory_summary(result, stage.tmap, config, planner.layer)
     traj.to_csv(out / "trajectory.csv", offset_m=cloud.offset * cloud.unit_scale)
     summary = mission_summary(config.name, cost, result)
     summary.update(tsum)
