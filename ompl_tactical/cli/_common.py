@@ -2,16 +2,34 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 from ..errors import TacticalError
 
 __all__ = ["BUILTIN", "load", "read", "endpoints", "say", "say_notes", "write_path_csv",
-           "write_json"]
+           "write_json", "writes_directory"]
 
 BUILTIN = "builtin"
+
+
+def writes_directory(work: Callable[[argparse.Namespace, Path], int]) -> Callable[[argparse.Namespace], int]:
+    """The ``run(args)`` of a command whose ``work(args, out)`` writes the directory ``args.out``.
+
+    The outputs go into a temporary directory that replaces ``args.out`` whole at the end
+    (:func:`~ompl_tactical._atomic.atomic_directory`): complete, or not at all.
+    """
+    from .._atomic import atomic_directory
+
+    def run(args: argparse.Namespace) -> int:
+        with atomic_directory(args.out) as out:
+            return work(args, out)
+
+    run.__doc__ = f"Carry out the command (:func:`{work.__module__}._work`) into ``args.out`` as one set."
+    return run
 
 
 def load(args):

@@ -5,21 +5,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .._atomic import atomic_directory
 from ..errors import TacticalError
-from ._common import BUILTIN, endpoints, load, read, say
+from ._common import BUILTIN, endpoints, load, read, say, writes_directory
 
 __all__ = ["run"]
 
 
-def run(args) -> int:
-    """Carry out ``benchmark``; returns the exit status. Its outputs are written as one set
-    (:func:`~ompl_tactical._atomic.atomic_directory`): complete, or not at all."""
-    with atomic_directory(args.out) as out:
-        return _work(args, out)
-
-
 def _work(args, out: Path) -> int:
+    """Carry out ``benchmark``, writing into ``out``; returns the exit status."""
     from .._quiet import quiet_ompl, silence_exit_leak_report
     from ..planning import mission_config
 
@@ -57,3 +50,6 @@ def _work(args, out: Path) -> int:
     say(f"wrote {final / paths['log'].name}, {final / paths['db'].name}, {final / 'benchmark.png'}")
     del problem
     return 0
+
+
+run = writes_directory(_work)

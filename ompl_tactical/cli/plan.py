@@ -6,21 +6,23 @@ from pathlib import Path
 
 import numpy as np
 
-from .._atomic import atomic_directory
 from ..errors import TacticalError
-from ._common import endpoints, load, read, say, say_notes, write_json, write_path_csv
+from ._common import (
+    endpoints,
+    load,
+    read,
+    say,
+    say_notes,
+    write_json,
+    write_path_csv,
+    writes_directory,
+)
 
 __all__ = ["run"]
 
 
-def run(args) -> int:
-    """Carry out ``plan``; returns the exit status. Its outputs are written as one set
-    (:func:`~ompl_tactical._atomic.atomic_directory`): complete, or not at all."""
-    with atomic_directory(args.out) as out:
-        return _work(args, out)
-
-
 def _work(args, out: Path) -> int:
+    """Carry out ``plan``, writing into ``out``; returns the exit status."""
     from ..pipeline import mission_summary, terrain_from_cloud, trajectory_summary
     from ..planning import TacticalCost, TacticalPlanner, mission_config
     from ..plots import plot_frames, plot_paths_3d, plot_paths_top
@@ -62,3 +64,6 @@ def _work(args, out: Path) -> int:
          f"A* {result.planning_time_s:.3f} s, {result.expanded_nodes:,} nodes expanded; trajectory "
          f"{tsum['duration_s']:.1f} s ({tsum['timing']}) -> {args.out}/")
     return 0
+
+
+run = writes_directory(_work)

@@ -8,9 +8,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .._atomic import atomic_directory, atomic_path
+from .._atomic import atomic_path
 from ..errors import TacticalError
-from ._common import load, say
+from ._common import load, say, writes_directory
 
 if TYPE_CHECKING:
     from ..guidance import DriveResult, GuidanceLoop
@@ -18,14 +18,8 @@ if TYPE_CHECKING:
 __all__ = ["run"]
 
 
-def run(args) -> int:
-    """Carry out ``simulate``; returns the exit status. Its outputs are written as one set
-    (:func:`~ompl_tactical._atomic.atomic_directory`): complete, or not at all."""
-    with atomic_directory(args.out) as out:
-        return _work(args, out)
-
-
 def _work(args, out: Path) -> int:
+    """Carry out ``simulate``, writing into ``out``; returns the exit status."""
     import dataclasses
 
     from .._progress import progress_bar
@@ -91,3 +85,6 @@ def _write_drive(out: Path, result: DriveResult, loop: GuidanceLoop, summary: di
         tmp.write_text(json.dumps(summary, indent=2))
     written.append(out / "simulate.json")
     return written
+
+
+run = writes_directory(_work)

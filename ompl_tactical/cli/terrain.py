@@ -5,20 +5,13 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from .._atomic import atomic_directory
-from ._common import load, read, say, say_notes
+from ._common import load, read, say, say_notes, writes_directory
 
 __all__ = ["run"]
 
 
-def run(args) -> int:
-    """Carry out ``terrain``; returns the exit status. Its outputs are written as one set
-    (:func:`~ompl_tactical._atomic.atomic_directory`): complete, or not at all."""
-    with atomic_directory(args.out) as out:
-        return _work(args, out)
-
-
 def _work(args, out: Path) -> int:
+    """Carry out ``terrain``, writing into ``out``; returns the exit status."""
     from ..pipeline import terrain_from_cloud
     from ..plots import plot_terrain_map
 
@@ -42,3 +35,6 @@ def _work(args, out: Path) -> int:
          f"unexplored; {s['mesh_triangles']:,} triangles; read, segmented and built in "
          f"{sum(tmap.timings_s.values()):.2f} s -> {args.out}/")
     return 0
+
+
+run = writes_directory(_work)
