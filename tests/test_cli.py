@@ -379,3 +379,10 @@ def test_sigterm_during_plan_leaves_nothing(tmp_path):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 143 and "terminated" in err, err
     assert not (tmp_path / "p").exists() and _leftovers(tmp_path) == []
+
+
+def test_output_under_a_file_is_refused_before_work(tmp_path, capsys):
+    cloud = _small_cloud(tmp_path)
+    (tmp_path / "afile").write_text("x")
+    assert main(_plan_argv(cloud, tmp_path / "afile" / "sub")) == 2
+    assert "afile/sub: cannot write here" in capsys.readouterr().err

@@ -373,3 +373,15 @@ def test_prm_is_refused_by_the_library_too(field_map):
     for name in ("PRM", "PRMstar"):
         with pytest.raises(ConfigError, match=rf"planner '{name}' is refused: PRM and PRM\* deadlock"):
             prob.make_planner(name)
+
+
+def test_ompl_misuse_gives_the_library_errors(field_map):
+    from ompl_tactical.errors import PlanningError
+    from ompl_tactical.ompl_plugin.astar_planner import TacticalAStar
+
+    prob = _objective_problem(field_map)
+    with pytest.raises(ConfigError, match=r"`max_skip` must be >= 2, got 1"):
+        TacticalAStar(prob.si, prob.astar, prob.cost, prob.goal, shortcut=True, max_skip=1)
+    ss = prob.simple_setup()
+    with pytest.raises(PlanningError, match=r"the planner found no solution path"):
+        prob.path_xy(ss)

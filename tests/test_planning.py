@@ -335,3 +335,13 @@ def test_plan_in_one_call(tmp_path):
                    config=config_from_dict({"vehicle": {"width_m": 24.0, "length_m": 25.0},
                                             "terrain": {"cell_size_m": 1.0}}))
     assert wide.status is ot.PlanStatus.INFEASIBLE, wide.message
+
+
+def test_misuse_gives_the_library_errors():
+    from ompl_tactical.errors import PlanningError
+
+    with pytest.raises(ConfigError, match=r"`mission` must be a mission name or a YAML file path, got None"):
+        mission_config(None)
+    g = SearchGraph.from_edges(np.zeros((2, 3)), np.array([[0, 1]]))
+    with pytest.raises(PlanningError, match=r"edge costs need the traversability layer"):
+        g.edge_costs(TacticalCost(1, 0.5, 1))

@@ -331,3 +331,64 @@ def test_units_bounds_and_bad_arguments(tmp_path):
     with pytest.raises(CloudFormatError, match=r"neg\.ply: PLY `element vertex` count must be an integer >= 0, "
                                                r"got '-5'"):
         read_cloud(tmp_path / "neg.ply")
+
+
+def _las_bytes_with(offset_fmt_values):
+    import struct
+
+    b = bytearray(shared_file("4_6_crop.las").read_bytes())
+    for offset, fmt, value in offset_fmt_values:
+        struct.pack_into(fmt, b, offset, value)
+    return bytes(b)
+
+
+@pytest.mark.parametrize(
+    "patch, message",
+    [
+        ([(24, "<B", 2)], r"LAS version 2\.\d is not 1\.0-1\.4"),
+        ([(94, "<H", 100)], r"LAS header size 100 bytes is not valid"),
+        ([(96, "<I", 10 ** 9)], r"LAS point data offset 1000000000 lies outside"),
+        ([(104, "<B", 17)], r"LAS point data format 17 is not 0-10"),
+        ([(105, "<H", 4)], r"LAS point records of 4 bytes are shorter than format \d+'s \d+"),
+    ],
+)
+def test_las_header_fields_are_named(tmp_path, patch, message):
+    (tmp_path / "p.las").write_bytes(_las_bytes_with(patch))
+    with pytest.raises(CloudFormatError, match=r"p\.las: " + message):
+        read_cloud(tmp_path / "p.las")
+
+
+def test_las_vlr_running_past_the_points_is_named(tmp_path):
+    import struct
+
+    b = bytearray(shared_file("4_6_crop.las").read_bytes())
+    hsize = struct.unpack_from("<H", b, 94)[0]
+    struct.pack_into("<H", b, hsize + 20, 60000)  # the first VLR claims 60 kB of payload
+    (tmp_path / "v.las").write_bytes(bytes(b))
+    with pytest.raises(CloudFormatError, match=r"v\.las: LAS VLR 0 ends at byte \d+, past the point data at \d+"):
+        read_cloud(tmp_path / "v.las")
+
+
+@pytest.mark.parametrize(
+    "old, new, message",
+    [
+        (b"SIZE 4 4 4", b"SIZE 4 4", r"PCD SIZE must give one of \['1', '2', '4', '8'\] per field \(3\)"),
+        (b"TYPE F F F", b"TYPE F F Q", r"PCD TYPE must give one of \['F', 'I', 'U'\] per field \(3\)"),
+        (b"COUNT 1 1 1", b"COUNT 1 0 1", r"PCD COUNT must give an integer >= 1 per field \(3\)"),
+        (b"WIDTH 300", b"WIDTH many", r"PCD WIDTH must be one integer >= 0, got \['many'\]"),
+        (b"FIELDS x y z", b"FIELDS x y w", r"PCD FIELDS must include x, y, z, got \['x', 'y', 'w'\]"),
+        (b"DATA binary", b"DATA zipped", r"PCD DATA must be ascii, binary or binary_compressed, got 'zipped'"),
+        (b"DATA binary\n", b"", r"PCD header has no DATA line"),
+    ],
+)
+def test_pcd_header_fields_are_named(tmp_path, old, new, message):
+    import open3d as o3d
+
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.random.default_rng(1).uniform(0, 9, (300, 3))))
+    o3d.io.write_point_cloud(str(tmp_path / "ok.pcd"), pc)
+    data = (tmp_path / "ok.pcd").read_bytes()
+    assert old in data
+    cut = data[: data.index(old)] + new if new == b"" else data.replace(old, new)
+    (tmp_path / "p.pcd").write_bytes(cut)
+    with pytest.raises(CloudFormatError, match=r"p\.pcd: " + message):
+        read_cloud(tmp_path / "p.pcd")
