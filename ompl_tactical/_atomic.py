@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import secrets
 import shutil
 import tempfile
 from collections.abc import Iterator
@@ -65,8 +66,9 @@ def atomic_directory(target: str | os.PathLike[str]) -> Iterator[Path]:
             fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             raise OutputError(f"{target}: another process is writing this output directory") from None
-        try:
-            tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp", dir=parent))
+        try:  # mkdir, not mkdtemp: the directory gets the user's umask, not mode 0700
+            tmp = parent / f".{target.name}.tmp{os.getpid()}-{secrets.token_hex(4)}"
+            tmp.mkdir()
         except OSError as exc:
             raise OutputError(f"{target}: cannot write here ({exc.strerror or exc})") from None
         try:

@@ -336,6 +336,8 @@ def test_output_directory_is_written_as_a_set(tmp_path, capsys):
     cloud = _small_cloud(tmp_path)
     out = tmp_path / "p"
     assert main(_plan_argv(cloud, out)) == 0
+    (tmp_path / "made_by_hand").mkdir()
+    assert out.stat().st_mode == (tmp_path / "made_by_hand").stat().st_mode  # the umask's mode, not 0700
     (out / "stale.txt").write_text("from an older run")
     assert main(_plan_argv(cloud, out, "mission5")) == 0
     assert not (out / "stale.txt").exists() and json.loads((out / "summary.json").read_text())["name"] == "mission5"
