@@ -114,7 +114,11 @@ class OnlineMap:
     @property
     def seen(self) -> np.ndarray:
         """(n, n) bool: cells with any return."""
-        return (self.t_n > 0) | (self.o_n > 0)
+        return self._seen(slice(None), slice(None))
+
+    def _seen(self, rows: slice, cols: slice) -> np.ndarray:
+        """:attr:`seen` in a window, without the whole grid."""
+        return (self.t_n[rows, cols] > 0) | (self.o_n[rows, cols] > 0)
 
     @property
     def ground(self) -> np.ndarray:
@@ -161,7 +165,7 @@ class OnlineMap:
         margin = int(np.ceil((self.distance_cap_m + 4.0) / self.cell_m)) + 2
         rows, cols = self.grid.window(slice(int(r.min()), int(r.max()) + 1), slice(int(c.min()), int(c.max()) + 1),
                                       margin)
-        seen_before = self.seen[rows, cols]
+        seen_before = self._seen(rows, cols)
         occ_before = self.occupied[rows, cols].copy()
         t = labels == TERRAIN
         np.add.at(self.t_n.reshape(-1), flat[t], 1)
@@ -172,7 +176,7 @@ class OnlineMap:
         np.maximum.at(self.o_hi.reshape(-1), flat[o], pts[o, 2])
         self.points_total += len(pts)
         self._refresh(rows, cols)
-        return MapUpdate(rows, cols, int(len(pts)), int((self.seen[rows, cols] & ~seen_before).sum()),
+        return MapUpdate(rows, cols, int(len(pts)), int((self._seen(rows, cols) & ~seen_before).sum()),
                          int((self.occupied[rows, cols] & ~occ_before).sum()))
 
     def _refresh(self, rows: slice, cols: slice) -> None:
@@ -194,15 +198,15 @@ class OnlineMap:
         on = self.o_n[rows, cols] > 0
         lo, hi = self.o_lo[rows, cols], self.o_hi[rows, cols]
         self.occupied[rows, cols] = on & (hi > g + self.obstacle_floor_m) & (lo <= g + v.height_m)
-        d2 = self.layer.d2.copy()
-        d2[rows, cols] = self._distance(rows, cols)
         # the layer in the window grown by one cell (its slopes read the window's ground),
         # slopes by central differences over one more cell, as over the whole grid
         R, C = self.grid.window(rows, cols, 1)
         R2, C2 = self.grid.window(rows, cols, 2)
         inner = (slice(R.start - R2.start, R.stop - R2.start), slice(C.start - C2.start, C.stop - C2.start))
-        ok = slope_ok(ground[R2, C2], (self.t_n > 0)[R2, C2], self.cell_m, v.max_slope_deg)[inner]
-        clear = d2[R, C]
+        ok = slope_ok(ground[R2, C2], self.t_n[R2, C2] > 0, self.cell_m, v.max_slope_deg)[inner]
+        clear = self.layer.d2[R, C].copy()  # d2 changes in the window only; the ring keeps its value
+        clear[rows.start - R.start: rows.stop - R.start, cols.start - C.start: cols.stop - C.start] = \
+            self._distance(rows, cols)
         self.layer.set_window(R, C, ground=ground[R, C], known=self.t_n[R, C] > 0,
                               cell_ok=~self.occupied[R, C] & ok, clearance=clear,
                               footprint=(clear >= 0.5 * v.width_m + self.margin_m)[:, :, None], d2=clear)

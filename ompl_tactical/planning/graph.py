@@ -51,7 +51,8 @@ class SearchGraph:
     layer: TraversabilityMap | None = None
     pairs: np.ndarray | None = None  # (M, 2) the undirected edges
     pair_of_edge: np.ndarray | None = None  # (E,) int32: the undirected edge of each directed one
-    _costs: dict = field(default_factory=dict, repr=False)
+    _costs: dict = field(default_factory=dict, repr=False)  # (mu1, mu2, mu3) -> (kappa field, edge costs)
+    _pair_dz: np.ndarray | None = field(default=None, repr=False)  # height change of each pair
 
     @property
     def n_nodes(self) -> int:
@@ -87,6 +88,13 @@ class SearchGraph:
         both ways) with the kernel the OMPL objective uses, and kept; rounding up keeps
         the eq. (4) heuristic consistent (see ``csr_lengths``).
         """
+        return self._mission(cost)[1]
+
+    def kappa_field(self, cost: TacticalCost) -> np.ndarray:
+        """(ny, nx) kappa of the layer's d2 for ``cost`` (what :meth:`edge_costs` integrated), kept."""
+        return self._mission(cost)[0]
+
+    def _mission(self, cost: TacticalCost) -> tuple[np.ndarray, np.ndarray]:
         if self.layer is None:
             raise PlanningError("edge costs need the traversability layer; build the graph with build_search_graph")
         key = (cost.mu1, cost.mu2, cost.mu3)
@@ -94,10 +102,10 @@ class SearchGraph:
             from ._cost_kernels import graph_edge_costs, pair_dz
 
             kf, ground, known, ox, oy, cell = self.layer.cost_args(cost.field(self.layer))
-            if "dz" not in self._costs:  # mission-independent: the edges' height changes
-                self._costs["dz"] = pair_dz(ground, known, ox, oy, cell, self.positions, self.pairs)
-            self._costs[key] = graph_edge_costs(kf, ox, oy, cell, self.positions, self.pairs, self._costs["dz"],
-                                                self.pair_of_edge)
+            if self._pair_dz is None:  # mission-independent: the edges' height changes
+                self._pair_dz = pair_dz(ground, known, ox, oy, cell, self.positions, self.pairs)
+            self._costs[key] = (kf, graph_edge_costs(kf, ox, oy, cell, self.positions, self.pairs, self._pair_dz,
+                                                     self.pair_of_edge))
         return self._costs[key]
 
     def to_scipy(self, weights: np.ndarray):

@@ -181,7 +181,8 @@ class TacticalPlanner:
         ref = simplify_path(waypoints, self.planner_config.waypoint_tolerance_m,
                             self.planner_config.max_waypoint_spacing_m)
         # the search sums float32 costs rounded up; report eq. (3) in float64 along the path
-        return PlanResult(PlanStatus.EXACT_SOLUTION, "", waypoints, cost.path_cost(self.layer, waypoints),
+        return PlanResult(PlanStatus.EXACT_SOLUTION, "", waypoints,
+                          cost.path_cost(self.layer, waypoints, g.kappa_field(cost)),
                           res.expanded, res.seconds, path_metrics(waypoints, self.tmap.distance), snap_d, ref,
                           goal_snapped_m=goal_snap, goal_xy=goal.centre_xy)
 
