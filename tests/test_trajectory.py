@@ -29,7 +29,9 @@ def test_spline_is_c2_at_knots(wp):
     k = sp.knots[1:-1]
     delta = 1e-6 * max(1.0, sp.knots[-1])
     scale = 1.0 + np.abs(wp).max()
-    jerk = np.abs(sp(np.linspace(0, sp.knots[-1], 2001), 3)).max() + 1.0
+    # r''' is constant on each segment: bound the r'' change over [k - d, k + d] by the third
+    # derivative on both sides of each knot (a sampled maximum misses short segments)
+    jerk = np.maximum(np.abs(sp(k - delta, 3)).max(), np.abs(sp(k + delta, 3)).max()) + 1.0
     for order, bound in ((0, 1e-9 * scale), (1, 1e-7 * scale), (2, 4 * jerk * delta)):
         lo, hi = sp(k - delta, order), sp(k + delta, order)
         if order < 2:  # value and slope: first-order Taylor terms over 2 delta
@@ -162,3 +164,11 @@ def test_drivability_measures(wall_field):
     across = np.column_stack([np.linspace(20, 40, 30), np.full(30, 10.0), np.zeros(30)])
     d = drivability(build_trajectory(across, lambda p: np.full(len(p), 5.0)), layer, blocked)
     assert d["samples_outside_corridor"] > 0 and d["min_clearance_m"] == 0.0
+
+
+def test_spline_is_c2_next_to_a_short_segment():
+    """Regression (CI, hypothesis): a 4 mm segment between unit ones has a large r''' that a
+    sampled maximum missed; the knot-wise bound holds."""
+    steps = np.array([[1, 1, 1], [0, 1, 1], [1, 1, 1], [1, 1, 1], [0, 0.00390625, 0],
+                      [1, 1, 1], [1, 1, 1], [1, 1, 1]], dtype=float)
+    test_spline_is_c2_at_knots.hypothesis.inner_test(wp=np.cumsum(steps, axis=0))
