@@ -33,12 +33,15 @@ __all__ = [
     "GuidanceConfig",
     "TacticalConfig",
     "load_config",
+    "planning_radius",
     "config_from_dict",
     "DEFAULT_CONFIG_PATH",
     "MISSIONS_DIR",
     "SEGMENTATION_MODES",
     "UNSEEN_RULES",
     "OBSTACLE_DISTANCES",
+    "KINEMATICS",
+    "TIMINGS",
     "PLANNERS",
     "DEFAULT_PLANNERS",
     "REFUSED_PLANNERS",
@@ -47,6 +50,12 @@ __all__ = [
 UNSEEN_RULES = ("auto", "traversable", "airborne")
 SEGMENTATION_MODES = ("whole-map", "per-scan", "single-plane", "csf", "patchwork++")
 OBSTACLE_DISTANCES = ("points", "cells")
+#: ``planner.kinematics``: the paper's graph A* (``none``) or the kinematic A* whose path
+#: keeps the vehicle's turning radius (forward arcs; ``dubins`` and ``reeds-shepp`` name the
+#: OMPL state space the sampling planners then use, :mod:`ompl_tactical.ompl_plugin.problem`).
+KINEMATICS = ("none", "dubins", "reeds-shepp")
+#: ``speed.timing``: toppra under the acceleration limits (default) or the paper's constant speed per segment.
+TIMINGS = ("toppra", "paper")
 #: Planner names the OMPL plugin accepts (``TerrainProblem.make_planner``): our A*
 #: (``astar``, ``astar_shortcut``) and OMPL's geometric planners by class name.
 PLANNERS = ("astar", "astar_shortcut", "RRTstar", "InformedRRTstar", "BITstar", "FMT", "RRTConnect")
@@ -72,16 +81,28 @@ def _positive(obj: Any, *names: str) -> None:
 
 @dataclass(frozen=True)
 class VehicleConfig:
-    """The UGV's box and limits; the voxel map's resolution follows from it (eq. 1)."""
+    """The UGV's box and limits; the voxel map's resolution follows from it (eq. 1).
+
+    ``min_turn_radius_m`` is the tightest turn the vehicle drives (centre line);
+    ``max_steering_deg`` (optional) its front-wheel steering limit: with the wheelbase
+    ``attitude.wheelbase_m`` (L), a bicycle model turns no tighter than L / tan(max
+    steering), so the two must agree (:class:`TacticalConfig` checks it).
+    """
 
     length_m: float = 3.0
     width_m: float = 2.0
     height_m: float = 1.8
     max_slope_deg: float = 30.0
     ground_clearance_m: float = 0.25
+    min_turn_radius_m: float = 4.0
+    max_steering_deg: float | None = None
 
     def __post_init__(self) -> None:
-        _positive(self, "length_m", "width_m", "height_m", "ground_clearance_m")
+        _positive(self, "length_m", "width_m", "height_m", "ground_clearance_m", "min_turn_radius_m")
+        if self.max_steering_deg is not None:
+            _require(isinstance(self.max_steering_deg, (int, float)) and 0 < self.max_steering_deg < 90,
+                     "max_steering_deg", "in (0, 90) degrees (or null: from the turning radius)",
+                     self.max_steering_deg)
         _require(0 < self.max_slope_deg < 90, "max_slope_deg", "in (0, 90)", self.max_slope_deg)
         _require(
             self.ground_clearance_m < self.height_m,
@@ -310,9 +331,16 @@ class PlannerConfig:
     footprint_margin_m: float = 0.0
     waypoint_tolerance_m: float = 0.3
     max_waypoint_spacing_m: float = 8.0
+    kinematics: str = "dubins"
+    turn_radius_margin: float = 0.15
+    primitive_length_m: float = 2.0
 
     def __post_init__(self) -> None:
-        _positive(self, "mu1", "mu3", "goal_radius_m", "waypoint_tolerance_m", "max_waypoint_spacing_m")
+        _positive(self, "mu1", "mu3", "goal_radius_m", "waypoint_tolerance_m", "max_waypoint_spacing_m",
+                  "primitive_length_m")
+        _require(self.kinematics in KINEMATICS, "kinematics", " | ".join(KINEMATICS), self.kinematics)
+        _require(isinstance(self.turn_radius_margin, (int, float)) and 0 <= self.turn_radius_margin <= 1,
+                 "turn_radius_margin", "in [0, 1]", self.turn_radius_margin)
         _require(isinstance(self.mu2, (int, float)) and 0.0 <= self.mu2 <= 1.0, "mu2", "in [0, 1]",
                  self.mu2)
         _require(self.snap_radius_m >= 0, "snap_radius_m", ">= 0", self.snap_radius_m)
@@ -326,7 +354,7 @@ class SpeedConfig:
     eta_per_s: float = 0.5
     v_min_mps: float = 1.0
     v_max_mps: float = 5.0
-    timing: str = "paper"
+    timing: str = "toppra"
     a_long_max_mps2: float = 1.5
     a_lat_max_mps2: float = 2.0
 
@@ -334,7 +362,7 @@ class SpeedConfig:
         _positive(self, "eta_per_s", "v_min_mps", "v_max_mps", "a_long_max_mps2", "a_lat_max_mps2")
         _require(self.v_max_mps >= self.v_min_mps, "v_max_mps", f">= v_min_mps ({self.v_min_mps})",
                  self.v_max_mps)
-        _require(self.timing in ("paper", "toppra"), "timing", "'paper' or 'toppra'", self.timing)
+        _require(self.timing in TIMINGS, "timing", "'toppra' or 'paper'", self.timing)
 
 
 @dataclass(frozen=True)
@@ -431,12 +459,40 @@ class TacticalConfig:
     guidance: GuidanceConfig = field(default_factory=GuidanceConfig)
     name: str = ""
 
+    def __post_init__(self) -> None:
+        v = self.vehicle
+        if v.max_steering_deg is not None:
+            tightest = self.attitude.wheelbase_m / math.tan(math.radians(v.max_steering_deg))
+            if v.min_turn_radius_m < tightest - 1e-9:
+                raise ConfigError(
+                    f"`vehicle.min_turn_radius_m` ({v.min_turn_radius_m:g} m) is tighter than the steering allows: "
+                    f"attitude.wheelbase_m = {self.attitude.wheelbase_m:g} m and vehicle.max_steering_deg = "
+                    f"{v.max_steering_deg:g} turn no tighter than {tightest:.3g} m")
+
+    @property
+    def max_steering_deg(self) -> float:
+        """The steering limit: the configured one, else that of the turning radius (atan(L / R))."""
+        if self.vehicle.max_steering_deg is not None:
+            return float(self.vehicle.max_steering_deg)
+        return math.degrees(math.atan(self.attitude.wheelbase_m / self.vehicle.min_turn_radius_m))
+
+    @property
+    def planning_radius_m(self) -> float:
+        """:func:`planning_radius` of this configuration."""
+        return planning_radius(self.vehicle, self.planner)
+
     @property
     def cell_size_m(self) -> float:
         """The voxel map's resolution: the configured one, else half the vehicle width."""
         if self.terrain.cell_size_m is not None:
             return float(self.terrain.cell_size_m)
         return self.vehicle.width_m / 2.0
+
+
+def planning_radius(vehicle: VehicleConfig, planner: PlannerConfig) -> float:
+    """The radius the kinematic planners turn at: the vehicle's ``min_turn_radius_m``, enlarged
+    by ``planner.turn_radius_margin`` so the C2 spline through the plan keeps the vehicle's."""
+    return vehicle.min_turn_radius_m * (1.0 + planner.turn_radius_margin)
 
 
 def _coerce(value: Any, tp: Any, path: str) -> Any:

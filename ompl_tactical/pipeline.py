@@ -76,20 +76,53 @@ def plan_missions(planner: TacticalPlanner, missions: dict[str, TacticalConfig],
     return out
 
 
-def trajectory_for(result: PlanResult, tmap: TerrainMap, config: TacticalConfig,
-                   timing: str | None = None) -> Trajectory:
-    """The reference trajectory (Sections III-IV) along a plan's waypoints."""
-    return build_trajectory(result.reference_waypoints, tmap.distance, config.speed, config.attitude,
-                            terrain_normal=tmap.mesh.normal_at, timing=timing)
+def trajectory_for(result: PlanResult, tmap: TerrainMap, config: TacticalConfig, timing: str | None = None,
+                   layer=None) -> Trajectory:
+    """The reference trajectory (Sections III-IV) along a plan's waypoints.
+
+    With the planner's traversability ``layer``, the trajectory is checked like the path
+    and refined where it fails (:func:`~ompl_tactical.trajectory.corridor.fit_trajectory`;
+    a kinematic plan's trajectory also keeps ``vehicle.min_turn_radius_m``), or a
+    :class:`~ompl_tactical.errors.TrajectoryError` says where it cannot be.
+    """
+    if layer is None:
+        return build_trajectory(result.reference_waypoints, tmap.distance, config.speed, config.attitude,
+                                terrain_normal=tmap.mesh.normal_at, timing=timing)
+    return _fitted(result, tmap, config, layer, timing).trajectory
+
+
+def _fitted(result: PlanResult, tmap: TerrainMap, config: TacticalConfig, layer, timing: str | None = None):
+    from .trajectory.corridor import fit_trajectory
+
+    knots = result.reference if len(result.reference) else np.arange(len(result.waypoints))
+    kinematic = result.kinematics != "none"
+    return fit_trajectory(result.waypoints, knots, layer, tmap.distance, config.speed, config.attitude,
+                          terrain_normal=tmap.mesh.normal_at, timing=timing,
+                          min_turn_radius_m=config.vehicle.min_turn_radius_m if kinematic else None,
+                          end_headings=(result.heading[0], result.heading[-1]) if kinematic else None,
+                          strict=kinematic)
 
 
 def trajectory_summary(result: PlanResult, tmap: TerrainMap, config: TacticalConfig, layer=None
                        ) -> tuple[Trajectory, dict]:
-    """The configured trajectory and the summary fields of both timings, side by side; with the
-    planner's traversability ``layer``, also its drivability measures (``drivability``)."""
-    chosen = trajectory_for(result, tmap, config)
+    """The configured trajectory and the summary fields of both timings, side by side.
+
+    With the planner's traversability ``layer``, the trajectory is checked and refined
+    (:func:`trajectory_for`) and the fields add its drivability measures
+    (:func:`~ompl_tactical.trajectory.drivability.drivability`: ``min_clearance_m``,
+    ``max_curvature_per_m``, ``max_lateral_accel_mps2``, ``max_long_accel_mps2``,
+    ``max_steering_deg``, ...), those of the configured timing also at the top level.
+    """
     other_name = "toppra" if config.speed.timing == "paper" else "paper"
-    other = trajectory_for(result, tmap, config, timing=other_name)
+    if layer is None:
+        chosen = trajectory_for(result, tmap, config)
+        other = trajectory_for(result, tmap, config, timing=other_name)
+    else:
+        fitted = _fitted(result, tmap, config, layer)
+        chosen = fitted.trajectory
+        heads = None if result.heading is None else (result.heading[0], result.heading[-1])
+        other = build_trajectory(result.waypoints[fitted.knots], tmap.distance, config.speed, config.attitude,
+                                 terrain_normal=tmap.mesh.normal_at, timing=other_name, end_headings=heads)
     s = chosen.summary()
     fields = {k: s[k] for k in ("duration_s", "max_speed_mps", "min_speed_mps", "max_accel_mps2")}
     fields["timing"] = s["timing"]
@@ -97,7 +130,12 @@ def trajectory_summary(result: PlanResult, tmap: TerrainMap, config: TacticalCon
     if layer is not None:
         from .trajectory.drivability import drivability
 
-        fields["drivability"] = drivability(chosen, layer, tmap.voxels.blocked)
+        d = drivability(chosen, layer, tmap.voxels.blocked)
+        fields.update({k: d[k] for k in ("min_clearance_m", "max_curvature_per_m", "max_lateral_accel_mps2",
+                                         "max_long_accel_mps2", "max_steering_deg")})
+        fields["drivability"] = d
+        fields["trajectory_knots"] = int(len(fitted.knots))
+        fields["trajectory_refinements"] = fitted.rounds
         fields["timings"][other_name]["drivability"] = drivability(other, layer, tmap.voxels.blocked)
     return chosen, fields
 

@@ -194,18 +194,20 @@ def small_map(wall_and_box_field):
     return wall_and_box_field
 
 
-def test_planner_goes_round_the_wall(small_map):
+@pytest.mark.parametrize("kinematics", ["none", "dubins"])
+def test_planner_goes_round_the_wall(small_map, kinematics):
     planner = TacticalPlanner(small_map, VehicleConfig())
-    res = planner.plan((10, 10), (45, 10), 3.0, TacticalCost(2, 0, 2)).raise_for_status()
+    res = planner.plan((10, 10), (45, 10), 3.0, TacticalCost(2, 0, 2), kinematics=kinematics).raise_for_status()
     assert res.status is PlanStatus.EXACT_SOLUTION
     assert res.waypoints[:, 1].max() > 28  # through the gap
     assert np.hypot(*(res.waypoints[-1, :2] - (45, 10))) <= 3.0
     d = small_map.distance(res.waypoints)
     assert d.min() >= 1.0 - 0.5  # half the vehicle width, within a cell
     # a tactical mission hugs the wall more than the reckless one
-    tac = planner.plan((10, 10), (45, 10), 3.0, TacticalCost(1, 0.9, 0.7)).raise_for_status()
+    tac = planner.plan((10, 10), (45, 10), 3.0, TacticalCost(1, 0.9, 0.7), kinematics=kinematics).raise_for_status()
     assert tac.metrics.mean_obstacle_distance_m < res.metrics.mean_obstacle_distance_m
-    assert tac.metrics.path_length_m >= res.metrics.path_length_m - 1e-6
+    if kinematics == "none":  # exact search: the reckless path is the shortest
+        assert tac.metrics.path_length_m >= res.metrics.path_length_m - 1e-6
 
 
 def test_planner_errors(small_map):

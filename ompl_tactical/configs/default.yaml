@@ -6,6 +6,8 @@ vehicle:
   height_m: 1.8             # obstacles higher than this above seen ground (canopies) do not block
   max_slope_deg: 30.0
   ground_clearance_m: 0.25  # obstacles lower than this do not block
+  min_turn_radius_m: 4.0    # the tightest turn (centre line); the kinematic planners keep it
+  max_steering_deg: null    # null: atan(attitude.wheelbase_m / min_turn_radius_m); if set, must allow the radius
 
 segmentation:
   mode: whole-map           # whole-map | per-scan | single-plane | csf | patchwork++
@@ -79,12 +81,15 @@ planner:                    # tactical A* (Section II-C); mission files set mu1.
   footprint_margin_m: 0.0   # extra clearance beyond half the vehicle width
   waypoint_tolerance_m: 0.3 # the spline's waypoints: a subsequence of the path within this of it
   max_waypoint_spacing_m: 8.0
+  kinematics: dubins        # none (the paper's graph A*) | dubins | reeds-shepp (forward arcs of the turning radius)
+  turn_radius_margin: 0.15  # kinematic plans turn at min_turn_radius_m x (1 + this); the spline through them keeps the radius
+  primitive_length_m: 2.0   # kinematic A*: length of each arc
 
 speed:                      # eq. (17), used by the trajectory stage
   eta_per_s: 0.5
   v_min_mps: 1.0
   v_max_mps: 5.0
-  timing: paper             # paper (piecewise-constant speed) | toppra
+  timing: toppra            # toppra (continuous speed within the acceleration limits) | paper (constant per segment)
   a_long_max_mps2: 1.5
   a_lat_max_mps2: 2.0
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..config import PlannerConfig, VehicleConfig
-from ..errors import PlanningError
+from ..errors import ConfigError, PlanningError
 from ..status import PlanStatus
 from ..terrain.terrain_map import TerrainMap
 from ..terrain.traversability import TraversabilityMap
@@ -49,6 +49,9 @@ class PlanResult:
     reference: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     goal_snapped_m: float = 0.0
     goal_xy: tuple[float, float] | None = None  # the goal disk's centre, after snapping
+    kinematics: str = "none"  # planner.kinematics of the plan
+    heading: np.ndarray | None = None  # (K,) rad along ``waypoints``, kinematic plans only
+    heuristic_s: float = 0.0  # kinematic plans: the seconds of the cost-to-go grid, within planning_time_s
 
     @property
     def reference_waypoints(self) -> np.ndarray:
@@ -76,6 +79,11 @@ class TacticalPlanner:
     The traversability layer and the graph are built once per terrain map and vehicle;
     each :meth:`plan` call computes the edge costs for its kappa parameters (once per
     parameter set, then kept) and the heuristic for its goal, and searches.
+
+    With ``planner.kinematics`` other than ``none``, :meth:`plan` searches with the
+    kinematic A* (:mod:`~ompl_tactical.planning.kinematic`) on the same layer and cost
+    instead: the path keeps the vehicle's turning radius. The graph still gives the start
+    and goal snapping.
     """
 
     def __init__(self, tmap: TerrainMap, vehicle: VehicleConfig, planner: PlannerConfig | None = None,
@@ -97,6 +105,18 @@ class TacticalPlanner:
 
         self._tree = cKDTree(self.graph.positions[self._usable, :2])
         self._ones = np.ones(self.graph.n_nodes)
+        self._kinematic = None
+
+    @property
+    def kinematic(self):
+        """The :class:`~ompl_tactical.planning.kinematic.KinematicPlanner` on this layer (made once)."""
+        if self._kinematic is None:
+            from ..config import planning_radius
+            from .kinematic import KinematicPlanner
+
+            self._kinematic = KinematicPlanner(self.layer, planning_radius(self.vehicle, self.planner_config),
+                                               self.planner_config)
+        return self._kinematic
 
     def _inside(self, xy) -> bool:
         return bool(self.tmap.voxels.grid.contains(np.asarray(xy, float)[None, :2])[0])
@@ -128,8 +148,16 @@ class TacticalPlanner:
         return int(self._usable[i]), float(d)
 
     def plan(self, start_xy, goal_xy, goal_radius_m: float | None = None,
-             cost: TacticalCost | None = None) -> PlanResult:
-        """Plan from ``start_xy`` to the goal disk around ``goal_xy`` (local metres)."""
+             cost: TacticalCost | None = None, kinematics: str | None = None,
+             start_heading: float | None = None) -> PlanResult:
+        """Plan from ``start_xy`` to the goal disk around ``goal_xy`` (local metres).
+
+        ``kinematics`` overrides ``planner.kinematics`` for this call; ``start_heading``
+        (radians, kinematic plans) fixes the vehicle's initial heading (default: any).
+        """
+        kinematics = self.planner_config.kinematics if kinematics is None else kinematics
+        if kinematics not in ("none", "dubins", "reeds-shepp"):
+            raise ConfigError(f"`kinematics` must be none, dubins or reeds-shepp, got {kinematics!r}")
         cost = cost or TacticalCost.from_config(self.planner_config)
         goal = GoalDisk(tuple(_finite_xy(goal_xy, "goal")),
                         goal_radius_m if goal_radius_m is not None else self.planner_config.goal_radius_m)
@@ -167,6 +195,9 @@ class TacticalPlanner:
                               f"goal disk (r = {goal.radius_m:g} m at {goal.centre_xy[0]:.2f}, "
                               f"{goal.centre_xy[1]:.2f}) is blocked: {detail}, and no valid node lies within "
                               f"snap_radius_m = {self.planner_config.snap_radius_m:g} m of it")
+        if kinematics != "none":
+            return self._plan_kinematic(g.positions[start, :2], goal, cost, kinematics, start_heading, snap_d,
+                                        goal_snap)
         h = cost.heuristic(g.positions, goal)
         # eq. (3) edge costs as the weights; every node weighs 1 (the kernel's node factor)
         res = astar_csr(g.indptr, g.indices, g.edge_costs(cost), self._ones, h, is_goal, start)
@@ -185,6 +216,43 @@ class TacticalPlanner:
                           cost.path_cost(self.layer, waypoints, g.kappa_field(cost)),
                           res.expanded, res.seconds, path_metrics(waypoints, self.tmap.distance), snap_d, ref,
                           goal_snapped_m=goal_snap, goal_xy=goal.centre_xy)
+
+
+    def _plan_kinematic(self, start_xy, goal: GoalDisk, cost: TacticalCost, kinematics: str,
+                        start_heading: float | None, snap_d: float, goal_snap: float) -> PlanResult:
+        if start_heading is not None and not np.isfinite(start_heading):
+            return PlanResult(PlanStatus.INVALID_START, f"`start_heading` must be finite, got {start_heading!r}")
+        if goal.contains(np.asarray(start_xy, float)[None])[0]:  # as the graph A*: a one-point path
+            wp = np.column_stack([np.asarray(start_xy, float)[None], self.layer.height(np.asarray(start_xy)[None])])
+            return PlanResult(PlanStatus.EXACT_SOLUTION, "", wp, 0.0, 0, 0.0, path_metrics(wp, self.tmap.distance),
+                              snap_d, np.arange(1), goal_snapped_m=goal_snap, goal_xy=goal.centre_xy,
+                              kinematics=kinematics, heading=np.zeros(1))
+        try:
+            k = self.kinematic.plan(start_xy, goal, cost, start_heading, self.graph.kappa_field(cost))
+        except PlanningError as exc:
+            graph = self.plan(start_xy, goal.centre_xy, goal.radius_m, cost, kinematics="none")
+            if not graph:  # cut off whatever the radius: the graph search says how far it got
+                return graph
+            return PlanResult(exc.status, f"{exc} (the graph A*, which turns on the spot, reaches it: "
+                              f"planner.kinematics: none)", kinematics=kinematics)
+        waypoints = np.column_stack([k.xy, self.layer.height(k.xy)])
+        ref = knot_indices(waypoints, KNOT_SPACING_M)
+        return PlanResult(PlanStatus.EXACT_SOLUTION, "", waypoints, k.cost, k.expanded, k.seconds,
+                          path_metrics(waypoints, self.tmap.distance), snap_d, ref, goal_snapped_m=goal_snap,
+                          goal_xy=goal.centre_xy, kinematics=kinematics, heading=k.heading,
+                          heuristic_s=k.heuristic_s)
+
+
+#: Spacing of the spline's knots along a kinematic path (the trajectory stage adds more where needed).
+KNOT_SPACING_M = 2.0
+
+
+def knot_indices(points: np.ndarray, spacing_m: float) -> np.ndarray:
+    """Indices of ``points`` (K, 3) about ``spacing_m`` apart along the polyline, first and last included."""
+    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
+    n = max(int(round(s[-1] / spacing_m)), 1)
+    idx = np.searchsorted(s, np.linspace(0.0, s[-1], n + 1))
+    return np.unique(np.clip(np.r_[0, idx, len(points) - 1], 0, len(points) - 1))
 
 
 def _finite_xy(xy, name: str) -> np.ndarray:

@@ -1,12 +1,13 @@
 r"""What a vehicle would be asked to do along a trajectory, measured against the terrain.
 
-Reported for ``summary.json`` (and the planned work on drivable trajectories):
-``max_curvature_per_m`` (eq. 20), ``max_lateral_accel_mps2`` (:math:`v^2 \kappa`),
+Reported for ``summary.json``: ``max_curvature_per_m`` (the turn curvature about the body
+z axis, what a turning radius bounds; ``max_curvature_3d_per_m`` is eq. (20)'s, which also
+holds the ground's bumps), ``max_lateral_accel_mps2`` (:math:`v^2 \kappa_z`),
 ``max_long_accel_mps2`` (:math:`|dv/dt|` between samples: the paper timing's speed steps at
 segment joints show up here), ``max_steering_deg``, ``min_clearance_m`` (the smallest
 horizontal distance from a sample, the vehicle's centre line, to a blocked cell) and
 ``samples_outside_corridor`` (samples where the traversability layer's footprint rule fails
-at the sample's own heading: the trajectory leaves the corridor A* validated).
+at the sample's own heading: the trajectory leaves the corridor the planner validated).
 """
 
 from __future__ import annotations
@@ -15,7 +16,18 @@ import numpy as np
 
 from .reference import Trajectory
 
-__all__ = ["drivability"]
+__all__ = ["drivability", "in_corridor"]
+
+
+def in_corridor(position_xy: np.ndarray, velocity_xy: np.ndarray, layer) -> np.ndarray:
+    """(N,) bool: the layer's footprint rule holds at each sample at its own heading
+    (the bin of its velocity; the graph's edges and the kinematic arcs use the same rule)."""
+    from ..terrain._traversability_kernels import heading_bin
+
+    r, c, inside = layer.grid.index(position_xy)
+    bins = layer.valid_heading.shape[2]
+    b = np.array([heading_bin(float(vx), float(vy), bins) for vx, vy in velocity_xy], dtype=np.int64)
+    return inside & layer.valid_heading[r, c, b]
 
 
 def drivability(traj: Trajectory, layer, blocked: np.ndarray | None = None) -> dict:
@@ -24,20 +36,17 @@ def drivability(traj: Trajectory, layer, blocked: np.ndarray | None = None) -> d
     ``blocked`` (ny, nx) bool, the occupied and void cells of the layer's grid, gives
     ``min_clearance_m``; without it that field is None.
     """
-    from ..terrain._traversability_kernels import heading_bin
-
     v = traj.speed
+    kz = np.abs(np.nan_to_num(traj.turn_curvature, nan=0.0))
     curv = np.nan_to_num(traj.curvature, nan=0.0)
     dt = np.diff(traj.t)
     long = np.abs(np.diff(v)) / np.where(dt > 0, dt, np.inf) if len(v) > 1 else np.zeros(1)
     xy = traj.position[:, :2]
-    r, c, inside = layer.grid.index(xy)
-    bins = layer.valid_heading.shape[2]
-    b = np.array([heading_bin(float(vx), float(vy), bins) for vx, vy in traj.velocity[:, :2]])
-    ok = inside & layer.valid_heading[r, c, b]
+    ok = in_corridor(xy, traj.velocity[:, :2], layer)
     out = {
-        "max_curvature_per_m": round(float(curv.max()), 4),
-        "max_lateral_accel_mps2": round(float((v ** 2 * curv).max()), 4),
+        "max_curvature_per_m": round(float(kz.max()), 4),
+        "max_curvature_3d_per_m": round(float(curv.max()), 4),
+        "max_lateral_accel_mps2": round(float((v ** 2 * kz).max()), 4),
         "max_long_accel_mps2": round(float(long.max()), 4),
         "max_steering_deg": round(float(np.degrees(np.abs(traj.steering).max())), 3),
         "min_clearance_m": None,
@@ -45,11 +54,11 @@ def drivability(traj: Trajectory, layer, blocked: np.ndarray | None = None) -> d
         "samples": int(len(xy)),
     }
     if blocked is not None and blocked.any():
-        out["min_clearance_m"] = round(float(_distance_to_cells(xy, blocked, layer.grid).min()), 3)
+        out["min_clearance_m"] = round(float(distance_to_cells(xy, blocked, layer.grid).min()), 3)
     return out
 
 
-def _distance_to_cells(xy: np.ndarray, blocked: np.ndarray, grid) -> np.ndarray:
+def distance_to_cells(xy: np.ndarray, blocked: np.ndarray, grid) -> np.ndarray:
     """(N,) horizontal distance from points to the nearest blocked cell's square (0 inside one)."""
     from scipy.spatial import cKDTree
 

@@ -40,7 +40,13 @@ CSV_COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "speed", "roll", "pitch", "
 
 @dataclass(frozen=True, eq=False)
 class Trajectory:
-    """A sampled reference trajectory (local metres; ``frames`` columns are body x, y, z in I)."""
+    """A sampled reference trajectory (local metres; ``frames`` columns are body x, y, z in I).
+
+    ``curvature`` is the space curve's (eq. 20, bumps of the ground included);
+    ``turn_curvature`` the signed curvature about the body z axis (left > 0), what the
+    steering realises (``steering = atan(wheelbase x turn_curvature)``) and what a turning
+    radius bounds.
+    """
 
     t: np.ndarray
     s: np.ndarray
@@ -53,6 +59,7 @@ class Trajectory:
     steering: np.ndarray
     yaw_rate: np.ndarray
     curvature: np.ndarray
+    turn_curvature: np.ndarray
     torsion: np.ndarray
     frame_roll_rate: np.ndarray
     timing: ArcTiming
@@ -98,21 +105,24 @@ def timing_summary(traj: Trajectory) -> dict:
 def build_trajectory(waypoints: np.ndarray, distance: Callable[[np.ndarray], np.ndarray],
                      speed: SpeedConfig | None = None, attitude: AttitudeConfig | None = None,
                      terrain_normal: Callable[[np.ndarray], np.ndarray] | None = None,
-                     timing: str | None = None) -> Trajectory:
+                     timing: str | None = None, v_start_mps: float = 0.0,
+                     end_headings: tuple[float, float] | None = None) -> Trajectory:
     """Trajectory through ``waypoints`` (K, 3); ``distance`` is d2(., O) for eq. (17).
 
-    ``timing`` ('paper' | 'toppra') defaults to ``speed.timing``; ``attitude.frame``
-    'terrain' needs ``terrain_normal`` (xy -> unit normals).
+    ``timing`` ('toppra' | 'paper') defaults to ``speed.timing``; ``attitude.frame``
+    'terrain' needs ``terrain_normal`` (xy -> unit normals). toppra timing caps the speed by
+    eq. (17) at every point (``distance``) and starts at ``v_start_mps``; ``end_headings``
+    (radians) clamps the spline's end tangents (a kinematic plan's headings).
     """
     speed = speed or SpeedConfig()
     attitude = attitude or AttitudeConfig()
-    spline = WaypointSpline.through(waypoints)
+    spline = WaypointSpline.through(waypoints, *(end_headings or (None, None)))
     v_seg = segment_speeds(spline, distance, speed)
     method = timing or speed.timing
     if method == "paper":
         arc = paper_timing(spline, v_seg, attitude.sample_dt_s)
     elif method == "toppra":
-        arc = toppra_timing(spline, v_seg, speed, attitude.sample_dt_s)
+        arc = toppra_timing(spline, v_seg, speed, attitude.sample_dt_s, distance=distance, v_start_mps=v_start_mps)
     else:
         raise TrajectoryError(f"`timing` must be 'paper' or 'toppra', got {method!r}")
     xi = spline.xi_at(arc.s)
@@ -137,6 +147,6 @@ def build_trajectory(waypoints: np.ndarray, distance: Callable[[np.ndarray], np.
     kz = body_z_curvature(kvec, frames)
     return Trajectory(t=arc.t, s=arc.s, xi=xi, position=pos, velocity=vel, acceleration=acc, frames=frames,
                       euler_ypr=euler_321(frames), steering=steering_angle(kz, attitude.wheelbase_m),
-                      yaw_rate=kz * arc.v, curvature=curvature, torsion=torsion,
+                      yaw_rate=kz * arc.v, curvature=curvature, turn_curvature=kz, torsion=torsion,
                       frame_roll_rate=frame_roll_rate(frames, arc.s), timing=arc, frame=attitude.frame,
                       spline=spline)

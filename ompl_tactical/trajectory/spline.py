@@ -3,7 +3,8 @@ r"""The C2 cubic spline through the waypoints (eqs. 6-9) and its arc length (eqs
 The spatial parameter :math:`\xi` is the cumulative chord length of the waypoints, so
 :math:`\|r'(\xi)\| \approx 1` and :math:`\xi` is close to arc length. The coefficients
 come from scipy's ``CubicSpline`` with natural end conditions (the tridiagonal system
-of the paper's Hermite construction); the curve is C2 at every knot. Consecutive
+of the paper's Hermite construction); the curve is C2 at every knot. A kinematic plan,
+whose headings are known, clamps the end tangents to them instead. Consecutive
 repeated waypoints are merged first (they would give a zero chord).
 
 Arc length :math:`L(\xi) = \int_0^\xi \|r'(\zeta)\| d\zeta` is integrated by 8-point
@@ -28,6 +29,15 @@ _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 _SUBDIVISIONS = 16
 
 
+def _clamp(chord: np.ndarray, heading: float) -> tuple[int, np.ndarray]:
+    """A first-derivative end condition: unit length (xi is near arc length), horizontal
+    direction ``heading``, the chord's grade."""
+    horiz = float(np.hypot(chord[0], chord[1]))
+    grade = chord[2] / horiz if horiz > 0 else 0.0
+    d = np.array([np.cos(heading), np.sin(heading), grade])
+    return (1, d / np.linalg.norm(d))
+
+
 @dataclass(eq=False)
 class WaypointSpline:
     """r(xi) through (K, 3) waypoints (metres); ``knots`` (K,) are their xi values."""
@@ -41,7 +51,10 @@ class WaypointSpline:
     _table_s: np.ndarray = field(default=None, repr=False)  # arc length at them
 
     @classmethod
-    def through(cls, waypoints: np.ndarray) -> WaypointSpline:
+    def through(cls, waypoints: np.ndarray, start_heading: float | None = None,
+                end_heading: float | None = None) -> WaypointSpline:
+        """The spline through (K, 3) ``waypoints``: natural ends, or clamped to the given
+        headings (radians; a kinematic plan knows the vehicle's heading at both ends)."""
         from scipy.interpolate import CubicSpline
 
         wp = np.asarray(waypoints, dtype=np.float64)
@@ -55,7 +68,11 @@ class WaypointSpline:
             raise TrajectoryError("a trajectory needs at least 2 distinct waypoints")
         chord = np.linalg.norm(np.diff(wp, axis=0), axis=1)
         knots = np.r_[0.0, np.cumsum(chord)]
-        spline = CubicSpline(knots, wp, bc_type="natural" if len(wp) > 2 else "not-a-knot")
+        if start_heading is not None and end_heading is not None:
+            bc = (_clamp(wp[1] - wp[0], start_heading), _clamp(wp[-1] - wp[-2], end_heading))
+        else:
+            bc = "natural" if len(wp) > 2 else "not-a-knot"
+        spline = CubicSpline(knots, wp, bc_type=bc)
         obj = cls(wp, knots, spline)
         sub = np.linspace(0.0, 1.0, _SUBDIVISIONS + 1)[:-1]
         txi = np.r_[(knots[:-1, None] + np.diff(knots)[:, None] * sub[None, :]).reshape(-1), knots[-1]]

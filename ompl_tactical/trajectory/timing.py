@@ -71,25 +71,51 @@ def _curvature_at(spline: WaypointSpline, xi: np.ndarray) -> np.ndarray:
     return np.linalg.norm(np.cross(d1, d2), axis=1) / np.maximum(np.linalg.norm(d1, axis=1), 1e-12) ** 3
 
 
+def _interval_max(values_fine: np.ndarray, s_fine: np.ndarray, ss: np.ndarray) -> np.ndarray:
+    """(len(ss),) the largest of ``values_fine`` on the grid intervals next to each grid point."""
+    seg = np.clip(np.searchsorted(ss, s_fine, side="right") - 1, 0, len(ss) - 2)
+    per = np.zeros(len(ss) - 1)
+    np.maximum.at(per, seg, values_fine)
+    out = np.empty(len(ss))
+    out[0] = per[0]
+    out[-1] = per[-1]
+    out[1:-1] = np.maximum(per[:-1], per[1:])
+    return out
+
+
 def toppra_timing(spline: WaypointSpline, speeds: np.ndarray, cfg: SpeedConfig, dt: float,
-                  grid_step_m: float = 1.0) -> ArcTiming:
-    """Time-optimal timing under the eq. (17) speed bound and acceleration limits (toppra)."""
+                  grid_step_m: float = 0.5, distance: Callable[[np.ndarray], np.ndarray] | None = None,
+                  v_start_mps: float = 0.0) -> ArcTiming:
+    r"""Time-optimal timing under the eq. (17) speed bound and acceleration limits (toppra).
+
+    The speed bound at each toppra grid point (at most ``grid_step_m`` apart, every knot and
+    segment midpoint included) is the smallest of: the segment's eq. (17) speed ``speeds``;
+    eq. (17) at the point itself when ``distance`` (d2 of (N, 3) points) is given; and
+    :math:`\sqrt{a_{lat}/\kappa}` with the largest curvature of the two grid intervals
+    beside the point (sampled four times finer), so that between grid points, where
+    toppra's speed is monotone, :math:`v^2\kappa \le a_{lat}` still holds. The drive
+    starts at ``v_start_mps`` and ends at rest.
+    """
     import toppra as ta
     import toppra.algorithm as algo
     import toppra.constraint as constraint
 
     logging.getLogger("toppra").setLevel(logging.ERROR)
     length = spline.length
-    # grid: every knot and its segment's midpoint, and at most grid_step_m apart
     n_grid = max(int(np.ceil(length / grid_step_m)), 2) + 1
     mids = 0.5 * (spline.cumulative[:-1] + spline.cumulative[1:])
     ss = np.unique(np.r_[np.linspace(0.0, length, n_grid), spline.cumulative, mids])
     ss = ss[np.r_[True, np.diff(ss) > 1e-6]]
     xi = spline.xi_at(ss)
-    kappa = _curvature_at(spline, xi)
+    s_fine = np.linspace(0.0, length, 4 * len(ss))
+    kappa = _interval_max(_curvature_at(spline, spline.xi_at(s_fine)), s_fine, ss)
     seg = spline.segment_of(xi)
-    v_bound = np.minimum(np.asarray(speeds)[seg], np.sqrt(cfg.a_lat_max_mps2 / np.maximum(kappa, 1e-9)))
+    cap = np.asarray(speeds, float)[seg]
+    if distance is not None:
+        cap = np.minimum(cap, np.clip(cfg.eta_per_s * distance(spline(xi)), cfg.v_min_mps, cfg.v_max_mps))
+    v_bound = np.minimum(cap, np.sqrt(cfg.a_lat_max_mps2 / np.maximum(kappa, 1e-9)))
     v_bound = np.maximum(v_bound, 1e-3)
+    v_start = float(min(max(v_start_mps, 0.0), v_bound[0]))
 
     def vlim(s):
         v = float(np.interp(s, ss, v_bound))
@@ -99,13 +125,14 @@ def toppra_timing(spline: WaypointSpline, speeds: np.ndarray, cfg: SpeedConfig, 
     cons = [constraint.JointVelocityConstraintVarying(vlim),
             constraint.JointAccelerationConstraint(np.array([[-cfg.a_long_max_mps2, cfg.a_long_max_mps2]]))]
     instance = algo.TOPPRA(cons, path, gridpoints=ss, parametrizer="ParametrizeConstAccel")
-    traj = instance.compute_trajectory(0.0, 0.0)
+    traj = instance.compute_trajectory(v_start, 0.0)
     if traj is None:
-        raise TrajectoryError("toppra found no feasible timing for the speed and acceleration limits")
+        raise TrajectoryError("toppra found no feasible timing for the speed and acceleration limits "
+                              f"(start speed {v_start:.2f} m/s, path {length:.1f} m)")
     duration = float(traj.duration)
     t = np.arange(0.0, duration, dt)
     t = np.r_[t, duration] if duration - t[-1] > 1e-9 else t
     s = np.clip(traj(t).reshape(-1), 0.0, length)
-    v = traj(t, 1).reshape(-1)
+    v = np.maximum(traj(t, 1).reshape(-1), 0.0)
     a = traj(t, 2).reshape(-1)
     return ArcTiming("toppra", t, s, v, a)
