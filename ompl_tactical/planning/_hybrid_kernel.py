@@ -12,7 +12,12 @@ import numpy as np
 from numba import njit, types
 from numba.typed import Dict
 
-from ..terrain._traversability_kernels import _fits, heading_bin, motion_dz, motion_valid_given
+from ..terrain._traversability_kernels import (
+    _fits,
+    heading_bin,
+    motion_dz,
+    motion_valid_given,
+)
 from ._cost_kernels import segment_cost_given
 
 # 16 moves of the heuristic grid: the 8 neighbours and the 8 knight moves (an 16-connected
