@@ -121,7 +121,7 @@ def test_demo_table_i(builtin, tmp_path, capsys):
     assert rows["mission5"]["share_within_3m"] > rows["mission1"]["share_within_3m"]
     assert rows["mission5"]["mean_obstacle_distance_m"] < rows["mission1"]["mean_obstacle_distance_m"]
     spread = max(lengths.values()) / min(lengths.values())
-    assert 1.03 < spread < 1.3  # Table I: 516 / 456 = 1.13
+    assert 1.0 < spread < 1.3  # Table I: 516 / 456 = 1.13; kinematic paths (default) 428-442 m
     for name in ("fig1_paths_3d.png", "fig2_paths_top.png", "fig3_frames.png", "terrain.png"):
         assert (tmp_path / "demo" / name).stat().st_size > 10_000
     for name, m in rows.items():
@@ -132,7 +132,11 @@ def test_demo_table_i(builtin, tmp_path, capsys):
         data = np.loadtxt(tmp_path / "demo" / name / "trajectory.csv", delimiter=",", skiprows=1)
         assert data.shape[1] == 14 and np.isfinite(data).all()
         assert data[-1, 0] == pytest.approx(m["duration_s"], abs=1e-3)
-        assert 1.0 - 1e-6 <= data[:, 7].min() and data[:, 7].max() <= 5.0 + 1e-6  # Vmin..Vmax
+        # toppra (default): from rest, below Vmax, within the acceleration limits; the turning radius kept
+        assert 0.0 <= data[:, 7].min() and data[:, 7].max() <= 5.0 + 1e-6
+        assert m["max_long_accel_mps2"] <= 1.5 * 1.02 and m["max_lateral_accel_mps2"] <= 2.0 * 1.02
+        assert m["max_curvature_per_m"] <= 1.01 / 4.0 and m["drivability"]["samples_outside_corridor"] == 0
+        assert m["min_clearance_m"] >= 1.0  # half the vehicle width
     assert "mission5" in out and "paper" in out
 
 

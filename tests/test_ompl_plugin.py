@@ -32,7 +32,7 @@ def _problem(tmap, mission=(2.0, 0.0, 2.0)):
     from ompl_tactical.planning import GoalDisk
 
     cfg = config_from_dict({"planner": dict(zip(("mu1", "mu2", "mu3"), mission))})
-    return TerrainProblem(tmap, cfg, (10.0, 10.0), GoalDisk((50.0, 10.0), 3.0))
+    return TerrainProblem(tmap, cfg, (10.0, 10.0), GoalDisk((50.0, 10.0), 3.0), kinematics="none")
 
 
 def _iterations(n):
@@ -286,6 +286,7 @@ def test_cli_benchmark_is_quiet(tmp_path):
                    "  drive_line_spacing_m: 40\n  scan_spacing_m: 25\n")
     out = subprocess.run([sys.executable, "-m", "ompl_tactical.cli.main", "benchmark", "--config", str(cfg),
                           "--mission", "mission1", "--planners", "astar,RRTstar", "--time", "0.2", "--runs", "2",
+                          "--kinematics", "none",
                           "--out", str(tmp_path / "b")], capture_output=True, text=True, timeout=600,
                          env={**__import__("os").environ, "OMPL_TACTICAL_CACHE": str(tmp_path / "cache")})
     assert out.returncode == 0, out.stderr[-2000:]
@@ -304,7 +305,7 @@ def test_cli_benchmark_on_a_cloud_file(tmp_path):
     np.save(tmp_path / "c.npy", np.vstack([ground, wall]) + [5000.0, 0.0, 0.0])
     out = subprocess.run([sys.executable, "-m", "ompl_tactical.cli.main", "benchmark", "--cloud",
                           str(tmp_path / "c.npy"), "--start", "5010", "10", "--goal", "5050", "10",
-                          "--goal-radius", "3", "--mission", "mission5", "--planners", "astar,BITstar",
+                          "--goal-radius", "3", "--mission", "mission5", "--planners", "astar,BITstar", "--kinematics", "none",
                           "--time", "0.3", "--runs", "2", "--out", str(tmp_path / "b")],
                          capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
@@ -360,7 +361,8 @@ def test_astar_reports_infeasible_as_infeasible(cut_off_field):
     from ompl_tactical.planning import GoalDisk, mission_config
 
     tmap = cut_off_field
-    prob = TerrainProblem(tmap, mission_config("mission1"), (10.0, 20.0), GoalDisk((50.0, 20.0), 3.0))
+    prob = TerrainProblem(tmap, mission_config("mission1"), (10.0, 20.0), GoalDisk((50.0, 20.0), 3.0),
+                          kinematics="none")
     ss = prob.simple_setup()
     ss.setPlanner(prob.make_planner("astar"))
     status = ss.solve(1.0)
@@ -385,3 +387,39 @@ def test_ompl_misuse_gives_the_library_errors(field_map):
     ss = prob.simple_setup()
     with pytest.raises(PlanningError, match=r"the planner found no solution path"):
         prob.path_xy(ss)
+
+
+@pytest.mark.parametrize("kinematics", ["dubins", "reeds-shepp"])
+def test_se2_problem_kinematic_astar_and_a_sampling_planner(field_map, kinematics):
+    """In the wheel's Dubins / Reeds-Shepp space: our kinematic A* (an ob.Planner) solves, every
+    state of its path is valid at its own heading, and the curve objective's cost of the path
+    equals the planner's own eq. (3) cost within the chord error; RRTConnect solves too."""
+    from ompl import util as ou
+
+    from ompl_tactical.ompl_plugin.problem import TerrainProblem
+    from ompl_tactical.planning import GoalDisk, mission_config
+
+    ou.RNG.setSeed(3)
+    cfg = mission_config("mission5")
+    prob = TerrainProblem(field_map, cfg, (10.0, 10.0), GoalDisk((50.0, 10.0), 3.0), kinematics=kinematics)
+    assert prob.radius_m == pytest.approx(cfg.planning_radius_m)
+    ss = prob.simple_setup()
+    planner = prob.make_planner("astar")
+    assert planner.getName() == "TacticalKinematicAStar"
+    ss.setPlanner(planner)
+    ss.solve(5.0)
+    assert ss.haveExactSolutionPath()
+    path = ss.getSolutionPath()
+    assert all(prob.checker.isValid(path.getState(i)) for i in range(path.getStateCount()))
+    xy = prob.path_xy(ss)
+    assert np.hypot(*(xy[-1] - (50.0, 10.0))) <= 3.0 + 1e-6 and xy[:, 1].max() > 27.0  # round the wall
+    own = planner.last_result.cost
+    assert prob.objective.path_cost(xy) == pytest.approx(own, rel=0.02)
+    with pytest.raises(ConfigError, match="astar_shortcut' shortcuts with straight motions"):
+        prob.make_planner("astar_shortcut")
+    ss2 = prob.simple_setup()
+    ss2.setPlanner(prob.make_planner("RRTConnect"))
+    ss2.solve(5.0)
+    assert ss2.haveExactSolutionPath()
+    xy2 = prob.path_xy(ss2)
+    assert np.hypot(*(xy2[-1] - (50.0, 10.0))) <= 3.0 + 1e-6

@@ -294,7 +294,7 @@ def test_start_and_goal_in_trees_on_autzen_snap():
     trees = centres[v.occupied & park][ok]
     assert len(trees) >= 2
     start, goal = trees[0], trees[-1]
-    res = planner.plan(start, goal, 1.0, TacticalCost(2, 0, 2)).raise_for_status()
+    res = planner.plan(start, goal, 1.0, TacticalCost(2, 0, 2), kinematics="none").raise_for_status()
     assert 1.5 < res.start_snapped_m < 3.0
     assert res.goal_snapped_m > 0.5
     river = centres[v.void][np.argmax(cKDTree(usable).query(centres[v.void])[0])]

@@ -33,17 +33,28 @@ def _work(args, out: Path) -> int:
     )
     from ..plots import plot_benchmark
 
-    planners = parse_planners(args.planners)
+    kinematics = args.kinematics or config.planner.kinematics
+    if args.planners is None:
+        from ..config import DEFAULT_PLANNERS
+
+        names = [n for n in DEFAULT_PLANNERS if kinematics == "none" or n != "astar_shortcut"]
+        planners = parse_planners(",".join(names))
+    else:
+        planners = parse_planners(args.planners)
+    if kinematics != "none" and "astar_shortcut" in planners:
+        raise TacticalError("planner 'astar_shortcut' shortcuts with straight motions, which a turning radius "
+                            f"forbids; with --kinematics {kinematics} use 'astar' (the kinematic A*)")
     from ompl import util as ou
 
     ou.RNG.setSeed(int(args.seed) + 1)  # once, before any OMPL object exists (OMPL rejects seed 0)
     cloud, world = read(argparse.Namespace(cloud=args.cloud or BUILTIN, units=args.units), config)
     start, goal, radius = endpoints(args, cloud, world, config)
-    problem = benchmark_problem(cloud, config, start, goal, radius, seed=args.seed, ground_truth=args.ground_truth)
-    paths = run_benchmark(problem, planners, args.time, args.runs, out, experiment=f"{config.name or 'mission'}",
-                          progress=True)
+    problem = benchmark_problem(cloud, config, start, goal, radius, seed=args.seed, ground_truth=args.ground_truth,
+                                kinematics=kinematics)
+    paths = run_benchmark(problem, planners, args.time, args.runs, out,
+                          experiment=f"{config.name or 'mission'} ({kinematics})", progress=True)
     runs = read_runs(paths["db"])
-    plot_benchmark(runs, out / "benchmark.png", title=f"{config.name}: {args.runs} runs x {args.time:g} s per planner")
+    plot_benchmark(runs, out / "benchmark.png", title=f"{config.name} ({kinematics}): {args.runs} runs x {args.time:g} s per planner")
     for line in format_runs(runs):
         say(line)
     final = Path(args.out)

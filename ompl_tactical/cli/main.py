@@ -112,9 +112,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--goal", nargs=2, type=float, metavar=("X", "Y"), help="goal disk centre")
     p.add_argument("--goal-radius", type=float, help="goal disk radius (default 5 m)")
     p.add_argument("--mission", required=True, help="mission YAML or name (mission1..mission5, reckless, tactical)")
-    p.add_argument("--planners", default=",".join(DEFAULT_PLANNERS),
-                   help="comma-separated: astar, astar_shortcut (A* + a cost-non-increasing shortcut), "
-                        "RRTstar, InformedRRTstar, BITstar, FMT, RRTConnect (default: all but RRTConnect)")
+    p.add_argument("--planners", default=None,
+                   help="comma-separated: astar, astar_shortcut (A* + a cost-non-increasing shortcut, "
+                        "kinematics none only), RRTstar, InformedRRTstar, BITstar, FMT, RRTConnect "
+                        f"(default: {','.join(DEFAULT_PLANNERS)}, without astar_shortcut under kinematics)")
+    p.add_argument("--kinematics", choices=("none", "dubins", "reeds-shepp"), default=None,
+                   help="state space: none (R^2, the paper's graph A*), dubins or reeds-shepp (SE(2) with the "
+                        "turning radius; our kinematic A*; default: the config's planner.kinematics)")
     p.add_argument("--time", type=float, default=5.0, help="seconds per run (default 5)")
     p.add_argument("--runs", type=int, default=10, help="runs per planner (default 10)")
     p.add_argument("--out", required=True, help="output directory")

@@ -122,6 +122,7 @@ class GuidanceLoop:
         self.state = np.array([*world.config.start_xy_m,
                                np.arctan2(*(np.subtract(world.config.goal_xy_m, world.config.start_xy_m)[::-1]))])
         self.estimate = self.state.copy()
+        self.speed_mps = 0.0
         self.t = 0.0
 
     def warm_up(self) -> None:
@@ -207,8 +208,9 @@ class GuidanceLoop:
         wp = pts[keep]
         if len(wp) < 2:
             wp = np.vstack([here, here + [0.1 * np.cos(self.state[2]), 0.1 * np.sin(self.state[2]), 0]])
+        # toppra timing continues from the speed the vehicle has (it does not stop every cycle)
         return build_trajectory(wp, self.map.distance_at, self.config.speed, self.config.attitude,
-                                terrain_normal=self.map.normal_at)
+                                terrain_normal=self.map.normal_at, v_start_mps=self.speed_mps)
 
     def drive(self, traj: Trajectory) -> tuple[np.ndarray, bool]:
         """Follow ``traj`` for one cycle; return its driven rows and whether it collided."""
@@ -232,6 +234,7 @@ class GuidanceLoop:
             noise = np.zeros(3)
         self.estimate = self.estimate + (new_true - self.state) + noise
         self.state = new_true
+        self.speed_mps = float(end[7])
         self.t = float(rows[-1, 0])
         return rows, self._collides(rows)
 

@@ -9,6 +9,11 @@ free a state the problem owns), the solution is an ``og.PathGeometric`` filled w
 is an ``ob.PlannerStatus`` instance (a bool or the bare enum raises ``std::bad_cast``).
 A* is not anytime: it returns its optimal graph path at once.
 
+In an SE(2) space (``kinematics`` dubins / reeds-shepp) it is the kinematic A*
+(:mod:`ompl_tactical.planning.kinematic`) from the start state's own heading; the path's
+states, every metre along its arcs, carry their headings, so the space's curves between
+them follow the arcs.
+
 ``TacticalAStar(..., shortcut=True)`` (planner name ``astar_shortcut``, reported as
 ``TacticalAStarShortcut``) post-processes that path: a greedy shortcut that replaces a
 stretch of graph path by a straight motion whenever the motion is valid (the same
@@ -35,8 +40,10 @@ class TacticalAStar(ob.Planner):
     """Our A* on the terrain graph (``shortcut=True``: then the cost-non-increasing shortcut)."""
 
     def __init__(self, si, planner: TacticalPlanner, cost: TacticalCost, goal: GoalDisk,
-                 shortcut: bool = False, max_skip: int = 80):
-        super().__init__(si, "TacticalAStarShortcut" if shortcut else "TacticalAStar")
+                 shortcut: bool = False, max_skip: int = 80, kinematics: str = "none"):
+        name = "TacticalAStarShortcut" if shortcut else "TacticalAStar"
+        super().__init__(si, name if kinematics == "none" else "TacticalKinematicAStar")
+        self.kinematics = kinematics
         if max_skip < 2:
             raise ConfigError(f"`max_skip` must be >= 2, got {max_skip!r}")
         self.planner = planner
@@ -62,8 +69,10 @@ class TacticalAStar(ob.Planner):
         start = self.getPlannerInputStates().nextStart()
         if start is None:
             return PlanStatus.INVALID_START.to_ompl()
+        if self.kinematics != "none":
+            return self._solve_kinematic(si, start)
         sx, sy = float(start[0]), float(start[1])
-        result = self.planner.plan((sx, sy), self.goal.centre_xy, self.goal.radius_m, self.cost)
+        result = self.planner.plan((sx, sy), self.goal.centre_xy, self.goal.radius_m, self.cost, kinematics="none")
         self.last_result = result
         if not result:
             return result.status.to_ompl()
@@ -75,6 +84,26 @@ class TacticalAStar(ob.Planner):
         st = si.allocState()
         for x, y in xy:
             st[0], st[1] = float(x), float(y)
+            path.append(st)
+        self.getProblemDefinition().addSolutionPath(path, False, 0.0, self.getName())
+        return PlanStatus.EXACT_SOLUTION.to_ompl()
+
+    def _solve_kinematic(self, si, start):
+        sx, sy, yaw = float(start.getX()), float(start.getY()), float(start.getYaw())
+        result = self.planner.plan((sx, sy), self.goal.centre_xy, self.goal.radius_m, self.cost,
+                                   kinematics=self.kinematics, start_heading=yaw)
+        self.last_result = result
+        if not result:
+            return result.status.to_ompl()
+        from ..planning.kinematic import SAMPLES_PER_M
+
+        keep = np.unique(np.r_[np.arange(0, len(result.waypoints), SAMPLES_PER_M), len(result.waypoints) - 1])
+        path = og.PathGeometric(si)
+        st = si.allocState()
+        for (x, y), h in zip(result.waypoints[keep, :2], result.heading[keep]):
+            st.setX(float(x))
+            st.setY(float(y))
+            st.setYaw(float(np.arctan2(np.sin(h), np.cos(h))))
             path.append(st)
         self.getProblemDefinition().addSolutionPath(path, False, 0.0, self.getName())
         return PlanStatus.EXACT_SOLUTION.to_ompl()

@@ -128,15 +128,16 @@ def read_runs(db_path: str | Path) -> list[BenchmarkRun]:
 
 
 def benchmark_problem(cloud: PointCloud, config: TacticalConfig, start_xy, goal_xy, goal_radius_m: float,
-                      seed: int = 0, ground_truth: bool = False) -> TerrainProblem:
+                      seed: int = 0, ground_truth: bool = False, kinematics: str | None = None) -> TerrainProblem:
     """The OMPL problem of one benchmark: segment ``cloud`` (or take its labels), build its
-    terrain map and set up the :class:`TerrainProblem` (local metres)."""
+    terrain map and set up the :class:`TerrainProblem` (local metres; ``kinematics`` as there)."""
     from ..pipeline import terrain_from_cloud
     from ..planning import compile_astar
 
     stage = terrain_from_cloud(cloud, config, seed, None, ground_truth)
     compile_astar()
-    return TerrainProblem(stage.tmap, config, tuple(start_xy), GoalDisk(tuple(goal_xy), goal_radius_m), seed=seed)
+    return TerrainProblem(stage.tmap, config, tuple(start_xy), GoalDisk(tuple(goal_xy), goal_radius_m), seed=seed,
+                          kinematics=kinematics)
 
 
 def format_runs(runs: list[BenchmarkRun]) -> list[str]:

@@ -45,3 +45,22 @@ class TerrainMotionValidator(ob.MotionValidator):
     def checkMotion(self, s1, s2) -> bool:  # noqa: N802 (OMPL's name)
         self.calls += 1
         return bool(tk.motion_valid(*self._args, s1[0], s1[1], s2[0], s2[1]))
+
+
+class TerrainPoseValidityChecker(ob.StateValidityChecker):
+    """``isValid`` for SE(2) states (Dubins / Reeds-Shepp spaces): the layer's footprint at the
+    state's own heading (:attr:`TraversabilityMap.valid_heading`), the rule the kinematic A*'s
+    arcs and the trajectory check use. OMPL's discrete motion validator calls it along each
+    Dubins or Reeds-Shepp curve."""
+
+    def __init__(self, si, layer: TraversabilityMap):
+        super().__init__(si)
+        self.layer = layer
+        ox, oy = layer.grid.origin
+        self._args = (layer.valid_heading, ox, oy, layer.grid.cell_m)
+        self.calls = 0
+
+    def isValid(self, state) -> bool:  # noqa: N802 (OMPL's name)
+        self.calls += 1
+        yaw = state.getYaw()
+        return bool(tk.pose_valid(*self._args, state.getX(), state.getY(), yaw))

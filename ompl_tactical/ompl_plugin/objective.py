@@ -28,7 +28,7 @@ from ..planning import _cost_kernels as ck
 from ..planning.cost import TacticalCost
 from ..terrain.traversability import TraversabilityMap
 
-__all__ = ["KappaObjective"]
+__all__ = ["KappaObjective", "KappaCurveObjective"]
 
 log = logging.getLogger(__name__)
 
@@ -64,3 +64,37 @@ class KappaObjective(ob.PathLengthOptimizationObjective):
     def path_cost(self, xy: np.ndarray) -> float:
         """Unscaled eq. (3) cost of a polyline (K, 2+), the same for every planner."""
         return self.cost.path_cost(self.layer, np.asarray(xy, float), self.field)
+
+
+class KappaCurveObjective(KappaObjective):
+    """Eq. (3) along the state space's own curves (Dubins or Reeds-Shepp): each motion is
+    interpolated by the space every ``step_m`` metres (at least two pieces) and the chords'
+    exact kappa integrals summed, scaled as :class:`KappaObjective`. The heuristic stays the
+    straight-line distance, a lower bound of any curve's length."""
+
+    def __init__(self, si, layer: TraversabilityMap, cost: TacticalCost, step_m: float = 0.5):
+        super().__init__(si, layer, cost)
+        self.space = si.getStateSpace()
+        self.step_m = float(step_m)
+        self._tmp = si.allocState()
+
+    def curve_xy(self, s1, s2) -> np.ndarray:
+        """(n, 2) points along the space's curve from s1 to s2."""
+        d = self.space.distance(s1, s2)
+        n = max(2, int(math.ceil(d / self.step_m)))
+        out = np.empty((n + 1, 2))
+        out[0] = s1.getX(), s1.getY()
+        for i in range(1, n):
+            self.space.interpolate(s1, s2, i / n, self._tmp)
+            out[i] = self._tmp.getX(), self._tmp.getY()
+        out[n] = s2.getX(), s2.getY()
+        return out
+
+    def motionCost(self, s1, s2):  # noqa: N802 (OMPL's name)
+        self.calls += 1
+        xy = self.curve_xy(s1, s2)
+        return ob.Cost(self.scale * ck.path_cost(*self._args, np.ascontiguousarray(xy[:, 0]),
+                                                 np.ascontiguousarray(xy[:, 1])))
+
+    def motionCostHeuristic(self, s1, s2):  # noqa: N802
+        return ob.Cost(math.hypot(s1.getX() - s2.getX(), s1.getY() - s2.getY()))

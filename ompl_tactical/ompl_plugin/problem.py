@@ -1,6 +1,12 @@
 """The terrain as an OMPL problem: space, validity, objective, goal and planners.
 
-State space: a bounded ``RealVectorStateSpace(2)`` over the map's extent. The bindings
+State space: a bounded ``RealVectorStateSpace(2)`` over the map's extent
+(``kinematics="none"``), or, with a turning radius, the wheel's ``DubinsStateSpace`` /
+``ReedsSheppStateSpace`` (SE(2), radius :func:`~ompl_tactical.config.planning_radius`):
+then a state is valid when the vehicle's footprint fits at its own heading, OMPL's
+discrete motion validator checks each Dubins / Reeds-Shepp curve every quarter cell,
+and the objective integrates kappa along the curve; the start heading is
+``start_heading`` (default: towards the goal) for every planner, ours included. The bindings
 do not honour Python ``StateSpace`` subclasses or custom ``StateSampler`` s, so the
 terrain enters through look-ups: a state (x, y) takes its height, slope and obstacle
 distance from the terrain map; motion lengths and costs are 3-D along the terrain, as
@@ -19,7 +25,14 @@ import numpy as np
 
 from .._polyline import polyline_length
 from .._quiet import quiet_ompl
-from ..config import DEFAULT_PLANNERS, PLANNERS, REFUSED_PLANNERS, TacticalConfig
+from ..config import (
+    DEFAULT_PLANNERS,
+    KINEMATICS,
+    PLANNERS,
+    REFUSED_PLANNERS,
+    TacticalConfig,
+    planning_radius,
+)
 from ..errors import ConfigError, PlanningError
 from ..planning.cost import GoalDisk, TacticalCost
 from ..planning.planner import TacticalPlanner, _finite_xy
@@ -44,6 +57,8 @@ class TerrainProblem:
     goal: GoalDisk
     seed: int = 0
     verbose: bool = False
+    kinematics: str | None = None  # none | dubins | reeds-shepp; None: config.planner.kinematics
+    start_heading: float | None = None  # radians, SE(2) spaces; None: towards the goal
     layer: TraversabilityMap = None
     astar: TacticalPlanner = None
     space: Any = None
@@ -57,9 +72,13 @@ class TerrainProblem:
     def __post_init__(self) -> None:
         from ompl import base as ob
 
-        from .checkers import TerrainMotionValidator, TerrainValidityChecker
+        from .checkers import (
+            TerrainMotionValidator,
+            TerrainPoseValidityChecker,
+            TerrainValidityChecker,
+        )
         from .goal import TerrainGoal
-        from .objective import KappaObjective
+        from .objective import KappaCurveObjective, KappaObjective
 
         quiet_ompl(self.verbose)  # OMPL's console stays quiet unless asked for
         cfg = self.config
@@ -69,22 +88,49 @@ class TerrainProblem:
         self.astar = TacticalPlanner(self.tmap, cfg.vehicle, cfg.planner)
         self.layer = self.astar.layer
         self.astar.snap_start(self.start_xy)  # raises PlanningError (INVALID_START) with the reason
+        self.kinematics = cfg.planner.kinematics if self.kinematics is None else self.kinematics
+        if self.kinematics not in KINEMATICS:
+            raise ConfigError(f"`kinematics` must be one of {', '.join(KINEMATICS)}, got {self.kinematics!r}")
         x0, x1, y0, y1 = self.tmap.voxels.grid.extent
-        self.space = ob.RealVectorStateSpace(2)
-        bounds = ob.RealVectorBounds(2)
-        bounds.setLow(0, x0)
-        bounds.setHigh(0, x1)
-        bounds.setLow(1, y0)
-        bounds.setHigh(1, y1)
+        if self.kinematics == "none":
+            self.space = ob.RealVectorStateSpace(2)
+            bounds = ob.RealVectorBounds(2)
+            bounds.setLow(0, x0)
+            bounds.setHigh(0, x1)
+            bounds.setLow(1, y0)
+            bounds.setHigh(1, y1)
+        else:
+            self.radius_m = planning_radius(cfg.vehicle, cfg.planner)
+            space_cls = ob.DubinsStateSpace if self.kinematics == "dubins" else ob.ReedsSheppStateSpace
+            self.space = space_cls(self.radius_m)
+            bounds = ob.RealVectorBounds(2)
+            bounds.setLow(0, x0)
+            bounds.setHigh(0, x1)
+            bounds.setLow(1, y0)
+            bounds.setHigh(1, y1)
+            if self.start_heading is None:
+                gx, gy = self.goal.centre_xy
+                self.start_heading = float(np.arctan2(gy - self.start_xy[1], gx - self.start_xy[0]))
+            elif not np.isfinite(self.start_heading):
+                raise PlanningError(f"`start_heading` must be finite, got {self.start_heading!r}",
+                                    PlanStatus.INVALID_START)
         self.space.setBounds(bounds)
         self.si = ob.SpaceInformation(self.space)
-        self.checker = TerrainValidityChecker(self.si, self.layer)
-        self.si.setStateValidityChecker(self.checker)
-        self.motion_validator = TerrainMotionValidator(self.si, self.layer)
-        self.si.setMotionValidator(self.motion_validator)
-        self.si.setup()
         self.cost = TacticalCost.from_config(cfg.planner)
-        self.objective = KappaObjective(self.si, self.layer, self.cost)
+        if self.kinematics == "none":
+            self.checker = TerrainValidityChecker(self.si, self.layer)
+            self.si.setStateValidityChecker(self.checker)
+            self.motion_validator = TerrainMotionValidator(self.si, self.layer)
+            self.si.setMotionValidator(self.motion_validator)
+            self.si.setup()
+            self.objective = KappaObjective(self.si, self.layer, self.cost)
+        else:
+            self.checker = TerrainPoseValidityChecker(self.si, self.layer)
+            self.si.setStateValidityChecker(self.checker)
+            # OMPL's discrete validator samples each curve every quarter cell
+            self.si.setStateValidityCheckingResolution(0.25 * self.layer.grid.cell_m / self.space.getMaximumExtent())
+            self.si.setup()
+            self.objective = KappaCurveObjective(self.si, self.layer, self.cost)
         g = self.astar.graph
         usable = g.node_valid & (np.diff(g.indptr) > 0) & self.goal.contains(g.positions)
         cand = g.positions[usable, :2]
@@ -96,7 +142,11 @@ class TerrainProblem:
                 why = "holds no valid terrain node (obstacles, too steep, or off the terrain)"
             raise PlanningError(f"goal disk (r = {self.goal.radius_m:g} m at {self.goal.centre_xy[0]:.2f}, "
                                 f"{self.goal.centre_xy[1]:.2f}) {why}", PlanStatus.INVALID_GOAL)
-        self.goal_region = TerrainGoal(self.si, self.goal, cand, seed=self.seed)
+        heads = None
+        if self.kinematics != "none":
+            r, c, _ = self.layer.grid.index(cand)
+            heads = self.layer.valid_heading[r, c]
+        self.goal_region = TerrainGoal(self.si, self.goal, cand, seed=self.seed, headings=heads)
 
     def simple_setup(self):
         """A fresh ``og.SimpleSetup`` with start, goal and objective (keep it alive)."""
@@ -104,7 +154,12 @@ class TerrainProblem:
 
         ss = og.SimpleSetup(self.si)
         start = self.si.allocState()
-        start[0], start[1] = float(self.start_xy[0]), float(self.start_xy[1])
+        if self.kinematics == "none":
+            start[0], start[1] = float(self.start_xy[0]), float(self.start_xy[1])
+        else:
+            start.setX(float(self.start_xy[0]))
+            start.setY(float(self.start_xy[1]))
+            start.setYaw(float(self.start_heading))
         ss.getProblemDefinition().addStartState(start)
         ss.setGoal(self.goal_region)
         ss.setOptimizationObjective(self.objective)
@@ -120,7 +175,10 @@ class TerrainProblem:
         if name in REFUSED_PLANNERS:
             raise ConfigError(f"planner {name!r} is refused: {REFUSED_PLANNERS[name]}")
         if name == "astar":
-            return TacticalAStar(self.si, self.astar, self.cost, self.goal)
+            return TacticalAStar(self.si, self.astar, self.cost, self.goal, kinematics=self.kinematics)
+        if name == "astar_shortcut" and self.kinematics != "none":
+            raise ConfigError("planner 'astar_shortcut' shortcuts with straight motions, which a turning radius "
+                              f"forbids; with kinematics {self.kinematics!r} use 'astar' (the kinematic A*)")
         if name == "astar_shortcut":
             return TacticalAStar(self.si, self.astar, self.cost, self.goal, shortcut=True)
         if name not in PLANNERS:
@@ -128,11 +186,22 @@ class TerrainProblem:
         return getattr(og, name)(self.si)
 
     def path_xy(self, ss) -> np.ndarray:
-        """(K, 2) states of the setup's solution path, or a PlanningError when it has none."""
+        """(K, 2) points of the setup's solution path, or a PlanningError when it has none.
+
+        In an SE(2) space the points follow the space's curves between the states (every
+        half metre or closer), so costs and lengths measured on them are the curves'.
+        """
         if not ss.haveSolutionPath():
             raise PlanningError("the planner found no solution path", PlanStatus.TIMEOUT)
         path = ss.getSolutionPath()
-        return np.array([[path.getState(i)[0], path.getState(i)[1]] for i in range(path.getStateCount())])
+        n = path.getStateCount()
+        if self.kinematics == "none":
+            return np.array([[path.getState(i)[0], path.getState(i)[1]] for i in range(n)])
+        if n < 2:
+            s = path.getState(0)
+            return np.array([[s.getX(), s.getY()]])
+        parts = [self.objective.curve_xy(path.getState(i), path.getState(i + 1)) for i in range(n - 1)]
+        return np.vstack([parts[0]] + [p[1:] for p in parts[1:]])
 
     def path_length_3d(self, xy: np.ndarray) -> float:
         """3-D length (m) of a (K, 2) polyline on the layer's ground."""

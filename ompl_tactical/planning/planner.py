@@ -195,9 +195,13 @@ class TacticalPlanner:
                               f"goal disk (r = {goal.radius_m:g} m at {goal.centre_xy[0]:.2f}, "
                               f"{goal.centre_xy[1]:.2f}) is blocked: {detail}, and no valid node lies within "
                               f"snap_radius_m = {self.planner_config.snap_radius_m:g} m of it")
-        if kinematics != "none":
-            return self._plan_kinematic(g.positions[start, :2], goal, cost, kinematics, start_heading, snap_d,
-                                        goal_snap)
+        if kinematics != "none":  # from the start itself where the vehicle fits there, else the snapped node
+            sxy = np.asarray(start_xy, float)[:2]
+            if self.layer.is_valid(*sxy):
+                snap_d = 0.0
+            else:
+                sxy = g.positions[start, :2]
+            return self._plan_kinematic(sxy, goal, cost, kinematics, start_heading, snap_d, goal_snap)
         h = cost.heuristic(g.positions, goal)
         # eq. (3) edge costs as the weights; every node weighs 1 (the kernel's node factor)
         res = astar_csr(g.indptr, g.indices, g.edge_costs(cost), self._ones, h, is_goal, start)

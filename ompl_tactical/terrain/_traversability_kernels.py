@@ -39,6 +39,14 @@ def _fits(valid3, ox, oy, cell, x, y, b):  # pragma: no cover (JIT)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def pose_valid(valid3, ox, oy, cell, x, y, yaw):  # pragma: no cover (JIT)
+    """The box fits at (x, y) heading ``yaw`` (radians); False off the grid and for NaN."""
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)):
+        return False
+    return _fits(valid3, ox, oy, cell, x, y, heading_bin(math.cos(yaw), math.sin(yaw), valid3.shape[2]))
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def motion_dz(ground, known, ox, oy, cell, x1, y1, x2, y2):  # pragma: no cover (JIT)
     """Height change along the motion; 0 where either end's ground is unknown (unseen)."""
     ny, nx = ground.shape
