@@ -248,7 +248,7 @@ class TacticalPlanner:
 
 
 #: Spacing of the spline's knots along a kinematic path (the trajectory stage adds more where needed).
-KNOT_SPACING_M = 2.0
+KNOT_SPACING_M = 1.0
 
 
 def knot_indices(points: np.ndarray, spacing_m: float) -> np.ndarray:

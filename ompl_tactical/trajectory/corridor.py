@@ -8,8 +8,8 @@ the trajectory, then checks every time sample:
 - the footprint rule of the layer at the sample's own heading (:func:`~.drivability.in_corridor`);
 - with a turning radius, the turn curvature :math:`|\kappa_z| \le (1 + \text{tolerance}) / R`.
 
-Where a sample leaves the corridor, the spline segment holding it gets the path point
-half-way between its knots as a new knot (the spline then follows the validated path more
+Where a sample leaves the corridor, the spline segment holding it and its two neighbours
+get the path point half-way between their knots as a new knot (the spline then follows the validated path more
 closely there); where a sample turns too tight although the path does not (the spline
 overshoots the curvature steps between a kinematic plan's arcs), the knot nearest to it
 is removed (a longer span rounds the step more gently) and is not added back. The
@@ -85,7 +85,9 @@ def fit_trajectory(path: np.ndarray, knots: np.ndarray, layer, distance: Callabl
         # the spline merges repeated waypoints; map its segments back to path indices
         kept = _kept_knots(path, knots)
         new, drop = [], []
-        for i in np.unique(traj.spline.segment_of(traj.xi[outside])):
+        segs = np.unique(traj.spline.segment_of(traj.xi[outside]))
+        segs = np.unique(np.clip(np.r_[segs - 1, segs, segs + 1], 0, len(kept) - 2))  # a sample at a knot
+        for i in segs:
             a, b = kept[i], kept[i + 1]
             mid = (a + b) // 2
             if b - a > 1 and mid not in removed:

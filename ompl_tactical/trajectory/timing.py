@@ -94,7 +94,8 @@ def toppra_timing(spline: WaypointSpline, speeds: np.ndarray, cfg: SpeedConfig, 
     :math:`\sqrt{a_{lat}/\kappa}` with the largest curvature of the two grid intervals
     beside the point (sampled four times finer), so that between grid points, where
     toppra's speed is monotone, :math:`v^2\kappa \le a_{lat}` still holds. The drive
-    starts at ``v_start_mps`` and ends at rest.
+    starts at ``v_start_mps`` (halved until feasible when the path ahead needs harder
+    braking than ``a_long_max_mps2``) and ends at rest.
     """
     import toppra as ta
     import toppra.algorithm as algo
@@ -126,6 +127,9 @@ def toppra_timing(spline: WaypointSpline, speeds: np.ndarray, cfg: SpeedConfig, 
             constraint.JointAccelerationConstraint(np.array([[-cfg.a_long_max_mps2, cfg.a_long_max_mps2]]))]
     instance = algo.TOPPRA(cons, path, gridpoints=ss, parametrizer="ParametrizeConstAccel")
     traj = instance.compute_trajectory(v_start, 0.0)
+    while traj is None and v_start > 0.05:  # too fast to brake for what is ahead: start slower
+        v_start *= 0.5
+        traj = instance.compute_trajectory(v_start, 0.0)
     if traj is None:
         raise TrajectoryError("toppra found no feasible timing for the speed and acceleration limits "
                               f"(start speed {v_start:.2f} m/s, path {length:.1f} m)")
