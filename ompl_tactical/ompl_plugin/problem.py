@@ -92,22 +92,17 @@ class TerrainProblem:
         if self.kinematics not in KINEMATICS:
             raise ConfigError(f"`kinematics` must be one of {', '.join(KINEMATICS)}, got {self.kinematics!r}")
         x0, x1, y0, y1 = self.tmap.voxels.grid.extent
+        bounds = ob.RealVectorBounds(2)  # the map's extent, in both kinds of space
+        bounds.setLow(0, x0)
+        bounds.setHigh(0, x1)
+        bounds.setLow(1, y0)
+        bounds.setHigh(1, y1)
         if self.kinematics == "none":
             self.space = ob.RealVectorStateSpace(2)
-            bounds = ob.RealVectorBounds(2)
-            bounds.setLow(0, x0)
-            bounds.setHigh(0, x1)
-            bounds.setLow(1, y0)
-            bounds.setHigh(1, y1)
         else:
             self.radius_m = planning_radius(cfg.vehicle, cfg.planner)
             space_cls = ob.DubinsStateSpace if self.kinematics == "dubins" else ob.ReedsSheppStateSpace
             self.space = space_cls(self.radius_m)
-            bounds = ob.RealVectorBounds(2)
-            bounds.setLow(0, x0)
-            bounds.setHigh(0, x1)
-            bounds.setLow(1, y0)
-            bounds.setHigh(1, y1)
             if self.start_heading is None:
                 gx, gy = self.goal.centre_xy
                 self.start_heading = float(np.arctan2(gy - self.start_xy[1], gx - self.start_xy[0]))
