@@ -68,8 +68,30 @@ def test_local_updates_match_a_global_recompute(world):
     np.testing.assert_array_equal(m.costs, costs)
 
 
-def test_online_path_steps_between_valid_neighbours(world):
+def _grid_only(cfg):
+    import dataclasses
+
+    return dataclasses.replace(cfg, planner=dataclasses.replace(cfg.planner, kinematics="none"))
+
+
+def test_online_kinematic_plan_keeps_the_heading_and_the_layer(world):
+    """With kinematics (the default) the loop plans arcs from the vehicle's own pose and heading;
+    every sample lies on a valid cell of the online layer and the last in the goal disk."""
     loop = GuidanceLoop(world, mission_config("mission1"), seed=0)
+    local, _ = loop.scan()
+    loop.map.add_scan(loop.align(local), loop.segment(local))
+    planned = loop.plan()
+    assert planned and planned.heading is not None and loop.kinematic_fallbacks == 0
+    assert planned.heading[0] == pytest.approx(loop.estimate[2])
+    np.testing.assert_allclose(planned.waypoints[0, :2], loop.estimate[:2])
+    assert loop.map.valid.reshape(-1)[loop.map.cell_of(planned.waypoints[:, :2])].all()
+    assert loop.goal.contains(planned.waypoints[-1:, :2])[0]
+    traj = loop.trajectory(planned.waypoints, planned.heading)
+    assert np.abs(traj.turn_curvature).max() <= 1.01 / loop.config.vehicle.min_turn_radius_m
+
+
+def test_online_path_steps_between_valid_neighbours(world):
+    loop = GuidanceLoop(world, _grid_only(mission_config("mission1")), seed=0)
     local, _ = loop.scan()
     loop.map.add_scan(loop.align(local), loop.segment(local))
     planned = loop.plan()

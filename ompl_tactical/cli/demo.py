@@ -23,6 +23,7 @@ def run(args) -> int:
 
 
 def _work(args, out: Path):
+    from ..planning import mission_config
     from ..plots import plot_frames, plot_paths_3d, plot_paths_top, plot_terrain_map
     from ..table_i import format_table_i, mission_paths, run_table_i
 
@@ -34,8 +35,10 @@ def _work(args, out: Path):
     tmap, w = table.stage.tmap, table.world.config
     start, goal, radius = w.start_xy_m, w.goal_xy_m, w.goal_radius_m
     paths = mission_paths(table)
+    trajs = [table.trajectories[name].position if name in table.trajectories else None
+             for name, _, res in table.results if res]
     plot_paths_top(tmap, paths, out / "fig2_paths_top.png", start, goal, radius,
-                   title="Built-in world: Table I missions, top-down (cf. Fig. 2)")
+                   title="Built-in world: Table I missions, top-down (cf. Fig. 2)", trajectories=trajs)
     plot_paths_3d(tmap, paths, out / "fig1_paths_3d.png", table.cloud.points[table.stage.labels == 1],
                   title="Built-in world: Table I missions (cf. Fig. 1)")
     plot_terrain_map(tmap, out / "terrain.png", title="Built-in world: terrain map", start_xy=start,
@@ -47,8 +50,10 @@ def _work(args, out: Path):
             write_path_csv(out / name / "path.csv", res.waypoints)
             table.trajectories[name].to_csv(out / name / "trajectory.csv")
     if "mission5" in table.trajectories:
+        m5 = mission_config("mission5", config)
         plot_frames(table.trajectories["mission5"], out / "fig3_frames.png",
-                    title="Mission 5: Frenet-Serret vs rotation-minimizing frame (cf. Fig. 3)")
+                    title="Mission 5: Frenet-Serret vs rotation-minimizing frame (cf. Fig. 3)",
+                    min_turn_radius_m=m5.vehicle.min_turn_radius_m, a_lat_max_mps2=m5.speed.a_lat_max_mps2)
     say(f"\nwrote {args.out}/summary.json, fig1_paths_3d.png, fig2_paths_top.png, fig3_frames.png, terrain.png, "
         f"<mission>/path.csv, <mission>/trajectory.csv")
     return table

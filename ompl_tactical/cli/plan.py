@@ -54,10 +54,11 @@ def _work(args, out: Path) -> int:
     write_json(out / "summary.json", summary)
     goal_xy = result.goal_xy or goal
     plot_paths_top(stage.tmap, [(config.name, result.waypoints)], out / "path_top.png", start, goal_xy, radius,
-                   title=f"{config.name} on {cloud.source}")
+                   title=f"{config.name} on {cloud.source}", trajectories=[traj.position])
     plot_paths_3d(stage.tmap, [(config.name, result.waypoints)], out / "path_3d.png",
                   obstacle_points=stage.tmap.distance.points, title=f"{config.name} on {cloud.source}")
-    plot_frames(traj, out / "attitude.png", title=f"{config.name}: Frenet-Serret vs rotation-minimizing frame")
+    plot_frames(traj, out / "attitude.png", title=f"{config.name}: Frenet-Serret vs rotation-minimizing frame",
+                min_turn_radius_m=config.vehicle.min_turn_radius_m, a_lat_max_mps2=config.speed.a_lat_max_mps2)
     m = result.metrics
     say(f"{config.name}: reached the goal; {m.path_length_m:.1f} m, mean distance to obstacles "
          f"{m.mean_obstacle_distance_m:.2f} m, {100 * m.share_within_3m:.1f} % within 3 m; "

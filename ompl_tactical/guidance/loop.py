@@ -124,6 +124,14 @@ class GuidanceLoop:
         self.estimate = self.state.copy()
         self.speed_mps = 0.0
         self.t = 0.0
+        self.kinematic = None  # the kinematic A* on the online layer (planner.kinematics != none)
+        self.kinematic_fallbacks = 0  # cycles planned by the grid A* because the arcs found no way
+        if config.planner.kinematics != "none":
+            from ..config import planning_radius
+            from ..planning.kinematic import KinematicPlanner
+
+            self.kinematic = KinematicPlanner(self.map.layer, planning_radius(config.vehicle, config.planner),
+                                              config.planner)
 
     def warm_up(self) -> None:
         """Load the numba kernels (A*, RMF) so the first cycle's times are the loop's own."""
@@ -138,6 +146,15 @@ class GuidanceLoop:
         wp = np.array([[0.0, 0.0, 0.0], [5.0, 1.0, 0.0], [10.0, 0.0, 0.0]])
         build_trajectory(wp, lambda p: np.full(np.asarray(p).shape[:-1], 5.0), self.config.speed,
                          self.config.attitude, terrain_normal=self.map.normal_at)
+        if self.kinematic is not None:  # the Hybrid-A* kernels
+            from ..errors import PlanningError
+
+            x, y, h = self.estimate
+            near = GoalDisk((float(x + 8 * np.cos(h)), float(y + 8 * np.sin(h))), 2.0)
+            try:
+                self.kinematic.plan((x, y), near, self.cost, start_heading=float(h), kfield=self.map.kfield)
+            except PlanningError:
+                pass
 
     # -- stages ----------------------------------------------------------------------
     def scan(self) -> tuple[np.ndarray, np.ndarray]:
@@ -167,7 +184,27 @@ class GuidanceLoop:
         return local @ pose[:3, :3].T + pose[:3, 3]
 
     def plan(self) -> PlanResult:
-        """A* from the estimated pose's cell over the online grid (eqs. 2-5)."""
+        """The kinematic A* from the estimated pose and heading on the online layer (with
+        ``planner.kinematics``), else, or when the arcs find no way (counted in
+        ``kinematic_fallbacks``), A* from the pose's cell over the online grid (eqs. 2-5)."""
+        if self.kinematic is not None and self.map.layer.is_valid(*self.estimate[:2]):
+            from ..errors import PlanningError
+
+            try:
+                k = self.kinematic.plan(self.estimate[:2], self.goal, self.cost, start_heading=float(self.estimate[2]),
+                                        kfield=self.map.kfield)
+            except PlanningError:
+                pass
+            else:
+                wp = np.column_stack([k.xy, self.map.layer.height(k.xy)])
+                return PlanResult(PlanStatus.EXACT_SOLUTION, "", wp, k.cost, k.expanded, k.seconds,
+                                  kinematics=self.config.planner.kinematics, heading=k.heading,
+                                  heuristic_s=k.heuristic_s)
+        if self.kinematic is not None:
+            self.kinematic_fallbacks += 1
+        return self._plan_grid()
+
+    def _plan_grid(self) -> PlanResult:
         m = self.map
         start = int(m.cell_of(self.estimate[None, :2])[0])
         if not m.valid.reshape(-1)[start]:
@@ -200,7 +237,19 @@ class GuidanceLoop:
         k = int(np.argmin(d))
         return int((yy[k] + ys.start) * n + xx[k] + xs.start)
 
-    def trajectory(self, path: np.ndarray) -> Trajectory:
+    def trajectory(self, path: np.ndarray, heading: np.ndarray | None = None) -> Trajectory:
+        """The reference along a plan: a kinematic plan's (``heading`` given) is fitted and
+        checked on the online layer (knots every metre, the radius kept; not strict: the
+        loop replans every cycle), a grid plan's goes through its simplified waypoints."""
+        if heading is not None and len(path) > 1:
+            from ..planning.planner import KNOT_SPACING_M, knot_indices
+            from ..trajectory.corridor import fit_trajectory
+
+            fitted = fit_trajectory(path, knot_indices(path, KNOT_SPACING_M), self.map.layer, self.map.distance_at,
+                                    self.config.speed, self.config.attitude, terrain_normal=self.map.normal_at,
+                                    min_turn_radius_m=self.config.vehicle.min_turn_radius_m,
+                                    v_start_mps=self.speed_mps, end_headings=(heading[0], heading[-1]), strict=False)
+            return fitted.trajectory
         p = self.config.planner
         here = np.array([*self.estimate[:2], path[0, 2]])
         pts = np.vstack([here, path[1:]]) if len(path) > 1 else np.vstack([here, path])
@@ -286,7 +335,7 @@ class GuidanceLoop:
                         f"{planned.message} ({expanded:,} nodes expanded)")
                     break
                 path = planned.waypoints
-                traj = self.trajectory(path)
+                traj = self.trajectory(path, planned.heading)
                 t5 = time.perf_counter()
                 sec["trajectory"] = t5 - t4
                 rows, hit = self.drive(traj)

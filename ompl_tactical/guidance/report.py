@@ -23,6 +23,20 @@ def stage_percentiles(result: DriveResult) -> dict:
     return out
 
 
+def driven_drivability(table: np.ndarray, config) -> dict:
+    """What the drive asked of the vehicle, from the driven rows (trajectory.csv columns): max turn
+    curvature (tan(steering) / wheelbase), max lateral acceleration v^2 |kappa_z|, max |dv/dt|
+    between samples (replanning joints included), max steering."""
+    t, v, steer = table[:, 0], table[:, 7], table[:, 11]
+    kz = np.abs(np.tan(steer)) / config.attitude.wheelbase_m
+    dt = np.diff(t)
+    dv = np.abs(np.diff(v)) / np.where(dt > 1e-9, dt, np.inf)
+    return {"max_curvature_per_m": round(float(kz.max()), 4),
+            "max_lateral_accel_mps2": round(float((v ** 2 * kz).max()), 4),
+            "max_long_accel_mps2": round(float(dv.max()), 4) if len(dv) else 0.0,
+            "max_steering_deg": round(float(np.degrees(np.abs(steer).max())), 3)}
+
+
 def drive_summary(result: DriveResult, loop: GuidanceLoop, full_map_path: np.ndarray | None,
                   exposure: ExposureMeter | None = None) -> dict:
     """The fields of ``simulate.json`` (see the README)."""
@@ -46,6 +60,9 @@ def drive_summary(result: DriveResult, loop: GuidanceLoop, full_map_path: np.nda
         "mean_obstacle_distance_m": round(loop.true_obstacle_distance(xyz), 3) if len(xyz) > 1 else None,
         "exposure_share": None,
         "exposure_mean_observers": None,
+        "kinematics": loop.config.planner.kinematics,
+        "kinematic_fallbacks": loop.kinematic_fallbacks,
+        "drivability": driven_drivability(result.driven_table(), loop.config) if len(xyz) > 1 else None,
     }
     if exposure is not None and len(xyz) > 1:
         out.update(exposure(xyz).as_dict())

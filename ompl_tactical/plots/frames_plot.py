@@ -34,17 +34,19 @@ def frame_comparison(traj: Trajectory) -> dict[str, np.ndarray]:
     return out
 
 
-def plot_frames(traj: Trajectory, path: str | Path, title: str = "Frenet-Serret vs rotation-minimizing frame"
-                ) -> Path:
-    """Frenet-Serret and rotation-minimizing frames along ``traj`` (Fig. 3), with roll, pitch,
-    yaw and steering; saved to ``path``."""
+def plot_frames(traj: Trajectory, path: str | Path, title: str = "Frenet-Serret vs rotation-minimizing frame",
+                min_turn_radius_m: float | None = None, a_lat_max_mps2: float | None = None) -> Path:
+    """Frenet-Serret and rotation-minimizing frames along ``traj`` (Fig. 3), and a third panel of
+    what the vehicle is asked for: the turn curvature |kappa_z| and the lateral acceleration
+    v^2 |kappa_z|, with the limits 1 / ``min_turn_radius_m`` and ``a_lat_max_mps2`` drawn;
+    saved to ``path``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     c = frame_comparison(traj)
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(10, 7), dpi=110, sharex=True)
+    fig, (ax1, ax2, ax3) = plt.subplots(3, 1, figsize=(10, 9.5), dpi=110, sharex=True)
     ax1.plot(c["s"], c["curvature"], color="#2c3e50", lw=1.2, label="curvature $\\gamma$ (eq. 20)")
     ax1.plot(c["s"], c["rmf_bending"], "--", color="#e67e22", lw=1.0, label="RMF: rotation rate $\\perp$ T")
     ax1.set_ylabel("[1/m]")
@@ -56,8 +58,22 @@ def plot_frames(traj: Trajectory, path: str | Path, title: str = "Frenet-Serret 
              label="torsion $\\tau$ (eq. 22, clipped)")
     ax2.plot(c["s"], c["rmf_roll_rate"], color="#27ae60", lw=1.6, label="rotation-minimizing: roll rate about T")
     ax2.set_ylim(-lim, lim)
-    ax2.set_xlabel("arc length s [m]")
     ax2.set_ylabel("[rad/m]")
     ax2.legend(fontsize=8)
+    kz = np.abs(np.nan_to_num(traj.turn_curvature))
+    ax3.plot(traj.s, kz, color="#2c3e50", lw=1.2, label="turn curvature $|\\kappa_z|$ [1/m]")
+    if min_turn_radius_m:
+        ax3.axhline(1.0 / min_turn_radius_m, color="#2c3e50", ls="--", lw=0.9,
+                    label=f"1 / min turn radius ({min_turn_radius_m:g} m)")
+    ax3.set_ylabel("[1/m]")
+    ax4 = ax3.twinx()
+    ax4.plot(traj.s, traj.speed ** 2 * kz, color="#c0392b", lw=1.0, label="lateral acceleration $v^2|\\kappa_z|$")
+    if a_lat_max_mps2:
+        ax4.axhline(a_lat_max_mps2, color="#c0392b", ls="--", lw=0.9, label=f"a_lat limit ({a_lat_max_mps2:g} m/s$^2$)")
+    ax4.set_ylabel("[m/s$^2$]", color="#c0392b")
+    h3, l3 = ax3.get_legend_handles_labels()
+    h4, l4 = ax4.get_legend_handles_labels()
+    ax3.legend(h3 + h4, l3 + l4, fontsize=8, loc="upper right")
+    ax3.set_xlabel("arc length s [m]")
     fig.tight_layout()
     return save_figure(fig, path)

@@ -21,8 +21,11 @@ def _colour(i: int) -> str:
 
 
 def plot_paths_top(tmap: TerrainMap, paths: list[tuple[str, np.ndarray]], path: str | Path,
-                   start_xy, goal_xy, goal_radius_m: float, title: str = "Paths, top-down") -> Path:
-    """Top-down map with each (label, (K, 3) waypoints) path."""
+                   start_xy, goal_xy, goal_radius_m: float, title: str = "Paths, top-down",
+                   trajectories: list[np.ndarray | None] | None = None) -> Path:
+    """Top-down map with each (label, (K, 3) waypoints) path; with ``trajectories`` ((N, 3+)
+    sampled positions, one per path, or None), each trajectory is drawn solid over its path
+    (then thin and dotted)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -32,8 +35,15 @@ def plot_paths_top(tmap: TerrainMap, paths: list[tuple[str, np.ndarray]], path: 
     fig, ax = plt.subplots(figsize=map_figsize(tmap), dpi=110)
     handles, sm = draw_map(ax, tmap, unexplored=False)
     for i, (label, wp) in enumerate(paths):
-        ax.plot(wp[:, 0], wp[:, 1], "-", color=_colour(i), lw=1.8, label=label,
+        traj = trajectories[i] if trajectories is not None else None
+        if traj is None:
+            ax.plot(wp[:, 0], wp[:, 1], "-", color=_colour(i), lw=1.8, label=label, path_effects=_outline())
+            continue
+        ax.plot(wp[:, 0], wp[:, 1], ":", color=_colour(i), lw=0.9)
+        ax.plot(traj[:, 0], traj[:, 1], "-", color=_colour(i), lw=1.6, label=f"{label}: trajectory",
                 path_effects=_outline())
+    if trajectories is not None:
+        ax.plot([], [], ":", color="grey", lw=0.9, label="planned path")
     ax.plot(*start_xy, "o", color="white", mec="black", ms=9, label="start $\\hat r_0$")
     ax.add_patch(Circle(goal_xy, goal_radius_m, fc="gold", ec="black", lw=1.0, zorder=5))
     ax.plot([], [], "o", color="gold", mec="black", label="goal disk $\\mathcal{G}$")

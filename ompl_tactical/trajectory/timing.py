@@ -94,8 +94,10 @@ def toppra_timing(spline: WaypointSpline, speeds: np.ndarray, cfg: SpeedConfig, 
     :math:`\sqrt{a_{lat}/\kappa}` with the largest curvature of the two grid intervals
     beside the point (sampled four times finer), so that between grid points, where
     toppra's speed is monotone, :math:`v^2\kappa \le a_{lat}` still holds. The drive
-    starts at ``v_start_mps`` (halved until feasible when the path ahead needs harder
-    braking than ``a_long_max_mps2``) and ends at rest.
+    starts at ``v_start_mps`` and ends at rest; where a cap near the start is below what
+    braking at ``a_long_max_mps2`` from the start speed reaches (an online replan on a map
+    that has just shown a closer obstacle), the braking curve replaces the cap there: speed
+    stays continuous and the deceleration within the limit.
     """
     import toppra as ta
     import toppra.algorithm as algo
@@ -116,7 +118,10 @@ def toppra_timing(spline: WaypointSpline, speeds: np.ndarray, cfg: SpeedConfig, 
         cap = np.minimum(cap, np.clip(cfg.eta_per_s * distance(spline(xi)), cfg.v_min_mps, cfg.v_max_mps))
     v_bound = np.minimum(cap, np.sqrt(cfg.a_lat_max_mps2 / np.maximum(kappa, 1e-9)))
     v_bound = np.maximum(v_bound, 1e-3)
-    v_start = float(min(max(v_start_mps, 0.0), v_bound[0]))
+    v_start = float(max(v_start_mps, 0.0))
+    if v_start > 0.0:  # no vehicle sheds speed faster than a_long: the braking curve lifts the caps it cannot meet
+        # (a tenth gentler than the limit: toppra needs room to follow it)
+        v_bound = np.maximum(v_bound, np.sqrt(np.maximum(v_start ** 2 - 1.8 * cfg.a_long_max_mps2 * ss, 0.0)))
 
     def vlim(s):
         v = float(np.interp(s, ss, v_bound))
