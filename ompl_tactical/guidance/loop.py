@@ -126,6 +126,7 @@ class GuidanceLoop:
         self.t = 0.0
         self.kinematic = None  # the kinematic A* on the online layer (planner.kinematics != none)
         self.kinematic_fallbacks = 0  # cycles planned by the grid A* because the arcs found no way
+        self.trajectory_failures = 0  # samples of the fitted references still failing the check
         if config.planner.kinematics != "none":
             from ..config import planning_radius
             from ..planning.kinematic import KinematicPlanner
@@ -192,7 +193,8 @@ class GuidanceLoop:
 
             try:
                 k = self.kinematic.plan(self.estimate[:2], self.goal, self.cost, start_heading=float(self.estimate[2]),
-                                        kfield=self.map.kfield)
+                                        kfield=self.map.kfield, start_speed_mps=self.speed_mps,
+                                        speed=self.config.speed)
             except PlanningError:
                 pass
             else:
@@ -245,11 +247,19 @@ class GuidanceLoop:
             from ..planning.planner import KNOT_SPACING_M, knot_indices
             from ..trajectory.corridor import fit_trajectory
 
-            fitted = fit_trajectory(path, knot_indices(path, KNOT_SPACING_M), self.map.layer, self.map.distance_at,
-                                    self.config.speed, self.config.attitude, terrain_normal=self.map.normal_at,
-                                    min_turn_radius_m=self.config.vehicle.min_turn_radius_m,
-                                    v_start_mps=self.speed_mps, end_headings=(heading[0], heading[-1]), strict=False)
-            return fitted.trajectory
+            best = None
+            for spacing in (KNOT_SPACING_M, 0.5 * KNOT_SPACING_M):  # denser knots follow the arcs more closely
+                fitted = fit_trajectory(path, knot_indices(path, spacing), self.map.layer, self.map.distance_at,
+                                        self.config.speed, self.config.attitude, terrain_normal=self.map.normal_at,
+                                        min_turn_radius_m=self.config.vehicle.min_turn_radius_m,
+                                        v_start_mps=self.speed_mps, end_headings=(heading[0], heading[-1]),
+                                        strict=False)
+                if best is None or fitted.failures < best.failures:
+                    best = fitted
+                if best.failures == 0:
+                    break
+            self.trajectory_failures += best.failures
+            return best.trajectory
         p = self.config.planner
         here = np.array([*self.estimate[:2], path[0, 2]])
         pts = np.vstack([here, path[1:]]) if len(path) > 1 else np.vstack([here, path])

@@ -62,6 +62,7 @@ def drive_summary(result: DriveResult, loop: GuidanceLoop, full_map_path: np.nda
         "exposure_mean_observers": None,
         "kinematics": loop.config.planner.kinematics,
         "kinematic_fallbacks": loop.kinematic_fallbacks,
+        "reference_samples_failing": loop.trajectory_failures,
         "drivability": driven_drivability(result.driven_table(), loop.config) if len(xyz) > 1 else None,
     }
     if exposure is not None and len(xyz) > 1:

@@ -140,7 +140,7 @@ def arc_motion(valid, valid3, ground, known, ox, oy, cell, max_grade, kfield, x,
 @njit(cache=True, nogil=True, error_model="numpy")
 def hybrid_astar(valid, valid3, ground, known, ox, oy, cell, max_grade, kfield, h_grid, h_floor, kappa_min,
                  sx, sy, sth, free_heading, gx, gy, gr, curvatures, step_m, chords, heading_bins,
-                 switch_penalty, h_weight, eps, dth, max_nodes):  # pragma: no cover (JIT)
+                 switch_penalty, h_weight, eps, dth, v0sq, a_long, a_lat, max_nodes):  # pragma: no cover (JIT)
     """Hybrid-A* over (x, y, heading) with forward arcs of the given ``curvatures``.
 
     Consecutive arcs differ in curvature by at most the largest curvature (a reversal from
@@ -149,7 +149,10 @@ def hybrid_astar(valid, valid3, ground, known, ox, oy, cell, max_grade, kfield, 
     per change of curvature; h = max(h_grid at the cell, kappa_min x distance to the disk),
     weighted by ``h_weight`` (>= 1 trades optimality for speed: the path costs at most that
     factor more than the search's optimum).
-    ``free_heading`` seeds every heading bin at the start. Returns (goal node or -1, the
+    ``free_heading`` seeds every heading bin at the start. A vehicle already moving
+    (``v0sq`` = its speed squared > 0) cannot turn tighter than a_lat / v^2 while it brakes
+    at ``a_long``: an arc starting s metres out may curve at most a_lat / (v0^2 - 2 a_long s).
+    Returns (goal node or -1, the
     node arrays x, y, th, parent, primitive, chords driven, g, expanded count).
     """
     ny, nx = valid.shape
@@ -157,6 +160,7 @@ def hybrid_astar(valid, valid3, ground, known, ox, oy, cell, max_grade, kfield, 
     py = np.empty(max_nodes)
     pth = np.empty(max_nodes)
     pg = np.empty(max_nodes)
+    pdist = np.empty(max_nodes)
     parent = np.empty(max_nodes, np.int64)
     prim = np.empty(max_nodes, np.int64)
     nch = np.empty(max_nodes, np.int64)
@@ -173,6 +177,7 @@ def hybrid_astar(valid, valid3, ground, known, ox, oy, cell, max_grade, kfield, 
         py[n] = sy
         pth[n] = th
         pg[n] = 0.0
+        pdist[n] = 0.0
         parent[n] = -1
         prim[n] = -1
         nch[n] = 0
@@ -193,9 +198,12 @@ def hybrid_astar(valid, valid3, ground, known, ox, oy, cell, max_grade, kfield, 
         expanded += 1
         if prim[u] >= 0 and (px[u] - gx) ** 2 + (py[u] - gy) ** 2 <= gr * gr:
             return u, px[:n], py[:n], pth[:n], parent[:n], prim[:n], nch[:n], pg[:n], expanded
+        vsq = v0sq - 2.0 * a_long * pdist[u]
         for p in range(curvatures.shape[0]):
             if prim[u] >= 0 and abs(curvatures[p] - curvatures[prim[u]]) > kmax * (1.0 + 1e-9):
                 continue  # no full-lock reversal in one step: the spline would overshoot it
+            if vsq > 0.0 and abs(curvatures[p]) * vsq > a_lat * (1.0 + 1e-9):
+                continue  # too fast for this turn yet
             ok, cost, x2, y2, t2, driven = arc_motion(valid, valid3, ground, known, ox, oy, cell, max_grade,
                                                        kfield, px[u], py[u], pth[u], curvatures[p], step_m,
                                                        chords, gx, gy, gr, eps, dth)
@@ -222,6 +230,7 @@ def hybrid_astar(valid, valid3, ground, known, ox, oy, cell, max_grade, kfield, 
             py[n] = y2
             pth[n] = t2
             pg[n] = g2
+            pdist[n] = pdist[u] + step_m * driven / chords
             parent[n] = u
             prim[n] = p
             nch[n] = driven

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import PlannerConfig
+from ..config import PlannerConfig, SpeedConfig
 from ..errors import ConfigError, PlanningError
 from ..status import PlanStatus
 from ..terrain.traversability import TraversabilityMap
@@ -111,8 +111,12 @@ class KinematicPlanner:
         return h
 
     def plan(self, start_xy, goal: GoalDisk, cost: TacticalCost, start_heading: float | None = None,
-             kfield: np.ndarray | None = None) -> KinematicPath:
+             kfield: np.ndarray | None = None, start_speed_mps: float = 0.0,
+             speed: SpeedConfig | None = None) -> KinematicPath:
         """A path from ``start_xy`` (at ``start_heading``, radians, or any) into the goal disk.
+
+        A vehicle moving at ``start_speed_mps`` turns no tighter than ``speed.a_lat_max_mps2``
+        / v^2 while it can brake at ``speed.a_long_max_mps2`` (the online loop's replans).
 
         Raises
         ------
@@ -123,6 +127,7 @@ class KinematicPlanner:
         lay = self.layer
         ox, oy = lay.grid.origin
         kfield = cost.field(lay) if kfield is None else kfield
+        sp = speed or SpeedConfig()
         t0 = time.perf_counter()
         h = self.cost_to_go(goal, kfield)
         t1 = time.perf_counter()
@@ -137,6 +142,7 @@ class KinematicPlanner:
                                       float(goal.centre_xy[1]), float(goal.radius_m), self.curvatures, self.step_m,
                                       self.chords, HEADING_BINS, SWITCH_PENALTY_M, self.heuristic_weight,
                                       TRACK_TOLERANCE_CELLS * lay.grid.cell_m, math.radians(TRACK_TOLERANCE_DEG),
+                                      float(start_speed_mps) ** 2, sp.a_long_max_mps2, sp.a_lat_max_mps2,
                                       self.max_nodes)
         u, px, py, pth, parent, prim, nch, _g, expanded = res
         seconds = time.perf_counter() - t0
