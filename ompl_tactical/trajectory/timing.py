@@ -97,7 +97,8 @@ def toppra_timing(spline: WaypointSpline, speeds: np.ndarray, cfg: SpeedConfig, 
     starts at ``v_start_mps`` and ends at rest; where a cap near the start is below what
     braking at ``a_long_max_mps2`` from the start speed reaches (an online replan on a map
     that has just shown a closer obstacle), the braking curve replaces the cap there: speed
-    stays continuous and the deceleration within the limit.
+    stays continuous and the deceleration within the limit; a path shorter than the braking
+    distance ends at the speed braking reaches (the online loop replans before then).
     """
     import toppra as ta
     import toppra.algorithm as algo
@@ -132,6 +133,9 @@ def toppra_timing(spline: WaypointSpline, speeds: np.ndarray, cfg: SpeedConfig, 
             constraint.JointAccelerationConstraint(np.array([[-cfg.a_long_max_mps2, cfg.a_long_max_mps2]]))]
     instance = algo.TOPPRA(cons, path, gridpoints=ss, parametrizer="ParametrizeConstAccel")
     traj = instance.compute_trajectory(v_start, 0.0)
+    if traj is None and v_start > 0.0:  # a path shorter than the braking distance: end where braking gets to
+        traj = instance.compute_trajectory(v_start, float(np.sqrt(max(v_start ** 2 - 1.8 * cfg.a_long_max_mps2
+                                                                      * length, 0.0))) + 1e-3)
     while traj is None and v_start > 0.05:  # too fast to brake for what is ahead: start slower
         v_start *= 0.5
         traj = instance.compute_trajectory(v_start, 0.0)
