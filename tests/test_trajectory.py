@@ -172,3 +172,23 @@ def test_spline_is_c2_next_to_a_short_segment():
     steps = np.array([[1, 1, 1], [0, 1, 1], [1, 1, 1], [1, 1, 1], [0, 0.00390625, 0],
                       [1, 1, 1], [1, 1, 1], [1, 1, 1]], dtype=float)
     test_spline_is_c2_at_knots.hypothesis.inner_test(wp=np.cumsum(steps, axis=0))
+
+
+def test_toppra_brakes_from_the_start_speed_when_the_caps_drop():
+    """An online replan at 5 m/s onto a path whose eq. (17) cap is 1.5 m/s: the speed starts at
+    5 m/s and falls at a_long (no jump), then keeps the cap; a path shorter than the braking
+    distance ends at the speed braking reaches."""
+    from ompl_tactical.trajectory.spline import WaypointSpline
+    from ompl_tactical.trajectory.timing import toppra_timing
+
+    cfg = SpeedConfig()
+    sp = WaypointSpline.through(np.column_stack([np.linspace(0, 50, 26), np.zeros(26), np.zeros(26)]))
+    a = toppra_timing(sp, np.full(25, 1.5), cfg, 0.05, v_start_mps=5.0)
+    assert a.v[0] == pytest.approx(5.0)
+    assert (np.abs(np.diff(a.v)) / np.diff(a.t)).max() <= cfg.a_long_max_mps2 * (1 + 1e-6)
+    braked = a.s > (5.0 ** 2 - 1.5 ** 2) / (2 * 0.9 * cfg.a_long_max_mps2) + 0.5
+    assert a.v[braked].max() <= 1.5 + 1e-6
+    short = WaypointSpline.through(np.column_stack([np.linspace(0, 1.5, 4), np.zeros(4), np.zeros(4)]))
+    b = toppra_timing(short, np.full(3, 5.0), cfg, 0.05, v_start_mps=2.5)
+    assert b.v[0] == pytest.approx(2.5) and b.v[-1] > 1.0
+    assert (np.abs(np.diff(b.v)) / np.diff(b.t)).max() <= cfg.a_long_max_mps2 * (1 + 1e-6)
