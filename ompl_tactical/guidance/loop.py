@@ -96,6 +96,10 @@ class DriveResult:
         return self.driven_table()[:, 1:4]
 
 
+#: Online kinematic replans from a pose the layer rejects leave it unchecked for this far (m).
+FREE_START_M = 3.0
+
+
 class GuidanceLoop:
     """The loop on a built-in world for one mission (``config.planner`` holds its mu)."""
 
@@ -188,13 +192,15 @@ class GuidanceLoop:
         """The kinematic A* from the estimated pose and heading on the online layer (with
         ``planner.kinematics``), else, or when the arcs find no way (counted in
         ``kinematic_fallbacks``), A* from the pose's cell over the online grid (eqs. 2-5)."""
-        if self.kinematic is not None and self.map.layer.is_valid(*self.estimate[:2]):
+        if self.kinematic is not None:
             from ..errors import PlanningError
 
+            # a pose the map has just found too close to an obstacle: drive out of it unchecked
+            free = 0.0 if self.map.layer.is_valid(*self.estimate[:2]) else FREE_START_M
             try:
                 k = self.kinematic.plan(self.estimate[:2], self.goal, self.cost, start_heading=float(self.estimate[2]),
                                         kfield=self.map.kfield, start_speed_mps=self.speed_mps,
-                                        speed=self.config.speed)
+                                        speed=self.config.speed, free_start_m=free)
             except PlanningError:
                 pass
             else:

@@ -105,13 +105,14 @@ def fits_near(valid3, ox, oy, cell, x, y, th, eps, dth):  # pragma: no cover (JI
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def arc_motion(valid, valid3, ground, known, ox, oy, cell, max_grade, kfield, x, y, th, k, length, chords,
-               gx, gy, gr, eps, dth):  # pragma: no cover (JIT)
+               gx, gy, gr, eps, dth, check):  # pragma: no cover (JIT)
     """Drive the arc (curvature ``k``, ``length`` m) from (x, y, th) in ``chords`` straight pieces.
 
     Every chord must pass the layer's motion rule at its own heading, and the arc, sampled
     every fifth of a cell, :func:`fits_near` at its tangent. Returns (ok, eq. (3) cost, end
     x, end y, end th, chords driven): the arc stops at the first chord end inside the goal
-    disk (centre gx, gy, radius gr).
+    disk (centre gx, gy, radius gr). ``check`` False drives it unchecked (the way out of a
+    start the layer no longer accepts).
     """
     cost = 0.0
     xa = x
@@ -121,13 +122,13 @@ def arc_motion(valid, valid3, ground, known, ox, oy, cell, max_grade, kfield, x,
         xb, yb, tb = arc_point(x, y, th, k, length * j / chords)
         dz = motion_dz(ground, known, ox, oy, cell, xa, ya, xb, yb)
         b = heading_bin(xb - xa, yb - ya, bins)
-        if not motion_valid_given(valid, valid3, ox, oy, cell, max_grade, xa, ya, xb, yb, b, dz):
+        if check and not motion_valid_given(valid, valid3, ox, oy, cell, max_grade, xa, ya, xb, yb, b, dz):
             return False, cost, xa, ya, tb, j - 1
         s0 = length * (j - 1) / chords
         sub = max(1, int(math.ceil(length / chords / (0.2 * cell))))
         for q in range(1, sub + 1):
             xq, yq, tq = arc_point(x, y, th, k, s0 + length / chords * q / sub)
-            if not fits_near(valid3, ox, oy, cell, xq, yq, tq, eps, dth):
+            if check and not fits_near(valid3, ox, oy, cell, xq, yq, tq, eps, dth):
                 return False, cost, xa, ya, tb, j - 1
         cost += segment_cost_given(kfield, ox, oy, cell, xa, ya, xb, yb, dz)
         xa = xb
@@ -140,7 +141,7 @@ def arc_motion(valid, valid3, ground, known, ox, oy, cell, max_grade, kfield, x,
 @njit(cache=True, nogil=True, error_model="numpy")
 def hybrid_astar(valid, valid3, ground, known, ox, oy, cell, max_grade, kfield, h_grid, h_floor, kappa_min,
                  sx, sy, sth, free_heading, gx, gy, gr, curvatures, step_m, chords, heading_bins,
-                 switch_penalty, h_weight, eps, dth, v0sq, a_long, a_lat, max_nodes):  # pragma: no cover (JIT)
+                 switch_penalty, h_weight, eps, dth, v0sq, a_long, a_lat, free_m, max_nodes):  # pragma: no cover
     """Hybrid-A* over (x, y, heading) with forward arcs of the given ``curvatures``.
 
     Consecutive arcs differ in curvature by at most the largest curvature (a reversal from
@@ -152,6 +153,8 @@ def hybrid_astar(valid, valid3, ground, known, ox, oy, cell, max_grade, kfield, 
     ``free_heading`` seeds every heading bin at the start. A vehicle already moving
     (``v0sq`` = its speed squared > 0) cannot turn tighter than a_lat / v^2 while it brakes
     at ``a_long``: an arc starting s metres out may curve at most a_lat / (v0^2 - 2 a_long s).
+    Arcs that start within ``free_m`` metres of the start are not checked (a start the map
+    has just found too close to an obstacle: the vehicle is there and has to drive out).
     Returns (goal node or -1, the
     node arrays x, y, th, parent, primitive, chords driven, g, expanded count).
     """
@@ -206,7 +209,7 @@ def hybrid_astar(valid, valid3, ground, known, ox, oy, cell, max_grade, kfield, 
                 continue  # too fast for this turn yet
             ok, cost, x2, y2, t2, driven = arc_motion(valid, valid3, ground, known, ox, oy, cell, max_grade,
                                                        kfield, px[u], py[u], pth[u], curvatures[p], step_m,
-                                                       chords, gx, gy, gr, eps, dth)
+                                                       chords, gx, gy, gr, eps, dth, pdist[u] >= free_m)
             if not ok:
                 continue
             g2 = pg[u] + cost

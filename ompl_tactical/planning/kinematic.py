@@ -112,11 +112,13 @@ class KinematicPlanner:
 
     def plan(self, start_xy, goal: GoalDisk, cost: TacticalCost, start_heading: float | None = None,
              kfield: np.ndarray | None = None, start_speed_mps: float = 0.0,
-             speed: SpeedConfig | None = None) -> KinematicPath:
+             speed: SpeedConfig | None = None, free_start_m: float = 0.0) -> KinematicPath:
         """A path from ``start_xy`` (at ``start_heading``, radians, or any) into the goal disk.
 
         A vehicle moving at ``start_speed_mps`` turns no tighter than ``speed.a_lat_max_mps2``
         / v^2 while it can brake at ``speed.a_long_max_mps2`` (the online loop's replans).
+        Arcs starting within ``free_start_m`` of the start are not checked (the online loop's
+        way out of a pose the growing map no longer accepts).
 
         Raises
         ------
@@ -133,7 +135,7 @@ class KinematicPlanner:
         t1 = time.perf_counter()
         sx, sy = float(start_xy[0]), float(start_xy[1])
         r, c, inside = lay.grid.index(np.array([[sx, sy]]))
-        if not inside[0] or not np.isfinite(h[r[0], c[0]]):
+        if not inside[0] or (not np.isfinite(h[r[0], c[0]]) and free_start_m <= 0):
             raise PlanningError("goal disk is cut off from the start: no traversable passage joins them, whatever "
                                 "the turning radius", PlanStatus.INFEASIBLE)
         free = start_heading is None
@@ -143,7 +145,7 @@ class KinematicPlanner:
                                       self.chords, HEADING_BINS, SWITCH_PENALTY_M, self.heuristic_weight,
                                       TRACK_TOLERANCE_CELLS * lay.grid.cell_m, math.radians(TRACK_TOLERANCE_DEG),
                                       float(start_speed_mps) ** 2, sp.a_long_max_mps2, sp.a_lat_max_mps2,
-                                      self.max_nodes)
+                                      float(free_start_m), self.max_nodes)
         u, px, py, pth, parent, prim, nch, _g, expanded = res
         seconds = time.perf_counter() - t0
         if u < 0:
