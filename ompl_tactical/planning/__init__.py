@@ -4,6 +4,7 @@ from ..status import PlanStatus
 from .astar import AStarResult, astar_csr, compile_astar
 from .cost import GoalDisk, TacticalCost, kappa
 from .graph import SearchGraph, build_search_graph
+from .kinematic import KinematicPath, KinematicPlanner
 from .missions import PRESETS, TABLE_I, mission_config
 from .path_metrics import PathMetrics, path_metrics
 from .planner import PlanResult, TacticalPlanner
@@ -18,6 +19,8 @@ __all__ = [
     "compile_astar",
     "AStarResult",
     "TacticalPlanner",
+    "KinematicPlanner",
+    "KinematicPath",
     "PlanResult",
     "PlanStatus",
     "PathMetrics",
