@@ -17,7 +17,7 @@ syslibs:
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	@$(PY) -m pip install -q --disable-pip-version-check --upgrade "pip>=23"
-	@$(PY) -m pip install -q --disable-pip-version-check -e '.[dev,bench,csf,patchwork]'
+	@$(PY) -m pip install -q --disable-pip-version-check -e '.[dev,bench,csf,patchwork,smrf]'
 	@rm -f $(VENV)/.installed-*
 	@touch $@
 

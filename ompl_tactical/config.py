@@ -22,6 +22,7 @@ __all__ = [
     "SegmentationConfig",
     "CSFConfig",
     "PatchworkConfig",
+    "SMRFConfig",
     "TerrainConfig",
     "LidarConfig",
     "DepthCameraConfig",
@@ -48,7 +49,7 @@ __all__ = [
 ]
 
 UNSEEN_RULES = ("auto", "traversable", "airborne")
-SEGMENTATION_MODES = ("whole-map", "per-scan", "single-plane", "csf", "patchwork++")
+SEGMENTATION_MODES = ("whole-map", "per-scan", "single-plane", "csf", "patchwork++", "smrf")
 OBSTACLE_DISTANCES = ("points", "cells")
 #: ``planner.kinematics``: the paper's graph A* (``none``) or the kinematic A* whose path
 #: keeps the vehicle's turning radius (forward arcs; ``dubins`` and ``reeds-shepp`` name the
@@ -136,6 +137,25 @@ class CSFConfig:
 
 
 @dataclass(frozen=True)
+class SMRFConfig:
+    """The simple morphological filter (Pingel et al. 2013), mode ``smrf``; needs the ``smrf``
+    extra (pysmrf). The defaults are PDAL's ``filters.smrf``: 1 m cells, a window growing to
+    18 m, slope 0.15, elevation threshold 0.5 m and scalar 1.25 (lengths in metres: the cloud
+    is in metres when it reaches the filter)."""
+
+    cell_m: float = 1.0
+    window_m: float = 18.0
+    slope: float = 0.15
+    threshold_m: float = 0.5
+    scalar: float = 1.25
+
+    def __post_init__(self) -> None:
+        _positive(self, "cell_m", "window_m", "slope", "threshold_m")
+        _require(isinstance(self.scalar, (int, float)) and self.scalar >= 0, "scalar", ">= 0", self.scalar)
+        _require(self.window_m >= self.cell_m, "window_m", f">= cell_m ({self.cell_m})", self.window_m)
+
+
+@dataclass(frozen=True)
 class PatchworkConfig:
     """Patchwork++ (Lee et al. 2022), mode ``patchwork++``; needs the ``patchwork`` extra.
 
@@ -180,6 +200,7 @@ class SegmentationConfig:
     foot_min_points: int = 2
     csf: CSFConfig = field(default_factory=CSFConfig)
     patchwork: PatchworkConfig = field(default_factory=PatchworkConfig)
+    smrf: SMRFConfig = field(default_factory=SMRFConfig)
 
     def __post_init__(self) -> None:
         _require(self.mode in SEGMENTATION_MODES, "mode", f"one of {SEGMENTATION_MODES}", self.mode)

@@ -1,4 +1,5 @@
-"""The optional CSF and Patchwork++ adapters behind the segmenter interface."""
+"""The optional CSF, SMRF and Patchwork++ adapters behind the segmenter interface, and the
+ISPRS filter test's error measures."""
 
 import sys
 
@@ -56,6 +57,7 @@ def test_patchwork_needs_scans():
 @pytest.mark.parametrize(("mode", "module", "package", "extra"), [
     ("csf", "CSF", "cloth-simulation-filter", "csf"),
     ("patchwork++", "pypatchworkpp", "pypatchworkpp", "patchwork"),
+    ("smrf", "pysmrf", "pysmrf", "smrf"),
 ])
 def test_missing_package_says_what_to_install(monkeypatch, mode, module, package, extra):
     monkeypatch.setitem(sys.modules, module, None)  # makes `import module` raise ImportError
@@ -65,7 +67,43 @@ def test_missing_package_says_what_to_install(monkeypatch, mode, module, package
         make_segmenter(SegmentationConfig(), mode).segment(cloud, np.random.default_rng(0))
 
 
+def test_smrf_on_an_airborne_tile_is_quiet(capfd):
+    cloud = airborne_scene("park", seed=3, size_m=80.0)
+    labels = segment_cloud(cloud, mode="smrf")
+    s = segmentation_scores(labels, cloud.labels)
+    assert s["terrain"]["f1"] > 0.95 and s["obstacle"]["f1"] > 0.9, s
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""
+
+
+def test_smrf_on_an_isprs_sample():
+    """samp21 (a bridge, buildings, 1-1.5 m spacing): SMRF with PDAL's defaults, 1.86 % total error here."""
+    from ompl_tactical.terrain import filter_test_errors
+
+    cloud = read_cloud(shared_file("isprs/samp21.las"))
+    e = filter_test_errors(segment_cloud(cloud, mode="smrf"), cloud.labels)
+    assert e["total"] < 2.5 and e["kappa"] > 0.92, e
+
+
+def test_filter_test_errors_by_hand():
+    """Ground 0, object 1: 6 ground (1 rejected), 4 objects (1 accepted); kappa from the 2x2 table."""
+    from ompl_tactical.errors import CloudContentError
+    from ompl_tactical.terrain import filter_test_errors
+
+    truth = np.array([0, 0, 0, 0, 0, 0, 1, 1, 1, 1, -1])
+    pred = np.array([0, 0, 0, 0, 0, 1, 0, 1, 1, 1, 0])
+    e = filter_test_errors(pred, truth)
+    assert e["type_i"] == pytest.approx(100 / 6) and e["type_ii"] == pytest.approx(25.0)
+    assert e["total"] == pytest.approx(20.0)
+    po, pe = 0.8, (6 * 6 + 4 * 4) / 100
+    assert e["kappa"] == pytest.approx((po - pe) / (1 - pe))
+    with pytest.raises(CloudContentError, match="no labelled point to score"):
+        filter_test_errors(np.zeros(2), np.full(2, -1))
+
+
 def test_adapter_config_is_validated():
+    with pytest.raises(ConfigError, match=r"`segmentation\.smrf\.window_m` must be >= cell_m \(1.0\)"):
+        config_from_dict({"segmentation": {"smrf": {"window_m": 0.5}}})
     with pytest.raises(ConfigError, match=r"`segmentation\.csf\.rigidness` must be 1, 2 or 3"):
         config_from_dict({"segmentation": {"csf": {"rigidness": 5}}})
     with pytest.raises(ConfigError, match=r"unknown field `segmentation\.patchwork\.height`"):

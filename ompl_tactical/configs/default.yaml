@@ -10,7 +10,7 @@ vehicle:
   max_steering_deg: null    # null: atan(attitude.wheelbase_m / min_turn_radius_m); if set, must allow the radius
 
 segmentation:
-  mode: whole-map           # whole-map | per-scan | single-plane | csf | patchwork++
+  mode: whole-map           # whole-map | per-scan | single-plane | csf | patchwork++ | smrf
   distance_threshold_m: 0.3 # epsilon of Algorithm 1
   cone_angle_deg: 40.0      # epsilon_phi of Algorithm 1: steepest admissible ground plane
   iterations: 64            # plane hypotheses per tile (whole-map) or per scan
@@ -32,6 +32,12 @@ segmentation:
     time_step: 0.65
     iterations: 500
     slope_smooth: false
+  smrf:                     # mode smrf (extra `smrf`: pysmrf); PDAL filters.smrf's defaults
+    cell_m: 1.0
+    window_m: 18.0
+    slope: 0.15
+    threshold_m: 0.5
+    scalar: 1.25
   patchwork:                # mode patchwork++ (extra `patchwork`: pypatchworkpp), per scan in J
     sensor_height_m: 1.9
     min_range_m: 0.5

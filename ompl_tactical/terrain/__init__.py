@@ -3,12 +3,12 @@ and the traversability layer every planner reads."""
 
 from .footprint import FootprintGrid
 from .grid import Grid
-from .ground_filters import CSFSegmenter, PatchworkSegmenter
+from .ground_filters import CSFSegmenter, PatchworkSegmenter, SMRFSegmenter
 from .ground_surface import GroundSurface
 from .mesh import TerrainMesh, incenters
 from .obstacle_distance import ObstacleDistance
 from .ransac import Plane, fit_plane_ransac
-from .scoring import format_scores, segmentation_scores
+from .scoring import filter_test_errors, format_scores, segmentation_scores
 from .segmentation import (
     PerScanSegmenter,
     Segmenter,
@@ -40,10 +40,12 @@ __all__ = [
     "PerScanSegmenter",
     "WholeMapSegmenter",
     "CSFSegmenter",
+    "SMRFSegmenter",
     "PatchworkSegmenter",
     "make_segmenter",
     "segment_cloud",
     "segmentation_scores",
+    "filter_test_errors",
     "VoxelMap",
     "TerrainMesh",
     "incenters",

@@ -5,18 +5,26 @@
     filtering method based on cloth simulation", Remote Sensing 8(6), 2016), from the
     ``cloth-simulation-filter`` package (extra ``csf``): a cloth dropped on the
     inverted cloud; points near the settled cloth are ground. Made for airborne tiles.
+``smrf``
+    The simple morphological filter (T. Pingel et al., "An improved simple morphological
+    filter for the terrain classification of airborne LIDAR data", ISPRS J. 77, 2013), from
+    ``pysmrf`` (extra ``smrf``) with PDAL's defaults: a minimum surface opened by windows
+    growing to 18 m, cells rising faster than the slope are objects, the surface inpainted
+    and points within threshold + scalar x slope of it are ground. The standard
+    morphological baseline for airborne tiles.
 ``patchwork++``
     Patchwork++ (S. Lee et al., IROS 2022), from ``pypatchworkpp`` (extra
     ``patchwork``): concentric-zone ground fitting for one vehicle-mounted LiDAR scan,
     so it runs per scan in the sensor frame J, like ``per-scan``.
 
-Both packages are optional: asking for their mode without them installed is a
+The packages are optional: asking for their mode without them installed is a
 :class:`~ompl_tactical.errors.SegmentationError` that says what to install. Their
 console output is silenced.
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,7 +35,7 @@ from ..errors import SegmentationError
 from ..pointcloud.cloud import OBSTACLE, TERRAIN, PointCloud
 from ..pointcloud.scans import scans_in_sensor_frames
 
-__all__ = ["CSFSegmenter", "PatchworkSegmenter"]
+__all__ = ["CSFSegmenter", "PatchworkSegmenter", "SMRFSegmenter"]
 
 
 def _require(module: str, package: str, extra: str, mode: str):
@@ -65,6 +73,27 @@ class CSFSegmenter:
             f.do_filtering(ground, other, False)
         labels = np.full(len(cloud), OBSTACLE, np.int8)
         labels[np.asarray(ground, dtype=np.int64)] = TERRAIN
+        return labels
+
+
+@dataclass(frozen=True)
+class SMRFSegmenter:
+    """SMRF on the whole cloud (``config.smrf``, PDAL's defaults)."""
+
+    config: SegmentationConfig
+    name: str = "smrf"
+
+    def segment(self, cloud: PointCloud, rng: np.random.Generator) -> np.ndarray:
+        pysmrf = _require("pysmrf", "pysmrf", "smrf", self.name)
+        p = self.config.smrf
+        x, y, z = (np.ascontiguousarray(cloud.points[:, i], dtype=np.float64) for i in range(3))
+        radius = max(1, int(round(p.window_m / p.cell_m)))  # PDAL's window is metres, pysmrf's cells
+        with silence_fds(1, 2), warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the package's dependencies (affine) warn about their own API
+            result = pysmrf.classify(x, y, z, cellsize=p.cell_m, windows=radius, slope_threshold=p.slope,
+                                     elevation_threshold=p.threshold_m, elevation_scaler=p.scalar, workers=1)
+        labels = np.full(len(cloud), OBSTACLE, np.int8)
+        labels[np.asarray(result.is_ground, bool)] = TERRAIN
         return labels
 
 

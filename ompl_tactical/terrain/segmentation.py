@@ -308,13 +308,14 @@ def _feet_of_obstacles(xy: np.ndarray, height: np.ndarray, origin: np.ndarray, c
 def make_segmenter(config: SegmentationConfig, mode: str | None = None) -> Segmenter:
     """The segmenter for ``mode`` (default ``config.mode``), one of ``SEGMENTATION_MODES``.
 
-    ``csf`` and ``patchwork++`` are adapters to optional packages
+    ``csf``, ``smrf`` and ``patchwork++`` are adapters to optional packages
     (:mod:`ompl_tactical.terrain.ground_filters`).
     """
-    from .ground_filters import CSFSegmenter, PatchworkSegmenter
+    from .ground_filters import CSFSegmenter, PatchworkSegmenter, SMRFSegmenter
 
     segmenters = {"single-plane": SinglePlaneSegmenter, "per-scan": PerScanSegmenter,
-                  "whole-map": WholeMapSegmenter, "csf": CSFSegmenter, "patchwork++": PatchworkSegmenter}
+                  "whole-map": WholeMapSegmenter, "csf": CSFSegmenter, "patchwork++": PatchworkSegmenter,
+                  "smrf": SMRFSegmenter}
     mode = mode or config.mode
     if mode not in segmenters:
         raise SegmentationError(f"`mode` must be one of {tuple(segmenters)}, got {mode!r}")
