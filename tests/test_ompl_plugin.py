@@ -423,3 +423,31 @@ def test_se2_problem_kinematic_astar_and_a_sampling_planner(field_map, kinematic
     assert ss2.haveExactSolutionPath()
     xy2 = prob.path_xy(ss2)
     assert np.hypot(*(xy2[-1] - (50.0, 10.0))) <= 3.0 + 1e-6
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("sig", "code"), [("SIGINT", 130), ("SIGTERM", 143)])
+def test_signal_while_ompl_plans_exits_cleanly(tmp_path, sig, code):
+    """Regression: Ctrl-C (or SIGTERM) while BIT* planned aborted the process ('terminate called
+    without an active exception', exit 134) and left a temporary output directory; now the
+    signal waits for the end of the run, then unwinds: exit 130 / 143, no output, no debris."""
+    import signal
+    import time
+
+    rng = np.random.default_rng(3)
+    g = rng.uniform([0, 0], [60, 40], (30000, 2))
+    ground = np.column_stack([g, rng.normal(0, 0.02, len(g))])
+    wall = np.column_stack([rng.uniform(29.5, 30.5, 3000), rng.uniform(0, 28, 3000), rng.uniform(0.3, 1.5, 3000)])
+    np.save(tmp_path / "c.npy", np.vstack([ground, wall]) + [5000.0, 0.0, 0.0])
+    proc = subprocess.Popen([sys.executable, "-m", "ompl_tactical.cli.main", "benchmark", "--cloud",
+                             str(tmp_path / "c.npy"), "--start", "5010", "10", "--goal", "5050", "10",
+                             "--goal-radius", "3", "--mission", "mission5", "--planners", "BITstar",
+                             "--kinematics", "none", "--time", "2", "--runs", "60", "--out", str(tmp_path / "b")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(12)  # setup takes ~3 s: by now BIT* is planning
+    proc.send_signal(getattr(signal, sig))
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == code, err[-2000:]
+    assert "terminate called" not in err and "stopping after the current run" in err
+    assert not (tmp_path / "b").exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".b.tmp")]

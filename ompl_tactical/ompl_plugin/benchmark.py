@@ -14,8 +14,11 @@ planner reports one, else it is the run's time.
 from __future__ import annotations
 
 import os
+import signal
 import sqlite3
+import sys
 import tempfile
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -181,7 +184,10 @@ def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, r
     bar = progress_bar(total=len(planners) * runs, desc="benchmark runs", unit="run", enabled=progress)
     pdef = ss.getProblemDefinition()
 
+    deferred = _DeferredSignals(time_s)
+
     def pre_run(planner) -> None:
+        deferred.raise_if_any()  # between runs, no OMPL thread is alive: unwinding is safe here
         pdef.clearSolutionPaths()
 
     def post_run(planner, run) -> None:
@@ -202,7 +208,9 @@ def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, r
     with tempfile.TemporaryDirectory() as tmp:
         os.chdir(tmp)  # anything the Benchmark writes beside the log stays out of the user's folder
         try:
-            bm.benchmark(req)
+            with deferred:
+                bm.benchmark(req)
+            deferred.raise_if_any()
             raw = Path(tmp) / "raw.log"
             bm.saveResultsToFile(str(raw))
             text = raw.read_text()
@@ -217,6 +225,48 @@ def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, r
         _to_database(paths["log"], tmp_db)
     del bm, objs
     return paths
+
+
+class _DeferredSignals:
+    """Ctrl-C (SIGINT) and SIGTERM while OMPL plans are recorded, not raised.
+
+    Raised inside a Python callback (the validity checker, the objective), the exception
+    unwinds through OMPL's solve while its termination-condition thread is still joinable,
+    and the process aborts ("terminate called without an active exception", exit 134,
+    output left behind). Recorded here, the signal is raised by :meth:`raise_if_any` before
+    the next run (at most ``time_s`` later), where no OMPL thread is alive, and unwinds like
+    any interrupt: the output directory is removed, the exit status is 130 / 143.
+    """
+
+    def __init__(self, time_s: float) -> None:
+        self.time_s = time_s
+        self.received: list[int] = []
+        self.previous: dict[int, object] = {}
+
+    def _record(self, signum, frame) -> None:  # noqa: ARG002 (signal handler signature)
+        if not self.received:
+            print(f"stopping after the current run (at most {self.time_s:g} s)", file=sys.stderr, flush=True)
+        self.received.append(signum)
+
+    def __enter__(self) -> _DeferredSignals:
+        if threading.current_thread() is threading.main_thread():
+            self.previous = {sig: signal.signal(sig, self._record) for sig in (signal.SIGINT, signal.SIGTERM)}
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for sig, handler in self.previous.items():
+            signal.signal(sig, handler)
+
+    def raise_if_any(self) -> None:
+        """Raise the first recorded signal as its own handler would (KeyboardInterrupt for
+        Ctrl-C; the caller's SIGTERM handler, e.g. the CLI's, for SIGTERM)."""
+        if not self.received:
+            return
+        sig = self.received[0]
+        handler = self.previous.get(sig)
+        if callable(handler):
+            handler(sig, None)
+        raise KeyboardInterrupt
 
 
 def _to_database(log: Path, db: Path) -> None:
