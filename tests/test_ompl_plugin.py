@@ -451,3 +451,22 @@ def test_signal_while_ompl_plans_exits_cleanly(tmp_path, sig, code):
     assert "terminate called" not in err and "stopping after the current run" in err
     assert not (tmp_path / "b").exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".b.tmp")]
+
+
+def test_a_start_the_layer_rejects_is_snapped_for_every_planner(field_map):
+    """Regression: a start beside the wall (too close for the vehicle) was snapped by our A* but
+    handed as it was to OMPL's planners, which then failed every run ('invalid start')."""
+    from ompl import util as ou
+
+    from ompl_tactical.ompl_plugin.problem import TerrainProblem
+    from ompl_tactical.planning import GoalDisk, mission_config
+
+    ou.RNG.setSeed(5)
+    prob = TerrainProblem(field_map, mission_config("mission1"), (28.9, 10.0), GoalDisk((50.0, 10.0), 3.0),
+                          kinematics="none")
+    assert 0 < prob.start_snapped_m <= 5.0 and prob.layer.is_valid(*prob.start_xy)
+    ss = prob.simple_setup()
+    ss.setPlanner(prob.make_planner("RRTConnect"))
+    ss.solve(5.0)
+    assert ss.haveExactSolutionPath()
+    np.testing.assert_allclose(prob.path_xy(ss)[0], prob.start_xy)

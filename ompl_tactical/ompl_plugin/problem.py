@@ -59,6 +59,7 @@ class TerrainProblem:
     verbose: bool = False
     kinematics: str | None = None  # none | dubins | reeds-shepp; None: config.planner.kinematics
     start_heading: float | None = None  # radians, SE(2) spaces; None: towards the goal
+    start_snapped_m: float = 0.0  # how far a start the layer rejects was moved to the nearest valid node
     layer: TraversabilityMap = None
     astar: TacticalPlanner = None
     space: Any = None
@@ -87,7 +88,11 @@ class TerrainProblem:
             raise ConfigError(f"`goal` must be a GoalDisk, got {self.goal!r}")
         self.astar = TacticalPlanner(self.tmap, cfg.vehicle, cfg.planner)
         self.layer = self.astar.layer
-        self.astar.snap_start(self.start_xy)  # raises PlanningError (INVALID_START) with the reason
+        node, snapped = self.astar.snap_start(self.start_xy)  # raises PlanningError (INVALID_START) with the reason
+        self.start_snapped_m = 0.0
+        if not self.layer.is_valid(*self.start_xy):  # OMPL's planners start where A* does: the nearest valid node
+            self.start_xy = tuple(float(v) for v in self.astar.graph.positions[node, :2])
+            self.start_snapped_m = snapped
         self.kinematics = cfg.planner.kinematics if self.kinematics is None else self.kinematics
         if self.kinematics not in KINEMATICS:
             raise ConfigError(f"`kinematics` must be one of {', '.join(KINEMATICS)}, got {self.kinematics!r}")
