@@ -253,7 +253,7 @@ def test_python_planner_inside_ompl_benchmark_survives_repeated_runs(tmp_path):
     cols = {r[1] for r in con.execute("PRAGMA table_info(runs)")}
     con.close()
     assert names == {"geometric_TacticalAStar", "geometric_RRTstar", "geometric_kBITstar"}
-    assert {"solution_cost", "path_length_3d", "time", "solved", "status"} <= cols
+    assert {"solution_cost", "path_length_3d", "solution_valid", "time", "solved", "status"} <= cols
     log = (tmp_path / "bm" / "benchmark.log").read_text()
     assert log.startswith("OMPL version") and "solution cost REAL" in log and "path length 3d REAL" in log
 
@@ -263,9 +263,9 @@ def test_merge_run_columns_keeps_the_grammar():
 
     log = ("geometric_RRTstar\n1 common properties\nrange = 0\n2 properties for each run\ntime REAL\n"
            "solved BOOLEAN\n2 runs\n0.5; 1; \n0.7; 0; \n.\n")
-    out = merge_run_columns(log, {"RRTstar": [(12.5, 11.0), (float("nan"), float("nan"))]})
-    assert "4 properties for each run" in out
-    assert "0.5; 1; 12.500000; 11.000000; " in out and "0.7; 0; nan; nan; " in out
+    out = merge_run_columns(log, {"RRTstar": [(12.5, 11.0, True), (float("nan"), float("nan"), False)]})
+    assert "5 properties for each run" in out and "solution valid BOOLEAN" in out
+    assert "0.5; 1; 12.500000; 11.000000; 1; " in out and "0.7; 0; nan; nan; 0; " in out
 
 
 def test_prm_is_refused_with_the_reason():
@@ -470,3 +470,31 @@ def test_a_start_the_layer_rejects_is_snapped_for_every_planner(field_map):
     ss.solve(5.0)
     assert ss.haveExactSolutionPath()
     np.testing.assert_allclose(prob.path_xy(ss)[0], prob.start_xy)
+
+
+def test_claimed_solutions_are_checked(field_map):
+    """A solution is checked, not taken on the planner's word: a path that starts elsewhere,
+    one that stops short of the goal disk and one that crosses the wall are refused, each with
+    why; the A* path passes."""
+    from ompl import geometric as og
+
+    prob = _problem(field_map)
+    ss = prob.simple_setup()
+    ss.setPlanner(prob.make_planner("astar"))
+    ss.solve(1.0)
+    assert prob.check_solution(ss) is None
+    pdef = ss.getProblemDefinition()
+
+    def claim(points):
+        pdef.clearSolutionPaths()
+        path = og.PathGeometric(prob.si)
+        st = prob.si.allocState()
+        for x, y in points:
+            st[0], st[1] = float(x), float(y)
+            path.append(st)
+        pdef.addSolutionPath(path, False, 0.0, "test")
+        return prob.check_solution(ss)
+
+    assert claim([(12.0, 10.0), (50.0, 10.0)]).startswith("it starts at (12.00, 10.00), not at the start")
+    assert claim([(10.0, 10.0), (20.0, 10.0), (50.0, 10.0)]) == "motion 1 of 2 is not valid"  # through the wall
+    assert "outside the goal disk" in claim([(10.0, 10.0), (15.0, 10.0)])

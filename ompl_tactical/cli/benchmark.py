@@ -57,6 +57,9 @@ def _work(args, out: Path) -> int:
     plot_benchmark(runs, out / "benchmark.png", title=f"{config.name} ({kinematics}): {args.runs} runs x {args.time:g} s per planner")
     for line in format_runs(runs):
         say(line)
+    if "invalid" in paths:
+        rows = paths["invalid"].read_text().splitlines()[1:]
+        say(f"{len(rows)} claimed solutions failed the check (counted as failures): see {Path(args.out) / 'invalid_solutions.csv'}")
     final = Path(args.out)
     say(f"wrote {final / paths['log'].name}, {final / paths['db'].name}, {final / 'benchmark.png'}")
     del problem

@@ -35,7 +35,7 @@ from .problem import TerrainProblem
 __all__ = ["benchmark_problem", "run_benchmark", "merge_run_columns", "read_runs", "format_runs", "parse_planners",
            "BenchmarkRun", "EXTRA_COLUMNS"]
 
-EXTRA_COLUMNS = ("solution cost REAL", "path length 3d REAL")
+EXTRA_COLUMNS = ("solution cost REAL", "path length 3d REAL", "solution valid BOOLEAN")
 
 
 @dataclass(frozen=True)
@@ -64,10 +64,10 @@ def parse_planners(text: str) -> list[str]:
     return names
 
 
-def merge_run_columns(log_text: str, extra: dict[str, list[tuple[float, float]]]) -> str:
+def merge_run_columns(log_text: str, extra: dict[str, list[tuple[float, float, bool]]]) -> str:
     """Insert :data:`EXTRA_COLUMNS` into every planner block of an OMPL benchmark log.
 
-    ``extra[planner name]`` holds (cost, length) per run, in run order.
+    ``extra[planner name]`` holds (cost, length, valid) per run, in run order.
     """
     lines = log_text.splitlines()
     out: list[str] = []
@@ -89,9 +89,9 @@ def merge_run_columns(log_text: str, extra: dict[str, list[tuple[float, float]]]
             values = extra.get(current, [])
             for r in range(n_runs):
                 row = lines[i + 1 + r]
-                cost, length = values[r] if r < len(values) else (float("nan"), float("nan"))
+                cost, length, valid = values[r] if r < len(values) else (float("nan"), float("nan"), False)
                 fmt = [("nan" if not np.isfinite(v) else f"{v:.6f}") for v in (cost, length)]
-                out.append(row + f"{fmt[0]}; {fmt[1]}; ")
+                out.append(row + f"{fmt[0]}; {fmt[1]}; {int(bool(valid))}; ")
             i += 1 + n_runs
             current = None
             continue
@@ -105,12 +105,14 @@ def _planner_name(block_name: str) -> str:
 
 
 def read_runs(db_path: str | Path) -> list[BenchmarkRun]:
-    """Per-run results from a benchmark database (planner, solved, times, cost, length)."""
+    """Per-run results from a benchmark database (planner, solved, times, cost, length); a run
+    counts as solved only when OMPL says so and our check of its solution agrees
+    (``solution valid``)."""
     con = sqlite3.connect(str(db_path))
     try:
         rows = con.execute(
-            "SELECT runs.id, plannerConfigs.name, runs.solved, runs.time, runs.solution_cost, "
-            "runs.path_length_3d FROM runs JOIN plannerConfigs ON runs.plannerid = plannerConfigs.id "
+            "SELECT runs.id, plannerConfigs.name, runs.solved AND runs.solution_valid, runs.time, "
+            "runs.solution_cost, runs.path_length_3d FROM runs JOIN plannerConfigs ON runs.plannerid = plannerConfigs.id "
             "ORDER BY runs.id").fetchall()
         cols = [c[1] for c in con.execute("PRAGMA table_info(progress)").fetchall()]
         first: dict[int, float] = {}
@@ -165,7 +167,9 @@ def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, r
     """Run ``planners`` ``runs`` times each for ``time_s`` seconds on ``problem``.
 
     Writes ``benchmark.log`` (OMPL's format, with the extra columns) and ``benchmark.db``
-    into ``out_dir``; returns their paths.
+    into ``out_dir``; returns their paths. Every claimed solution is checked
+    (:meth:`TerrainProblem.check_solution`): one that fails counts as unsolved (``solution
+    valid`` 0, no cost) and its reason goes to ``invalid_solutions.csv`` (key ``invalid``).
     """
     from ompl import tools as ot
 
@@ -180,7 +184,8 @@ def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, r
     objs = [problem.make_planner(n) for n in planners]
     for p in objs:
         bm.addPlanner(p)
-    extra: dict[str, list[tuple[float, float]]] = {}
+    extra: dict[str, list[tuple[float, float, bool]]] = {}
+    invalid: list[tuple[str, int, str]] = []
     bar = progress_bar(total=len(planners) * runs, desc="benchmark runs", unit="run", enabled=progress)
     pdef = ss.getProblemDefinition()
 
@@ -193,12 +198,18 @@ def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, r
     def post_run(planner, run) -> None:
         name = planner.getName()
         cost = length = float("nan")
-        if pdef.hasExactSolution():
-            xy = problem.path_xy(ss)
-            if len(xy) >= 2:
-                cost = problem.objective.path_cost(xy)
-                length = problem.path_length_3d(xy)
-        extra.setdefault(name, []).append((cost, length))
+        valid = False
+        if pdef.hasExactSolution():  # the planner's claim, checked (AORRTC-like bad paths count as failures)
+            why = problem.check_solution(ss)
+            if why is None:
+                xy = problem.path_xy(ss)
+                valid = True
+                if len(xy) >= 2:
+                    cost = problem.objective.path_cost(xy)
+                    length = problem.path_length_3d(xy)
+            else:
+                invalid.append((name, len(extra.get(name, [])), why))
+        extra.setdefault(name, []).append((cost, length, valid))
         bar.update(1)
 
     bm.setPreRunEvent(pre_run)
@@ -223,6 +234,10 @@ def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, r
         tmp_log.write_text(merged)
     with atomic_path(paths["db"]) as tmp_db:
         _to_database(paths["log"], tmp_db)
+    if invalid:  # runs whose claimed solution failed the check: why, one line each
+        paths["invalid"] = out_dir / "invalid_solutions.csv"
+        with atomic_path(paths["invalid"]) as tmp_csv:
+            tmp_csv.write_text("planner,run,reason\n" + "".join(f"{n},{r},\"{why}\"\n" for n, r, why in invalid))
     del bm, objs
     return paths
 

@@ -203,6 +203,34 @@ class TerrainProblem:
         parts = [self.objective.curve_xy(path.getState(i), path.getState(i + 1)) for i in range(n - 1)]
         return np.vstack([parts[0]] + [p[1:] for p in parts[1:]])
 
+    def check_solution(self, ss) -> str | None:
+        """Why the setup's solution path is not a solution of this problem, or None when it is.
+
+        Checked independently of the planner's own claim: it exists and is exact, starts at
+        the start (1 mm), ends in the goal disk, every state is valid and every motion passes
+        the motion validator (OMPL's discrete one along the curves in SE(2)).
+        """
+        pdef = ss.getProblemDefinition()
+        if not ss.haveSolutionPath() or not pdef.hasExactSolution():
+            return "no exact solution path"
+        path = ss.getSolutionPath()
+        n = path.getStateCount()
+        if n < 1:
+            return "an empty path"
+        first, last = path.getState(0), path.getState(n - 1)
+        fx, fy = (first[0], first[1]) if self.kinematics == "none" else (first.getX(), first.getY())
+        if np.hypot(fx - self.start_xy[0], fy - self.start_xy[1]) > 1e-3:
+            return f"it starts at ({fx:.2f}, {fy:.2f}), not at the start ({self.start_xy[0]:.2f}, {self.start_xy[1]:.2f})"
+        if self.goal_region.distanceGoal(last) > 1e-6:
+            return f"it ends {self.goal_region.distanceGoal(last):.2f} m outside the goal disk"
+        for i in range(n):
+            if not self.checker.isValid(path.getState(i)):
+                return f"state {i} of {n} is not valid"
+        for i in range(n - 1):
+            if not self.si.checkMotion(path.getState(i), path.getState(i + 1)):
+                return f"motion {i} of {n - 1} is not valid"
+        return None
+
     def path_length_3d(self, xy: np.ndarray) -> float:
         """3-D length (m) of a (K, 2) polyline on the layer's ground."""
         xy = np.asarray(xy, float)
