@@ -417,6 +417,8 @@ def test_se2_problem_kinematic_astar_and_a_sampling_planner(field_map, kinematic
     assert prob.objective.path_cost(xy) == pytest.approx(own, rel=0.02)
     with pytest.raises(ConfigError, match="astar_shortcut' shortcuts with straight motions"):
         prob.make_planner("astar_shortcut")
+    with pytest.raises(ConfigError, match=r"simplify\(\) shortcuts with straight motions, which kinematics"):
+        prob.simplify(path)
     ss2 = prob.simple_setup()
     ss2.setPlanner(prob.make_planner("RRTConnect"))
     ss2.solve(5.0)
@@ -498,3 +500,27 @@ def test_claimed_solutions_are_checked(field_map):
     assert claim([(12.0, 10.0), (50.0, 10.0)]).startswith("it starts at (12.00, 10.00), not at the start")
     assert claim([(10.0, 10.0), (20.0, 10.0), (50.0, 10.0)]) == "motion 1 of 2 is not valid"  # through the wall
     assert "outside the goal disk" in claim([(10.0, 10.0), (15.0, 10.0)])
+
+
+def test_simplify_never_raises_the_kappa_cost(field_map):
+    """Our simplifier on an RRTConnect path: fewer states, same ends, valid, and the eq. (3) cost
+    never higher (OMPL's PathSimplifier optimises length and can raise it)."""
+    from ompl import util as ou
+
+    ou.RNG.setSeed(11)
+    prob = _problem(field_map, mission=(1.0, 0.9, 0.7))
+    ss = prob.simple_setup()
+    ss.setPlanner(prob.make_planner("RRTConnect"))
+    ss.solve(5.0)
+    assert ss.haveExactSolutionPath()
+    path = ss.getSolutionPath()
+    path.interpolate(200)  # dense, so there is something to shortcut
+    before = np.array([[path.getState(i)[0], path.getState(i)[1]] for i in range(path.getStateCount())])
+    short = prob.simplify(path)
+    after = np.array([[short.getState(i)[0], short.getState(i)[1]] for i in range(short.getStateCount())])
+    assert len(after) < len(before)
+    np.testing.assert_allclose(after[[0, -1]], before[[0, -1]])
+    assert prob.objective.path_cost(after) <= prob.objective.path_cost(before) + 1e-9
+    assert all(prob.layer.motion_valid(a, b) for a, b in zip(after[:-1], after[1:]))
+    with pytest.raises(ConfigError, match=r"`max_skip` must be an integer >= 2, got 1"):
+        prob.simplify(path, max_skip=1)

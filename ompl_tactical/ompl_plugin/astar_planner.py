@@ -55,14 +55,11 @@ class TacticalAStar(ob.Planner):
         self.last_result = None
 
     def _shortcut(self, xy: np.ndarray) -> np.ndarray:
-        from ..planning._cost_kernels import shortcut
+        from ..planning.simplify import shortcut_polyline
 
-        layer = self.planner.layer
         if self._field is None:
-            self._field = self.cost.field(layer)
-        keep = shortcut(np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1]), *layer.kernel_args,
-                        self._field, self.max_skip)
-        return xy[keep]
+            self._field = self.cost.field(self.planner.layer)
+        return shortcut_polyline(self.planner.layer, self._field, xy, self.max_skip)
 
     def solve(self, ptc):  # noqa: ARG002 (A* does not need the termination condition)
         si = self.getSpaceInformation()

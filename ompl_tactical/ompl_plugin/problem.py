@@ -203,6 +203,34 @@ class TerrainProblem:
         parts = [self.objective.curve_xy(path.getState(i), path.getState(i + 1)) for i in range(n - 1)]
         return np.vstack([parts[0]] + [p[1:] for p in parts[1:]])
 
+    def shortcut_xy(self, xy: np.ndarray, max_skip: int = 80) -> np.ndarray:
+        """The cost-non-increasing shortcut of a (K, 2) polyline (``planning._cost_kernels.shortcut``):
+        from each kept point to the farthest later one (at most ``max_skip`` ahead) whose straight
+        motion is valid and costs (eq. 3) no more than the stretch it replaces."""
+        from ..planning.simplify import shortcut_polyline
+
+        if not (isinstance(max_skip, int) and max_skip >= 2):
+            raise ConfigError(f"`max_skip` must be an integer >= 2, got {max_skip!r}")
+        return shortcut_polyline(self.layer, self.objective.field, xy, max_skip)
+
+    def simplify(self, path, max_skip: int = 80):
+        """A simplified copy of an ``og.PathGeometric`` of this problem whose kappa cost is never
+        higher (OMPL's ``PathSimplifier`` shortens by length, which can raise eq. (3): it cuts
+        the corners the tactical cost pays to keep). The same start and end; R^2 only: in SE(2)
+        a straight shortcut would break the turning radius (a ConfigError says so)."""
+        from ompl import geometric as og
+
+        if self.kinematics != "none":
+            raise ConfigError(f"simplify() shortcuts with straight motions, which kinematics {self.kinematics!r} "
+                              "forbids")
+        xy = np.array([[path.getState(i)[0], path.getState(i)[1]] for i in range(path.getStateCount())])
+        out = og.PathGeometric(self.si)
+        st = self.si.allocState()
+        for x, y in (self.shortcut_xy(xy, max_skip) if len(xy) > 2 else xy):
+            st[0], st[1] = float(x), float(y)
+            out.append(st)
+        return out
+
     def check_solution(self, ss) -> str | None:
         """Why the setup's solution path is not a solution of this problem, or None when it is.
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["simplify_path"]
+__all__ = ["simplify_path", "shortcut_polyline"]
 
 
 def _point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -58,3 +58,16 @@ def simplify_path(points: np.ndarray, tolerance_m: float, max_spacing_m: float) 
             out.extend(int(e) for e in np.unique(np.clip(extra, a + 1, b - 1)) if a < e < b)
         out.append(b)
     return np.unique(np.array(out, dtype=np.int64))
+
+
+def shortcut_polyline(layer, kfield: np.ndarray, xy: np.ndarray, max_skip: int = 80) -> np.ndarray:
+    """The cost-non-increasing shortcut of a (K, 2) polyline on a traversability ``layer``:
+    from each kept point to the farthest later one (at most ``max_skip`` ahead) whose straight
+    motion the layer accepts and whose eq. (3) cost (kappa field ``kfield``) is no more than
+    the stretch it replaces (``_cost_kernels.shortcut``). Returns the kept points."""
+    from ._cost_kernels import shortcut
+
+    xy = np.asarray(xy, np.float64)
+    keep = shortcut(np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1]), *layer.kernel_args, kfield,
+                    int(max_skip))
+    return xy[keep]
