@@ -149,3 +149,23 @@ def test_kinematics_none_is_the_graph_astar(wall_and_box_field):
     np.testing.assert_array_equal(a.waypoints, b.waypoints)
     assert a.heading is None and k.heading is not None and len(k.heading) == len(k.waypoints)
     assert k.metrics.path_length_m <= 1.04 * a.metrics.path_length_m
+
+
+def test_bad_kinematic_arguments_say_what_is_wrong(wall_and_box_field, capsys, tmp_path):
+    from ompl_tactical.cli.main import main
+    from ompl_tactical.config import VehicleConfig
+    from ompl_tactical.planning import TacticalPlanner
+
+    lay = _layer(np.zeros((10, 10), bool))
+    with pytest.raises(ConfigError, match=r"`radius_m` must be a finite radius > 0 m, got nan"):
+        KinematicPlanner(lay, float("nan"))
+    planner = TacticalPlanner(wall_and_box_field, VehicleConfig())
+    with pytest.raises(ConfigError, match=r"`kinematics` must be none, dubins or reeds-shepp, got 'car'"):
+        planner.plan((10, 10), (45, 10), 3.0, kinematics="car")
+    r = planner.plan((10, 10), (45, 10), 3.0, start_heading=float("nan"))
+    assert r.status.name == "INVALID_START" and "`start_heading` must be finite, got nan" in r.message
+    code = main(["benchmark", "--mission", "mission1", "--kinematics", "dubins", "--planners", "astar_shortcut",
+                 "--out", str(tmp_path / "b")])
+    err = capsys.readouterr().err
+    assert code == 2 and "planner 'astar_shortcut' shortcuts with straight motions" in err
+    assert len(err.strip().splitlines()) == 1 and not (tmp_path / "b").exists()
