@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._polyline import polyline_length
+from ..trajectory.drivability import limit_measures
 from ..world.exposure import ExposureMeter
 from .loop import STAGES, DriveResult, GuidanceLoop
 
@@ -24,17 +25,11 @@ def stage_percentiles(result: DriveResult) -> dict:
 
 
 def driven_drivability(table: np.ndarray, config) -> dict:
-    """What the drive asked of the vehicle, from the driven rows (trajectory.csv columns): max turn
-    curvature (tan(steering) / wheelbase), max lateral acceleration v^2 |kappa_z|, max |dv/dt|
-    between samples (replanning joints included), max steering."""
+    """What the drive asked of the vehicle, from the driven rows (trajectory.csv columns), measured
+    as a trajectory is (:func:`~ompl_tactical.trajectory.drivability.limit_measures`; replanning
+    joints included); the turn curvature is tan(steering) / wheelbase."""
     t, v, steer = table[:, 0], table[:, 7], table[:, 11]
-    kz = np.abs(np.tan(steer)) / config.attitude.wheelbase_m
-    dt = np.diff(t)
-    dv = np.abs(np.diff(v)) / np.where(dt > 1e-9, dt, np.inf)
-    return {"max_curvature_per_m": round(float(kz.max()), 4),
-            "max_lateral_accel_mps2": round(float((v ** 2 * kz).max()), 4),
-            "max_long_accel_mps2": round(float(dv.max()), 4) if len(dv) else 0.0,
-            "max_steering_deg": round(float(np.degrees(np.abs(steer).max())), 3)}
+    return limit_measures(t, v, np.tan(steer) / config.attitude.wheelbase_m, steer)
 
 
 def drive_summary(result: DriveResult, loop: GuidanceLoop, full_map_path: np.ndarray | None,

@@ -16,7 +16,7 @@ import numpy as np
 
 from .reference import Trajectory
 
-__all__ = ["drivability", "in_corridor"]
+__all__ = ["drivability", "in_corridor", "limit_measures"]
 
 
 def in_corridor(position_xy: np.ndarray, velocity_xy: np.ndarray, layer) -> np.ndarray:
@@ -30,29 +30,35 @@ def in_corridor(position_xy: np.ndarray, velocity_xy: np.ndarray, layer) -> np.n
     return inside & layer.valid_heading[r, c, b]
 
 
+def limit_measures(t: np.ndarray, speed: np.ndarray, turn_curvature: np.ndarray, steering: np.ndarray) -> dict:
+    """The measures a vehicle's limits bound, from samples in time: ``max_curvature_per_m``
+    (|turn curvature|), ``max_lateral_accel_mps2`` (v^2 |kappa_z|), ``max_long_accel_mps2``
+    (|dv/dt| between samples) and ``max_steering_deg``. A trajectory's and a drive's rows
+    (``simulate``) are measured alike."""
+    kz = np.abs(np.nan_to_num(turn_curvature, nan=0.0))
+    dt = np.diff(t)
+    long = np.abs(np.diff(speed)) / np.where(dt > 0, dt, np.inf) if len(speed) > 1 else np.zeros(1)
+    return {"max_curvature_per_m": round(float(kz.max()), 4),
+            "max_lateral_accel_mps2": round(float((speed ** 2 * kz).max()), 4),
+            "max_long_accel_mps2": round(float(long.max()), 4),
+            "max_steering_deg": round(float(np.degrees(np.abs(steering).max())), 3)}
+
+
 def drivability(traj: Trajectory, layer, blocked: np.ndarray | None = None) -> dict:
     """The measures of the module docstring for ``traj`` on a traversability ``layer``.
 
     ``blocked`` (ny, nx) bool, the occupied and void cells of the layer's grid, gives
     ``min_clearance_m``; without it that field is None.
     """
-    v = traj.speed
-    kz = np.abs(np.nan_to_num(traj.turn_curvature, nan=0.0))
-    curv = np.nan_to_num(traj.curvature, nan=0.0)
-    dt = np.diff(traj.t)
-    long = np.abs(np.diff(v)) / np.where(dt > 0, dt, np.inf) if len(v) > 1 else np.zeros(1)
     xy = traj.position[:, :2]
     ok = in_corridor(xy, traj.velocity[:, :2], layer)
-    out = {
-        "max_curvature_per_m": round(float(kz.max()), 4),
-        "max_curvature_3d_per_m": round(float(curv.max()), 4),
-        "max_lateral_accel_mps2": round(float((v ** 2 * kz).max()), 4),
-        "max_long_accel_mps2": round(float(long.max()), 4),
-        "max_steering_deg": round(float(np.degrees(np.abs(traj.steering).max())), 3),
+    out = limit_measures(traj.t, traj.speed, traj.turn_curvature, traj.steering)
+    out.update({
+        "max_curvature_3d_per_m": round(float(np.nan_to_num(traj.curvature, nan=0.0).max()), 4),
         "min_clearance_m": None,
         "samples_outside_corridor": int((~ok).sum()),
         "samples": int(len(xy)),
-    }
+    })
     if blocked is not None and blocked.any():
         out["min_clearance_m"] = round(float(distance_to_cells(xy, blocked, layer.grid).min()), 3)
     return out
