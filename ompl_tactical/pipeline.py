@@ -99,7 +99,7 @@ def _fitted(result: PlanResult, tmap: TerrainMap, config: TacticalConfig, layer,
     return fit_trajectory(result.waypoints, knots, layer, tmap.distance, config.speed, config.attitude,
                           terrain_normal=tmap.mesh.normal_at, timing=timing,
                           min_turn_radius_m=config.vehicle.min_turn_radius_m if kinematic else None,
-                          end_headings=(result.heading[0], result.heading[-1]) if kinematic else None,
+                          end_headings=result.end_headings if kinematic else None,
                           strict=kinematic)
 
 
@@ -120,9 +120,9 @@ def trajectory_summary(result: PlanResult, tmap: TerrainMap, config: TacticalCon
     else:
         fitted = _fitted(result, tmap, config, layer)
         chosen = fitted.trajectory
-        heads = None if result.heading is None else (result.heading[0], result.heading[-1])
         other = build_trajectory(result.waypoints[fitted.knots], tmap.distance, config.speed, config.attitude,
-                                 terrain_normal=tmap.mesh.normal_at, timing=other_name, end_headings=heads)
+                                 terrain_normal=tmap.mesh.normal_at, timing=other_name,
+                                 end_headings=result.end_headings)
     s = chosen.summary()
     fields = {k: s[k] for k in ("duration_s", "max_speed_mps", "min_speed_mps", "max_accel_mps2")}
     fields["timing"] = s["timing"]

@@ -250,7 +250,7 @@ class GuidanceLoop:
         checked on the online layer (knots every metre, the radius kept; not strict: the
         loop replans every cycle), a grid plan's goes through its simplified waypoints."""
         if heading is not None and len(path) > 1:
-            from ..planning.planner import KNOT_SPACING_M, knot_indices
+            from ..planning.simplify import KNOT_SPACING_M, knot_indices
             from ..trajectory.corridor import fit_trajectory
 
             best = None

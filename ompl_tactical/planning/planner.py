@@ -23,7 +23,7 @@ from .astar import astar_csr
 from .cost import GoalDisk, TacticalCost
 from .graph import SearchGraph, build_search_graph
 from .path_metrics import PathMetrics, path_metrics
-from .simplify import simplify_path
+from .simplify import KNOT_SPACING_M, knot_indices, simplify_path
 
 __all__ = ["TacticalPlanner", "PlanResult", "PlanStatus"]
 
@@ -57,6 +57,11 @@ class PlanResult:
     def reference_waypoints(self) -> np.ndarray:
         """The subsequence of ``waypoints`` the trajectory interpolates (see ``simplify.py``)."""
         return self.waypoints[self.reference] if len(self.reference) else self.waypoints
+
+    @property
+    def end_headings(self) -> tuple[float, float] | None:
+        """(first, last) heading of a kinematic plan (radians), for the spline's clamped ends; else None."""
+        return None if self.heading is None or len(self.heading) == 0 else (self.heading[0], self.heading[-1])
 
     def __bool__(self) -> bool:
         return self.status is PlanStatus.EXACT_SOLUTION
@@ -245,18 +250,6 @@ class TacticalPlanner:
                           path_metrics(waypoints, self.tmap.distance), snap_d, ref, goal_snapped_m=goal_snap,
                           goal_xy=goal.centre_xy, kinematics=kinematics, heading=k.heading,
                           heuristic_s=k.heuristic_s)
-
-
-#: Spacing of the spline's knots along a kinematic path (the trajectory stage adds more where needed).
-KNOT_SPACING_M = 1.0
-
-
-def knot_indices(points: np.ndarray, spacing_m: float) -> np.ndarray:
-    """Indices of ``points`` (K, 3) about ``spacing_m`` apart along the polyline, first and last included."""
-    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
-    n = max(int(round(s[-1] / spacing_m)), 1)
-    idx = np.searchsorted(s, np.linspace(0.0, s[-1], n + 1))
-    return np.unique(np.clip(np.r_[0, idx, len(points) - 1], 0, len(points) - 1))
 
 
 def _finite_xy(xy, name: str) -> np.ndarray:

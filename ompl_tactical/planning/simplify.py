@@ -6,14 +6,20 @@ vehicle can follow. The trajectory interpolates a *subsequence* of the path inst
 Ramer-Douglas-Peucker in 3-D keeps every waypoint needed to stay within
 ``tolerance_m`` of the path (so the path's coasting of obstacles is kept), and long
 stretches are split so that consecutive kept waypoints are at most ``max_spacing_m``
-apart (the speed of eq. 17 is set per segment).
+apart (the speed of eq. 17 is set per segment). A kinematic path, whose arcs keep the
+turning radius, takes knots every ``KNOT_SPACING_M`` instead (:func:`knot_indices`).
+:func:`shortcut_polyline` is the cost-non-increasing shortcut (the ``astar_shortcut``
+planner and ``TerrainProblem.simplify``).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["simplify_path", "shortcut_polyline"]
+__all__ = ["simplify_path", "shortcut_polyline", "knot_indices", "KNOT_SPACING_M"]
+
+#: Spacing of the spline's knots along a kinematic path (the trajectory stage adds more where needed).
+KNOT_SPACING_M = 1.0
 
 
 def _point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -58,6 +64,15 @@ def simplify_path(points: np.ndarray, tolerance_m: float, max_spacing_m: float) 
             out.extend(int(e) for e in np.unique(np.clip(extra, a + 1, b - 1)) if a < e < b)
         out.append(b)
     return np.unique(np.array(out, dtype=np.int64))
+
+
+def knot_indices(points: np.ndarray, spacing_m: float) -> np.ndarray:
+    """Indices of ``points`` (K, 3) about ``spacing_m`` apart along the polyline, first and last
+    included: the spline's knots along a kinematic path, whose arcs already keep the radius."""
+    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
+    n = max(int(round(s[-1] / spacing_m)), 1)
+    idx = np.searchsorted(s, np.linspace(0.0, s[-1], n + 1))
+    return np.unique(np.clip(np.r_[0, idx, len(points) - 1], 0, len(points) - 1))
 
 
 def shortcut_polyline(layer, kfield: np.ndarray, xy: np.ndarray, max_skip: int = 80) -> np.ndarray:

@@ -29,6 +29,7 @@ from ..config import AttitudeConfig, SpeedConfig
 from ..errors import TrajectoryError
 from .drivability import in_corridor
 from .reference import Trajectory, build_trajectory
+from .spline import WaypointSpline
 
 __all__ = ["fit_trajectory", "FittedTrajectory", "CURVATURE_TOLERANCE"]
 
@@ -121,6 +122,4 @@ def fit_trajectory(path: np.ndarray, knots: np.ndarray, layer, distance: Callabl
 
 def _kept_knots(path: np.ndarray, knots: np.ndarray) -> np.ndarray:
     """The path indices of the spline's knots (the spline drops repeated consecutive waypoints)."""
-    wp = path[knots]
-    keep = np.r_[True, np.linalg.norm(np.diff(wp, axis=0), axis=1) > 1e-9]
-    return knots[keep]
+    return knots[WaypointSpline.distinct(path[knots])]

@@ -62,8 +62,7 @@ class WaypointSpline:
             raise TrajectoryError(f"`waypoints` must have shape (K, 3), got {wp.shape}")
         if not np.isfinite(wp).all():
             raise TrajectoryError("`waypoints` must be finite")
-        keep = np.r_[True, np.linalg.norm(np.diff(wp, axis=0), axis=1) > 1e-9]
-        wp = wp[keep]
+        wp = wp[cls.distinct(wp)]
         if len(wp) < 2:
             raise TrajectoryError("a trajectory needs at least 2 distinct waypoints")
         chord = np.linalg.norm(np.diff(wp, axis=0), axis=1)
@@ -82,6 +81,11 @@ class WaypointSpline:
         obj.cumulative[-1] = ts[-1]
         obj.segment_lengths = np.diff(obj.cumulative)
         return obj
+
+    @staticmethod
+    def distinct(waypoints: np.ndarray) -> np.ndarray:
+        """(K,) bool: the waypoints the spline keeps (a repeat of the previous one is merged)."""
+        return np.r_[True, np.linalg.norm(np.diff(waypoints, axis=0), axis=1) > 1e-9]
 
     @property
     def length(self) -> float:
