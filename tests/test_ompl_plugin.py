@@ -295,14 +295,19 @@ def test_cli_benchmark_is_quiet(tmp_path):
     assert (tmp_path / "b" / "benchmark.png").stat().st_size > 5000
 
 
-@pytest.mark.slow
-def test_cli_benchmark_on_a_cloud_file(tmp_path):
-    """`benchmark --cloud` plans between the given points of a user's cloud (its frame and units)."""
+def _wall_cloud_file(path):
+    """A 60 m x 40 m flat cloud with a wall across it (x = 30 m, y < 28 m), 5 km east of the origin."""
     rng = np.random.default_rng(3)
     g = rng.uniform([0, 0], [60, 40], (30000, 2))
     ground = np.column_stack([g, rng.normal(0, 0.02, len(g))])
     wall = np.column_stack([rng.uniform(29.5, 30.5, 3000), rng.uniform(0, 28, 3000), rng.uniform(0.3, 1.5, 3000)])
-    np.save(tmp_path / "c.npy", np.vstack([ground, wall]) + [5000.0, 0.0, 0.0])
+    np.save(path, np.vstack([ground, wall]) + [5000.0, 0.0, 0.0])
+
+
+@pytest.mark.slow
+def test_cli_benchmark_on_a_cloud_file(tmp_path):
+    """`benchmark --cloud` plans between the given points of a user's cloud (its frame and units)."""
+    _wall_cloud_file(tmp_path / "c.npy")
     out = subprocess.run([sys.executable, "-m", "ompl_tactical.cli.main", "benchmark", "--cloud",
                           str(tmp_path / "c.npy"), "--start", "5010", "10", "--goal", "5050", "10",
                           "--goal-radius", "3", "--mission", "mission5", "--planners", "astar,BITstar", "--kinematics", "none",
@@ -436,11 +441,7 @@ def test_signal_while_ompl_plans_exits_cleanly(tmp_path, sig, code):
     import signal
     import time
 
-    rng = np.random.default_rng(3)
-    g = rng.uniform([0, 0], [60, 40], (30000, 2))
-    ground = np.column_stack([g, rng.normal(0, 0.02, len(g))])
-    wall = np.column_stack([rng.uniform(29.5, 30.5, 3000), rng.uniform(0, 28, 3000), rng.uniform(0.3, 1.5, 3000)])
-    np.save(tmp_path / "c.npy", np.vstack([ground, wall]) + [5000.0, 0.0, 0.0])
+    _wall_cloud_file(tmp_path / "c.npy")
     proc = subprocess.Popen([sys.executable, "-m", "ompl_tactical.cli.main", "benchmark", "--cloud",
                              str(tmp_path / "c.npy"), "--start", "5010", "10", "--goal", "5050", "10",
                              "--goal-radius", "3", "--mission", "mission5", "--planners", "BITstar",

@@ -14,13 +14,14 @@ from ompl_tactical.terrain import make_segmenter, segment_cloud, segmentation_sc
 from ompl_tactical.world.airborne import airborne_scene
 
 
-def test_csf_on_an_airborne_tile_is_quiet(capfd):
+@pytest.mark.parametrize("mode", ["csf", "smrf"])
+def test_airborne_filters_on_an_airborne_tile_are_quiet(capfd, mode):
     cloud = airborne_scene("park", seed=3, size_m=80.0)
-    labels = segment_cloud(cloud, mode="csf")
+    labels = segment_cloud(cloud, mode=mode)
     s = segmentation_scores(labels, cloud.labels)
     assert s["terrain"]["f1"] > 0.95 and s["obstacle"]["f1"] > 0.9, s
     out, err = capfd.readouterr()
-    assert out == "" and err == ""  # the filter's own console output is silenced
+    assert out == "" and err == ""  # the filter's own console output (and its warnings) are silenced
 
 
 def test_csf_on_the_real_tile():
@@ -65,15 +66,6 @@ def test_missing_package_says_what_to_install(monkeypatch, mode, module, package
     with pytest.raises(SegmentationError, match=rf"needs the optional package {package}: "
                                                 rf"pip install 'ompl_tactical\[{extra}\]'"):
         make_segmenter(SegmentationConfig(), mode).segment(cloud, np.random.default_rng(0))
-
-
-def test_smrf_on_an_airborne_tile_is_quiet(capfd):
-    cloud = airborne_scene("park", seed=3, size_m=80.0)
-    labels = segment_cloud(cloud, mode="smrf")
-    s = segmentation_scores(labels, cloud.labels)
-    assert s["terrain"]["f1"] > 0.95 and s["obstacle"]["f1"] > 0.9, s
-    out, err = capfd.readouterr()
-    assert out == "" and err == ""
 
 
 def test_smrf_on_an_isprs_sample():

@@ -34,16 +34,7 @@ def _work(args, out: Path) -> int:
     from ..plots import plot_benchmark
 
     kinematics = args.kinematics or config.planner.kinematics
-    if args.planners is None:
-        from ..config import DEFAULT_PLANNERS
-
-        names = [n for n in DEFAULT_PLANNERS if kinematics == "none" or n != "astar_shortcut"]
-        planners = parse_planners(",".join(names))
-    else:
-        planners = parse_planners(args.planners)
-    if kinematics != "none" and "astar_shortcut" in planners:
-        raise TacticalError("planner 'astar_shortcut' shortcuts with straight motions, which a turning radius "
-                            f"forbids; with --kinematics {kinematics} use 'astar' (the kinematic A*)")
+    planners = parse_planners(args.planners, kinematics)
     from ompl import util as ou
 
     ou.RNG.setSeed(int(args.seed) + 1)  # once, before any OMPL object exists (OMPL rejects seed 0)

@@ -30,7 +30,7 @@ from ..config import DEFAULT_PLANNERS, PLANNERS, REFUSED_PLANNERS, TacticalConfi
 from ..errors import ConfigError
 from ..planning.cost import GoalDisk
 from ..pointcloud.cloud import PointCloud
-from .problem import TerrainProblem
+from .problem import TerrainProblem, check_planner_kinematics
 
 __all__ = ["benchmark_problem", "run_benchmark", "merge_run_columns", "read_runs", "format_runs", "parse_planners",
            "BenchmarkRun", "EXTRA_COLUMNS"]
@@ -50,12 +50,17 @@ class BenchmarkRun:
     length_m: float
 
 
-def parse_planners(text: str) -> list[str]:
-    """Planner names from a comma-separated list, checked against ``PLANNERS``."""
+def parse_planners(text: str | None, kinematics: str = "none") -> list[str]:
+    """Planner names from a comma-separated list, checked against ``PLANNERS`` and the
+    ``kinematics`` (:func:`check_planner_kinematics`); None gives ``DEFAULT_PLANNERS`` that
+    the kinematics allow."""
+    if text is None:
+        return [n for n in DEFAULT_PLANNERS if kinematics == "none" or n != "astar_shortcut"]
     names = [p.strip() for p in text.split(",") if p.strip()]
     for n in names:
         if n in REFUSED_PLANNERS:
             raise ConfigError(f"`planners`: {n} is not run: {REFUSED_PLANNERS[n]}")
+        check_planner_kinematics(n, kinematics)
         if n not in PLANNERS:
             raise ConfigError(f"`planners` must be a comma-separated subset of {', '.join(DEFAULT_PLANNERS)}"
                               f" (or RRTConnect), got {n!r}")

@@ -40,7 +40,15 @@ from ..status import PlanStatus
 from ..terrain.terrain_map import TerrainMap
 from ..terrain.traversability import TraversabilityMap
 
-__all__ = ["TerrainProblem", "PLANNERS", "DEFAULT_PLANNERS"]
+__all__ = ["TerrainProblem", "PLANNERS", "DEFAULT_PLANNERS", "check_planner_kinematics"]
+
+
+def check_planner_kinematics(name: str, kinematics: str) -> None:
+    """Refuse a planner the kinematics forbid: ``astar_shortcut`` shortcuts with straight
+    motions, which a turning radius does not allow (a ConfigError saying what to use)."""
+    if name == "astar_shortcut" and kinematics != "none":
+        raise ConfigError("planner 'astar_shortcut' shortcuts with straight motions, which a turning radius "
+                          f"forbids; with kinematics {kinematics!r} use 'astar' (the kinematic A*)")
 
 
 @dataclass(eq=False)
@@ -176,9 +184,7 @@ class TerrainProblem:
             raise ConfigError(f"planner {name!r} is refused: {REFUSED_PLANNERS[name]}")
         if name == "astar":
             return TacticalAStar(self.si, self.astar, self.cost, self.goal, kinematics=self.kinematics)
-        if name == "astar_shortcut" and self.kinematics != "none":
-            raise ConfigError("planner 'astar_shortcut' shortcuts with straight motions, which a turning radius "
-                              f"forbids; with kinematics {self.kinematics!r} use 'astar' (the kinematic A*)")
+        check_planner_kinematics(name, self.kinematics)
         if name == "astar_shortcut":
             return TacticalAStar(self.si, self.astar, self.cost, self.goal, shortcut=True)
         if name not in PLANNERS:
