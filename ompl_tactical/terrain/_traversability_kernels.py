@@ -21,6 +21,15 @@ def heading_bin(dx, dy, bins):  # pragma: no cover (JIT)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def heading_bins(dx, dy, bins):  # pragma: no cover (JIT)
+    """:func:`heading_bin` of (N,) direction vectors."""
+    out = np.empty(dx.shape[0], np.int64)
+    for i in range(dx.shape[0]):
+        out[i] = heading_bin(dx[i], dy[i], bins)
+    return out
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def cell_valid(valid, ox, oy, cell, x, y):  # pragma: no cover (JIT)
     """The vehicle fits at (x, y) at some heading (False off the grid and for NaN)."""
     i = cell_at(ox, oy, cell, valid.shape[0], valid.shape[1], x, y)

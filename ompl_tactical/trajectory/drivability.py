@@ -22,11 +22,11 @@ __all__ = ["drivability", "in_corridor", "limit_measures"]
 def in_corridor(position_xy: np.ndarray, velocity_xy: np.ndarray, layer) -> np.ndarray:
     """(N,) bool: the layer's footprint rule holds at each sample at its own heading
     (the bin of its velocity; the graph's edges and the kinematic arcs use the same rule)."""
-    from ..terrain._traversability_kernels import heading_bin
+    from ..terrain._traversability_kernels import heading_bins
 
     r, c, inside = layer.grid.index(position_xy)
-    bins = layer.valid_heading.shape[2]
-    b = np.array([heading_bin(float(vx), float(vy), bins) for vx, vy in velocity_xy], dtype=np.int64)
+    v = np.asarray(velocity_xy, np.float64)
+    b = heading_bins(np.ascontiguousarray(v[:, 0]), np.ascontiguousarray(v[:, 1]), layer.valid_heading.shape[2])
     return inside & layer.valid_heading[r, c, b]
 
 
