@@ -176,11 +176,12 @@ class PatchworkConfig:
 
 @dataclass(frozen=True)
 class SegmentationConfig:
-    r"""RANSAC terrain/obstacle segmentation (Algorithm 1) and its whole-map extension.
+    r"""RANSAC terrain/obstacle segmentation (Algorithm 1) and the whole-map ground filter.
 
     ``distance_threshold_m`` is the paper's :math:`\epsilon`, ``cone_angle_deg`` its
     :math:`\epsilon_\phi`; ``iterations`` is the number of plane hypotheses per tile
-    (whole-map) or per scan (per-scan, single-plane).
+    (whole-map) or per scan (per-scan, single-plane). The whole-map fields are explained
+    in :mod:`ompl_tactical.terrain.segmentation`.
     """
 
     mode: str = "whole-map"
@@ -190,11 +191,17 @@ class SegmentationConfig:
     tile_size_m: float = 8.0
     min_tile_points: int = 12
     below_penalty: float = 4.0
+    cell_m: float = 1.0
+    max_window_m: float = 18.0
+    opening_slope: float = 0.15
+    slope_gain: float = 0.3
     max_step_m: float = 1.5
     max_building_m: float = 120.0
-    refine_cell_m: float = 1.0
-    refine_threshold_m: float = 0.3
-    cell_step_m: float = 0.5
+    low_outlier_m: float = 1.0
+    provisional_threshold_m: float = 0.5
+    provisional_slope_scalar: float = 1.25
+    threshold_m: float = 0.3
+    threshold_slope_scalar: float = 0.5
     foot_cell_m: float = 0.5
     foot_height_m: float = 1.2
     foot_min_points: int = 2
@@ -204,15 +211,18 @@ class SegmentationConfig:
 
     def __post_init__(self) -> None:
         _require(self.mode in SEGMENTATION_MODES, "mode", f"one of {SEGMENTATION_MODES}", self.mode)
-        _positive(self, "distance_threshold_m", "tile_size_m", "max_step_m", "max_building_m",
-                  "refine_cell_m",
-                  "refine_threshold_m", "cell_step_m")
+        _positive(self, "distance_threshold_m", "tile_size_m", "cell_m", "max_window_m", "opening_slope",
+                  "max_step_m", "max_building_m", "provisional_threshold_m", "threshold_m")
         _require(0 < self.cone_angle_deg < 90, "cone_angle_deg", "in (0, 90)", self.cone_angle_deg)
         _require(isinstance(self.iterations, int) and self.iterations >= 1, "iterations",
                  "an integer >= 1", self.iterations)
         _require(isinstance(self.min_tile_points, int) and self.min_tile_points >= 3,
                  "min_tile_points", "an integer >= 3", self.min_tile_points)
-        _require(self.below_penalty >= 0, "below_penalty", ">= 0", self.below_penalty)
+        for name in ("below_penalty", "slope_gain", "low_outlier_m", "provisional_slope_scalar",
+                     "threshold_slope_scalar", "foot_cell_m"):
+            _require(getattr(self, name) >= 0, name, ">= 0", getattr(self, name))
+        _require(self.max_window_m >= self.cell_m, "max_window_m", f">= cell_m ({self.cell_m:g})",
+                 self.max_window_m)
 
 
 @dataclass(frozen=True)
@@ -558,12 +568,23 @@ def _coerce(value: Any, tp: Any, path: str) -> Any:
     raise ConfigError(f"`{path}`: unsupported field type {tp!r}")  # pragma: no cover
 
 
+# fields of earlier versions, and what replaced them
+_RETIRED_FIELDS = {
+    "segmentation.refine_threshold_m": "renamed `segmentation.threshold_m` (the final terrain band)",
+    "segmentation.refine_cell_m": "renamed `segmentation.cell_m` (the lowest-surface grid)",
+    "segmentation.cell_step_m": "retired with the tiled-plane segmenter; the progressive opening "
+                                "(`opening_slope`, `max_window_m`) finds bumps now",
+}
+
+
 def _build(cls: type, data: dict, prefix: str) -> Any:
     hints = typing.get_type_hints(cls)
     known = {f.name for f in dataclasses.fields(cls) if f.init}
     for key in data:
         if key not in known:
             name = f"{prefix}.{key}" if prefix else str(key)
+            if name in _RETIRED_FIELDS:
+                raise ConfigError(f"unknown field `{name}`: {_RETIRED_FIELDS[name]}")
             raise ConfigError(f"unknown field `{name}` (expected one of: {', '.join(sorted(known))})")
     kwargs = {}
     for key, value in data.items():

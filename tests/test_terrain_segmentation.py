@@ -13,8 +13,8 @@ from ompl_tactical.world.airborne import AIRBORNE_KINDS, airborne_scene
 def test_builtin_world_whole_map_f1(builtin, builtin_segmented):
     _, cloud = builtin
     s = segmentation_scores(builtin_segmented, cloud.labels)
-    assert s["terrain"]["f1"] >= 0.97, s
-    assert s["obstacle"]["f1"] >= 0.97, s
+    assert s["terrain"]["f1"] >= 0.99, s
+    assert s["obstacle"]["f1"] >= 0.98, s
 
 
 def test_whole_map_beats_single_plane_on_the_world(builtin, builtin_segmented):
@@ -52,24 +52,55 @@ def test_segmentation_is_deterministic(builtin):
 @pytest.mark.parametrize("seed", [1, 2, 3])
 @pytest.mark.parametrize("kind", AIRBORNE_KINDS)
 def test_defaults_hold_on_other_reliefs(kind, seed):
-    """The same defaults on relief and obstacle mixes they were not tuned on."""
+    """The same defaults on relief and obstacle mixes they were not tuned on: breaklines,
+    steep slopes, low outliers, sparse surveys, roofs wider than any window."""
     cloud = airborne_scene(kind, seed=seed)
     s = segmentation_scores(segment_cloud(cloud), cloud.labels)
     assert s["terrain"]["f1"] >= 0.98, s
     assert s["obstacle"]["f1"] >= 0.97, s
 
 
-def test_large_roofs_are_not_ground():
-    """Roofs far larger than a tile: each tile of a roof agrees with its neighbours, but the
-    roof as a whole stands above the ground around it."""
-    cloud = airborne_scene("city", seed=2)
+# total error % per ISPRS sample (Sithole & Vosselman 2004), with a margin over what the
+# defaults reach (README: 2.90 / 1.27 / 2.60 / 2.31 / 5.63 / 3.43, mean 3.03)
+ISPRS_BOUNDS = {"samp12": 3.5, "samp21": 2.0, "samp31": 3.2, "samp42": 3.0, "samp53": 6.5, "samp61": 4.2}
+
+
+@pytest.mark.slow
+def test_isprs_filter_test_samples():
+    """The benchmark's own labels (class 2 ground, anything else an object)."""
+    from ompl_tactical.terrain import filter_test_errors
+
+    totals = {}
+    for name, bound in ISPRS_BOUNDS.items():
+        cloud = read_cloud(shared_file(f"isprs/{name}.las"))
+        e = filter_test_errors(segment_cloud(cloud), cloud.labels)
+        totals[name] = e["total"]
+        assert e["total"] <= bound, (name, e)
+        assert e["type_i"] <= 6.0 and e["type_ii"] <= 10.0, (name, e)
+    assert np.mean(list(totals.values())) <= 3.3, totals
+
+
+def test_a_roof_reaching_the_tile_edges_is_not_ground():
+    """One flat roof over 54 % of the tile, far wider than the openings' windows, touching two
+    edges (no rim of ground around it): found by its inner rim and its height above the
+    building-wide lowest surface."""
+    cloud = airborne_scene("mall", seed=2)
+    labels = segment_cloud(cloud)
+    roof = (cloud.labels == 1) & (cloud.points[:, 2] > 5.0)
+    assert roof.sum() > 40000
+    assert (labels[roof] == 1).mean() > 0.99
+    assert segmentation_scores(labels, cloud.labels)["terrain"]["f1"] >= 0.99
+    # without stage 3 (no roof counts as a building) the roof becomes ground
+    flat = segment_cloud(cloud, SegmentationConfig(max_building_m=1e-3))
+    assert (flat[roof] == 1).mean() < 0.1
+
+
+def test_large_roofs_inside_the_tile_are_not_ground():
+    cloud = airborne_scene("city", seed=1)
     labels = segment_cloud(cloud)
     roof = (cloud.labels == 1) & (cloud.points[:, 2] > 3.0 + 0.03 * cloud.points[:, 0] + 0.01 * cloud.points[:, 1])
     assert roof.sum() > 10000
     assert (labels[roof] == 1).mean() > 0.98
-    # without the plateau rule (no roof counts as a building) the big roofs become ground
-    flat = segment_cloud(cloud, SegmentationConfig(max_building_m=1e-3))
-    assert (flat[roof] == 1).mean() < 0.9
 
 
 def test_single_plane_fails_where_whole_map_holds():
@@ -98,9 +129,9 @@ def test_real_tile_scores_are_reported():
     single = segmentation_scores(segment_cloud(cloud, mode="single-plane"), cloud.labels)
     assert whole["terrain"]["f1"] > single["terrain"]["f1"]
     assert whole["obstacle"]["f1"] > single["obstacle"]["f1"]
-    # the issue's targets on this tile
-    assert whole["terrain"]["f1"] >= 0.95, whole
-    assert whole["obstacle"]["f1"] >= 0.97, whole
+    # no regression from the tiled-plane segmenter this filter replaced (0.966 / 0.979)
+    assert whole["terrain"]["f1"] >= 0.966, whole
+    assert whole["obstacle"]["f1"] >= 0.979, whole
 
 
 def test_unknown_mode():

@@ -14,14 +14,20 @@ segmentation:
   distance_threshold_m: 0.3 # epsilon of Algorithm 1
   cone_angle_deg: 40.0      # epsilon_phi of Algorithm 1: steepest admissible ground plane
   iterations: 64            # plane hypotheses per tile (whole-map) or per scan
-  tile_size_m: 8.0          # whole-map: tile side
+  tile_size_m: 8.0          # whole-map: RANSAC tile side (at least; sparse surveys get ~48 returns a tile)
   min_tile_points: 12
   below_penalty: 4.0        # lowest-surface prior: score lost per point below a hypothesis
-  max_step_m: 1.5           # largest ground step where two tile planes meet
+  cell_m: 1.0               # lowest-surface grid
+  max_window_m: 18.0        # half-width of the largest window of the progressive opening
+  opening_slope: 0.15       # an opening of half-width r lowering a cell by more than this x r: object
+  slope_gain: 0.3           # second pass: opening_slope + this x the first pass's ground slope
+  max_step_m: 1.5           # neighbouring surface cells further apart than this are broken (walls)
   max_building_m: 120.0     # raised plateaus (roofs) up to this side are rejected; larger ones are terraces
-  refine_cell_m: 1.0        # ground surface grid
-  refine_threshold_m: 0.3   # final terrain band around the ground surface
-  cell_step_m: 0.5          # ground cells this far above their neighbours' median are bumps
+  low_outlier_m: 1.0        # isolated returns this far below all around them are outliers (0: off)
+  provisional_threshold_m: 0.5   # first band around the surface, before it is refit
+  provisional_slope_scalar: 1.25 # ... widened by this x the surface's slope
+  threshold_m: 0.3          # final terrain band around the ground surface
+  threshold_slope_scalar: 0.5    # ... widened by this x the surface's slope
   foot_cell_m: 0.5          # columns holding points 0.3..foot_height_m above ground are obstacle feet
   foot_height_m: 1.2
   foot_min_points: 2

@@ -1,5 +1,5 @@
-r"""The ground elevation grid of the segmenter and the voxel map: lowest surface, plateau
-and bump rejection, hole filling, bilinear height.
+r"""The ground elevation grid of the segmenter and the voxel map: plateau (roof) rejection,
+hole filling, bilinear height.
 """
 
 from __future__ import annotations
@@ -15,50 +15,16 @@ __all__ = ["GroundSurface", "raised_components"]
 
 @dataclass
 class GroundSurface:
-    """A ground elevation grid (cell means of ground points), bilinearly interpolated."""
+    """A ground elevation grid (NaN where unknown), bilinearly interpolated."""
 
     origin: np.ndarray
     cell_m: float
     z: np.ndarray  # (ny, nx), NaN where no ground point fell
 
-    @classmethod
-    def lowest(cls, pts: np.ndarray, origin: np.ndarray, cell_m: float, hi: np.ndarray,
-               band_m: float) -> GroundSurface:
-        """Per cell, the mean height of the points within ``band_m`` of the cell's lowest point.
-
-        The lowest-surface statistic: a wall foot or a rock flank that reaches into a
-        cell does not lift its ground height, as a plain mean would.
-        """
-        grid = Grid.covering(np.vstack([np.asarray(origin, float), np.asarray(hi, float)]), cell_m, origin)
-        ny, nx = grid.shape
-        z = np.full(nx * ny, np.nan)
-        if len(pts):
-            flat = grid.flat_index(pts[:, :2])
-            order = np.argsort(flat, kind="stable")
-            fs = flat[order]
-            first = np.flatnonzero(np.r_[True, fs[1:] != fs[:-1]])
-            cell_min = np.minimum.reduceat(pts[order, 2], first)
-            low = np.full(nx * ny, np.inf)
-            low[fs[first]] = cell_min
-            keep = pts[:, 2] <= low[flat] + band_m
-            cnt = np.bincount(flat[keep], minlength=nx * ny)
-            tot = np.bincount(flat[keep], weights=pts[keep, 2], minlength=nx * ny)
-            has = cnt > 0
-            z[has] = tot[has] / cnt[has]
-        return cls(np.asarray(origin, float), float(cell_m), z.reshape(ny, nx))
-
     @property
     def grid(self) -> Grid:
         """The surface's grid (its cells are ``z``'s)."""
         return Grid(tuple(self.origin), self.cell_m, self.z.shape)
-
-    def add_planes(self, tiles: Grid, planes: np.ndarray) -> None:
-        """Turn residual heights into heights: add each cell's tile plane at its centre."""
-        xy = self.grid.flat_centres()
-        t = tiles.flat_index(xy)
-        c = tiles.flat_centres()[t]
-        pz = planes[t, 2] + planes[t, 0] * (xy[:, 0] - c[:, 0]) + planes[t, 1] * (xy[:, 1] - c[:, 1])
-        self.z = self.z + pz.reshape(self.z.shape)
 
     def reject_plateaus(self, step_m: float, max_side_m: float, max_gap_m: float) -> None:
         """Clear raised plateaus of cells (see :func:`raised_components`): roofs, low boxes.
@@ -82,20 +48,6 @@ class GroundSurface:
         raised = raised_components(np.vstack(pairs), np.concatenate(steps), step_m, ny * nx,
                                    int(max_side_m ** 2 / self.cell_m ** 2))
         self.z[raised.reshape(ny, nx)] = np.nan
-
-    def reject_bumps(self, step_m: float) -> None:
-        """Clear cells standing more than ``step_m`` above what their neighbours predict.
-
-        The prediction is the median, over the four lines through the cell (row, column,
-        two diagonals), of the mean of the two opposite neighbours: exact on any plane,
-        so a steep slope is no bump, and defined at the map's edge (one line) too.
-        """
-        lines = np.stack([0.5 * (_shift(self.z, dy, dx) + _shift(self.z, -dy, -dx))
-                          for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1))])
-        have = np.isfinite(lines).sum(axis=0)
-        pred = _nanmedian0(lines)
-        bump = (have >= 1) & np.isfinite(self.z) & (self.z - pred > step_m)
-        self.z[bump] = np.nan
 
     def fill_holes(self) -> None:
         """Fill empty cells by normalised Gaussian convolution of the known cells.
@@ -179,29 +131,3 @@ def raised_components(pairs: np.ndarray, steps: np.ndarray, max_step: float, n_n
             break
         raised |= new
     return raised[comp] & in_pairs
-
-
-def _nanmedian0(stack: np.ndarray) -> np.ndarray:
-    """NaN-ignoring median over axis 0; NaN where every entry is NaN (no warning)."""
-    with np.errstate(all="ignore"):
-        srt = np.sort(stack, axis=0)  # NaNs sort last
-    n = np.isfinite(stack).sum(axis=0)
-    lo = np.clip((n - 1) // 2, 0, None)
-    hi = np.clip(n // 2, 0, None)
-    a = np.take_along_axis(srt, lo[None], 0)[0]
-    b = np.take_along_axis(srt, hi[None], 0)[0]
-    out = 0.5 * (a + b)
-    out[n == 0] = np.nan
-    return out
-
-
-def _shift(arr: np.ndarray, dy: int, dx: int) -> np.ndarray:
-    """out[i, j] = arr[i + dy, j + dx] (NaN outside)."""
-    out = np.full(arr.shape, np.nan)
-    ny, nx = arr.shape
-    ys = slice(max(0, -dy), ny - max(0, dy))
-    xs = slice(max(0, -dx), nx - max(0, dx))
-    ys2 = slice(max(0, dy), ny - max(0, -dy))
-    xs2 = slice(max(0, dx), nx - max(0, -dx))
-    out[ys, xs] = arr[ys2, xs2]
-    return out

@@ -1,4 +1,5 @@
-r"""Terrain/obstacle segmentation: Algorithm 1 per scan, on the whole map, and tiled.
+r"""Terrain/obstacle segmentation: Algorithm 1 on the whole cloud, per scan, and the
+whole-map ground filter built on it.
 
 Three segmenters share one interface (:class:`Segmenter`): ``segment(cloud, rng)``
 returns per-point labels (0 terrain, 1 obstacle).
@@ -9,27 +10,40 @@ returns per-point labels (0 terrain, 1 obstacle).
     The paper's mode: Algorithm 1 on each scan in its sensor frame J (before the scans
     are aligned into I), Z' = the vehicle's body z axis from the scan's pose.
 ``whole-map``
-    A 500 m map is not one plane. The map is cut into square tiles
-    (``tile_size_m``); in every tile Algorithm 1 runs with a *lowest-surface prior*
-    (a hypothesis loses ``below_penalty`` per point lying more than epsilon below it, so
-    a roof or a canopy never beats the ground beneath it). Each tile plane is then
-    *checked against its neighbours*, where the two planes meet (side midpoints and
-    corners, so a curved hillside passes): a single tile standing more than
-    ``max_step_m`` above most of its neighbours is rejected (a dense crown, a wall top),
-    and so is every *raised plateau*, a connected set of mutually continuous tiles that
-    stands above its surroundings along most of its rim and is smaller than
-    ``max_building_m`` across (a roof of any size up to that, a bridge deck). Finally
-    the inliers of the accepted planes give a ground elevation grid (``refine_cell_m``;
-    cells standing above the line through their neighbours are cleared, empty cells
-    are filled from their rims), and every point within ``refine_threshold_m`` of that
-    surface is terrain, except near-ground points in a column that also rises
-    0.3-1.2 m above it (the foot of a trunk, a wall or a rock). The last step follows
-    the curvature of hills that a plane per tile cannot.
+    A map is not one plane: a ground filter for whole maps, dense vehicle scans and
+    sparse airborne surveys alike, in four stages (:class:`WholeMapSegmenter`):
 
-Parameters a user tunes: ``distance_threshold_m`` and ``refine_threshold_m`` (sensor
-noise and ground roughness), ``cone_angle_deg`` (the steepest ground to accept),
-``tile_size_m`` (smaller on rough relief, larger where obstacles are big),
-``max_step_m`` (the highest ground step between neighbouring tiles) and
+    1. *Algorithm 1 per tile*: the map is cut into square tiles (``tile_size_m``, larger
+       where the survey is sparse, so a tile holds some 48 returns) and in each the
+       best plane within the cone is found with a *lowest-surface prior* (a hypothesis
+       loses ``below_penalty`` per point more than epsilon below it, so a roof or a
+       canopy never beats the ground beneath it). The planes give the local ground
+       slope; no admissible plane anywhere is an error naming the flattest tilt seen.
+    2. *A lowest surface* (:mod:`~ompl_tactical.terrain.lowest_surface`): isolated low
+       returns are dropped; each ``cell_m`` cell keeps its lowest return, moved to the
+       cell's centre along its tile's plane; empty cells are filled (push-pull); a
+       *progressive opening* with windows up to ``max_window_m`` flags every cell it
+       lowers by more than ``opening_slope`` per metre of window (roofs, crowns, cars).
+       A second pass raises that slope by ``slope_gain`` times the first pass's ground
+       slope, so that steep hillsides and the convex edges of terraces stay ground.
+    3. *Roofs larger than the window*: cells of the surface are joined where neighbours
+       differ by at most ``max_step_m``; a component standing above its neighbours along
+       most of its rim and smaller than ``max_building_m`` across is a roof (or a bridge
+       deck), if it also stands 2 m above the lowest surface over a window as large as
+       the largest building (so a courtyard, a ditch's far bank or a hillside terrace is
+       not). No rim of ground around the roof is needed: a roof reaching the map's edge
+       is judged on the rim it has.
+    4. *Classification*: every return within ``threshold_m`` plus ``threshold_slope_scalar``
+       times the local slope of the ground surface is terrain (first with the wider
+       ``provisional_threshold_m`` and ``provisional_slope_scalar`` band, from which the
+       surface is refit twice), except near-ground returns in a fine column that also
+       rises 0.3-1.2 m above it (the foot of a trunk, a wall or a rock).
+
+Parameters a user tunes: ``threshold_m`` (sensor noise and ground roughness; 0.3 m
+for a vehicle's LiDAR and most airborne surveys), ``max_window_m`` (the half-width of the
+largest object the openings remove; buildings up to ``max_building_m`` are found by
+stage 3), ``opening_slope`` (raise it on steep, rough terrain, lower it where low
+objects on flat ground matter), ``cone_angle_deg`` (the steepest ground to accept) and
 ``max_building_m`` (the largest roof; a larger raised area is taken as a terrace).
 """
 
@@ -46,7 +60,7 @@ from ..errors import SegmentationError
 from ..pointcloud.cloud import OBSTACLE, TERRAIN, PointCloud
 from ..pointcloud.scans import scans_in_sensor_frames
 from .grid import Grid
-from .ground_surface import GroundSurface, _nanmedian0, _shift, raised_components
+from .ground_surface import GroundSurface
 from .ransac import fit_plane_ransac, well_shaped
 
 __all__ = [
@@ -122,49 +136,106 @@ class PerScanSegmenter:
 
 @dataclass(frozen=True)
 class WholeMapSegmenter:
-    """Tiled Algorithm 1 with a lowest-surface prior, a neighbour check and a refit surface."""
+    """Tiled Algorithm 1, a progressive-opening lowest surface, roofs found from their rims,
+    a slope-adaptive band (see the module doc)."""
 
     config: SegmentationConfig
     name: str = "whole-map"
     hypotheses_chunk: int = 256
     score_points: int = 64
+    tile_points: int = 48        # returns per RANSAC tile aimed at in sparse surveys
+    refits: int = 2              # refits of the ground surface from the band's returns
+    slope_smooth_m: float = 5.0  # the first pass's ground slope is taken over this window
+    roof_height_m: float = 2.0   # a roof stands this high above the building-wide lowest surface
 
     def segment(self, cloud: PointCloud, rng: np.random.Generator) -> np.ndarray:
+        from scipy import ndimage
+
+        from .lowest_surface import (
+            cell_minimum,
+            fill_push_pull,
+            low_outliers,
+            progressive_opening,
+        )
+
         pts = cloud.points
         c = self.config
         lo = pts[:, :2].min(axis=0)
-        tiles = Grid.covering(pts[:, :2], c.tile_size_m, origin=lo)
+        spacing = _point_spacing(pts[:, :2])
+        # 1. Algorithm 1 per tile: the local ground plane (its slope) under the lowest-surface prior
+        tile_m = max(c.tile_size_m, spacing * np.sqrt(self.tile_points))
+        tiles = Grid.covering(pts[:, :2], tile_m, origin=lo)
         planes, best_tilt = self._tile_planes(pts, tiles, rng)
         if not np.isfinite(planes[:, 2]).any():
             raise SegmentationError(
-                f"{cloud.source}: no tile of {c.tile_size_m:g} m has a ground plane within the cone "
+                f"{cloud.source}: no tile of {tile_m:g} m has a ground plane within the cone "
                 f"angle: the flattest RANSAC plane is tilted {best_tilt:.1f} deg from Z, above "
                 f"cone_angle_deg = {c.cone_angle_deg:g} (is the cloud's Z axis up?)"
             )
-        accepted = self._ground_components(planes, tiles) & self._raised_tiles_removed(planes, tiles)
-        # Stage 3: a ground surface from the accepted planes' inliers, then reclassify.
         tile_of_point = tiles.flat_index(pts[:, :2])
-        a, b, z0 = planes[:, 0], planes[:, 1], planes[:, 2]
-        centre = tiles.flat_centres()[tile_of_point]
-        pred = z0[tile_of_point] + a[tile_of_point] * (pts[:, 0] - centre[:, 0]) \
-            + b[tile_of_point] * (pts[:, 1] - centre[:, 1])
-        inlier = accepted[tile_of_point] & (np.abs(pts[:, 2] - pred) <= c.distance_threshold_m)
-        # the lowest-band statistic is taken on residuals to the tile plane, so that a
-        # steep slope across a cell does not bias it low
-        resid = pts[inlier, 2] - pred[inlier]
-        surface = GroundSurface.lowest(np.column_stack([pts[inlier, :2], resid]), lo, c.refine_cell_m,
-                                       pts[:, :2].max(axis=0), c.distance_threshold_m)
-        surface.add_planes(tiles, planes)
-        surface.reject_plateaus(max(c.cell_step_m, c.refine_cell_m * np.tan(np.deg2rad(c.cone_angle_deg))),
-                                c.max_building_m, max_gap_m=c.tile_size_m + c.refine_cell_m)
-        surface.reject_bumps(c.cell_step_m)
-        surface.fill_holes()
-        height = pts[:, 2] - surface.height_at(pts[:, :2])
-        terrain = np.abs(height) <= c.refine_threshold_m
+        slope_x = np.nan_to_num(planes[tile_of_point, 0])
+        slope_y = np.nan_to_num(planes[tile_of_point, 1])
+        # 2. the lowest surface: cell minima at the cell centres, low outliers dropped
+        grid = Grid.covering(pts[:, :2], c.cell_m, origin=lo)
+        cell_of_point = grid.flat_index(pts[:, :2])
+        centre = grid.flat_centres()[cell_of_point]
+        z_centred = pts[:, 2] - slope_x * (pts[:, 0] - centre[:, 0]) - slope_y * (pts[:, 1] - centre[:, 1])
+        usable = np.ones(len(pts), bool)
+        if c.low_outlier_m > 0:
+            usable &= ~low_outliers(pts, z_centred, cell_of_point, grid, spacing, c.low_outlier_m)
+        zmin = cell_minimum(z_centred, cell_of_point, grid.size, usable).reshape(grid.shape)
+        known = np.isfinite(zmin)
+        filled = fill_push_pull(zmin)
+        roof_floor = self._building_floor(filled, c.cell_m)
+        slope = np.full(grid.shape, c.opening_slope)
+        for last in (False, True):
+            objects = progressive_opening(filled, c.cell_m, slope, c.max_window_m)
+            ground_cells = np.where(known & ~objects, zmin, np.nan)
+            # 3. roofs larger than the windows
+            surface = GroundSurface(lo, c.cell_m, ground_cells.copy())
+            surface.reject_plateaus(c.max_step_m, c.max_building_m,
+                                    max_gap_m=max(3 * c.cell_m, 5 * spacing))
+            roof = np.isfinite(ground_cells) & ~np.isfinite(surface.z) & (zmin - roof_floor > self.roof_height_m)
+            dem = fill_push_pull(np.where(roof, np.nan, ground_cells))
+            if not last and c.slope_gain > 0:
+                smooth = ndimage.uniform_filter(dem, size=max(1, int(round(self.slope_smooth_m / c.cell_m))) | 1,
+                                                mode="nearest")
+                slope = c.opening_slope + c.slope_gain * _gradient_norm(smooth, c.cell_m)
+            elif not last:
+                break
+        # 4. the band around the surface, refit from its own returns
+        height = pts[:, 2] - GroundSurface(lo, c.cell_m, dem).height_at(pts[:, :2])
+        gradient = _gradient_norm(dem, c.cell_m).reshape(-1)[cell_of_point]  # the cell's slope
+        terrain = usable & (np.abs(height) <= c.provisional_threshold_m + c.provisional_slope_scalar * gradient)
+        for _ in range(self.refits):
+            cnt = np.bincount(cell_of_point[terrain], minlength=grid.size)
+            tot = np.bincount(cell_of_point[terrain], weights=height[terrain], minlength=grid.size)
+            offset = np.where(cnt > 0, tot / np.maximum(cnt, 1), np.nan).reshape(grid.shape)
+            dem = dem + fill_push_pull(offset)
+            height = pts[:, 2] - GroundSurface(lo, c.cell_m, dem).height_at(pts[:, :2])
+            gradient = _gradient_norm(dem, c.cell_m).reshape(-1)[cell_of_point]
+            terrain = usable & (np.abs(height) <= c.threshold_m + c.threshold_slope_scalar * gradient)
         if c.foot_cell_m > 0:
             terrain &= ~_feet_of_obstacles(pts[:, :2], height, lo, c.foot_cell_m,
-                                           c.refine_threshold_m, c.foot_height_m, c.foot_min_points)
+                                           c.threshold_m, c.foot_height_m, c.foot_min_points)
         return _labels_from_mask(terrain)
+
+    def _building_floor(self, filled: np.ndarray, cell_m: float) -> np.ndarray:
+        """The lowest surface over square windows as wide as the largest building that lie
+        wholly inside the map (an opening); -inf where no such window covers a cell.
+
+        Windows are not allowed over the map's edge: beyond it nothing is known, and a
+        roof that reaches the edge must not look wider than it is seen.
+        """
+        from scipy import ndimage
+
+        half = max(1, int(np.ceil(self.config.max_building_m / 2 / cell_m)))
+        size = 2 * half + 1
+        eroded = ndimage.minimum_filter(filled, size=size, mode="nearest")
+        inside = np.zeros(filled.shape, bool)
+        inside[half:filled.shape[0] - half, half:filled.shape[1] - half] = True
+        eroded = np.where(inside, eroded, -np.inf)
+        return ndimage.maximum_filter(eroded, size=size, mode="constant", cval=-np.inf)
 
     def _tile_planes(self, pts: np.ndarray, tiles: Grid, rng: np.random.Generator
                      ) -> tuple[np.ndarray, float]:
@@ -217,77 +288,22 @@ class WholeMapSegmenter:
             out[chunk[ok]] = np.column_stack([a, b, z0, s_b])[ok]
         return out, float(np.rad2deg(np.arccos(np.clip(flattest, -1.0, 1.0))))
 
-    def _raised_tiles_removed(self, planes: np.ndarray, tiles: Grid) -> np.ndarray:
-        """Reject single tiles that stand above their neighbours (a crown, a wall top).
 
-        For each of the 8 neighbours the step is this tile's plane minus the
-        neighbour's, both evaluated where the two tiles meet (side midpoint or corner);
-        a tile whose median step exceeds ``max_step_m`` is rejected. Two rounds, so a
-        pair of raised tiles goes too. Components (:meth:`_ground_components`) catch
-        plateaus of any size; this catches the small raised patch that still meets a
-        neighbour's plane smoothly along one side.
-        """
-        c = self.config
-        a, b, z = _plane_grids(planes, tiles)
-        accepted = np.isfinite(z)
-        h = c.tile_size_m / 2
-        for _ in range(2):
-            steps = []
-            zz = np.where(accepted, z, np.nan)
-            for dy in (-1, 0, 1):
-                for dx in (-1, 0, 1):
-                    if dx or dy:
-                        mine = z + (a * dx + b * dy) * h
-                        theirs = _shift(zz, dy, dx) - (_shift(a, dy, dx) * dx + _shift(b, dy, dx) * dy) * h
-                        steps.append(mine - theirs)
-            stack = np.stack(steps)
-            have = np.isfinite(stack).sum(axis=0)
-            raised = (have >= 2) & (_nanmedian0(stack) > c.max_step_m) & accepted
-            if not raised.any():
-                break
-            accepted &= ~raised
-        return accepted.reshape(-1)
-
-    def _ground_components(self, planes: np.ndarray, tiles: Grid) -> np.ndarray:
-        """Accept the tiles that belong to the ground: reject raised plateaus (roofs, crowns).
-
-        Two 4-neighbouring tiles are *continuous* when their planes, evaluated at the
-        middle of their shared side, differ by at most ``max_step_m``. Continuous tiles
-        form components (a hillside is one however curved, since planes meet at side
-        midpoints, not extrapolated to the far centre). Where two components touch,
-        one stands above the other. A component is rejected when it stands above its
-        kept neighbours along more of its rim than it lies below them, and covers less
-        than ``max_building_m`` squared: a roof of any size up to that, a dense crown, a
-        bridge deck; repeated until nothing changes, so a roof leaning on a higher one
-        goes too. A courtyard or a ditch lies below its rim and is kept; a large
-        upper terrace exceeds the size limit and is kept.
-        """
-        c = self.config
-        ny, nx = tiles.shape
-        a, b, z = _plane_grids(planes, tiles)
-        have = np.isfinite(z)
-        idx = np.arange(ny * nx).reshape(ny, nx)
-        h = c.tile_size_m / 2
-        pairs, steps = [], []
-        # right neighbour (dx = 1) and upper neighbour (dy = 1): plane values at the side midpoint
-        for sl_i, sl_j, ai, aj in (
-            ((slice(None), slice(0, -1)), (slice(None), slice(1, None)), a, a),
-            ((slice(0, -1), slice(None)), (slice(1, None), slice(None)), b, b),
-        ):
-            zi = z[sl_i] + ai[sl_i] * h
-            zj = z[sl_j] - aj[sl_j] * h
-            ok = have[sl_i] & have[sl_j]
-            pairs.append(np.column_stack([idx[sl_i][ok], idx[sl_j][ok]]))
-            steps.append((zi - zj)[ok])  # > 0: tile i stands above tile j
-        raised = raised_components(np.vstack(pairs), np.concatenate(steps), c.max_step_m, ny * nx,
-                                   int(c.max_building_m ** 2 / c.tile_size_m ** 2))
-        return have.reshape(-1) & ~raised
+def _point_spacing(xy: np.ndarray) -> float:
+    """The mean distance between returns: sqrt(area / N) over the 5 m cells that hold any
+    (so an irregular survey outline or a lake does not count as sparse)."""
+    cell = np.floor((xy - xy.min(axis=0)) / 5.0).astype(np.int64)
+    flat = cell[:, 1] * (int(cell[:, 0].max()) + 1) + cell[:, 0]
+    occupied = int(np.count_nonzero(np.bincount(flat)))
+    return float(np.sqrt(25.0 * occupied / max(len(xy), 1)))
 
 
-def _plane_grids(planes: np.ndarray, tiles: Grid) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The tile planes' slopes a, b and centre heights z as (ny, nx) grids."""
-    ny, nx = tiles.shape
-    return tuple(planes[:, k].reshape(ny, nx) for k in range(3))
+def _gradient_norm(z: np.ndarray, cell_m: float) -> np.ndarray:
+    """|grad z| of a filled grid (central differences, one-sided at the border)."""
+    if min(z.shape) < 2:
+        return np.zeros_like(z)
+    gy, gx = np.gradient(z, cell_m)
+    return np.hypot(gx, gy)
 
 
 def _feet_of_obstacles(xy: np.ndarray, height: np.ndarray, origin: np.ndarray, cell_m: float,

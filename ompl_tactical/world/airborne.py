@@ -19,7 +19,13 @@ Kinds (relief, then obstacle mix):
 ``city``     gentle slope, large flat and gabled roofs (20-70 m), walls, a few trees;
 ``park``     rolling ground, dense trees, low shrubs (0.5-1.5 m);
 ``bridge``   a 5 m deep ditch crossed by two bridge decks, trees on its banks;
-``patchy``   the city mix with point density varying 20x across the tile.
+``patchy``   the city mix with point density varying 20x across the tile;
+``terraces`` 2.5 m steps (breaklines) every 25 m across a slope, boxes and trees;
+``steep``    a 35 deg slope with gullies, trees and shrubs;
+``outliers`` the city mix with isolated low returns (multipath, 2-20 m below ground);
+``sparse``   the city mix at 0.3 points/m^2 (a 1.8 m point spacing);
+``mall``     one flat roof over 54 % of the tile (115 m x 120 m, far wider than any opening
+             window), reaching two of its edges, streets and a few trees around it.
 """
 
 from __future__ import annotations
@@ -33,7 +39,8 @@ from ..pointcloud.cloud import OBSTACLE, TERRAIN, PointCloud
 
 __all__ = ["AIRBORNE_KINDS", "airborne_scene"]
 
-AIRBORNE_KINDS = ("flat", "ridge", "bowl", "hills", "city", "park", "bridge", "patchy")
+AIRBORNE_KINDS = ("flat", "ridge", "bowl", "hills", "city", "park", "bridge", "patchy", "terraces", "steep",
+                  "outliers", "sparse", "mall")
 
 HeightField = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -47,8 +54,12 @@ def _relief(kind: str, size: float) -> HeightField:
     if kind == "hills":
         return lambda x, y: (6 * np.sin(x / 17) * np.cos(y / 23) + 2.5 * np.sin((x + y) / 11)
                              + 0.05 * x)
-    if kind in ("city", "patchy"):
+    if kind in ("city", "patchy", "outliers", "sparse", "mall"):
         return lambda x, y: 0.03 * x + 0.01 * y
+    if kind == "terraces":  # smooth steps 2.5 m high, about 1.5 m wide, every 25 m
+        return lambda x, y: 2.5 * np.floor(x / 25) + 2.5 / (1 + np.exp(-(x % 25 - 24) / 0.3)) + 0.02 * y
+    if kind == "steep":
+        return lambda x, y: 0.7 * x + 2.0 * np.sin(y / 9) * np.cos(x / 13)
     if kind == "park":
         return lambda x, y: 1.5 * np.sin(x / 25) + 1.0 * np.cos(y / 19)
     if kind == "bridge":
@@ -128,6 +139,8 @@ def airborne_scene(kind: str = "city", seed: int = 0, size_m: float = 160.0,
         raise ConfigError(f"`kind` must be one of {AIRBORNE_KINDS}, got {kind!r}")
     rng = np.random.default_rng(seed)
     ground = _relief(kind, size_m)
+    if kind == "sparse":
+        density_per_m2 *= 0.075
     n = int(density_per_m2 * size_m * size_m)
     xy = rng.uniform(0, size_m, (n, 2))
     if kind == "patchy":  # density falls 20x from one corner region to the rest
@@ -157,7 +170,7 @@ def airborne_scene(kind: str = "city", seed: int = 0, size_m: float = 160.0,
             cx, cy = spot(3)
             hx, hy = rng.uniform(0.5, 2, 2)
             walls.append(_box(scene, cx, cy, hx, hy, rng.uniform(0, np.pi), rng.uniform(0.8, 2.5), False))
-    elif kind in ("city", "patchy"):
+    elif kind in ("city", "patchy", "outliers", "sparse"):
         sizes = [(35, 25), (20, 12), (15, 30), (10, 8), (12, 6), (8, 8)]
         for i in range(count(len(sizes))):
             hx, hy = sizes[i % len(sizes)]
@@ -167,6 +180,28 @@ def airborne_scene(kind: str = "city", seed: int = 0, size_m: float = 160.0,
         for _ in range(count(20)):
             cx, cy = spot(3)
             _tree(scene, cx, cy, rng.uniform(2, 4), rng.uniform(3, 5), 0.3)
+    elif kind == "mall":
+        x0, y0 = 0.28 * size_m, 0.25 * size_m
+        idx = scene.window(x0, size_m, y0, size_m)
+        scene.add(idx, np.full(len(idx), scene.ground_at(size_m, size_m) + rng.uniform(6, 12)))
+        for _ in range(count(8)):
+            cx, cy = rng.uniform(3, x0 - 3), rng.uniform(3, size_m - 3)
+            _tree(scene, cx, cy, rng.uniform(2, 4), rng.uniform(3, 5), 0.3)
+    elif kind == "terraces":
+        for _ in range(count(15)):
+            cx, cy = spot(8)
+            hx, hy = rng.uniform(1, 6, 2)
+            walls.append(_box(scene, cx, cy, hx, hy, rng.uniform(0, np.pi), rng.uniform(2, 8), False))
+        for _ in range(count(25)):
+            cx, cy = spot(3)
+            _tree(scene, cx, cy, rng.uniform(2, 4), rng.uniform(2, 4), 0.3)
+    elif kind == "steep":
+        for _ in range(count(60)):
+            cx, cy = spot(3)
+            _tree(scene, cx, cy, rng.uniform(2, 5), rng.uniform(2, 5), 0.3)
+        for _ in range(count(60)):
+            cx, cy = spot(2)
+            _tree(scene, cx, cy, rng.uniform(0.7, 1.5), rng.uniform(0.5, 1.0), 0.1)
     elif kind == "park":
         for _ in range(count(90)):
             cx, cy = spot(3)
@@ -189,5 +224,13 @@ def airborne_scene(kind: str = "city", seed: int = 0, size_m: float = 160.0,
         w = w[(w[:, :2] >= 0).all(1) & (w[:, :2] <= size_m).all(1)]
         pts = np.vstack([pts, w])
         labels = np.concatenate([labels, np.full(len(w), OBSTACLE, np.int8)])
+    if kind == "outliers":  # isolated low returns, a few hundred per 160 m tile
+        k = count(300)
+        sel = rng.choice(len(pts), k, replace=False)
+        low = pts[sel].copy()
+        low[:, :2] += rng.normal(0, 0.3, (k, 2))
+        low[:, 2] = ground(low[:, 0], low[:, 1]) - rng.uniform(2, 20, k)
+        pts = np.vstack([pts, low])
+        labels = np.concatenate([labels, np.full(k, OBSTACLE, np.int8)])
     pts[:, 2] += rng.normal(0, noise_m, len(pts))
     return PointCloud(points=pts, labels=labels, source=f"airborne:{kind}:{seed}")

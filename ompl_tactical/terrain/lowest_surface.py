@@ -1,0 +1,147 @@
+r"""The provisional lowest surface of the whole-map segmenter: cell minima, hole filling,
+progressive morphological opening, low outliers.
+
+A ground filter must find the ground under objects of every size, on slopes and across
+breaklines, from dense vehicle scans to sparse airborne surveys. The tools here are the
+morphological ones of the ground-filter literature (Zhang et al. 2003's progressive
+opening, Pingel et al. 2013's SMRF), on a grid of cell minima:
+
+* :func:`cell_minimum`: the lowest return per cell (heights first moved to the cell's
+  centre along the local ground plane, so that a steep cell is not biased low by half
+  its slope);
+* :func:`fill_push_pull`: empty cells interpolated from the known ones by a pyramid
+  (pull: average 2x2 blocks of known cells; push: bilinear back down), exact where data
+  is, smooth and fast (linear in the cells) where a sparse survey or a roof left none;
+* :func:`progressive_opening`: openings with square windows of growing half-width r; a
+  cell is an object when an opening lowers it by more than ``slope * r`` (a slope of
+  terrain the window can hold does not exceed that; a roof, a crown or a car does);
+* :func:`low_outliers`: isolated returns far below everything around them (multipath,
+  which a minimum surface would otherwise take as the ground).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .grid import Grid
+
+__all__ = ["cell_minimum", "fill_push_pull", "progressive_opening", "low_outliers", "shifted"]
+
+
+def cell_minimum(z: np.ndarray, flat: np.ndarray, size: int, mask: np.ndarray | None = None) -> np.ndarray:
+    """(size,) the minimum of ``z`` over the points of each cell (``flat`` their cell
+    indices), NaN where a cell holds none (or none with ``mask``)."""
+    out = np.full(size, np.inf)
+    if mask is None:
+        np.minimum.at(out, flat, z)
+    else:
+        np.minimum.at(out, flat[mask], z[mask])
+    out[~np.isfinite(out)] = np.nan
+    return out
+
+
+def fill_push_pull(z: np.ndarray) -> np.ndarray:
+    """``z`` (ny, nx) with its NaN cells interpolated from the finite ones (push-pull).
+
+    Known cells keep their values. Each level averages the known cells of 2x2 blocks,
+    the coarsest level is filled recursively, and the filled coarse grid is read back
+    bilinearly (at the fine cells' centres) where the fine grid has no data. An
+    all-NaN grid gives zeros.
+    """
+    from scipy import ndimage
+
+    known = np.isfinite(z)
+    if known.all():
+        return z.copy()
+    if not known.any():
+        return np.zeros_like(z, dtype=np.float64)
+    ny, nx = z.shape
+    if ny <= 2 and nx <= 2:
+        return np.where(known, z, z[known].mean())
+    w = np.pad(known.astype(np.float64), ((0, ny % 2), (0, nx % 2)))
+    v = np.pad(np.where(known, z, 0.0), ((0, ny % 2), (0, nx % 2)))
+    wc = w.reshape(w.shape[0] // 2, 2, w.shape[1] // 2, 2).sum(axis=(1, 3))
+    vc = v.reshape(v.shape[0] // 2, 2, v.shape[1] // 2, 2).sum(axis=(1, 3))
+    coarse = fill_push_pull(np.where(wc > 0, vc / np.maximum(wc, 1e-300), np.nan))
+    gy, gx = np.meshgrid((np.arange(ny) + 0.5) / 2 - 0.5, (np.arange(nx) + 0.5) / 2 - 0.5, indexing="ij")
+    up = ndimage.map_coordinates(coarse, [gy, gx], order=1, mode="nearest")
+    return np.where(known, z, up)
+
+
+def progressive_opening(z: np.ndarray, cell_m: float, slope: float | np.ndarray,
+                        max_window_m: float) -> np.ndarray:
+    """(ny, nx) bool: cells an opening of half-width r <= ``max_window_m`` lowers by more
+    than ``slope * r`` metres (``slope`` a number or an (ny, nx) grid).
+
+    ``z`` must be filled (no NaN). The openings are applied in turn (r = 1, 2, ... cells),
+    each to the previous one's result, on the grid padded by replicating its border, so
+    that the map's edge does not look like a peak to the windows that overhang it.
+    """
+    from scipy import ndimage
+
+    radius = max(1, int(np.ceil(max_window_m / cell_m)))
+    pad = 2 * radius
+    surf = np.pad(z, pad, mode="edge")
+    thr = np.pad(np.broadcast_to(np.asarray(slope, np.float64), z.shape), pad, mode="edge") * cell_m
+    flagged = np.zeros(surf.shape, bool)
+    for r in range(1, radius + 1):
+        opened = ndimage.grey_opening(surf, size=(2 * r + 1, 2 * r + 1), mode="nearest")
+        flagged |= (surf - opened) > thr * r
+        surf = opened
+    return flagged[pad:-pad, pad:-pad]
+
+
+def shifted(arr: np.ndarray, dy: int, dx: int, fill: float) -> np.ndarray:
+    """out[i, j] = arr[i + dy, j + dx], ``fill`` outside the grid."""
+    out = np.full(arr.shape, fill, dtype=arr.dtype)
+    ny, nx = arr.shape
+    out[max(0, -dy):ny - max(0, dy), max(0, -dx):nx - max(0, dx)] = \
+        arr[max(0, dy):ny - max(0, -dy), max(0, dx):nx - max(0, -dx)]
+    return out
+
+
+def low_outliers(pts: np.ndarray, z_centred: np.ndarray, flat: np.ndarray, grid: Grid, spacing_m: float,
+                 depth_m: float) -> np.ndarray:
+    """(N,) bool: returns far below their surroundings and alone there.
+
+    Three tests, cheapest first, each on what the last kept:
+
+    1. the point is its cell's lowest, and that cell lies ``depth_m`` (plus 1 m per metre
+       of distance, for slopes) below all but at most one known cell in the 5 x 5 cells
+       around it;
+    2. within five point spacings (at least 5 m) there are fewer than two other returns
+       near its height (an ellipsoid whose vertical axis is a quarter of its horizontal);
+    3. within 15 m, fewer than 2 % of the returns are as low (``depth_m`` above it at
+       most): ground seen through a gap in a wide roof has ground around the roof.
+    """
+    from scipy import ndimage
+    from scipy.spatial import cKDTree
+
+    out = np.zeros(len(pts), bool)
+    zmin = cell_minimum(z_centred, flat, grid.size)
+    zm = zmin.reshape(grid.shape)
+    ground_like = np.where(np.isfinite(zm), zm, np.inf)
+    near = np.zeros(zm.shape, np.int16)
+    for dy in range(-2, 3):
+        for dx in range(-2, 3):
+            if dy or dx:
+                allowance = depth_m + np.hypot(dx, dy) * grid.cell_m
+                near += shifted(ground_like, dy, dx, np.inf) <= zm + allowance
+    cells = np.isfinite(zm) & (near <= 1)
+    if not cells.any():
+        return out
+    cand = np.flatnonzero(cells.reshape(-1)[flat] & (z_centred <= zmin[flat]))
+    reach = int(np.ceil(15.0 / grid.cell_m))
+    around = ndimage.maximum_filter(cells, size=2 * reach + 1, mode="constant", cval=False)
+    local = pts[around.reshape(-1)[flat]]
+    squash = 4.0
+    scaled = np.column_stack([local[:, :2], local[:, 2] * squash])
+    query = np.column_stack([pts[cand, :2], pts[cand, 2] * squash])
+    count = cKDTree(scaled).query_ball_point(query, r=5.0 * max(spacing_m, 1.0), return_length=True)
+    cand = cand[count < 3]
+    if len(cand) == 0:
+        return out
+    neighbours = cKDTree(local[:, :2]).query_ball_point(pts[cand, :2], r=15.0)
+    share = np.array([np.mean(local[nb, 2] <= pts[i, 2] + depth_m) for i, nb in zip(cand, neighbours)])
+    out[cand[share < 0.02]] = True
+    return out

@@ -1,0 +1,126 @@
+"""The lowest-surface tools of the whole-map ground filter, against known answers."""
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from ompl_tactical.terrain.grid import Grid
+from ompl_tactical.terrain.lowest_surface import (
+    cell_minimum,
+    fill_push_pull,
+    low_outliers,
+    progressive_opening,
+    shifted,
+)
+
+
+def test_cell_minimum():
+    z = np.array([3.0, 1.0, 2.0, 5.0])
+    flat = np.array([0, 0, 2, 2])
+    out = cell_minimum(z, flat, 4)
+    assert out[0] == 1.0 and out[2] == 2.0 and np.isnan(out[1]) and np.isnan(out[3])
+    masked = cell_minimum(z, flat, 4, mask=np.array([True, False, False, True]))
+    assert masked[0] == 3.0 and masked[2] == 5.0
+
+
+@given(st.integers(3, 40), st.integers(3, 40), st.floats(0.05, 0.95), st.integers(0, 2**31 - 1))
+def test_push_pull_keeps_data_and_stays_within_it(ny, nx, keep, seed):
+    """Known cells keep their values; filled ones are convex blends of known ones (a
+    maximum principle: never above the highest or below the lowest known cell)."""
+    rng = np.random.default_rng(seed)
+    z = rng.normal(0, 5, (ny, nx))
+    known = rng.random((ny, nx)) < keep
+    known.flat[rng.integers(ny * nx)] = True
+    out = fill_push_pull(np.where(known, z, np.nan))
+    assert np.isfinite(out).all()
+    np.testing.assert_array_equal(out[known], z[known])
+    assert out.min() >= z[known].min() - 1e-9 and out.max() <= z[known].max() + 1e-9
+
+
+def test_push_pull_follows_a_plane_away_from_the_edge():
+    """Not exact (a block's mean is not at its centre when part of it is empty), but close:
+    on a 25 deg plane with 70 % of the cells empty, 0.08 m mean and 0.54 m worst error."""
+    yy, xx = np.mgrid[0:64, 0:64].astype(float)
+    plane = 0.4 * xx - 0.25 * yy + 3.0
+    holes = np.random.default_rng(0).random(plane.shape) < 0.7
+    err = np.abs(fill_push_pull(np.where(holes, np.nan, plane)) - plane)[8:-8, 8:-8]
+    assert err.mean() < 0.1 and err.max() < 0.6
+
+
+def test_push_pull_edge_cases():
+    assert (fill_push_pull(np.full((4, 5), np.nan)) == 0).all()
+    one = np.full((3, 3), np.nan)
+    one[1, 1] = 2.5
+    assert (fill_push_pull(one) == 2.5).all()
+
+
+@pytest.mark.parametrize("slope", [0.0, 0.3, 1.0])
+def test_opening_leaves_any_plane_alone(slope):
+    yy, xx = np.mgrid[0:60, 0:60].astype(float)
+    plane = slope * (0.8 * xx + 0.6 * yy)
+    assert not progressive_opening(plane, 1.0, 0.15, 18.0).any()
+
+
+def test_opening_leaves_a_bowl_alone_to_its_corners():
+    """A convex-up surface is its own opening: the map's edge must not look like a peak
+    (the border is padded by replication, so no window overhangs into nothing)."""
+    yy, xx = np.mgrid[0:161, 0:161].astype(float)
+    bowl = 0.004 * ((xx - 80) ** 2 + (yy - 80) ** 2)  # 42 deg at the corners
+    assert not progressive_opening(bowl, 1.0, 0.15, 18.0).any()
+
+
+def test_opening_flags_objects_narrower_than_the_window():
+    z = np.zeros((80, 80))
+    z[10:14, 10:14] = 1.5      # a car, 4 m
+    z[30:60, 30:58] = 8.0      # a building, 30 m x 28 m
+    z[5:70, 70:72] = 0.1       # a kerb, lower than the slope allows
+    flags = progressive_opening(z, 1.0, 0.15, 18.0)
+    assert flags[10:14, 10:14].all() and flags[30:60, 30:58].all()
+    assert not flags[5:70, 70:72].any()
+    assert flags.sum() == 16 + 30 * 28
+    # a building wider than twice the window is not flagged (stage 3 finds those)
+    wide = np.zeros((120, 120))
+    wide[20:100, 20:100] = 8.0
+    assert not progressive_opening(wide, 1.0, 0.15, 18.0)[40:80, 40:80].any()
+
+
+def test_shifted():
+    a = np.arange(9.0).reshape(3, 3)
+    s = shifted(a, 1, -1, -1.0)
+    assert s[0, 1] == a[1, 0] and s[2, 0] == -1.0 and s[0, 0] == -1.0
+
+
+def _flat_scene(rng, n=40000, size=100.0):
+    xy = rng.uniform(0, size, (n, 2))
+    z = 0.05 * xy[:, 0] + rng.normal(0, 0.03, n)
+    return np.column_stack([xy, z])
+
+
+def _outliers(pts, spacing=0.5):
+    lo = pts[:, :2].min(axis=0)
+    grid = Grid.covering(pts[:, :2], 1.0, origin=lo)
+    return low_outliers(pts, pts[:, 2], grid.flat_index(pts[:, :2]), grid, spacing, 1.0)
+
+
+def test_low_outliers_are_found_and_nothing_else():
+    rng = np.random.default_rng(3)
+    ground = _flat_scene(rng)
+    low = np.column_stack([rng.uniform(10, 90, (12, 2)), np.zeros(12)])
+    low[:, 2] = 0.05 * low[:, 0] - rng.uniform(4, 20, 12)  # deeper than 1 m + 1 m per m of distance
+    pts = np.vstack([ground, low])
+    found = _outliers(pts)
+    assert found[len(ground):].all()
+    assert not found[:len(ground)].any()
+
+
+def test_ground_seen_through_a_roof_is_not_an_outlier():
+    """A line of ground returns under a 40 m x 40 m roof (a station's): below everything
+    near them, but the ground around the roof is as low."""
+    rng = np.random.default_rng(4)
+    pts = _flat_scene(rng)
+    under = (np.abs(pts[:, 0] - 50) < 20) & (np.abs(pts[:, 1] - 50) < 20)
+    pts[under, 2] += 7.0
+    line = np.column_stack([np.full(8, 50.0), np.linspace(35, 65, 8), np.full(8, 2.5)])
+    found = _outliers(np.vstack([pts, line]))
+    assert not found.any()
