@@ -1,7 +1,9 @@
 """Benchmark: ground filters on the ISPRS filter test samples (Sithole & Vosselman 2004).
 
 For every sample in ``../shared/data/isprs/`` (LAS files whose classification 2 is ground,
-everything else an object, bridges included): ours (``whole-map``, the default), SMRF
+everything else an object, bridges included): ours (``whole-map``, the default, and
+``whole-map+bridges``: the same with ``bridges: ground``, decks a vehicle can drive onto
+taken as ground, which the benchmark's labels count as errors), SMRF
 (``smrf``: pysmrf with PDAL's defaults), CSF (``csf``, the package's defaults but 1 m cloth),
 and single-plane RANSAC (``single-plane``, Algorithm 1 as written, one plane for the tile),
 each with its default parameters: Type I, Type II and total error (%), Cohen's kappa and
@@ -19,12 +21,19 @@ from pathlib import Path
 
 import numpy as np
 
+from ompl_tactical.config import SegmentationConfig
 from ompl_tactical.errors import SegmentationError
 from ompl_tactical.pointcloud import read_cloud
 from ompl_tactical.terrain import filter_test_errors, segment_cloud
 
 ISPRS = Path(__file__).resolve().parents[2] / "shared" / "data" / "isprs"
-MODES = ("whole-map", "smrf", "csf", "single-plane")
+MODES = ("whole-map", "whole-map+bridges", "smrf", "csf", "single-plane")
+
+
+def run(cloud, mode: str):
+    if mode == "whole-map+bridges":
+        return segment_cloud(cloud, SegmentationConfig(bridges="ground"), seed=0)
+    return segment_cloud(cloud, mode=mode, seed=0)
 
 
 def main() -> None:
@@ -44,7 +53,7 @@ def main() -> None:
         for m in modes:
             t0 = time.perf_counter()
             try:
-                labels = segment_cloud(cloud, mode=m, seed=0)
+                labels = run(cloud, m)
             except SegmentationError as exc:
                 cells.append(f"{'skipped: ' + str(exc)[:20]:>30s}")
                 continue

@@ -50,6 +50,7 @@ __all__ = [
 
 UNSEEN_RULES = ("auto", "traversable", "airborne")
 SEGMENTATION_MODES = ("whole-map", "per-scan", "single-plane", "csf", "patchwork++", "smrf")
+BRIDGE_RULES = ("object", "ground")  # what the whole-map segmenter makes of a bridge deck
 OBSTACLE_DISTANCES = ("points", "cells")
 #: ``planner.kinematics``: the paper's graph A* (``none``) or the kinematic A* whose path
 #: keeps the vehicle's turning radius (forward arcs; ``dubins`` and ``reeds-shepp`` name the
@@ -198,6 +199,7 @@ class SegmentationConfig:
     max_step_m: float = 1.5
     max_building_m: float = 120.0
     low_outlier_m: float = 1.0
+    bridges: str = "object"
     provisional_threshold_m: float = 0.5
     provisional_slope_scalar: float = 1.25
     threshold_m: float = 0.3
@@ -221,6 +223,7 @@ class SegmentationConfig:
         for name in ("below_penalty", "slope_gain", "low_outlier_m", "provisional_slope_scalar",
                      "threshold_slope_scalar", "foot_cell_m"):
             _require(getattr(self, name) >= 0, name, ">= 0", getattr(self, name))
+        _require(self.bridges in BRIDGE_RULES, "bridges", f"one of {BRIDGE_RULES}", self.bridges)
         _require(self.max_window_m >= self.cell_m, "max_window_m", f">= cell_m ({self.cell_m:g})",
                  self.max_window_m)
 

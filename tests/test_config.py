@@ -28,6 +28,7 @@ def test_cell_size_follows_vehicle():
         ({"segmentation": {"cone_angle_deg": 95}}, r"`segmentation.cone_angle_deg` must be in \(0, 90\)"),
         ({"segmentation": {"iterations": 2.5}}, r"`segmentation.iterations` must be an integer"),
         ({"segmentation": {"max_window_m": 0.5}}, r"`segmentation.max_window_m` must be >= cell_m \(1\), got 0.5"),
+        ({"segmentation": {"bridges": "drivable"}}, r"`segmentation.bridges` must be one of \('object', 'ground'\)"),
         ({"segmentation": {"slope_gain": -0.1}}, r"`segmentation.slope_gain` must be >= 0, got -0.1"),
         ({"segmentation": {"opening_slope": 0}}, r"`segmentation.opening_slope` must be > 0"),
         ({"segmentation": {"refine_threshold_m": 0.3}}, r"unknown field `segmentation.refine_threshold_m`: renamed `segmentation.threshold_m`"),

@@ -103,6 +103,23 @@ def test_large_roofs_inside_the_tile_are_not_ground():
     assert (labels[roof] == 1).mean() > 0.98
 
 
+def test_bridge_decks_are_objects_by_default_and_ground_on_request():
+    """The benchmarks count a deck as an object; a vehicle can drive onto one
+    (``bridges: ground``): smooth, raised along its sides, joined to the ground at both ends."""
+    cloud = airborne_scene("bridge", seed=1)
+    p = cloud.points
+    deck = (cloud.labels == 1) & (np.abs(p[:, 0] - 80) < 15) & ((np.abs(p[:, 1] - 48) < 3) | (np.abs(p[:, 1] - 112) < 3))
+    assert deck.sum() > 1000
+    assert (segment_cloud(cloud)[deck] == 1).mean() > 0.99
+    assert (segment_cloud(cloud, SegmentationConfig(bridges="ground"))[deck] == 0).mean() > 0.9
+    # boxes with wall returns and roofs are no decks: nothing else changes
+    for kind in ("flat", "city"):
+        other = airborne_scene(kind, seed=1)
+        a = segment_cloud(other)
+        b = segment_cloud(other, SegmentationConfig(bridges="ground"))
+        assert (a != b).mean() < 1e-3, kind
+
+
 def test_single_plane_fails_where_whole_map_holds():
     cloud = airborne_scene("hills", seed=1)
     single = segmentation_scores(segment_cloud(cloud, mode="single-plane"), cloud.labels)

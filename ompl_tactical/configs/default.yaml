@@ -24,6 +24,7 @@ segmentation:
   max_step_m: 1.5           # neighbouring surface cells further apart than this are broken (walls)
   max_building_m: 120.0     # raised plateaus (roofs) up to this side are rejected; larger ones are terraces
   low_outlier_m: 1.0        # isolated returns this far below all around them are outliers (0: off)
+  bridges: object           # object (the benchmarks' rule) | ground (decks a vehicle can drive onto)
   provisional_threshold_m: 0.5   # first band around the surface, before it is refit
   provisional_slope_scalar: 1.25 # ... widened by this x the surface's slope
   threshold_m: 0.3          # final terrain band around the ground surface

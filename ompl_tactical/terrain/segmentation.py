@@ -196,7 +196,11 @@ class WholeMapSegmenter:
             surface.reject_plateaus(c.max_step_m, c.max_building_m,
                                     max_gap_m=max(3 * c.cell_m, 5 * spacing))
             roof = np.isfinite(ground_cells) & ~np.isfinite(surface.z) & (zmin - roof_floor > self.roof_height_m)
-            dem = fill_push_pull(np.where(roof, np.nan, ground_cells))
+            ground_cells = np.where(roof, np.nan, ground_cells)
+            if c.bridges == "ground":
+                deck = _bridge_decks(filled, known, objects | roof, np.isfinite(ground_cells), c)
+                ground_cells = np.where(deck & known, zmin, ground_cells)
+            dem = fill_push_pull(ground_cells)
             if not last and c.slope_gain > 0:
                 smooth = ndimage.uniform_filter(dem, size=max(1, int(round(self.slope_smooth_m / c.cell_m))) | 1,
                                                 mode="nearest")
@@ -296,6 +300,64 @@ def _point_spacing(xy: np.ndarray) -> float:
     flat = cell[:, 1] * (int(cell[:, 0].max()) + 1) + cell[:, 0]
     occupied = int(np.count_nonzero(np.bincount(flat)))
     return float(np.sqrt(25.0 * occupied / max(len(xy), 1)))
+
+
+def _bridge_decks(filled: np.ndarray, known: np.ndarray, raised: np.ndarray, ground: np.ndarray,
+                  c: SegmentationConfig) -> np.ndarray:
+    """Raised cells that a vehicle can drive onto: bridge decks, ramps to them (the option
+    ``bridges: ground``; the benchmarks count decks as objects).
+
+    A deck is an 8-connected component of raised cells (``raised``: flagged by the
+    openings or a roof) that is at least 10 m long, smooth (its known cells within 0.3 m
+    RMS of their least-squares plane, so no crown or gabled roof) and continuous with the
+    ground (a step of at most ``max_step_m`` from a neighbouring ground cell) along at
+    least two stretches of its rim, each 3 m long (a lane) and 10 m apart (its two ends),
+    while standing above the ground along at least a third of its rim (its sides). A roof
+    meets the ground through walls, nowhere along a lane's width within a step.
+    """
+    from scipy import ndimage
+
+    labels, n = ndimage.label(raised, structure=np.ones((3, 3), bool))
+    deck = np.zeros(raised.shape, bool)
+    if n == 0:
+        return deck
+    ny, nx = raised.shape
+    rows, cols = np.indices(raised.shape)
+    for k, sl in enumerate(ndimage.find_objects(labels), start=1):
+        r0, r1 = max(sl[0].start - 1, 0), min(sl[0].stop + 1, ny)
+        c0, c1 = max(sl[1].start - 1, 0), min(sl[1].stop + 1, nx)
+        win = (slice(r0, r1), slice(c0, c1))
+        mine = labels[win] == k
+        if np.hypot(sl[0].stop - sl[0].start, sl[1].stop - sl[1].start) * c.cell_m < 10.0:
+            continue
+        pts = mine & known[win]
+        if pts.sum() < 6:
+            continue
+        a = np.column_stack([rows[win][pts], cols[win][pts], np.ones(int(pts.sum()))]) * [c.cell_m, c.cell_m, 1]
+        z = filled[win][pts]
+        coef, *_ = np.linalg.lstsq(a, z, rcond=None)
+        if np.sqrt(np.mean((a @ coef - z) ** 2)) > 0.3:
+            continue
+        # rim: ground cells 8-adjacent to the component, continuous or not with it
+        ring = ndimage.binary_dilation(mine, structure=np.ones((3, 3), bool)) & ~mine & ground[win]
+        if not ring.any():
+            continue
+        nearest = ndimage.distance_transform_edt(~mine, return_distances=False, return_indices=True)
+        zr = filled[win][ring]
+        zi = filled[win][nearest[0][ring], nearest[1][ring]]
+        joined = np.abs(zi - zr) <= c.max_step_m
+        if joined.sum() < 2 or (zi - zr > c.max_step_m).mean() < 1 / 3:
+            continue
+        # the ends: stretches of joined rim at least 3 m long (a lane wide), two of them 10 m apart
+        ends = np.zeros(mine.shape, bool)
+        ends[ring] = joined
+        end_labels, n_ends = ndimage.label(ends, structure=np.ones((3, 3), bool))
+        centres = [np.mean(np.nonzero(end_labels == e), axis=1) * c.cell_m for e in range(1, n_ends + 1)
+                   if np.count_nonzero(end_labels == e) * c.cell_m >= 3.0]
+        if len(centres) < 2 or max(np.hypot(*(p - q)) for p in centres for q in centres) < 10.0:
+            continue
+        deck[win] |= mine
+    return deck
 
 
 def _gradient_norm(z: np.ndarray, cell_m: float) -> np.ndarray:
