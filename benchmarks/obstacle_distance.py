@@ -5,7 +5,9 @@ obstacle point; the online map keeps no points and measures to the nearest occup
 cell. This plans missions 1-5 on the built-in world with both (`terrain.obstacle_distance`)
 and prints, per mission, the path length, the share within 3 m and the mean distance to
 obstacles (both measured the same way, with the KD-tree over obstacle points), the eq. (3)
-cost each planner minimised, and the cost of the *other* definition's path under it.
+cost each planner minimised, and the cost of the *other* definition's path under it. The
+planner is the paper's graph A* (``kinematics: none``): optimal, so neither definition's path
+can beat the other's under its own cost.
 
     python benchmarks/obstacle_distance.py
 """
@@ -47,7 +49,7 @@ def main() -> None:
     for name in TABLE_I:
         cfg = mission_config(name, base)
         cost = TacticalCost.from_config(cfg.planner)
-        res = {m: p.plan(w.start_xy_m, w.goal_xy_m, w.goal_radius_m, cost).raise_for_status()
+        res = {m: p.plan(w.start_xy_m, w.goal_xy_m, w.goal_radius_m, cost, kinematics="none").raise_for_status()
                for m, p in planners.items()}
         for m, other in (("points", "cells"), ("cells", "points")):
             r = res[m]
