@@ -9,6 +9,7 @@ refused (an advisory lock on a ``.NAME.lock`` file beside it, which is kept).
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import secrets
 import shutil
@@ -18,7 +19,18 @@ from pathlib import Path
 
 from .errors import OutputError
 
-__all__ = ["atomic_path", "atomic_directory"]
+__all__ = ["atomic_path", "atomic_directory", "storage_error"]
+
+# errors that mean the storage, not the program, failed while writing
+_STORAGE_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS, errno.EIO}
+
+
+def storage_error(exc: OSError, target: Path) -> OutputError | None:
+    """An :class:`OutputError` naming ``target`` for a full disk, a quota, a read-only or failing
+    device; None for any other OS error (which is not about the output)."""
+    if isinstance(exc, OutputError) or exc.errno not in _STORAGE_ERRNOS:
+        return None
+    return OutputError(f"{target}: could not be written ({exc.strerror or exc}); nothing was left behind")
 
 
 @contextlib.contextmanager
@@ -33,10 +45,16 @@ def atomic_path(target: str | os.PathLike[str]) -> Iterator[Path]:
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = target.with_name(f".{target.stem}.tmp{os.getpid()}{target.suffix}")
     try:
-        yield tmp
-        if not tmp.exists():
-            raise OSError(f"writer produced no file for {target}")
-        os.replace(tmp, target)
+        try:
+            yield tmp
+            if not tmp.exists():
+                raise OutputError(f"{target}: the writer produced no file")
+            os.replace(tmp, target)
+        except OSError as exc:
+            err = storage_error(exc, target)
+            if err is None:
+                raise
+            raise err from None
     finally:
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
@@ -80,6 +98,11 @@ def atomic_directory(target: str | os.PathLike[str]) -> Iterator[Path]:
                 shutil.rmtree(old, ignore_errors=True)
             else:
                 os.replace(tmp, target)
+        except OSError as exc:
+            err = storage_error(exc, target)
+            if err is None:
+                raise
+            raise err from None
         finally:
             if tmp.exists():
                 shutil.rmtree(tmp, ignore_errors=True)

@@ -57,6 +57,40 @@ def test_segment_ply_output(tmp_path, capsys):
     assert (lab[:300] == 1).mean() > 0.95 and (lab[300:] == 0).mean() > 0.95
 
 
+@pytest.mark.parametrize("ext", [".las", ".ply"])
+def test_segment_on_a_full_disk_exits_2_and_leaves_nothing(tmp_path, capsys, monkeypatch, ext):
+    """A writer failing for want of space (ENOSPC for LAS; a PLY cut short that Open3D calls
+    written): one line, exit 2, no file, no temporary."""
+    import errno
+
+    import laspy
+    import open3d as o3d
+
+    r = np.random.default_rng(0)
+    np.save(tmp_path / "c.npy", np.column_stack([r.uniform(0, 30, (3000, 2)), r.normal(0, 0.02, 3000)]))
+
+    def no_space(self, *a, **k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    real = o3d.t.io.write_point_cloud
+
+    def cut_short(path, pc, *a, **k):
+        real(path, pc, *a, **k)
+        with open(path, "r+b") as f:
+            f.truncate(100)
+        return True
+
+    monkeypatch.setattr(laspy.LasData, "write", no_space)
+    monkeypatch.setattr(o3d.t.io, "write_point_cloud", cut_short)
+    out = tmp_path / "out"
+    out.mkdir()
+    code, _, err = _run(capsys, "segment", str(tmp_path / "c.npy"), "--out", str(out / f"s{ext}"))
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1 and f"s{ext}" in err
+    assert ("No space left on device" in err) if ext == ".las" else ("written incompletely" in err)
+    assert list(out.iterdir()) == []
+
+
 @pytest.mark.parametrize(
     "argv, message",
     [

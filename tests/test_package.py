@@ -203,3 +203,4 @@ def test_wheel_ships_configs_and_loads_them(tmp_path):
                          env={"PYTHONPATH": str(target), "PATH": "/usr/bin:/bin"})
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().startswith(str(target))
+

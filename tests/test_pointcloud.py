@@ -194,6 +194,55 @@ def test_atomic_write_leaves_nothing_on_failure(tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_las_write_on_a_full_disk_is_an_output_error(tmp_path, monkeypatch):
+    """ENOSPC from laspy's write: the library's OutputError naming the file, nothing left."""
+    import errno
+
+    import laspy
+
+    from ompl_tactical.errors import OutputError
+
+    cloud = prepare_cloud(*_ground())
+    real = laspy.LasData.write
+
+    def full_disk(self, destination, *a, **k):
+        real(self, destination, *a, **k)  # a partial file on disk, then the failure
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(laspy.LasData, "write", full_disk)
+    with pytest.raises(OutputError, match=r"out\.las: could not be written \(No space left on device\); "
+                                          r"nothing was left behind"):
+        write_cloud(tmp_path / "out.las", cloud)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_ply_write_cut_short_is_caught(tmp_path, monkeypatch):
+    """Open3D reports success for a PLY the disk cut short: the size against the header tells."""
+    import open3d as o3d
+
+    from ompl_tactical.errors import OutputError
+
+    cloud = prepare_cloud(*_ground())
+    real = o3d.t.io.write_point_cloud
+
+    def cut_short(path, pc, *a, **k):
+        ok = real(path, pc, *a, **k)
+        with open(path, "r+b") as f:
+            f.truncate(f.seek(0, 2) // 2)
+        return ok
+
+    monkeypatch.setattr(o3d.t.io, "write_point_cloud", cut_short)
+    with pytest.raises(OutputError, match=r"out\.ply: written incompletely \(\d+ of \d+ bytes"):
+        write_cloud(tmp_path / "out.ply", cloud)
+    assert list(tmp_path.iterdir()) == []
+    monkeypatch.setattr(o3d.t.io, "write_point_cloud", lambda *a, **k: False)
+    with pytest.raises(OutputError, match=r"out\.ply: Open3D could not write the file"):
+        write_cloud(tmp_path / "out.ply", cloud)
+    assert list(tmp_path.iterdir()) == []
+    monkeypatch.setattr(o3d.t.io, "write_point_cloud", real)
+    assert read_cloud(write_cloud(tmp_path / "out.ply", cloud)).points.shape == cloud.points.shape
+
+
 def test_pointcloud_validates_shapes():
     with pytest.raises(CloudContentError, match=r"`points` must have shape \(N, 3\)"):
         PointCloud(points=np.zeros((4, 2)))

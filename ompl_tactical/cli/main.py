@@ -188,6 +188,10 @@ def main(argv: list[str] | None = None) -> int:
     except TacticalError as exc:
         print(f"ompl-tactical {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # an OS error no stage could name better (a path, a device)
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"ompl-tactical {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 2
     except Terminated:
         print(f"ompl-tactical {args.command}: terminated", file=sys.stderr)
         return 143

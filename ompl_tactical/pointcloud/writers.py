@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from .._atomic import atomic_path
-from ..errors import CloudFormatError
+from ..errors import CloudFormatError, OutputError
 from .cloud import OBSTACLE, TERRAIN, PointCloud
 
 __all__ = ["write_cloud", "check_writable", "WRITABLE_EXTENSIONS"]
@@ -40,20 +40,57 @@ def write_cloud(path: str | Path, cloud: PointCloud, labels: np.ndarray | None =
     native = cloud.to_native()
     with atomic_path(path) as tmp:
         if ext == ".ply":
-            _write_ply(tmp, native, labels)
+            _write_ply(tmp, native, labels, path)
         else:
             _write_las(tmp, native, labels, cloud.las_header)
     return path
 
 
-def _write_ply(path: Path, native: np.ndarray, labels: np.ndarray | None) -> None:
+def _write_ply(path: Path, native: np.ndarray, labels: np.ndarray | None, target: Path) -> None:
     import open3d as o3d
+
+    from .._quiet import silence_stderr_fd
 
     pc = o3d.t.geometry.PointCloud(o3d.core.Tensor(native))
     if labels is not None:
         pc.point["label"] = o3d.core.Tensor(labels.astype(np.int32).reshape(-1, 1))
-    if not o3d.t.io.write_point_cloud(str(path), pc):
-        raise OSError(f"Open3D failed to write {path}")
+    with silence_stderr_fd():  # a failing write prints one RPly line per block
+        ok = o3d.t.io.write_point_cloud(str(path), pc)
+    if not ok:
+        raise OutputError(f"{target}: Open3D could not write the file")
+    _check_ply_complete(path, len(native), target)
+
+
+_PLY_SIZES = {"char": 1, "uchar": 1, "int8": 1, "uint8": 1, "short": 2, "ushort": 2, "int16": 2,
+              "uint16": 2, "int": 4, "uint": 4, "int32": 4, "uint32": 4, "float": 4, "float32": 4,
+              "double": 8, "float64": 8}
+
+
+def _check_ply_complete(path: Path, n_points: int, target: Path) -> None:
+    """Raise :class:`OutputError` (naming ``target``) unless the PLY at ``path`` holds all
+    ``n_points`` records.
+
+    Open3D reports success for a write the disk cut short (a full disk): the header says
+    how long the body must be, so the file's size tells.
+    """
+    with open(path, "rb") as f:
+        head = f.read(4096)
+    end = head.find(b"end_header\n")
+    if end < 0:
+        raise OutputError(f"{target}: written incompletely (no complete PLY header); is the disk full?")
+    lines = head[:end].decode("ascii", "replace").splitlines()
+    count, record, binary = None, 0, not any(x.startswith("format ascii") for x in lines)
+    for line in lines:
+        words = line.split()
+        if words[:2] == ["element", "vertex"]:
+            count = int(words[2])
+        elif words[:1] == ["property"] and count is not None and len(words) == 3:
+            record += _PLY_SIZES.get(words[1], 0)
+    expected = end + len(b"end_header\n") + (count or 0) * record
+    size = path.stat().st_size
+    if count != n_points or (binary and size < expected):
+        raise OutputError(f"{target}: written incompletely ({size} of {expected} bytes, {count} of "
+                          f"{n_points} points declared); is the disk full?")
 
 
 def _write_las(path: Path, native: np.ndarray, labels: np.ndarray | None, source_header) -> None:
