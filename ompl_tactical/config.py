@@ -216,8 +216,8 @@ class SegmentationConfig:
         _positive(self, "distance_threshold_m", "tile_size_m", "cell_m", "max_window_m", "opening_slope",
                   "max_step_m", "max_building_m", "provisional_threshold_m", "threshold_m")
         _require(0 < self.cone_angle_deg < 90, "cone_angle_deg", "in (0, 90)", self.cone_angle_deg)
-        _require(isinstance(self.iterations, int) and self.iterations >= 1, "iterations",
-                 "an integer >= 1", self.iterations)
+        _require(isinstance(self.iterations, int) and 1 <= self.iterations <= 10_000, "iterations",
+                 "an integer in [1, 10000] (plane hypotheses per tile or scan)", self.iterations)
         _require(isinstance(self.min_tile_points, int) and self.min_tile_points >= 3,
                  "min_tile_points", "an integer >= 3", self.min_tile_points)
         for name in ("below_penalty", "slope_gain", "low_outlier_m", "provisional_slope_scalar",
@@ -330,7 +330,8 @@ class WorldConfig:
 
     def __post_init__(self) -> None:
         _require(isinstance(self.seed, int) and self.seed >= 0, "seed", "an integer >= 0", self.seed)
-        _require(self.size_m >= 100, "size_m", ">= 100", self.size_m)
+        _require(100 <= self.size_m <= 2000, "size_m",
+                 "in [100, 2000] (the world is sensed scan by scan: 2 km is ~30 M points)", self.size_m)
         _positive(self, "goal_radius_m", "drive_line_spacing_m", "scan_spacing_m")
         gx = self.start_xy_m[0] + self.goal_offset_m[0]
         gy = self.start_xy_m[1] + self.goal_offset_m[1]

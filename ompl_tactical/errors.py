@@ -15,6 +15,7 @@ __all__ = [
     "CloudContentError",
     "SegmentationError",
     "TerrainError",
+    "MapSizeError",
     "PlanningError",
     "TrajectoryError",
     "SimulationError",
@@ -48,6 +49,11 @@ class SegmentationError(TacticalError, RuntimeError):
 
 class TerrainError(TacticalError, ValueError):
     """The terrain map cannot be built from the segmented cloud."""
+
+
+class MapSizeError(TerrainError, MemoryError):
+    """A grid over the cloud would need more cells than memory allows (an outlier far away,
+    a tiny cell size); refused with the numbers before anything is allocated."""
 
 
 class PlanningError(TacticalError, ValueError):

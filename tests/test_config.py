@@ -27,6 +27,8 @@ def test_cell_size_follows_vehicle():
         ({"segmentation": {"mode": "magic"}}, r"`segmentation.mode` must be one of"),
         ({"segmentation": {"cone_angle_deg": 95}}, r"`segmentation.cone_angle_deg` must be in \(0, 90\)"),
         ({"segmentation": {"iterations": 2.5}}, r"`segmentation.iterations` must be an integer"),
+        ({"segmentation": {"iterations": 100000000}}, r"`segmentation.iterations` must be an integer in \[1, 10000\]"),
+        ({"world": {"size_m": 1.0e7}}, r"`world.size_m` must be in \[100, 2000\] \(the world is sensed scan by scan"),
         ({"segmentation": {"max_window_m": 0.5}}, r"`segmentation.max_window_m` must be >= cell_m \(1\), got 0.5"),
         ({"segmentation": {"bridges": "drivable"}}, r"`segmentation.bridges` must be one of \('object', 'ground'\)"),
         ({"segmentation": {"slope_gain": -0.1}}, r"`segmentation.slope_gain` must be >= 0, got -0.1"),

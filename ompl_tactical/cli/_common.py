@@ -48,7 +48,12 @@ def read(args, config):
         return cloud, world
     from ..pointcloud import read_cloud
 
-    return read_cloud(args.cloud, units=args.units), None
+    cloud = read_cloud(args.cloud, units=args.units)
+    if getattr(args, "drop_outliers", False):
+        from ..pointcloud.outliers import drop_outliers
+
+        cloud = drop_outliers(cloud)
+    return cloud, None
 
 
 def endpoints(args, cloud, world, config):

@@ -38,7 +38,8 @@ def _work(args, out: Path) -> int:
     from ompl import util as ou
 
     ou.RNG.setSeed(int(args.seed) + 1)  # once, before any OMPL object exists (OMPL rejects seed 0)
-    cloud, world = read(argparse.Namespace(cloud=args.cloud or BUILTIN, units=args.units), config)
+    cloud, world = read(argparse.Namespace(cloud=args.cloud or BUILTIN, units=args.units,
+                                           drop_outliers=args.drop_outliers), config)
     start, goal, radius = endpoints(args, cloud, world, config)
     problem = benchmark_problem(cloud, config, start, goal, radius, seed=args.seed, ground_truth=args.ground_truth,
                                 kinematics=kinematics)

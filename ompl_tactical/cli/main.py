@@ -36,6 +36,9 @@ def _cloud_args(p: argparse.ArgumentParser) -> None:
                                  "for the built-in world")
     p.add_argument("--config", help="YAML configuration (default: built-in defaults)")
     p.add_argument("--units", help="override the file's linear unit: m, ft, us-ft or metres per unit")
+    p.add_argument("--drop-outliers", action="store_true",
+                   help="remove outliers first: points far from the rest, then statistical outlier removal "
+                        "(20 neighbours, 3 std)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -108,6 +111,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--world", default="builtin", choices=("builtin",), help="the built-in world (default)")
     p.add_argument("--cloud", help="a point-cloud file instead of the built-in world")
     p.add_argument("--units", help="override the cloud's linear unit")
+    p.add_argument("--drop-outliers", action="store_true", help="remove the cloud's outliers first (see plan)")
     p.add_argument("--start", nargs=2, type=float, metavar=("X", "Y"), help="start (cloud frame and units)")
     p.add_argument("--goal", nargs=2, type=float, metavar=("X", "Y"), help="goal disk centre")
     p.add_argument("--goal-radius", type=float, help="goal disk radius (default 5 m)")

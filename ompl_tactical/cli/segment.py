@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import time
 
 from ..terrain.scoring import format_scores
@@ -12,16 +13,27 @@ __all__ = ["run"]
 
 def run(args) -> int:
     """Carry out ``segment``; returns the exit status."""
+    import numpy as np
+
     from ..pointcloud import check_writable, write_cloud
     from ..terrain import segment_cloud, segmentation_scores
 
     check_writable(args.out)
     config = load(args)
-    cloud, _ = read(args, config)
+    args_keep = argparse.Namespace(**{**vars(args), "drop_outliers": False})
+    cloud, _ = read(args_keep, config)  # every input point is written, outliers as obstacles
     say_notes(cloud)
     mode = args.mode or config.segmentation.mode
     t0 = time.perf_counter()
-    labels = segment_cloud(cloud, config.segmentation, seed=args.seed, mode=mode)
+    if args.drop_outliers:
+        from ..pointcloud.outliers import outlier_mask
+
+        out = outlier_mask(cloud)
+        say(f"{cloud.source}: {int(out.sum()):,} outliers labelled obstacle, not segmented")
+        labels = np.ones(len(cloud), np.int8)
+        labels[~out] = segment_cloud(cloud.subset(~out), config.segmentation, seed=args.seed, mode=mode)
+    else:
+        labels = segment_cloud(cloud, config.segmentation, seed=args.seed, mode=mode)
     dt = time.perf_counter() - t0
     write_cloud(args.out, cloud, labels)
     n_t = int((labels == 0).sum())

@@ -15,9 +15,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import TerrainError
+from ..errors import MapSizeError, TerrainError
 
-__all__ = ["Grid"]
+__all__ = ["Grid", "MAX_GRID_CELLS"]
+
+#: The most cells a grid may have: 10 km x 10 km at 1 m, 0.8 GB per float64 layer. A
+#: larger grid is refused before it is allocated (an outlier far away, a tiny cell size).
+MAX_GRID_CELLS = 100_000_000
 
 
 @dataclass(frozen=True)
@@ -46,8 +50,13 @@ class Grid:
             origin = np.floor(xy.min(axis=0) / cell_m) * cell_m
         origin = np.asarray(origin, dtype=np.float64)
         span = xy.max(axis=0) - origin
-        nx, ny = (np.floor(span / cell_m).astype(np.int64) + 1).tolist()
-        return cls((origin[0], origin[1]), cell_m, (ny, nx))
+        nx, ny = (np.floor(span / cell_m) + 1).tolist()
+        if nx * ny > MAX_GRID_CELLS:
+            raise MapSizeError(
+                f"a grid of {cell_m:g} m cells over {span[0]:,.0f} m x {span[1]:,.0f} m would need "
+                f"{nx * ny:,.0f} cells (at most {MAX_GRID_CELLS:,})"
+            )
+        return cls((origin[0], origin[1]), cell_m, (int(ny), int(nx)))
 
     # -- geometry ----------------------------------------------------------------------
     @property

@@ -56,7 +56,7 @@ from typing import Protocol
 import numpy as np
 
 from ..config import SegmentationConfig
-from ..errors import SegmentationError
+from ..errors import MapSizeError, SegmentationError
 from ..pointcloud.cloud import OBSTACLE, TERRAIN, PointCloud
 from ..pointcloud.scans import scans_in_sensor_frames
 from .grid import Grid
@@ -298,7 +298,7 @@ def _point_spacing(xy: np.ndarray) -> float:
     (so an irregular survey outline or a lake does not count as sparse)."""
     cell = np.floor((xy - xy.min(axis=0)) / 5.0).astype(np.int64)
     flat = cell[:, 1] * (int(cell[:, 0].max()) + 1) + cell[:, 0]
-    occupied = int(np.count_nonzero(np.bincount(flat)))
+    occupied = len(np.unique(flat))
     return float(np.sqrt(25.0 * occupied / max(len(xy), 1)))
 
 
@@ -404,4 +404,10 @@ def segment_cloud(cloud: PointCloud, config: SegmentationConfig | None = None, s
                   mode: str | None = None) -> np.ndarray:
     """Label ``cloud`` with the configured segmenter; deterministic in ``seed``."""
     config = config or SegmentationConfig()
-    return make_segmenter(config, mode).segment(cloud, np.random.default_rng(seed))
+    segmenter = make_segmenter(config, mode)
+    try:
+        return segmenter.segment(cloud, np.random.default_rng(seed))
+    except MapSizeError as exc:
+        from ..pointcloud.outliers import map_size_error
+
+        raise map_size_error(cloud, exc) from None

@@ -18,7 +18,7 @@ import numpy as np
 
 from .._atomic import atomic_path
 from ..config import TacticalConfig
-from ..errors import TerrainError
+from ..errors import MapSizeError, TerrainError
 from ..pointcloud.cloud import OBSTACLE, PointCloud
 from .mesh import TerrainMesh
 from .obstacle_distance import ObstacleDistance
@@ -139,9 +139,14 @@ def build_terrain_map(cloud: PointCloud, labels: np.ndarray, config: TacticalCon
         raise TerrainError(f"`labels` must have {len(cloud)} entries, got {labels.shape}")
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
-    vox = VoxelMap.build(cloud.points, labels, config.cell_size_m, config.vehicle,
-                         unseen=unseen_rule(cloud, config.terrain.unseen), gap_fill_m=config.terrain.gap_fill_m,
-                         min_return_share=config.terrain.min_return_share)
+    try:
+        vox = VoxelMap.build(cloud.points, labels, config.cell_size_m, config.vehicle,
+                             unseen=unseen_rule(cloud, config.terrain.unseen), gap_fill_m=config.terrain.gap_fill_m,
+                             min_return_share=config.terrain.min_return_share)
+    except MapSizeError as exc:
+        from ..pointcloud.outliers import map_size_error
+
+        raise map_size_error(cloud, exc) from None
     timings["voxel_map"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
