@@ -141,11 +141,20 @@ def prepare_cloud(
                       source=source, notes=tuple(notes), las_header=las_header)
 
 
+#: Coordinates beyond this (in the file's units) are corruption: Earth's circumference is
+#: 4e7 m, 1.3e8 ft; a LAS file's scaled integers reach ~2e9 x scale.
+MAX_COORDINATE = 1e10
+
+
 def _check_geometry(xyz: np.ndarray, source: str) -> None:
     """Reject clouds that cannot describe terrain: one point, a line, a vertical plane."""
     n = xyz.shape[0]
     if n < 3:
         raise CloudContentError(f"{source}: {n} point(s) is too few; at least 3 are needed for a surface")
+    biggest = float(np.abs(xyz).max())
+    if biggest > MAX_COORDINATE:
+        raise CloudContentError(f"{source}: a coordinate of magnitude {biggest:.3g} is no position on Earth in "
+                                f"any unit (at most {MAX_COORDINATE:.0e}); is the file corrupt?")
     centred = xyz - xyz.mean(axis=0)
     cov = centred.T @ centred / n
     evals, evecs = np.linalg.eigh(cov)  # ascending
@@ -196,12 +205,16 @@ def _check_las_header(path: Path) -> None:
             raise CloudFormatError(f"{path}: the LAS header declares {n_vlr} VLRs, but only "
                                    f"{(offset - hsize) // 54} fit before the point data at byte {offset}")
         pos = hsize
+        laszip_vlr = None
         for k in range(n_vlr):
-            fh.seek(pos + 20)  # reserved (2), user id (16), record id (2), then the record length
-            raw = fh.read(2)
-            if len(raw) < 2:
+            fh.seek(pos + 2)  # reserved (2), user id (16), record id (2), then the record length
+            raw = fh.read(20)
+            if len(raw) < 20:
                 raise CloudFormatError(f"{path}: truncated LAS: VLR {k} header ends the file")
-            pos += 54 + struct.unpack("<H", raw)[0]
+            user, record_id, length = raw[:16].rstrip(b"\0"), *struct.unpack("<HH", raw[16:20])
+            if user == b"laszip encoded" and record_id == 22204:
+                laszip_vlr = (pos + 54, length)
+            pos += 54 + length
             if pos > offset:
                 raise CloudFormatError(f"{path}: LAS VLR {k} ends at byte {pos}, past the point data at {offset}")
     compressed = bool(fmt_id & 0x80) or bool(fmt_id & 0x40)
@@ -217,6 +230,56 @@ def _check_las_header(path: Path) -> None:
     if not compressed and path.suffix.lower() == ".las" and n * rec_len > size - offset:
         raise CloudFormatError(f"{path}: truncated LAS: the header declares {n} points of {rec_len} bytes "
                                f"({n * rec_len} bytes) but {size - offset} bytes follow the header")
+    if compressed and n > 0:
+        _check_laz_layout(path, size, offset, n, rec_len, laszip_vlr)
+
+
+def _check_laz_layout(path: Path, size: int, offset: int, n: int, rec_len: int, vlr) -> None:
+    """Check a LAZ file's LASzip VLR and chunk table before the decompressor sees them.
+
+    lazrs aborts the whole process (a Rust allocation failure, a segmentation fault) on a
+    chunk table that points outside the file or a truncated one, rather than raising. Checked:
+    the LASzip VLR's length, item sizes (they add up to the point record) and chunk size;
+    the chunk table's offset (first 8 bytes of the point data, or the file's last 8 when it
+    was written at the end) within the file, its version 0 and its chunk count.
+    """
+    import struct
+
+    if vlr is None:
+        raise CloudFormatError(f"{path}: compressed LAS points but no LASzip VLR (laszip encoded, 22204)")
+    start, length = vlr
+    with path.open("rb") as fh:
+        fh.seek(start)
+        body = fh.read(length)
+        if length < 34 or len(body) < length:
+            raise CloudFormatError(f"{path}: the LASzip VLR is {length} bytes, too short for its fields")
+        chunk_size = struct.unpack_from("<I", body, 12)[0]
+        n_items = struct.unpack_from("<H", body, 32)[0]
+        if length != 34 + 6 * n_items:
+            raise CloudFormatError(f"{path}: the LASzip VLR declares {n_items} items but is {length} bytes "
+                                   f"(expected {34 + 6 * n_items})")
+        item_bytes = sum(struct.unpack_from("<H", body, 34 + 6 * i + 2)[0] for i in range(n_items))
+        if item_bytes != rec_len:
+            raise CloudFormatError(f"{path}: the LASzip items add up to {item_bytes} bytes per point, the "
+                                   f"header says {rec_len}")
+        fh.seek(offset)
+        raw = fh.read(8)
+        if len(raw) < 8:
+            raise CloudFormatError(f"{path}: truncated LAZ: no chunk table offset after the header")
+        table = struct.unpack("<q", raw)[0]
+        if table == -1:  # written at the end: the offset is in the file's last 8 bytes
+            fh.seek(size - 8)
+            table = struct.unpack("<q", fh.read(8))[0]
+        if not (offset + 8 <= table <= size - 8):
+            raise CloudFormatError(f"{path}: the LAZ chunk table offset {table} lies outside the file's "
+                                   f"compressed points [{offset + 8}, {size - 8}] (truncated or corrupt)")
+        fh.seek(table)
+        version, n_chunks = struct.unpack("<II", fh.read(8))
+    fixed = chunk_size not in (0, 0xFFFFFFFF)
+    most = -(-n // chunk_size) if fixed else n
+    if version != 0 or not (1 <= n_chunks <= most):
+        raise CloudFormatError(f"{path}: the LAZ chunk table (version {version}, {n_chunks} chunks) does not "
+                               f"fit {n} points in chunks of {chunk_size if fixed else 'variable size'} (corrupt)")
 
 
 def _read_las(path: Path):
@@ -262,7 +325,8 @@ def _read_open3d(path: Path, ext: str):
         pc = o3d.t.io.read_point_cloud(str(path))
     if "positions" not in pc.point or pc.point["positions"].shape[0] == 0:
         raise CloudFormatError(f"{path}: Open3D read no points (corrupt, truncated or empty {ext[1:].upper()})")
-    xyz = pc.point["positions"].numpy().astype(np.float64)
+    with np.errstate(invalid="ignore", over="ignore"):  # corrupt bodies: non-finite rows are dropped later
+        xyz = pc.point["positions"].numpy().astype(np.float64)
     labels = None
     for key in ("label", "labels", "classification"):
         if key in pc.point:

@@ -14,6 +14,7 @@ import numpy as np
 from .._atomic import atomic_path
 from ..errors import CloudFormatError, OutputError
 from .cloud import OBSTACLE, TERRAIN, PointCloud
+from .readers import _PLY_SIZES
 
 __all__ = ["write_cloud", "check_writable", "WRITABLE_EXTENSIONS"]
 
@@ -59,11 +60,6 @@ def _write_ply(path: Path, native: np.ndarray, labels: np.ndarray | None, target
     if not ok:
         raise OutputError(f"{target}: Open3D could not write the file")
     _check_ply_complete(path, len(native), target)
-
-
-_PLY_SIZES = {"char": 1, "uchar": 1, "int8": 1, "uint8": 1, "short": 2, "ushort": 2, "int16": 2,
-              "uint16": 2, "int": 4, "uint": 4, "int32": 4, "uint32": 4, "float": 4, "float32": 4,
-              "double": 8, "float64": 8}
 
 
 def _check_ply_complete(path: Path, n_points: int, target: Path) -> None:
