@@ -127,6 +127,7 @@ def test_drives_to_the_goal_without_collision(world, mission, full_map_m):
     assert res.snapshots[0][1].sum() < res.snapshots[-1][1].sum()
 
 
+@pytest.mark.slow
 def test_the_loop_is_deterministic(world):
     cfg = mission_config("mission5")
     cfg = dataclasses.replace(cfg, guidance=dataclasses.replace(cfg.guidance, max_cycles=6))
@@ -135,6 +136,7 @@ def test_the_loop_is_deterministic(world):
     np.testing.assert_array_equal(a.driven_table(), b.driven_table())
 
 
+@pytest.mark.slow
 def test_odometry_drift_misaligns_the_estimate(world):
     cfg = mission_config("mission1")
     cfg = dataclasses.replace(cfg, guidance=dataclasses.replace(cfg.guidance, max_cycles=15, odometry_drift=0.05))

@@ -307,13 +307,30 @@ def test_truncated_laz(tmp_path):
     path = write_cloud(tmp_path / "c.laz", prepare_cloud(pts, np.zeros(3000, np.int8)))
     data = path.read_bytes()
     (tmp_path / "cut.laz").write_bytes(data[: len(data) * 2 // 3])
-    with pytest.raises(CloudFormatError, match=r"cut\.laz: cannot read as LAS/LAZ"):
+    with pytest.raises(CloudFormatError, match=r"cut\.laz: the LAZ chunk table offset \d+ lies outside the "
+                                              r"file's compressed points \[341, \d+\] \(truncated or corrupt\)"):
         read_cloud(tmp_path / "cut.laz")
     garbage = bytearray(data)
     garbage[len(data) // 2:] = bytes(len(data) - len(data) // 2)  # zeroed chunks
     (tmp_path / "zeroed.laz").write_bytes(bytes(garbage))
-    with pytest.raises(CloudFormatError, match=r"zeroed\.laz: cannot read as LAS/LAZ"):
+    with pytest.raises(CloudFormatError, match=r"zeroed\.laz: (cannot read as LAS/LAZ|the LAZ chunk table)"):
         read_cloud(tmp_path / "zeroed.laz")
+    # regressions found by the fuzz test: a chunk table offset pointing into the points (lazrs
+    # aborted on the allocation), a table cut short by 8 bytes (lazrs crashed)
+    import struct
+
+    hdr_offset = struct.unpack_from("<I", data, 96)[0]
+    table = struct.unpack_from("<q", data, hdr_offset)[0]
+    wrong = bytearray(data)
+    wrong[hdr_offset:hdr_offset + 8] = struct.pack("<q", hdr_offset + 100)
+    (tmp_path / "wrong.laz").write_bytes(bytes(wrong))
+    with pytest.raises(CloudFormatError, match=r"wrong\.laz: the LAZ chunk table \(version \d+, \d+ chunks\) does "
+                                              r"not fit 3000 points in chunks of 50000 \(corrupt\)"):
+        read_cloud(tmp_path / "wrong.laz")
+    (tmp_path / "short.laz").write_bytes(data[:-8])
+    with pytest.raises(CloudFormatError, match=r"short\.laz: the LAZ chunk table offset"):
+        read_cloud(tmp_path / "short.laz")
+    assert table > hdr_offset
 
 
 def test_hostile_las_headers_are_refused_fast(tmp_path):
