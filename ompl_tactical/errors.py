@@ -20,6 +20,8 @@ __all__ = [
     "TrajectoryError",
     "SimulationError",
     "OutputError",
+    "Terminated",
+    "interrupt_behind",
 ]
 
 
@@ -77,3 +79,25 @@ class OutputError(TacticalError, OSError):
 
 class SimulationError(TacticalError, RuntimeError):
     """The online loop was asked for something it cannot do (bad seed, no world)."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the program is (the CLI's handler), so it unwinds and cleans up
+    like Ctrl-C; the exit status is 143, not 130."""
+
+
+def interrupt_behind(exc: BaseException) -> KeyboardInterrupt | None:
+    """The KeyboardInterrupt (Ctrl-C, or SIGTERM raised as one) behind ``exc``, if any.
+
+    A Ctrl-C that lands while a numba-compiled function returns reaches Python as a
+    ``SystemError`` ("CPUDispatcher ... returned a result with an exception set") caused by
+    the KeyboardInterrupt; it is an interrupt like any other.
+    """
+    seen: set[int] = set()
+    cur: BaseException | None = exc
+    while cur is not None and id(cur) not in seen:
+        if isinstance(cur, KeyboardInterrupt):
+            return cur
+        seen.add(id(cur))
+        cur = cur.__cause__ or cur.__context__
+    return None

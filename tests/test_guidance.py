@@ -194,3 +194,46 @@ def test_guidance_config_is_validated():
 def test_simulate_argument_errors(capsys):
     assert main(["simulate", "--mission", "mission1", "--cycles", "0", "--out", "/tmp/never"]) == 2
     assert "`--cycles` must be >= 1" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("signal_name", ["SIGINT", "SIGTERM"])
+def test_an_interrupt_inside_a_numba_call_keeps_the_drive(tmp_path, capsys, monkeypatch, signal_name):
+    """Regression (issue 14, item 7): a Ctrl-C landing while a numba kernel returns reaches Python
+    as SystemError("CPUDispatcher ... returned a result with an exception set") caused by the
+    KeyboardInterrupt; the drive so far is kept and written, exit 130 (143 for SIGTERM)."""
+    from ompl_tactical.errors import Terminated
+    from ompl_tactical.guidance import loop as loop_mod
+
+    real = loop_mod.GuidanceLoop.plan
+    calls = {"n": 0}
+
+    def plan_then_interrupt(self):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            cause = KeyboardInterrupt() if signal_name == "SIGINT" else Terminated()
+            raise SystemError("CPUDispatcher(<function hybrid_astar>) returned a result with an exception set") \
+                from cause
+        return real(self)
+
+    monkeypatch.setattr(loop_mod.GuidanceLoop, "plan", plan_then_interrupt)
+    code = main(["simulate", "--mission", "mission1", "--cycles", "6", "--no-full-map", "--no-gif",
+                 "--out", str(tmp_path / "s")])
+    assert code == (130 if signal_name == "SIGINT" else 143)
+    s = json.loads((tmp_path / "s" / "simulate.json").read_text())
+    assert s["status"] == "interrupted" and s["cycles"] == 2
+    assert len((tmp_path / "s" / "drive.csv").read_text().splitlines()) > 2
+
+
+def test_interrupt_behind():
+    from ompl_tactical.errors import Terminated, interrupt_behind
+
+    try:
+        try:
+            raise Terminated()
+        except KeyboardInterrupt as inner:
+            raise SystemError("returned a result with an exception set") from inner
+    except SystemError as exc:
+        assert isinstance(interrupt_behind(exc), Terminated)
+    assert interrupt_behind(SystemError("other")) is None
+    assert interrupt_behind(ValueError("x")) is None

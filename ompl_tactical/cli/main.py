@@ -16,7 +16,7 @@ import sys
 
 from .._version import __version__
 from ..config import DEFAULT_PLANNERS, SEGMENTATION_MODES
-from ..errors import TacticalError
+from ..errors import TacticalError, Terminated, interrupt_behind
 
 __all__ = ["main", "build_parser", "COMMANDS"]
 
@@ -166,9 +166,6 @@ def _setup_logging(verbose: bool) -> None:
     logging.basicConfig(level=level, format=fmt, stream=sys.stderr)
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised where the program is, so it unwinds (and cleans up) like Ctrl-C."""
-
 
 def _terminate(signum, frame) -> None:  # noqa: ARG001 (signal handler signature)
     raise Terminated()
@@ -196,10 +193,13 @@ def main(argv: list[str] | None = None) -> int:
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"ompl-tactical {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
-    except Terminated:
-        print(f"ompl-tactical {args.command}: terminated", file=sys.stderr)
-        return 143
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, SystemError) as exc:  # SystemError: a Ctrl-C inside a numba call
+        interrupt = interrupt_behind(exc)
+        if interrupt is None:
+            raise
+        if isinstance(interrupt, Terminated):
+            print(f"ompl-tactical {args.command}: terminated", file=sys.stderr)
+            return 143
         print(f"ompl-tactical {args.command}: interrupted", file=sys.stderr)
         return 130
     finally:

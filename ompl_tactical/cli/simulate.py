@@ -57,7 +57,9 @@ def _work(args, out: Path) -> int:
          f"cycle p50 {p.get('p50', float('nan')):.3f} s, p95 {p.get('p95', float('nan')):.3f} s; exposure "
          f"{100 * (summary['exposure_share'] or 0):.1f} % -> {args.out}/")
     if result.status is DriveStatus.INTERRUPTED:
-        return 130
+        from ..errors import Terminated
+
+        return 143 if isinstance(result.interrupt, Terminated) else 130
     return 0 if result.reached_goal else 1
 
 

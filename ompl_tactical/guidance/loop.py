@@ -39,7 +39,7 @@ import numpy as np
 
 from .._polyline import resample_polyline
 from ..config import TacticalConfig
-from ..errors import SimulationError, TacticalError
+from ..errors import SimulationError, TacticalError, interrupt_behind
 from ..planning.astar import astar_csr
 from ..planning.cost import GoalDisk, TacticalCost
 from ..planning.planner import PlanResult
@@ -81,6 +81,7 @@ class DriveResult:
     plans: list[np.ndarray] = field(default_factory=list)  # each cycle's planned path (K, 3)
     snapshots: list[tuple] = field(default_factory=list)  # (cycle, seen, occupied, plan xy, vehicle xy)
     collisions: int = 0
+    interrupt: KeyboardInterrupt | None = None  # what stopped an INTERRUPTED drive (Ctrl-C, SIGTERM)
 
     @property
     def reached_goal(self) -> bool:
@@ -373,8 +374,12 @@ class GuidanceLoop:
                 if self.goal.contains(self.state[None, :2])[0]:
                     result.status, result.message = DriveStatus.REACHED_GOAL, f"reached the goal disk in {i + 1} cycles"
                     break
-        except KeyboardInterrupt:
+        except (KeyboardInterrupt, SystemError) as exc:
+            interrupt = interrupt_behind(exc)
+            if interrupt is None:
+                raise
             result.status, result.message = DriveStatus.INTERRUPTED, "interrupted (Ctrl-C): kept what was driven"
+            result.interrupt = interrupt
         if result.snapshots and (not result.plans or result.snapshots[-1][0] != len(result.cycles) - 1):
             result.snapshots.append(self._snapshot(len(result.cycles) - 1,
                                                    result.plans[-1] if result.plans else np.zeros((0, 3))))
