@@ -65,6 +65,9 @@ PLANNERS = ("astar", "astar_shortcut", "RRTstar", "InformedRRTstar", "BITstar", 
 REFUSED_PLANNERS = {name: ("PRM and PRM* deadlock with Python callbacks in OMPL 2.0.1's bindings (PRM's second "
                            "thread holds its graph mutex and waits for the GIL the planning thread holds)")
                     for name in ("PRM", "PRMstar", "LazyPRM", "LazyPRMstar")}
+REFUSED_PLANNERS["AORRTC"] = ("inside ompl.tools.Benchmark it calls the goal region's distanceGoal with a "
+                              "SpaceInformation in place of a state (OMPL 2.0.1's bindings): a TypeError on a "
+                              "small field, a segmentation fault on the built-in world")
 #: The benchmark's default planners. PRM/PRM* are left out: with Python callbacks they
 #: deadlock (PRM's second thread holds the graph mutex and waits for the GIL).
 DEFAULT_PLANNERS = ("astar", "astar_shortcut", "RRTstar", "InformedRRTstar", "BITstar", "FMT")

@@ -236,8 +236,8 @@ def test_help_for_every_command(capsys):
         (["--runs", "0"], r"`--runs` must be >= 1, got 0"),
         (["--time", "0"], r"`--time` must be a finite number of seconds > 0, got 0.0"),
         (["--time", "inf"], r"`--time` must be a finite number of seconds > 0, got inf"),
-        (["--planners", "astar,PRM"], r"PRM is not run: PRM and PRM\* deadlock"),
-        (["--planners", "astar,Dijkstra"], r"`planners` must be a comma-separated subset"),
+        (["--planners", "astar,PRM"], r"planner 'PRM' is refused: PRM and PRM\* deadlock"),
+        (["--planners", "astar,Dijkstra"], r"unknown planner 'Dijkstra'; offered: astar"),
     ],
 )
 def test_benchmark_argument_errors(tmp_path, capsys, extra, message):

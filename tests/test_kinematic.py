@@ -167,5 +167,5 @@ def test_bad_kinematic_arguments_say_what_is_wrong(wall_and_box_field, capsys, t
     code = main(["benchmark", "--mission", "mission1", "--kinematics", "dubins", "--planners", "astar_shortcut",
                  "--out", str(tmp_path / "b")])
     err = capsys.readouterr().err
-    assert code == 2 and "planner 'astar_shortcut' shortcuts with straight motions" in err
+    assert code == 2 and "planner 'astar_shortcut' is refused under kinematics 'dubins': it shortcuts with straight motions" in err
     assert len(err.strip().splitlines()) == 1 and not (tmp_path / "b").exists()

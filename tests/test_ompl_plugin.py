@@ -3,6 +3,7 @@
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -271,11 +272,83 @@ def test_merge_run_columns_keeps_the_grammar():
 def test_prm_is_refused_with_the_reason():
     from ompl_tactical.ompl_plugin.benchmark import parse_planners
 
-    with pytest.raises(ConfigError, match=r"PRMstar is not run: PRM and PRM\* deadlock with Python callbacks"):
+    with pytest.raises(ConfigError, match=r"planner 'PRMstar' is refused: PRM and PRM\* deadlock with Python callbacks"):
         parse_planners("astar,PRMstar")
-    with pytest.raises(ConfigError, match=r"`planners` must be a comma-separated subset"):
+    with pytest.raises(ConfigError, match=r"unknown planner 'magic'; offered: astar, astar_shortcut, BFMT, BITstar"):
         parse_planners("astar,magic")
     assert parse_planners("astar, RRTstar") == ["astar", "RRTstar"]
+
+
+def test_every_planner_of_the_wheel_is_discovered():
+    """From ``ompl.geometric`` itself: OMPL 2.0.1's wheel has 14 geometric planners; all but the
+    PRM family and AORRTC are offered, BFMT not with Dubins curves (each refusal has its reason)."""
+    from ompl_tactical.ompl_plugin.benchmark import parse_planners
+    from ompl_tactical.ompl_plugin.planners import (
+        geometric_planners,
+        offered_planners,
+        refusal,
+    )
+
+    wheel = set(geometric_planners())
+    assert {"RRTstar", "BITstar", "FMT", "BFMT", "AORRTC", "SORRTstar", "KPIECE1", "PRM", "PRMstar"} <= wheel
+    offered = parse_planners("all")
+    assert set(offered) == (wheel | {"astar", "astar_shortcut"}) - {"PRM", "PRMstar", "AORRTC"}
+    assert "BFMT" not in offered_planners("dubins") and "BFMT" in offered_planners("reeds-shepp")
+    assert "astar_shortcut" not in parse_planners("all", "dubins")
+    assert "not" in refusal("BFMT", "dubins") and refusal("RRT", "dubins") is None
+    with pytest.raises(ConfigError, match=r"planner 'BFMT' is refused under kinematics 'dubins': bidirectional"):
+        parse_planners("astar,BFMT", "dubins")
+
+
+@pytest.mark.slow
+def test_every_offered_planner_solves_a_small_field(field_map):
+    """Each planner the wheel offers, 1 s on the wall field: an exact solution the problem's own
+    check accepts (FMT* / BFMT* with the sample count that fits the second)."""
+    from ompl_tactical.ompl_plugin.benchmark import parse_planners
+
+    prob = _problem(field_map, (1.0, 0.9, 0.7))
+    for name in parse_planners("all"):
+        ss = prob.simple_setup()
+        ss.setPlanner(prob.make_planner(name, time_s=1.0))
+        ss.solve(1.0)
+        assert ss.haveExactSolutionPath(), name
+        assert prob.check_solution(ss) is None, (name, prob.check_solution(ss))
+
+
+@pytest.mark.slow
+def test_aorrtc_still_breaks_inside_the_benchmark(tmp_path):
+    """Why AORRTC is refused: inside ompl.tools.Benchmark the binding calls our goal region's
+    distanceGoal with a SpaceInformation (a TypeError here, a segfault on the built-in world).
+    Run in a child process, bypassing the refusal; when a wheel fixes it, this fails: lift it."""
+    script = textwrap.dedent(f"""
+        import sys
+        sys.path.insert(0, {str(Path(__file__).parent)!r})
+        from conftest import flat_field
+        from ompl_tactical import config
+        from ompl_tactical._quiet import quiet_ompl
+        from ompl_tactical.config import config_from_dict
+        from ompl_tactical.ompl_plugin.benchmark import run_benchmark
+        from ompl_tactical.ompl_plugin.problem import TerrainProblem
+        from ompl_tactical.planning import GoalDisk
+        quiet_ompl(False)
+        config.REFUSED_PLANNERS.pop("AORRTC")
+        tmap = flat_field([60, 40], [(29.5, 30.5, 0, 28, 3000)], 40000, 0)
+        cfg = config_from_dict({{"planner": {{"mu1": 1.0, "mu2": 0.9, "mu3": 0.7}}}})
+        prob = TerrainProblem(tmap, cfg, (10.0, 10.0), GoalDisk((50.0, 10.0), 3.0), kinematics="none")
+        run_benchmark(prob, ["AORRTC"], 0.5, 2, {str(tmp_path / "b")!r}, progress=False)
+        print("BENCHMARK RAN")
+    """)
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    broken = out.returncode != 0 or "not subscriptable" in out.stderr or "BENCHMARK RAN" not in out.stdout
+    assert broken, "AORRTC now runs inside the Benchmark: lift its refusal in config.REFUSED_PLANNERS"
+
+
+def test_batch_planners_get_samples_that_fit_the_time(field_map):
+    prob = _problem(field_map)
+    n1 = prob.make_planner("FMT", time_s=0.5).getNumSamples()
+    n2 = prob.make_planner("FMT", time_s=8.0).getNumSamples()
+    assert 200 <= n1 <= n2 <= 20000 and n2 > n1
+    assert prob.make_planner("FMT").getNumSamples() == 1000  # OMPL's default without a time
 
 
 @pytest.mark.slow
@@ -420,7 +493,7 @@ def test_se2_problem_kinematic_astar_and_a_sampling_planner(field_map, kinematic
     assert np.hypot(*(xy[-1] - (50.0, 10.0))) <= 3.0 + 1e-6 and xy[:, 1].max() > 27.0  # round the wall
     own = planner.last_result.cost
     assert prob.objective.path_cost(xy) == pytest.approx(own, rel=0.02)
-    with pytest.raises(ConfigError, match="astar_shortcut' shortcuts with straight motions"):
+    with pytest.raises(ConfigError, match="astar_shortcut' is refused under kinematics .*: it shortcuts with straight"):
         prob.make_planner("astar_shortcut")
     with pytest.raises(ConfigError, match=r"simplify\(\) shortcuts with straight motions, which kinematics"):
         prob.simplify(path)

@@ -118,7 +118,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mission", required=True, help="mission YAML or name (mission1..mission5, reckless, tactical)")
     p.add_argument("--planners", default=None,
                    help="comma-separated: astar, astar_shortcut (A* + a cost-non-increasing shortcut, "
-                        "kinematics none only), RRTstar, InformedRRTstar, BITstar, FMT, RRTConnect "
+                        "kinematics none only) and any geometric planner of the installed OMPL wheel (AORRTC, "
+                        "BFMT, BITstar, BKPIECE1, FMT, InformedRRTstar, KPIECE1, LBKPIECE1, RRT, RRTConnect, "
+                        "RRTstar, SORRTstar in 2.0.1; PRM-type ones are refused), or 'all' "
                         f"(default: {','.join(DEFAULT_PLANNERS)}, without astar_shortcut under kinematics)")
     p.add_argument("--kinematics", choices=("none", "dubins", "reeds-shepp"), default=None,
                    help="state space: none (R^2, the paper's graph A*), dubins or reeds-shepp (SE(2) with the "

@@ -26,11 +26,12 @@ import numpy as np
 
 from .._atomic import atomic_path
 from .._progress import progress_bar
-from ..config import DEFAULT_PLANNERS, PLANNERS, REFUSED_PLANNERS, TacticalConfig
+from ..config import DEFAULT_PLANNERS, TacticalConfig
 from ..errors import ConfigError
 from ..planning.cost import GoalDisk
 from ..pointcloud.cloud import PointCloud
-from .problem import TerrainProblem, check_planner_kinematics
+from .planners import refusal
+from .problem import TerrainProblem
 
 __all__ = ["benchmark_problem", "run_benchmark", "merge_run_columns", "read_runs", "format_runs", "parse_planners",
            "BenchmarkRun", "EXTRA_COLUMNS"]
@@ -51,21 +52,21 @@ class BenchmarkRun:
 
 
 def parse_planners(text: str | None, kinematics: str = "none") -> list[str]:
-    """Planner names from a comma-separated list, checked against ``PLANNERS`` and the
-    ``kinematics`` (:func:`check_planner_kinematics`); None gives ``DEFAULT_PLANNERS`` that
-    the kinematics allow."""
+    """Planner names from a comma-separated list (or ``all``: every planner
+    :func:`~.planners.offered_planners` offers), each checked (:func:`~.planners.check_planner`:
+    refused ones and unknown names raise with the reason); None gives ``DEFAULT_PLANNERS``
+    that the kinematics allow."""
+    from .planners import check_planner, offered_planners
+
     if text is None:
-        return [n for n in DEFAULT_PLANNERS if kinematics == "none" or n != "astar_shortcut"]
+        return [n for n in DEFAULT_PLANNERS if refusal(n, kinematics) is None]
+    if text.strip() == "all":
+        return list(offered_planners(kinematics))
     names = [p.strip() for p in text.split(",") if p.strip()]
-    for n in names:
-        if n in REFUSED_PLANNERS:
-            raise ConfigError(f"`planners`: {n} is not run: {REFUSED_PLANNERS[n]}")
-        check_planner_kinematics(n, kinematics)
-        if n not in PLANNERS:
-            raise ConfigError(f"`planners` must be a comma-separated subset of {', '.join(DEFAULT_PLANNERS)}"
-                              f" (or RRTConnect), got {n!r}")
     if not names:
         raise ConfigError("`planners` is empty")
+    for n in names:
+        check_planner(n, kinematics)
     return names
 
 
@@ -186,7 +187,7 @@ def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, r
     out_dir.mkdir(parents=True, exist_ok=True)
     ss = problem.simple_setup()
     bm = ot.Benchmark(ss, experiment)
-    objs = [problem.make_planner(n) for n in planners]
+    objs = [problem.make_planner(n, time_s=time_s) for n in planners]
     for p in objs:
         bm.addPlanner(p)
     extra: dict[str, list[tuple[float, float, bool]]] = {}

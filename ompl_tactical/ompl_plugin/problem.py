@@ -29,7 +29,6 @@ from ..config import (
     DEFAULT_PLANNERS,
     KINEMATICS,
     PLANNERS,
-    REFUSED_PLANNERS,
     TacticalConfig,
     planning_radius,
 )
@@ -39,16 +38,9 @@ from ..planning.planner import TacticalPlanner, _finite_xy
 from ..status import PlanStatus
 from ..terrain.terrain_map import TerrainMap
 from ..terrain.traversability import TraversabilityMap
+from .planners import batch_samples, check_planner, check_planner_kinematics
 
 __all__ = ["TerrainProblem", "PLANNERS", "DEFAULT_PLANNERS", "check_planner_kinematics"]
-
-
-def check_planner_kinematics(name: str, kinematics: str) -> None:
-    """Refuse a planner the kinematics forbid: ``astar_shortcut`` shortcuts with straight
-    motions, which a turning radius does not allow (a ConfigError saying what to use)."""
-    if name == "astar_shortcut" and kinematics != "none":
-        raise ConfigError("planner 'astar_shortcut' shortcuts with straight motions, which a turning radius "
-                          f"forbids; with kinematics {kinematics!r} use 'astar' (the kinematic A*)")
 
 
 @dataclass(eq=False)
@@ -174,22 +166,24 @@ class TerrainProblem:
         self._keep.append((ss, start))
         return ss
 
-    def make_planner(self, name: str):
-        """A planner by name (``PLANNERS``): our A* (``astar``, ``astar_shortcut``) or OMPL's."""
+    def make_planner(self, name: str, time_s: float | None = None):
+        """A planner by name: our A* (``astar``, ``astar_shortcut``) or any geometric planner of
+        the installed wheel (:func:`~.planners.offered_planners`); refused ones raise a
+        ConfigError with the reason. FMT* and BFMT* get a sample count that fits ``time_s``
+        (:func:`~.planners.batch_samples`) when it is given."""
         from ompl import geometric as og
 
         from .astar_planner import TacticalAStar
 
-        if name in REFUSED_PLANNERS:
-            raise ConfigError(f"planner {name!r} is refused: {REFUSED_PLANNERS[name]}")
+        check_planner(name, self.kinematics)
         if name == "astar":
             return TacticalAStar(self.si, self.astar, self.cost, self.goal, kinematics=self.kinematics)
-        check_planner_kinematics(name, self.kinematics)
         if name == "astar_shortcut":
             return TacticalAStar(self.si, self.astar, self.cost, self.goal, shortcut=True)
-        if name not in PLANNERS:
-            raise ConfigError(f"`planners` must be a comma-separated subset of {', '.join(PLANNERS)}, got {name!r}")
-        return getattr(og, name)(self.si)
+        planner = getattr(og, name)(self.si)
+        if name in ("FMT", "BFMT") and time_s is not None:
+            planner.setNumSamples(batch_samples(self, time_s))
+        return planner
 
     def path_xy(self, ss) -> np.ndarray:
         """(K, 2) points of the setup's solution path, or a PlanningError when it has none.
