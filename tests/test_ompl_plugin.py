@@ -252,11 +252,20 @@ def test_python_planner_inside_ompl_benchmark_survives_repeated_runs(tmp_path):
     con = sqlite3.connect(str(tmp_path / "bm" / "benchmark.db"))
     names = {r[0] for r in con.execute("SELECT name FROM plannerConfigs")}
     cols = {r[1] for r in con.execute("PRAGMA table_info(runs)")}
+    exp = con.execute("SELECT * FROM experiments").fetchone()
+    exp_cols = [r[1] for r in con.execute("PRAGMA table_info(experiments)")]
     con.close()
     assert names == {"geometric_TacticalAStar", "geometric_RRTstar", "geometric_kBITstar"}
     assert {"solution_cost", "path_length_3d", "solution_valid", "time", "solved", "status"} <= cols
+    # the experiment's properties: Planner Arena tells experiments apart by them
+    props = dict(zip(exp_cols, exp))
+    assert {"mu1", "mu2", "mu3", "mission", "map", "kinematics", "vehicle_width_m", "objective"} <= set(props)
+    assert float(props["mu1"]) == 2.0 and float(props["mu2"]) == 0.0 and props["kinematics"] == "none"
     log = (tmp_path / "bm" / "benchmark.log").read_text()
     assert log.startswith("OMPL version") and "solution cost REAL" in log and "path length 3d REAL" in log
+    assert "Optimization Objective: Path Length" not in log
+    assert "Optimization Objective: kappa-weighted length, eq. (3), mu1 = 2, mu2 = 0, mu3 = 2" in log
+    assert "16 experiment properties" in log
 
 
 def test_merge_run_columns_keeps_the_grammar():

@@ -26,6 +26,7 @@ def _work(args, out: Path) -> int:
         silence_exit_leak_report()
     from ..ompl_plugin.benchmark import (
         benchmark_problem,
+        experiment_properties,
         format_runs,
         parse_planners,
         read_runs,
@@ -43,8 +44,10 @@ def _work(args, out: Path) -> int:
     start, goal, radius = endpoints(args, cloud, world, config)
     problem = benchmark_problem(cloud, config, start, goal, radius, seed=args.seed, ground_truth=args.ground_truth,
                                 kinematics=kinematics)
+    source = f"built-in world seed {config.world.seed}" if world is not None else cloud.source
     paths = run_benchmark(problem, planners, args.time, args.runs, out,
-                          experiment=f"{config.name or 'mission'} ({kinematics})", progress=True)
+                          experiment=f"{config.name or 'mission'} ({kinematics})", progress=True,
+                          properties=experiment_properties(problem, source))
     runs = read_runs(paths["db"])
     plot_benchmark(runs, out / "benchmark.png", title=f"{config.name} ({kinematics}): {args.runs} runs x {args.time:g} s per planner")
     for line in format_runs(runs):

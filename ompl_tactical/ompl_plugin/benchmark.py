@@ -33,7 +33,7 @@ from ..pointcloud.cloud import PointCloud
 from .planners import refusal
 from .problem import TerrainProblem
 
-__all__ = ["benchmark_problem", "run_benchmark", "merge_run_columns", "read_runs", "format_runs", "parse_planners",
+__all__ = ["benchmark_problem", "run_benchmark", "experiment_properties", "describe_objective", "merge_run_columns", "read_runs", "format_runs", "parse_planners",
            "BenchmarkRun", "EXTRA_COLUMNS"]
 
 EXTRA_COLUMNS = ("solution cost REAL", "path length 3d REAL", "solution valid BOOLEAN")
@@ -168,8 +168,41 @@ def format_runs(runs: list[BenchmarkRun]) -> list[str]:
     return lines
 
 
+def experiment_properties(problem: TerrainProblem, source: str = "<memory>") -> dict[str, float | str]:
+    """What tells one benchmark experiment from another in Planner Arena: the mission's mu
+    values, the map, the vehicle, the kinematics and the objective, as OMPL experiment
+    properties (columns of the database's ``experiments`` table)."""
+    cfg, cost = problem.config, problem.cost
+    v = cfg.vehicle
+    return {
+        "mission": cfg.name or "custom", "mu1": float(cost.mu1), "mu2": float(cost.mu2), "mu3": float(cost.mu3),
+        "map": str(source), "kinematics": problem.kinematics,
+        "vehicle_length_m": float(v.length_m), "vehicle_width_m": float(v.width_m),
+        "vehicle_height_m": float(v.height_m), "min_turn_radius_m": float(v.min_turn_radius_m),
+        "objective": OBJECTIVE_DESCRIPTION,
+        "start_x_m": float(problem.start_xy[0]), "start_y_m": float(problem.start_xy[1]),
+        "goal_x_m": float(problem.goal.centre_xy[0]), "goal_y_m": float(problem.goal.centre_xy[1]),
+        "goal_radius_m": float(problem.goal.radius_m),
+    }
+
+
+#: How the kappa objective is named in the log (OMPL's own line says "Path Length": the
+#: objective derives from PathLengthOptimizationObjective, whose description it cannot set).
+OBJECTIVE_DESCRIPTION = "kappa-weighted length, eq. (3) (solution cost column; OMPL's best cost is x 1/(1 - mu2))"
+
+
+def describe_objective(log_text: str, cost) -> str:
+    """Replace the log's "Optimization Objective: Path Length" line with what it optimises."""
+    import re
+
+    line = (f"Optimization Objective: kappa-weighted length, eq. (3), mu1 = {cost.mu1:g}, mu2 = {cost.mu2:g}, "
+            f"mu3 = {cost.mu3:g}; OMPL's 'best cost' is it x 1/(1 - mu2)")
+    return re.sub(r"^Optimization Objective: Path Length.*$", line, log_text, flags=re.M)
+
+
 def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, runs: int, out_dir: str | Path,
-                  experiment: str = "ompl_tactical", progress: bool = True) -> dict[str, Path]:
+                  experiment: str = "ompl_tactical", progress: bool = True,
+                  properties: dict[str, float | str] | None = None) -> dict[str, Path]:
     """Run ``planners`` ``runs`` times each for ``time_s`` seconds on ``problem``.
 
     Writes ``benchmark.log`` (OMPL's format, with the extra columns) and ``benchmark.db``
@@ -187,6 +220,9 @@ def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, r
     out_dir.mkdir(parents=True, exist_ok=True)
     ss = problem.simple_setup()
     bm = ot.Benchmark(ss, experiment)
+    for key, value in (experiment_properties(problem) if properties is None else properties).items():
+        kind = "REAL" if isinstance(value, (int, float)) and not isinstance(value, bool) else "VARCHAR(256)"
+        bm.addExperimentParameter(str(key), kind, str(value).replace("\n", " "))
     objs = [problem.make_planner(n, time_s=time_s) for n in planners]
     for p in objs:
         bm.addPlanner(p)
@@ -234,7 +270,7 @@ def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, r
         finally:
             os.chdir(cwd)
     bar.close()
-    merged = merge_run_columns(text, extra)
+    merged = describe_objective(merge_run_columns(text, extra), problem.cost)
     paths = {"log": out_dir / "benchmark.log", "db": out_dir / "benchmark.db"}
     with atomic_path(paths["log"]) as tmp_log:
         tmp_log.write_text(merged)
