@@ -607,3 +607,36 @@ def test_simplify_never_raises_the_kappa_cost(field_map):
     assert all(prob.layer.motion_valid(a, b) for a, b in zip(after[:-1], after[1:]))
     with pytest.raises(ConfigError, match=r"`max_skip` must be an integer >= 2, got 1"):
         prob.simplify(path, max_skip=1)
+
+
+@pytest.mark.parametrize("kinematics", ["none", "dubins"])
+def test_any_ompl_path_to_a_trajectory(field_map, kinematics, tmp_path):
+    """One call from any planner's solution to the trajectory and attitude (issue 15, item 5)."""
+    from ompl import geometric as og
+
+    from ompl_tactical.config import config_from_dict
+    from ompl_tactical.errors import PlanningError
+    from ompl_tactical.ompl_plugin.problem import TerrainProblem
+    from ompl_tactical.planning import GoalDisk
+
+    prob = TerrainProblem(field_map, config_from_dict({}), (10.0, 10.0), GoalDisk((50.0, 10.0), 3.0),
+                          kinematics=kinematics)
+    ss = prob.simple_setup()
+    ss.setPlanner(og.RRTConnect(prob.si))
+    ss.solve(2.0)
+    traj = prob.trajectory(ss)
+    assert np.hypot(*(traj.position[0, :2] - (10.0, 10.0))) < 0.5
+    assert np.hypot(*(traj.position[-1, :2] - (50.0, 10.0))) <= 3.0 + 0.5
+    assert np.isfinite(traj.euler_ypr).all() and traj.t[-1] > 0
+    traj.to_csv(tmp_path / "t.csv", offset_m=np.zeros(3))
+    if kinematics != "none":  # RRTConnect's raw Dubins path: strict says where the spline overshoots
+        from ompl_tactical.errors import TrajectoryError
+
+        try:
+            prob.trajectory(ss, strict=True)
+        except TrajectoryError as exc:
+            assert "tighter than min_turn_radius_m" in str(exc) or "outside" in str(exc)
+    assert (tmp_path / "t.csv").read_text().startswith("t,x,y,z")
+    ss2 = prob.simple_setup()
+    with pytest.raises(PlanningError, match=r"not a solution of this problem: no exact solution path"):
+        prob.trajectory(ss2)

@@ -32,7 +32,7 @@ from ..config import (
     TacticalConfig,
     planning_radius,
 )
-from ..errors import ConfigError, PlanningError
+from ..errors import ConfigError, PlanningError, TrajectoryError
 from ..planning.cost import GoalDisk, TacticalCost
 from ..planning.planner import TacticalPlanner, _finite_xy
 from ..status import PlanStatus
@@ -258,6 +258,56 @@ class TerrainProblem:
             if not self.si.checkMotion(path.getState(i), path.getState(i + 1)):
                 return f"motion {i} of {n - 1} is not valid"
         return None
+
+    def trajectory(self, ss, timing: str | None = None, strict: bool = False):
+        """The reference trajectory and attitude (Sections III-IV) along the setup's solution path,
+        whichever planner found it: a :class:`~ompl_tactical.trajectory.reference.Trajectory` in the
+        local frame (write it in the cloud's own frame with
+        ``traj.to_csv(path, offset_m=cloud.offset * cloud.unit_scale)``).
+
+        The path is checked first (:meth:`check_solution`; an invalid one raises PlanningError
+        with the reason), lifted onto the terrain mesh, reduced to the spline's knots as the
+        planners' own paths are (the RDP simplification of the graph path; knots every metre
+        along SE(2) curves, with the first and last states' headings), and fitted and checked
+        like the A*'s (:func:`~ompl_tactical.trajectory.corridor.fit_trajectory`). A sampling
+        planner's raw path zig-zags, so the fit may not cure every sample (a spline through
+        alternating Dubins arcs overshoots their curvature): with ``strict`` it raises a
+        TrajectoryError saying where, else the trajectory is returned and a warning logged
+        with the count (simplify the path first, :meth:`simplify`, for a smoother one).
+        """
+        from ..planning.simplify import KNOT_SPACING_M, knot_indices, simplify_path
+        from ..trajectory.corridor import fit_trajectory
+        from ..trajectory.spline import WaypointSpline
+
+        why = self.check_solution(ss)
+        if why is not None:
+            raise PlanningError(f"the setup's solution path is not a solution of this problem: {why}",
+                                PlanStatus.INFEASIBLE)
+        xy = self.path_xy(ss)
+        xyz = np.column_stack([xy, self.tmap.mesh.height_at(xy)])
+        xyz = xyz[WaypointSpline.distinct(xyz)]
+        if len(xyz) < 2:
+            raise TrajectoryError("the solution path has fewer than 2 distinct points (the start is in the goal "
+                                  "disk): there is no trajectory to drive")
+        cfg = self.config
+        kinematic = self.kinematics != "none"
+        if kinematic:
+            path = ss.getSolutionPath()
+            first, last = path.getState(0), path.getState(path.getStateCount() - 1)
+            knots, heads = knot_indices(xyz, KNOT_SPACING_M), (first.getYaw(), last.getYaw())
+        else:
+            knots = simplify_path(xyz, cfg.planner.waypoint_tolerance_m, cfg.planner.max_waypoint_spacing_m)
+            heads = None
+        fit = fit_trajectory(xyz, knots, self.layer, self.tmap.distance, cfg.speed, cfg.attitude,
+                             terrain_normal=self.tmap.mesh.normal_at, timing=timing,
+                             min_turn_radius_m=cfg.vehicle.min_turn_radius_m if kinematic else None,
+                             end_headings=heads, strict=strict)
+        if fit.failures:
+            import logging
+
+            logging.getLogger(__name__).warning(
+                "%d trajectory samples leave the corridor or turn tighter than the vehicle can", fit.failures)
+        return fit.trajectory
 
     def path_length_3d(self, xy: np.ndarray) -> float:
         """3-D length (m) of a (K, 2) polyline on the layer's ground."""
