@@ -266,6 +266,15 @@ def test_python_planner_inside_ompl_benchmark_survives_repeated_runs(tmp_path):
     assert "Optimization Objective: Path Length" not in log
     assert "Optimization Objective: kappa-weighted length, eq. (3), mu1 = 2, mu2 = 0, mu3 = 2" in log
     assert "16 experiment properties" in log
+    con = sqlite3.connect(str(tmp_path / "bm" / "benchmark.db"))
+    astar = con.execute("SELECT best_cost, solution_cost, graph_states FROM runs JOIN plannerConfigs ON "
+                        "runs.plannerid = plannerConfigs.id WHERE plannerConfigs.name = 'geometric_TacticalAStar'"
+                        ).fetchall()
+    progress = con.execute("SELECT COUNT(*) FROM progress JOIN runs ON progress.runid = runs.id JOIN plannerConfigs "
+                           "ON runs.plannerid = plannerConfigs.id WHERE plannerConfigs.name = "
+                           "'geometric_TacticalAStar'").fetchone()[0]
+    con.close()
+    assert all(b == pytest.approx(c) and n > 0 for b, c, n in astar) and progress == 3
 
 
 def test_merge_run_columns_keeps_the_grammar():
@@ -640,3 +649,32 @@ def test_any_ompl_path_to_a_trajectory(field_map, kinematics, tmp_path):
     ss2 = prob.simple_setup()
     with pytest.raises(PlanningError, match=r"not a solution of this problem: no exact solution path"):
         prob.trajectory(ss2)
+
+
+def test_best_cost_is_reported_in_eq3_metres():
+    """OMPL's best cost (run column and progress samples) is the objective's internal
+    eq. (3) x 1 / (1 - mu2); the log gets it back in the unit of ``solution cost``."""
+    from ompl_tactical.ompl_plugin.benchmark import rescale_best_cost
+
+    log = ("geometric_RRTstar\n1 common properties\nrange = 0\n3 properties for each run\nbest cost DOUBLE\n"
+           "time REAL\nsolution cost REAL\n2 runs\n4000; 1.5; 400.0; \ninf; 1.5; nan; \n"
+           "2 progress properties for each run\nbest cost DOUBLE\ntime REAL\n2 runs\n"
+           "inf,0.05,;4500,0.1,;4000,0.15,;\ninf,0.05,;\n.\n")
+    out = rescale_best_cost(log, 0.1)
+    assert "400; 1.5; 400.0; " in out and "inf; 1.5; nan; " in out
+    assert "inf,0.05,;450,0.1,;400,0.15,;" in out
+    assert rescale_best_cost(log, 1.0) == log
+    assert out.count("\n") == log.count("\n")
+
+
+def test_our_planner_rows_get_best_cost_states_and_progress():
+    from ompl_tactical.ompl_plugin.benchmark import fill_our_planner_rows
+
+    log = ("geometric_TacticalAStar\n1 common properties\nx = 0\n3 properties for each run\n"
+           "graph motions INTEGER\ngraph states INTEGER\ntime REAL\n2 runs\n0; 0; 0.2; \n0; 0; 0.1; \n.\n"
+           "geometric_RRTstar\n0 common properties\n1 properties for each run\ntime REAL\n1 runs\n1.0; \n.\n")
+    out = fill_our_planner_rows(log, {"TacticalAStar": [(400.5, 0.2, 1234), (400.5, 0.1, 1200)]}, 99)
+    assert "4 properties for each run\ngraph motions INTEGER\ngraph states INTEGER\ntime REAL\nbest cost DOUBLE" in out
+    assert "99; 1234; 0.2; 400.500000; " in out and "99; 1200; 0.1; 400.500000; " in out
+    assert "2 progress properties for each run\nbest cost DOUBLE\ntime REAL\n2 runs\n400.500000,0.200000,;" in out
+    assert out.split("geometric_RRTstar")[1] == log.split("geometric_RRTstar")[1]  # others untouched

@@ -33,7 +33,8 @@ from ..pointcloud.cloud import PointCloud
 from .planners import refusal
 from .problem import TerrainProblem
 
-__all__ = ["benchmark_problem", "run_benchmark", "experiment_properties", "describe_objective", "merge_run_columns", "read_runs", "format_runs", "parse_planners",
+__all__ = ["benchmark_problem", "run_benchmark", "experiment_properties", "describe_objective",
+           "rescale_best_cost", "fill_our_planner_rows", "merge_run_columns", "read_runs", "format_runs", "parse_planners",
            "BenchmarkRun", "EXTRA_COLUMNS"]
 
 EXTRA_COLUMNS = ("solution cost REAL", "path length 3d REAL", "solution valid BOOLEAN")
@@ -188,7 +189,7 @@ def experiment_properties(problem: TerrainProblem, source: str = "<memory>") -> 
 
 #: How the kappa objective is named in the log (OMPL's own line says "Path Length": the
 #: objective derives from PathLengthOptimizationObjective, whose description it cannot set).
-OBJECTIVE_DESCRIPTION = "kappa-weighted length, eq. (3) (solution cost column; OMPL's best cost is x 1/(1 - mu2))"
+OBJECTIVE_DESCRIPTION = "kappa-weighted length, eq. (3), metres; every cost column in these units"
 
 
 def describe_objective(log_text: str, cost) -> str:
@@ -196,8 +197,112 @@ def describe_objective(log_text: str, cost) -> str:
     import re
 
     line = (f"Optimization Objective: kappa-weighted length, eq. (3), mu1 = {cost.mu1:g}, mu2 = {cost.mu2:g}, "
-            f"mu3 = {cost.mu3:g}; OMPL's 'best cost' is it x 1/(1 - mu2)")
+            f"mu3 = {cost.mu3:g}; costs in metres of eq. (3) (the planners' internal x 1/(1 - mu2) undone)")
     return re.sub(r"^Optimization Objective: Path Length.*$", line, log_text, flags=re.M)
+
+
+def fill_our_planner_rows(log_text: str, ours: dict[str, list[tuple[float, float, int]]], graph_edges: int) -> str:
+    """Give our planners' blocks what OMPL's planners report: ``best cost`` (the eq. (3) cost of
+    the path, the only one A* finds), ``graph states`` (the nodes it expanded), ``graph motions``
+    (the search graph's directed edges) and a progress table of one sample at its finish, so
+    Planner Arena's progress plots show A* too. ``ours[planner name]`` holds (cost, seconds,
+    expanded) per run. A Python planner cannot register progress properties (the bindings do
+    not expose ``addPlannerProgressProperty``): the log is completed here instead.
+    """
+    lines = log_text.splitlines()
+    out: list[str] = []
+    i = 0
+    while i < len(lines):
+        line = lines[i]
+        name = line.removeprefix("geometric_")
+        if line.startswith("geometric_") and name in ours:
+            stats = ours[name]
+            j = i + 1
+            while j < len(lines) and not lines[j].endswith("properties for each run"):
+                j += 1
+            out.extend(lines[i:j])
+            n = int(lines[j].split()[0])
+            names = lines[j + 1:j + 1 + n]
+            runs_line = lines[j + 1 + n]
+            k = int(runs_line.split()[0])
+            rows = lines[j + 2 + n:j + 2 + n + k]
+            states = names.index("graph states INTEGER") if "graph states INTEGER" in names else None
+            motions = names.index("graph motions INTEGER") if "graph motions INTEGER" in names else None
+            out.append(f"{n + 1} properties for each run")
+            out.extend(names + ["best cost DOUBLE"])
+            out.append(runs_line)
+            for r, row in enumerate(rows):
+                vals = row.rstrip().rstrip(";").split("; ")
+                cost, _, expanded = stats[r] if r < len(stats) else (float("nan"), 0.0, 0)
+                if states is not None:
+                    vals[states] = str(expanded)
+                if motions is not None:
+                    vals[motions] = str(int(graph_edges))
+                out.append("; ".join(vals + [f"{cost:.6f}"]) + "; ")
+            i = j + 2 + n + k
+            rest = []
+            while i < len(lines) and lines[i] != ".":
+                rest.append(lines[i])
+                i += 1
+            if not any(x.endswith("progress properties for each run") for x in rest):
+                rest = ["2 progress properties for each run", "best cost DOUBLE", "time REAL", f"{k} runs"] + [
+                    f"{c:.6f},{t:.6f},;" for c, t, _ in (stats + [(float("nan"), 0.0, 0)] * k)[:k]]
+            out.extend(rest)
+            continue
+        out.append(line)
+        i += 1
+    return "\n".join(out) + ("\n" if log_text.endswith("\n") else "")
+
+
+def rescale_best_cost(log_text: str, factor: float) -> str:
+    """Multiply every ``best cost`` of an OMPL benchmark log (the run column and the progress
+    samples) by ``factor``: the objective hands OMPL eq. (3) x 1 / (1 - mu2) (so its heuristic
+    stays admissible), and ``factor`` = 1 - mu2 turns OMPL's numbers back into eq. (3) metres,
+    the unit of ``solution cost``."""
+    if factor == 1.0:
+        return log_text
+    lines = log_text.splitlines()
+    out: list[str] = []
+    i = 0
+
+    def scaled(v: str) -> str:
+        try:
+            x = float(v)
+        except ValueError:
+            return v
+        return v if not np.isfinite(x) else f"{x * factor:.6g}"
+
+    while i < len(lines):
+        line = lines[i]
+        out.append(line)
+        i += 1
+        words = line.split()
+        progress = line.endswith("progress properties for each run")
+        if not (line.endswith("properties for each run") and words and words[0].isdigit()):
+            continue
+        n = int(words[0])
+        names = lines[i:i + n]
+        out.extend(names)
+        i += n
+        col = next((k for k, nm in enumerate(names) if nm.startswith("best cost ")), None)
+        if i < len(lines) and lines[i].split()[-1:] == ["runs"]:
+            runs = int(lines[i].split()[0])
+            out.append(lines[i])
+            i += 1
+            for row in lines[i:i + runs]:
+                if col is None:
+                    out.append(row)
+                elif progress:
+                    samples = [smp.split(",") for smp in row.split(";")]
+                    out.append(";".join(",".join(scaled(v) if k == col else v for k, v in enumerate(smp))
+                                        for smp in samples))
+                else:
+                    vals = row.split("; ")
+                    if col < len(vals):
+                        vals[col] = scaled(vals[col])
+                    out.append("; ".join(vals))
+            i += runs
+    return "\n".join(out) + ("\n" if log_text.endswith("\n") else "")
 
 
 def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, runs: int, out_dir: str | Path,
@@ -227,6 +332,7 @@ def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, r
     for p in objs:
         bm.addPlanner(p)
     extra: dict[str, list[tuple[float, float, bool]]] = {}
+    ours: dict[str, list[tuple[float, float, int]]] = {}
     invalid: list[tuple[str, int, str]] = []
     bar = progress_bar(total=len(planners) * runs, desc="benchmark runs", unit="run", enabled=progress)
     pdef = ss.getProblemDefinition()
@@ -252,6 +358,9 @@ def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, r
             else:
                 invalid.append((name, len(extra.get(name, [])), why))
         extra.setdefault(name, []).append((cost, length, valid))
+        result = getattr(planner, "last_result", None)  # our A*: its expansions and time
+        if result is not None:
+            ours.setdefault(name, []).append((cost, float(result.planning_time_s), int(result.expanded_nodes)))
         bar.update(1)
 
     bm.setPreRunEvent(pre_run)
@@ -270,7 +379,8 @@ def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, r
         finally:
             os.chdir(cwd)
     bar.close()
-    merged = describe_objective(merge_run_columns(text, extra), problem.cost)
+    merged = rescale_best_cost(merge_run_columns(text, extra), 1.0 / problem.objective.scale)
+    merged = describe_objective(fill_our_planner_rows(merged, ours, problem.astar.graph.n_edges), problem.cost)
     paths = {"log": out_dir / "benchmark.log", "db": out_dir / "benchmark.db"}
     with atomic_path(paths["log"]) as tmp_log:
         tmp_log.write_text(merged)
