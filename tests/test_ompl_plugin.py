@@ -678,3 +678,35 @@ def test_our_planner_rows_get_best_cost_states_and_progress():
     assert "99; 1234; 0.2; 400.500000; " in out and "99; 1200; 0.1; 400.500000; " in out
     assert "2 progress properties for each run\nbest cost DOUBLE\ntime REAL\n2 runs\n400.500000,0.200000,;" in out
     assert out.split("geometric_RRTstar")[1] == log.split("geometric_RRTstar")[1]  # others untouched
+
+
+def test_benchmark_figure_labels_every_planner(tmp_path):
+    """Short labels for our planners (the long class names ran into their neighbours), and a
+    planner that never solved keeps a labelled column saying so."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ompl_tactical.ompl_plugin.benchmark import BenchmarkRun
+    from ompl_tactical.plots import plot_benchmark
+
+    runs = [BenchmarkRun("TacticalAStarShortcut", True, 0.2, 0.2, 400.0, 420.0),
+            BenchmarkRun("RRTstar", True, 1.0, 0.05, 410.0, 415.0),
+            BenchmarkRun("FMT", False, 1.0, float("nan"), float("nan"), float("nan"))]
+    shown = {}
+    real_savefig = plt.Figure.savefig
+
+    def spy(fig, *a, **k):
+        shown["labels"] = [t.get_text() for t in fig.axes[-1].get_xticklabels()]
+        shown["texts"] = [t.get_text() for ax in fig.axes for t in ax.texts]
+        return real_savefig(fig, *a, **k)
+
+    plt.Figure.savefig = spy
+    try:
+        path = plot_benchmark(runs, tmp_path / "b.png")
+    finally:
+        plt.Figure.savefig = real_savefig
+    assert path.stat().st_size > 10_000
+    assert shown["labels"] == ["A* + shortcut", "RRTstar", "FMT"]
+    assert shown["texts"].count("no solution") == 2
