@@ -710,3 +710,30 @@ def test_benchmark_figure_labels_every_planner(tmp_path):
     assert path.stat().st_size > 10_000
     assert shown["labels"] == ["A* + shortcut", "RRTstar", "FMT"]
     assert shown["texts"].count("no solution") == 2
+
+
+def test_benchmark_simplification_never_raises_the_cost(field_map, tmp_path):
+    """With ``simplify``, OMPL's 'simplified solution' columns hold the cost-non-increasing
+    shortcut of every valid path: never above the unsimplified cost, in any run."""
+    import sqlite3
+
+    from ompl_tactical.ompl_plugin.benchmark import run_benchmark
+
+    prob = _problem(field_map, (1.0, 0.9, 0.7))
+    paths = run_benchmark(prob, ["astar", "RRTConnect"], 0.3, 3, tmp_path / "b", progress=False, simplify=True)
+    con = sqlite3.connect(str(paths["db"]))
+    rows = con.execute("SELECT solution_cost, simplified_solution_cost, simplified_solution_length, "
+                       "simplification_time FROM runs WHERE solution_valid = 1").fetchall()
+    con.close()
+    assert len(rows) == 6
+    for cost, s_cost, s_len, s_time in rows:
+        assert s_cost <= cost + 1e-6 and s_len > 0 and s_time >= 0
+    assert any(s_cost < cost - 1.0 for cost, s_cost, _, _ in rows)  # RRTConnect's detours do get cut
+    with pytest.raises(ConfigError, match=r"`simplify` shortcuts with straight motions"):
+        from ompl_tactical.config import config_from_dict
+        from ompl_tactical.ompl_plugin.problem import TerrainProblem
+        from ompl_tactical.planning import GoalDisk
+
+        se2 = TerrainProblem(field_map, config_from_dict({}), (10.0, 10.0), GoalDisk((50.0, 10.0), 3.0),
+                             kinematics="dubins")
+        run_benchmark(se2, ["astar"], 0.3, 1, tmp_path / "c", progress=False, simplify=True)

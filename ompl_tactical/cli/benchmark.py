@@ -47,7 +47,7 @@ def _work(args, out: Path) -> int:
     source = f"built-in world seed {config.world.seed}" if world is not None else cloud.source
     paths = run_benchmark(problem, planners, args.time, args.runs, out,
                           experiment=f"{config.name or 'mission'} ({kinematics})", progress=True,
-                          properties=experiment_properties(problem, source))
+                          properties=experiment_properties(problem, source), simplify=args.simplify)
     runs = read_runs(paths["db"])
     plot_benchmark(runs, out / "benchmark.png", title=f"{config.name} ({kinematics}): {args.runs} runs x {args.time:g} s per planner")
     for line in format_runs(runs):

@@ -127,6 +127,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "turning radius; our kinematic A*; default: the config's planner.kinematics)")
     p.add_argument("--time", type=float, default=5.0, help="seconds per run (default 5)")
     p.add_argument("--runs", type=int, default=10, help="runs per planner (default 10)")
+    p.add_argument("--simplify", action="store_true",
+                   help="also shortcut every valid path without raising its kappa cost and record OMPL's "
+                        "'simplified solution' columns (kinematics none)")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--config", help="YAML configuration")
     p.add_argument("--ground-truth", action="store_true", help="use the cloud's own labels")

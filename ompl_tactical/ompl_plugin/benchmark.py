@@ -19,6 +19,7 @@ import sqlite3
 import sys
 import tempfile
 import threading
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,11 +34,14 @@ from ..pointcloud.cloud import PointCloud
 from .planners import refusal
 from .problem import TerrainProblem
 
-__all__ = ["benchmark_problem", "run_benchmark", "experiment_properties", "describe_objective",
+__all__ = ["SIMPLIFY_COLUMNS", "benchmark_problem", "run_benchmark", "experiment_properties", "describe_objective",
            "rescale_best_cost", "fill_our_planner_rows", "merge_run_columns", "read_runs", "format_runs", "parse_planners",
            "BenchmarkRun", "EXTRA_COLUMNS"]
 
 EXTRA_COLUMNS = ("solution cost REAL", "path length 3d REAL", "solution valid BOOLEAN")
+#: With ``simplify``: the cost-non-increasing shortcut of each valid path (R^2), in OMPL's
+#: own simplification column names where they exist.
+SIMPLIFY_COLUMNS = ("simplified solution cost REAL", "simplified solution length REAL", "simplification time REAL")
 
 
 @dataclass(frozen=True)
@@ -71,34 +75,39 @@ def parse_planners(text: str | None, kinematics: str = "none") -> list[str]:
     return names
 
 
-def merge_run_columns(log_text: str, extra: dict[str, list[tuple[float, float, bool]]]) -> str:
-    """Insert :data:`EXTRA_COLUMNS` into every planner block of an OMPL benchmark log.
+def merge_run_columns(log_text: str, extra: dict[str, list[tuple]], columns: tuple[str, ...] = EXTRA_COLUMNS) -> str:
+    """Insert ``columns`` (default :data:`EXTRA_COLUMNS`) into every planner block of an OMPL
+    benchmark log.
 
-    ``extra[planner name]`` holds (cost, length, valid) per run, in run order.
+    ``extra[planner name]`` holds one tuple of values per run, in run order, matching
+    ``columns`` (``REAL`` values as numbers, NaN for none; ``BOOLEAN`` ones as truth values).
     """
     lines = log_text.splitlines()
     out: list[str] = []
     i = 0
     current = None
+    missing = tuple(False if c.endswith(" BOOLEAN") else float("nan") for c in columns)
     while i < len(lines):
         line = lines[i]
         out.append(line)
         if line.endswith("common properties") and i > 0:
             current = _planner_name(lines[i - 1])
-        if line.endswith("properties for each run") and current is not None:
+        if line.endswith("properties for each run") and not line.endswith("progress properties for each run") \
+                and current is not None:
             n_props = int(line.split()[0])
-            out[-1] = f"{n_props + len(EXTRA_COLUMNS)} properties for each run"
+            out[-1] = f"{n_props + len(columns)} properties for each run"
             out.extend(lines[i + 1:i + 1 + n_props])
-            out.extend(EXTRA_COLUMNS)
+            out.extend(columns)
             i += 1 + n_props
             n_runs = int(lines[i].split()[0])
             out.append(lines[i])
             values = extra.get(current, [])
             for r in range(n_runs):
                 row = lines[i + 1 + r]
-                cost, length, valid = values[r] if r < len(values) else (float("nan"), float("nan"), False)
-                fmt = [("nan" if not np.isfinite(v) else f"{v:.6f}") for v in (cost, length)]
-                out.append(row + f"{fmt[0]}; {fmt[1]}; {int(bool(valid))}; ")
+                vals = values[r] if r < len(values) else missing
+                cells = [str(int(bool(v))) if c.endswith(" BOOLEAN") else ("nan" if not np.isfinite(v) else f"{v:.6f}")
+                         for c, v in zip(columns, vals)]
+                out.append(row + "".join(f"{cell}; " for cell in cells))
             i += 1 + n_runs
             current = None
             continue
@@ -307,8 +316,12 @@ def rescale_best_cost(log_text: str, factor: float) -> str:
 
 def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, runs: int, out_dir: str | Path,
                   experiment: str = "ompl_tactical", progress: bool = True,
-                  properties: dict[str, float | str] | None = None) -> dict[str, Path]:
+                  properties: dict[str, float | str] | None = None, simplify: bool = False) -> dict[str, Path]:
     """Run ``planners`` ``runs`` times each for ``time_s`` seconds on ``problem``.
+
+    ``simplify`` (R^2 only) also shortcuts every valid path with the cost-non-increasing
+    shortcut (:meth:`TerrainProblem.shortcut_xy`; OMPL's own simplifier shortens by length and
+    can raise the kappa cost) and records :data:`SIMPLIFY_COLUMNS`.
 
     Writes ``benchmark.log`` (OMPL's format, with the extra columns) and ``benchmark.db``
     into ``out_dir``; returns their paths. Every claimed solution is checked
@@ -321,6 +334,9 @@ def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, r
         raise ConfigError(f"`time` must be > 0 seconds, got {time_s!r}")
     if not (isinstance(runs, int) and runs >= 1):
         raise ConfigError(f"`runs` must be an integer >= 1, got {runs!r}")
+    if simplify and problem.kinematics != "none":
+        raise ConfigError(f"`simplify` shortcuts with straight motions, which kinematics {problem.kinematics!r} "
+                          "forbids")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     ss = problem.simple_setup()
@@ -345,7 +361,7 @@ def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, r
 
     def post_run(planner, run) -> None:
         name = planner.getName()
-        cost = length = float("nan")
+        cost = length = s_cost = s_length = s_time = float("nan")
         valid = False
         if pdef.hasExactSolution():  # the planner's claim, checked (AORRTC-like bad paths count as failures)
             why = problem.check_solution(ss)
@@ -355,9 +371,14 @@ def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, r
                 if len(xy) >= 2:
                     cost = problem.objective.path_cost(xy)
                     length = problem.path_length_3d(xy)
+                    if simplify:
+                        t0 = time.perf_counter()
+                        short = problem.shortcut_xy(xy)
+                        s_time = time.perf_counter() - t0
+                        s_cost, s_length = problem.objective.path_cost(short), problem.path_length_3d(short)
             else:
                 invalid.append((name, len(extra.get(name, [])), why))
-        extra.setdefault(name, []).append((cost, length, valid))
+        extra.setdefault(name, []).append((cost, length, valid) + ((s_cost, s_length, s_time) if simplify else ()))
         result = getattr(planner, "last_result", None)  # our A*: its expansions and time
         if result is not None:
             ours.setdefault(name, []).append((cost, float(result.planning_time_s), int(result.expanded_nodes)))
@@ -379,7 +400,8 @@ def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, r
         finally:
             os.chdir(cwd)
     bar.close()
-    merged = rescale_best_cost(merge_run_columns(text, extra), 1.0 / problem.objective.scale)
+    columns = EXTRA_COLUMNS + (SIMPLIFY_COLUMNS if simplify else ())
+    merged = rescale_best_cost(merge_run_columns(text, extra, columns), 1.0 / problem.objective.scale)
     merged = describe_objective(fill_our_planner_rows(merged, ours, problem.astar.graph.n_edges), problem.cost)
     paths = {"log": out_dir / "benchmark.log", "db": out_dir / "benchmark.db"}
     with atomic_path(paths["log"]) as tmp_log:
