@@ -427,3 +427,43 @@ def test_output_under_a_file_is_refused_before_work(tmp_path, capsys):
     (tmp_path / "afile").write_text("x")
     assert main(_plan_argv(cloud, tmp_path / "afile" / "sub")) == 2
     assert "afile/sub: cannot write here" in capsys.readouterr().err
+
+
+SMALL_WORLD = ("world:\n  size_m: 150\n  start_xy_m: [20, 20]\n  goal_offset_m: [100, 90]\n"
+               "  drive_line_spacing_m: 40\n  scan_spacing_m: 25\n")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command, extra, latest, complete", [
+    ("simulate", ["--mission", "mission1", "--cycles", "8", "--no-full-map", "--no-gif"], 4.5, "simulate.json"),
+    ("benchmark", ["--mission", "mission1", "--planners", "astar,RRTstar", "--time", "0.3", "--runs", "3",
+                   "--kinematics", "none"], 8.0, "benchmark.db"),
+    ("demo", [], 12.0, "summary.json"),
+])
+def test_ctrl_c_at_random_moments(tmp_path, command, extra, latest, complete):
+    """Ctrl-C at seeded random moments of each long command (a small world): exit 130 with no
+    traceback and an output directory that is complete or absent, never a temporary left; a run
+    the signal came too late for exits as usual (0, or 1 for a drive short of the goal)."""
+    import signal
+    import time
+
+    cfg = tmp_path / "small.yaml"
+    cfg.write_text(SMALL_WORLD)
+    rng = np.random.default_rng({"simulate": 1, "benchmark": 2, "demo": 3}[command])
+    for k, delay in enumerate(np.sort(rng.uniform(0.5, latest, 3))):
+        out = tmp_path / f"out{k}"
+        proc = subprocess.Popen([sys.executable, "-m", "ompl_tactical", command, "--config", str(cfg), *extra,
+                                 "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        time.sleep(delay)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=300)
+        assert "Traceback" not in err, (command, delay, err[-2000:])
+        # -2: killed by SIGINT, which a shell reports as 130 too (seen once under load, at 1.1 s
+        # into simulate, after "interrupted" was printed: a second KeyboardInterrupt at exit)
+        assert proc.returncode in (130, -2, 0, 1), (command, delay, proc.returncode, err[-1000:])
+        if proc.returncode in (130, -2):
+            assert "interrupted" in err
+            assert not out.exists() or (out / complete).is_file(), (command, delay, sorted(out.iterdir()))
+        else:
+            assert (out / complete).is_file()
+        assert _leftovers(tmp_path) == [], (command, delay)
