@@ -20,12 +20,12 @@ __all__ = ["OUR_PLANNERS", "geometric_planners", "offered_planners", "refusal", 
 #: Our planners (``ob.Planner`` subclasses in :mod:`.astar_planner`).
 OUR_PLANNERS = ("astar", "astar_shortcut")
 
-#: Refused under kinematics (SE(2) with Dubins / Reeds-Shepp curves), with the reason.
+#: Refused under some kinematics: planner -> (the kinematics, the reason).
 _REFUSED_UNDER_KINEMATICS = {
-    "astar_shortcut": "it shortcuts with straight motions, which a turning radius forbids; use 'astar' "
-                      "(the kinematic A*)",
-    "BFMT": "bidirectional FMT* joins trees through motions it takes as reversible; Dubins curves are "
-            "not, and on a 60 m field it overran a 2 s budget 8x without a solution",
+    "astar_shortcut": (("dubins", "reeds-shepp"), "it shortcuts with straight motions, which a turning radius "
+                                                  "forbids; use 'astar' (the kinematic A*)"),
+    "BFMT": (("dubins",), "bidirectional FMT* joins trees through motions it takes as reversible; Dubins curves "
+                          "are not, and on a 60 m field it overran a 2 s budget 8x without a solution"),
 }
 
 
@@ -54,11 +54,8 @@ def refusal(name: str, kinematics: str = "none") -> str | None:
     """Why ``name`` is not run on a problem with these kinematics, or None when it is."""
     if name in REFUSED_PLANNERS:
         return REFUSED_PLANNERS[name]
-    if kinematics != "none" and name in _REFUSED_UNDER_KINEMATICS:
-        if name == "BFMT" and kinematics == "reeds-shepp":
-            return None
-        return _REFUSED_UNDER_KINEMATICS[name]
-    return None
+    under, why = _REFUSED_UNDER_KINEMATICS.get(name, ((), None))
+    return why if kinematics in under else None
 
 
 def offered_planners(kinematics: str = "none") -> tuple[str, ...]:
@@ -69,8 +66,9 @@ def offered_planners(kinematics: str = "none") -> tuple[str, ...]:
 
 def check_planner_kinematics(name: str, kinematics: str) -> None:
     """Refuse a planner the kinematics forbid (a ConfigError saying why and what to use)."""
-    if kinematics != "none" and refusal(name, kinematics) is not None and name in _REFUSED_UNDER_KINEMATICS:
-        raise ConfigError(f"planner {name!r} is refused under kinematics {kinematics!r}: {refusal(name, kinematics)}")
+    under, why = _REFUSED_UNDER_KINEMATICS.get(name, ((), None))
+    if kinematics in under:
+        raise ConfigError(f"planner {name!r} is refused under kinematics {kinematics!r}: {why}")
 
 
 def check_planner(name: str, kinematics: str = "none") -> None:

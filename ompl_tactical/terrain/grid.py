@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import MapSizeError, TerrainError
 
-__all__ = ["Grid", "MAX_GRID_CELLS"]
+__all__ = ["Grid", "MAX_GRID_CELLS", "grade"]
 
 #: The most cells a grid may have: 10 km x 10 km at 1 m, 0.8 GB per float64 layer. A
 #: larger grid is refused before it is allocated (an outlier far away, a tiny cell size).
@@ -135,3 +135,12 @@ class Grid:
         """The grid of the cells in ``rows`` x ``cols``."""
         return Grid((self.origin[0] + cols.start * self.cell_m, self.origin[1] + rows.start * self.cell_m),
                     self.cell_m, (rows.stop - rows.start, cols.stop - cols.start))
+
+
+def grade(z: np.ndarray, cell_m: float) -> np.ndarray:
+    """|grad z| of a filled (ny, nx) height grid: central differences, one-sided at the border;
+    zeros for a grid less than two cells across (the ground's grade, rise over run)."""
+    if min(z.shape) < 2:
+        return np.zeros(z.shape)
+    gy, gx = np.gradient(z, cell_m)
+    return np.hypot(gx, gy)

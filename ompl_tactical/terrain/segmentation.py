@@ -59,7 +59,7 @@ from ..config import SegmentationConfig
 from ..errors import MapSizeError, SegmentationError
 from ..pointcloud.cloud import OBSTACLE, TERRAIN, PointCloud
 from ..pointcloud.scans import scans_in_sensor_frames
-from .grid import Grid
+from .grid import Grid, grade
 from .ground_surface import GroundSurface
 from .ransac import fit_plane_ransac, well_shaped
 
@@ -204,12 +204,12 @@ class WholeMapSegmenter:
             if not last and c.slope_gain > 0:
                 smooth = ndimage.uniform_filter(dem, size=max(1, int(round(self.slope_smooth_m / c.cell_m))) | 1,
                                                 mode="nearest")
-                slope = c.opening_slope + c.slope_gain * _gradient_norm(smooth, c.cell_m)
+                slope = c.opening_slope + c.slope_gain * grade(smooth, c.cell_m)
             elif not last:
                 break
         # 4. the band around the surface, refit from its own returns
         height = pts[:, 2] - GroundSurface(lo, c.cell_m, dem).height_at(pts[:, :2])
-        gradient = _gradient_norm(dem, c.cell_m).reshape(-1)[cell_of_point]  # the cell's slope
+        gradient = grade(dem, c.cell_m).reshape(-1)[cell_of_point]  # the cell's slope
         terrain = usable & (np.abs(height) <= c.provisional_threshold_m + c.provisional_slope_scalar * gradient)
         for _ in range(self.refits):
             cnt = np.bincount(cell_of_point[terrain], minlength=grid.size)
@@ -217,7 +217,7 @@ class WholeMapSegmenter:
             offset = np.where(cnt > 0, tot / np.maximum(cnt, 1), np.nan).reshape(grid.shape)
             dem = dem + fill_push_pull(offset)
             height = pts[:, 2] - GroundSurface(lo, c.cell_m, dem).height_at(pts[:, :2])
-            gradient = _gradient_norm(dem, c.cell_m).reshape(-1)[cell_of_point]
+            gradient = grade(dem, c.cell_m).reshape(-1)[cell_of_point]
             terrain = usable & (np.abs(height) <= c.threshold_m + c.threshold_slope_scalar * gradient)
         if c.foot_cell_m > 0:
             terrain &= ~_feet_of_obstacles(pts[:, :2], height, lo, c.foot_cell_m,
@@ -358,14 +358,6 @@ def _bridge_decks(filled: np.ndarray, known: np.ndarray, raised: np.ndarray, gro
             continue
         deck[win] |= mine
     return deck
-
-
-def _gradient_norm(z: np.ndarray, cell_m: float) -> np.ndarray:
-    """|grad z| of a filled grid (central differences, one-sided at the border)."""
-    if min(z.shape) < 2:
-        return np.zeros_like(z)
-    gy, gx = np.gradient(z, cell_m)
-    return np.hypot(gx, gy)
 
 
 def _feet_of_obstacles(xy: np.ndarray, height: np.ndarray, origin: np.ndarray, cell_m: float,

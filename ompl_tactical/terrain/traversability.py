@@ -49,7 +49,7 @@ import numpy as np
 from ..config import VehicleConfig
 from ..errors import TerrainError
 from .footprint import HEADING_BINS
-from .grid import Grid
+from .grid import Grid, grade
 
 __all__ = ["TraversabilityMap", "slope_ok", "HEADING_BINS"]
 
@@ -58,8 +58,7 @@ def slope_ok(ground: np.ndarray, known: np.ndarray, cell_m: float, max_slope_deg
     """(ny, nx) bool: the ground's grade (central differences) is within the limit, or unknown."""
     if min(ground.shape) < 2:
         return np.ones(ground.shape, bool)
-    gy, gx = np.gradient(ground, cell_m)
-    return ~known | (np.hypot(gx, gy) <= np.tan(np.deg2rad(max_slope_deg)))
+    return ~known | (grade(ground, cell_m) <= np.tan(np.deg2rad(max_slope_deg)))
 
 
 @dataclass(eq=False)
