@@ -61,6 +61,12 @@ from ..pointcloud.cloud import OBSTACLE, TERRAIN, PointCloud
 from ..pointcloud.scans import scans_in_sensor_frames
 from .grid import Grid, grade
 from .ground_surface import GroundSurface
+from .lowest_surface import (
+    cell_minimum,
+    fill_push_pull,
+    low_outliers,
+    progressive_opening,
+)
 from .ransac import fit_plane_ransac, well_shaped
 
 __all__ = [
@@ -149,15 +155,6 @@ class WholeMapSegmenter:
     roof_height_m: float = 2.0   # a roof stands this high above the building-wide lowest surface
 
     def segment(self, cloud: PointCloud, rng: np.random.Generator) -> np.ndarray:
-        from scipy import ndimage
-
-        from .lowest_surface import (
-            cell_minimum,
-            fill_push_pull,
-            low_outliers,
-            progressive_opening,
-        )
-
         pts = cloud.points
         c = self.config
         lo = pts[:, :2].min(axis=0)
@@ -184,45 +181,64 @@ class WholeMapSegmenter:
         if c.low_outlier_m > 0:
             usable &= ~low_outliers(pts, z_centred, cell_of_point, grid, spacing, c.low_outlier_m)
         zmin = cell_minimum(z_centred, cell_of_point, grid.size, usable).reshape(grid.shape)
+        dem = self._ground_surface(zmin, lo, spacing)
+        terrain = self._classify(pts, dem, lo, grid, cell_of_point, usable)
+        return _labels_from_mask(terrain)
+
+    def _ground_surface(self, zmin: np.ndarray, lo: np.ndarray, spacing: float) -> np.ndarray:
+        """Stages 2-3: the filled ground surface from the cell minima, by a progressive opening
+        at ``opening_slope`` and again at the slope raised by ``slope_gain`` x that surface's
+        grade (over ``slope_smooth_m``)."""
+        from scipy import ndimage
+
+        c = self.config
         known = np.isfinite(zmin)
         filled = fill_push_pull(zmin)
         roof_floor = self._building_floor(filled, c.cell_m)
-        slope = np.full(grid.shape, c.opening_slope)
-        for last in (False, True):
-            objects = progressive_opening(filled, c.cell_m, slope, c.max_window_m)
-            ground_cells = np.where(known & ~objects, zmin, np.nan)
-            # 3. roofs larger than the windows
-            surface = GroundSurface(lo, c.cell_m, ground_cells.copy())
-            surface.reject_plateaus(c.max_step_m, c.max_building_m,
-                                    max_gap_m=max(3 * c.cell_m, 5 * spacing))
-            roof = np.isfinite(ground_cells) & ~np.isfinite(surface.z) & (zmin - roof_floor > self.roof_height_m)
-            ground_cells = np.where(roof, np.nan, ground_cells)
-            if c.bridges == "ground":
-                deck = _bridge_decks(filled, known, objects | roof, np.isfinite(ground_cells), c)
-                ground_cells = np.where(deck & known, zmin, ground_cells)
-            dem = fill_push_pull(ground_cells)
-            if not last and c.slope_gain > 0:
-                smooth = ndimage.uniform_filter(dem, size=max(1, int(round(self.slope_smooth_m / c.cell_m))) | 1,
-                                                mode="nearest")
-                slope = c.opening_slope + c.slope_gain * grade(smooth, c.cell_m)
-            elif not last:
-                break
-        # 4. the band around the surface, refit from its own returns
-        height = pts[:, 2] - GroundSurface(lo, c.cell_m, dem).height_at(pts[:, :2])
-        gradient = grade(dem, c.cell_m).reshape(-1)[cell_of_point]  # the cell's slope
-        terrain = usable & (np.abs(height) <= c.provisional_threshold_m + c.provisional_slope_scalar * gradient)
+        dem = self._ground_pass(zmin, known, filled, roof_floor, lo, spacing, c.opening_slope)
+        if c.slope_gain > 0:
+            smooth = ndimage.uniform_filter(dem, size=max(1, int(round(self.slope_smooth_m / c.cell_m))) | 1,
+                                            mode="nearest")
+            slope = c.opening_slope + c.slope_gain * grade(smooth, c.cell_m)
+            dem = self._ground_pass(zmin, known, filled, roof_floor, lo, spacing, slope)
+        return dem
+
+    def _ground_pass(self, zmin, known, filled, roof_floor, lo, spacing, slope) -> np.ndarray:
+        """One pass: openings flag objects, the plateau rule (gated by the building-wide floor)
+        finds roofs wider than the windows, decks come back with ``bridges: ground``; the
+        remaining cells filled."""
+        c = self.config
+        objects = progressive_opening(filled, c.cell_m, slope, c.max_window_m)
+        ground_cells = np.where(known & ~objects, zmin, np.nan)
+        surface = GroundSurface(lo, c.cell_m, ground_cells.copy())
+        surface.reject_plateaus(c.max_step_m, c.max_building_m, max_gap_m=max(3 * c.cell_m, 5 * spacing))
+        roof = np.isfinite(ground_cells) & ~np.isfinite(surface.z) & (zmin - roof_floor > self.roof_height_m)
+        ground_cells = np.where(roof, np.nan, ground_cells)
+        if c.bridges == "ground":
+            deck = _bridge_decks(filled, known, objects | roof, np.isfinite(ground_cells), c)
+            ground_cells = np.where(deck & known, zmin, ground_cells)
+        return fill_push_pull(ground_cells)
+
+    def _classify(self, pts, dem, lo, grid: Grid, cell_of_point, usable) -> np.ndarray:
+        """Stage 4: (N,) bool terrain: within the slope-adaptive band of the surface, which is
+        refit ``refits`` times from the returns in it; the feet of obstacles excepted."""
+        c = self.config
+
+        def band(dem, threshold, scalar):
+            height = pts[:, 2] - GroundSurface(lo, c.cell_m, dem).height_at(pts[:, :2])
+            slope = grade(dem, c.cell_m).reshape(-1)[cell_of_point]  # the cell's grade
+            return height, usable & (np.abs(height) <= threshold + scalar * slope)
+
+        height, terrain = band(dem, c.provisional_threshold_m, c.provisional_slope_scalar)
         for _ in range(self.refits):
             cnt = np.bincount(cell_of_point[terrain], minlength=grid.size)
             tot = np.bincount(cell_of_point[terrain], weights=height[terrain], minlength=grid.size)
-            offset = np.where(cnt > 0, tot / np.maximum(cnt, 1), np.nan).reshape(grid.shape)
-            dem = dem + fill_push_pull(offset)
-            height = pts[:, 2] - GroundSurface(lo, c.cell_m, dem).height_at(pts[:, :2])
-            gradient = grade(dem, c.cell_m).reshape(-1)[cell_of_point]
-            terrain = usable & (np.abs(height) <= c.threshold_m + c.threshold_slope_scalar * gradient)
+            dem = dem + fill_push_pull(np.where(cnt > 0, tot / np.maximum(cnt, 1), np.nan).reshape(grid.shape))
+            height, terrain = band(dem, c.threshold_m, c.threshold_slope_scalar)
         if c.foot_cell_m > 0:
             terrain &= ~_feet_of_obstacles(pts[:, :2], height, lo, c.foot_cell_m,
                                            c.threshold_m, c.foot_height_m, c.foot_min_points)
-        return _labels_from_mask(terrain)
+        return terrain
 
     def _building_floor(self, filled: np.ndarray, cell_m: float) -> np.ndarray:
         """The lowest surface over square windows as wide as the largest building that lie
