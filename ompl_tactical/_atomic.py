@@ -34,6 +34,18 @@ def storage_error(exc: OSError, target: Path) -> OutputError | None:
 
 
 @contextlib.contextmanager
+def _storage_errors_named(target: Path) -> Iterator[None]:
+    """Re-raise a storage failure inside the block as :func:`storage_error`'s OutputError."""
+    try:
+        yield
+    except OSError as exc:
+        err = storage_error(exc, target)
+        if err is None:
+            raise
+        raise err from None
+
+
+@contextlib.contextmanager
 def atomic_path(target: str | os.PathLike[str]) -> Iterator[Path]:
     """Yield a temporary path beside ``target``; rename it to ``target`` on success.
 
@@ -45,16 +57,11 @@ def atomic_path(target: str | os.PathLike[str]) -> Iterator[Path]:
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = target.with_name(f".{target.stem}.tmp{os.getpid()}{target.suffix}")
     try:
-        try:
+        with _storage_errors_named(target):
             yield tmp
             if not tmp.exists():
                 raise OutputError(f"{target}: the writer produced no file")
             os.replace(tmp, target)
-        except OSError as exc:
-            err = storage_error(exc, target)
-            if err is None:
-                raise
-            raise err from None
     finally:
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
@@ -90,19 +97,15 @@ def atomic_directory(target: str | os.PathLike[str]) -> Iterator[Path]:
         except OSError as exc:
             raise OutputError(f"{target}: cannot write here ({exc.strerror or exc})") from None
         try:
-            yield tmp
-            if target.exists():
-                old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old", dir=parent))
-                os.replace(target, old / "previous")
-                os.replace(tmp, target)
-                shutil.rmtree(old, ignore_errors=True)
-            else:
-                os.replace(tmp, target)
-        except OSError as exc:
-            err = storage_error(exc, target)
-            if err is None:
-                raise
-            raise err from None
+            with _storage_errors_named(target):
+                yield tmp
+                if target.exists():
+                    old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old", dir=parent))
+                    os.replace(target, old / "previous")
+                    os.replace(tmp, target)
+                    shutil.rmtree(old, ignore_errors=True)
+                else:
+                    os.replace(tmp, target)
         finally:
             if tmp.exists():
                 shutil.rmtree(tmp, ignore_errors=True)
