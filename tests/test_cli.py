@@ -468,3 +468,28 @@ def test_ctrl_c_at_random_moments(tmp_path, command, extra, latest, complete):
         else:
             assert (out / complete).is_file()
         assert _leftovers(tmp_path) == [], (command, delay)
+
+
+def test_an_interrupted_import_is_an_interrupt(monkeypatch, capsys):
+    """Regression: Ctrl-C while a C extension initialises (Open3D, 0.1-0.4 s into a command)
+    surfaces as ImportError("initialization failed") caused by the KeyboardInterrupt: exit 130
+    and one line, not a traceback."""
+    import contextlib
+
+    import ompl_tactical._quiet as quiet
+
+    @contextlib.contextmanager
+    def interrupted_import(verbose=False):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as exc:
+            raise ImportError("initialization failed") from exc
+        yield  # pragma: no cover
+
+    monkeypatch.setattr(quiet, "open3d_quiet", interrupted_import)
+    code = main(["world", "--out", "/nonexistent-dir-never-written/w.las"])
+    assert code == 130
+    assert capsys.readouterr().err.strip() == "ompl-tactical world: interrupted"
+    monkeypatch.setattr(quiet, "open3d_quiet", lambda verbose=False: (_ for _ in ()).throw(ImportError("no lib")))
+    with pytest.raises(ImportError, match="no lib"):  # a real import failure is not an interrupt
+        main(["world", "--out", "/nonexistent-dir-never-written/w.las"])

@@ -198,8 +198,8 @@ def main(argv: list[str] | None = None) -> int:
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"ompl-tactical {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
-    except (KeyboardInterrupt, SystemError) as exc:  # SystemError: a Ctrl-C inside a numba call
-        interrupt = interrupt_behind(exc)
+    except BaseException as exc:  # a Ctrl-C, also as the SystemError of a numba call or the
+        interrupt = interrupt_behind(exc)  # ImportError of a C extension it interrupted
         if interrupt is None:
             raise
         if isinstance(interrupt, Terminated):
@@ -211,5 +211,27 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(signal.SIGTERM, previous)
 
 
+def run() -> None:
+    """The console entry point (``ompl-tactical``, ``python -m ompl_tactical``): :func:`main`,
+    then exit with its status.
+
+    Once the command is done and written, Ctrl-C is ignored: a signal landing while the
+    interpreter shuts down would otherwise turn a finished run's status into a kill by
+    SIGINT. After an interrupt (130, 143) the process leaves at once (``os._exit``, stdio
+    flushed): an interrupt can land inside a C extension's initialisation (Open3D's, 0.1-0.4 s
+    into a command), and that half-made module's static destructors then print a leak report
+    and turn the status into 1.
+    """
+    import os
+
+    code = main()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if code in (130, 143):
+        for stream in (sys.stdout, sys.stderr):
+            stream.flush()
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    run()
