@@ -458,9 +458,8 @@ def test_ctrl_c_at_random_moments(tmp_path, command, extra, latest, complete):
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=300)
         assert "Traceback" not in err, (command, delay, err[-2000:])
-        # -2: killed by SIGINT (a shell reports 130 too): a signal that lands while the interpreter
-        # starts, before Python's handler is installed (seen in CI's cold first run at 0.5-1 s),
-        # and once under load after "interrupted" was printed (a second KeyboardInterrupt at exit)
+        # -2: killed by SIGINT (a shell reports 130 too), with no message: seen in CI's cold first
+        # run at 0.5-1 s before the interrupt fixes of run(); its cause is not pinned down
         assert proc.returncode in (130, -2, 0, 1), (command, delay, proc.returncode, err[-1000:])
         if proc.returncode in (130, -2):
             assert proc.returncode == -2 or "interrupted" in err, (command, delay, err[-1000:])
