@@ -19,6 +19,7 @@ def _run(capsys, *argv):
     return code, out.out, out.err
 
 
+@pytest.mark.slow
 def test_world_writes_las_and_ply(builtin, tmp_path, capsys):
     _, cloud = builtin
     code, out, _ = _run(capsys, "world", "--seed", "0", "--out", str(tmp_path / "w.las"))
@@ -394,6 +395,7 @@ def test_output_directory_is_written_as_a_set(tmp_path, capsys):
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
 
 
+@pytest.mark.slow
 def test_sigterm_during_plan_leaves_nothing(tmp_path):
     """SIGTERM while the outputs are being written: exit 143, no output directory, no temporaries."""
     import signal
