@@ -132,6 +132,15 @@ def _tree(scene: _Scene, cx: float, cy: float, radius: float, trunk: float, gap:
     scene.add(idx[inside], scene.ground_at(cx, cy) + trunk + dome, gap=gap)
 
 
+def _trees(scene: _Scene, place: Callable[[], tuple[float, float]], n: int, radius: tuple[float, float],
+           trunk: tuple[float, float], gap: float) -> None:
+    """``n`` trees (:func:`_tree`) at ``place()``, radius and trunk height drawn uniformly, in
+    that order for each tree (the scenes stay the same for a seed)."""
+    for _ in range(n):
+        cx, cy = place()
+        _tree(scene, cx, cy, scene.rng.uniform(*radius), scene.rng.uniform(*trunk), gap)
+
+
 def airborne_scene(kind: str = "city", seed: int = 0, size_m: float = 160.0,
                    density_per_m2: float = 4.0, noise_m: float = 0.03) -> PointCloud:
     """A labelled synthetic airborne tile of ``size_m`` x ``size_m`` metres (see module doc)."""
@@ -163,9 +172,7 @@ def airborne_scene(kind: str = "city", seed: int = 0, size_m: float = 160.0,
             hx, hy = rng.uniform(0.5, 6, 2)
             walls.append(_box(scene, cx, cy, hx, hy, rng.uniform(0, np.pi), rng.uniform(1, 8), False))
     elif kind == "hills":
-        for _ in range(count(60)):
-            cx, cy = spot(3)
-            _tree(scene, cx, cy, rng.uniform(2, 5), rng.uniform(2, 5), 0.3)
+        _trees(scene, lambda: spot(3), count(60), (2, 5), (2, 5), 0.3)
         for _ in range(count(20)):
             cx, cy = spot(3)
             hx, hy = rng.uniform(0.5, 2, 2)
@@ -177,46 +184,31 @@ def airborne_scene(kind: str = "city", seed: int = 0, size_m: float = 160.0,
             cx, cy = spot(max(hx, hy) + 2)
             walls.append(_box(scene, cx, cy, hx, hy, rng.uniform(0, np.pi / 6), rng.uniform(4, 15),
                               gabled=i % 2 == 1))
-        for _ in range(count(20)):
-            cx, cy = spot(3)
-            _tree(scene, cx, cy, rng.uniform(2, 4), rng.uniform(3, 5), 0.3)
+        _trees(scene, lambda: spot(3), count(20), (2, 4), (3, 5), 0.3)
     elif kind == "mall":
         x0, y0 = 0.28 * size_m, 0.25 * size_m
         idx = scene.window(x0, size_m, y0, size_m)
         scene.add(idx, np.full(len(idx), scene.ground_at(size_m, size_m) + rng.uniform(6, 12)))
-        for _ in range(count(8)):
-            cx, cy = rng.uniform(3, x0 - 3), rng.uniform(3, size_m - 3)
-            _tree(scene, cx, cy, rng.uniform(2, 4), rng.uniform(3, 5), 0.3)
+        _trees(scene, lambda: (rng.uniform(3, x0 - 3), rng.uniform(3, size_m - 3)), count(8), (2, 4), (3, 5), 0.3)
     elif kind == "terraces":
         for _ in range(count(15)):
             cx, cy = spot(8)
             hx, hy = rng.uniform(1, 6, 2)
             walls.append(_box(scene, cx, cy, hx, hy, rng.uniform(0, np.pi), rng.uniform(2, 8), False))
-        for _ in range(count(25)):
-            cx, cy = spot(3)
-            _tree(scene, cx, cy, rng.uniform(2, 4), rng.uniform(2, 4), 0.3)
+        _trees(scene, lambda: spot(3), count(25), (2, 4), (2, 4), 0.3)
     elif kind == "steep":
-        for _ in range(count(60)):
-            cx, cy = spot(3)
-            _tree(scene, cx, cy, rng.uniform(2, 5), rng.uniform(2, 5), 0.3)
-        for _ in range(count(60)):
-            cx, cy = spot(2)
-            _tree(scene, cx, cy, rng.uniform(0.7, 1.5), rng.uniform(0.5, 1.0), 0.1)
+        _trees(scene, lambda: spot(3), count(60), (2, 5), (2, 5), 0.3)
+        _trees(scene, lambda: spot(2), count(60), (0.7, 1.5), (0.5, 1.0), 0.1)  # shrubs
     elif kind == "park":
-        for _ in range(count(90)):
-            cx, cy = spot(3)
-            _tree(scene, cx, cy, rng.uniform(2, 6), rng.uniform(2, 6), 0.35)
-        for _ in range(count(150)):  # shrubs: low, dense, round
-            cx, cy = spot(2)
-            _tree(scene, cx, cy, rng.uniform(0.5, 1.5), rng.uniform(0.0, 0.5), 0.1)
+        _trees(scene, lambda: spot(3), count(90), (2, 6), (2, 6), 0.35)
+        _trees(scene, lambda: spot(2), count(150), (0.5, 1.5), (0.0, 0.5), 0.1)  # shrubs: low, dense, round
     elif kind == "bridge":
         c = size_m / 2
         for y0 in (0.3 * size_m, 0.7 * size_m):
             idx = scene.window(c - 15, c + 15, y0 - 3, y0 + 3)
             scene.add(idx, np.full(len(idx), scene.ground_at(c - 18.0, y0) + 1.0))
-        for _ in range(count(40)):
-            cx = c + rng.choice([-1, 1]) * rng.uniform(18, c - 4)
-            _tree(scene, cx, rng.uniform(4, size_m - 4), rng.uniform(2, 5), rng.uniform(2, 5), 0.3)
+        _trees(scene, lambda: (c + rng.choice([-1, 1]) * rng.uniform(18, c - 4), rng.uniform(4, size_m - 4)),
+               count(40), (2, 5), (2, 5), 0.3)
     pts = np.column_stack([scene.xy, scene.z])
     labels = scene.label
     if walls:
