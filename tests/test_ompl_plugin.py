@@ -28,12 +28,13 @@ def field_map(wall_field):
     return wall_field
 
 
-def _problem(tmap, mission=(2.0, 0.0, 2.0)):
+def _problem(tmap, mission=(2.0, 0.0, 2.0), kinematics="none"):
+    """The wall field's problem from (10, 10) to the disk at (50, 10); ``mission`` None: the defaults."""
     from ompl_tactical.ompl_plugin.problem import TerrainProblem
     from ompl_tactical.planning import GoalDisk
 
-    cfg = config_from_dict({"planner": dict(zip(("mu1", "mu2", "mu3"), mission))})
-    return TerrainProblem(tmap, cfg, (10.0, 10.0), GoalDisk((50.0, 10.0), 3.0), kinematics="none")
+    cfg = config_from_dict({} if mission is None else {"planner": dict(zip(("mu1", "mu2", "mu3"), mission))})
+    return TerrainProblem(tmap, cfg, (10.0, 10.0), GoalDisk((50.0, 10.0), 3.0), kinematics=kinematics)
 
 
 def _iterations(n):
@@ -623,13 +624,8 @@ def test_any_ompl_path_to_a_trajectory(field_map, kinematics, tmp_path):
     """One call from any planner's solution to the trajectory and attitude (issue 15, item 5)."""
     from ompl import geometric as og
 
-    from ompl_tactical.config import config_from_dict
     from ompl_tactical.errors import PlanningError
-    from ompl_tactical.ompl_plugin.problem import TerrainProblem
-    from ompl_tactical.planning import GoalDisk
-
-    prob = TerrainProblem(field_map, config_from_dict({}), (10.0, 10.0), GoalDisk((50.0, 10.0), 3.0),
-                          kinematics=kinematics)
+    prob = _problem(field_map, None, kinematics)
     ss = prob.simple_setup()
     ss.setPlanner(og.RRTConnect(prob.si))
     ss.solve(2.0)
@@ -730,10 +726,4 @@ def test_benchmark_simplification_never_raises_the_cost(field_map, tmp_path):
         assert s_cost <= cost + 1e-6 and s_len > 0 and s_time >= 0
     assert any(s_cost < cost - 1.0 for cost, s_cost, _, _ in rows)  # RRTConnect's detours do get cut
     with pytest.raises(ConfigError, match=r"`simplify` shortcuts with straight motions"):
-        from ompl_tactical.config import config_from_dict
-        from ompl_tactical.ompl_plugin.problem import TerrainProblem
-        from ompl_tactical.planning import GoalDisk
-
-        se2 = TerrainProblem(field_map, config_from_dict({}), (10.0, 10.0), GoalDisk((50.0, 10.0), 3.0),
-                             kinematics="dubins")
-        run_benchmark(se2, ["astar"], 0.3, 1, tmp_path / "c", progress=False, simplify=True)
+        run_benchmark(_problem(field_map, None, "dubins"), ["astar"], 0.3, 1, tmp_path / "c", progress=False, simplify=True)
