@@ -458,14 +458,17 @@ def test_ctrl_c_at_random_moments(tmp_path, command, extra, latest, complete):
                                  "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         time.sleep(delay)
         proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=300)
+        said, err = proc.communicate(timeout=300)
         assert "Traceback" not in err, (command, delay, err[-2000:])
         # -2: killed by SIGINT (a shell reports 130 too), with no message: seen in CI's cold first
         # run at 0.5-1 s before the interrupt fixes of run(); its cause is not pinned down
         assert proc.returncode in (130, -2, 0, 1), (command, delay, proc.returncode, err[-1000:])
         if proc.returncode in (130, -2):
-            assert proc.returncode == -2 or "interrupted" in err, (command, delay, err[-1000:])
+            # the CLI says so on stderr; a drive the loop stopped says it in its summary on stdout
+            assert proc.returncode == -2 or "interrupted" in err + said, (command, delay, err[-800:], said[-400:])
             assert not out.exists() or (out / complete).is_file(), (command, delay, sorted(out.iterdir()))
+            if proc.returncode == 130 and "interrupted" not in err:  # the loop kept the drive: written
+                assert command == "simulate" and (out / complete).is_file() and "kept what was driven" in said
         else:
             assert (out / complete).is_file()
         assert _leftovers(tmp_path) == [], (command, delay)
