@@ -223,7 +223,8 @@ BENCH_SCRIPT = textwrap.dedent("""
     from test_ompl_plugin import _problem
     from ompl_tactical.ompl_plugin.benchmark import run_benchmark, read_runs
     prob = _problem(flat_field([60, 40], [(29.5, 30.5, 0, 28, 3000)], 40000, 0))
-    paths = run_benchmark(prob, ["astar", "RRTstar", "BITstar"], 0.3, 3, {out!r}, progress=False)
+    paths = run_benchmark(prob, ["astar", "RRTstar", "BITstar"], 0.3, 3, {out!r}, progress=False,
+                          experiment="flat_field_none")
     runs = read_runs(paths["db"])
     print("RUNS", len(runs), sum(r.solved for r in runs if r.planner == "TacticalAStar"))
 """)
@@ -260,6 +261,7 @@ def test_python_planner_inside_ompl_benchmark_survives_repeated_runs(tmp_path):
     assert {"solution_cost", "path_length_3d", "solution_valid", "time", "solved", "status"} <= cols
     # the experiment's properties: Planner Arena tells experiments apart by them
     props = dict(zip(exp_cols, exp))
+    assert props["name"] == "flat_field_none"  # the whole name, not its last word
     assert {"mu1", "mu2", "mu3", "mission", "map", "kinematics", "vehicle_width_m", "objective"} <= set(props)
     assert float(props["mu1"]) == 2.0 and float(props["mu2"]) == 0.0 and props["kinematics"] == "none"
     log = (tmp_path / "bm" / "benchmark.log").read_text()
@@ -727,3 +729,15 @@ def test_benchmark_simplification_never_raises_the_cost(field_map, tmp_path):
     assert any(s_cost < cost - 1.0 for cost, s_cost, _, _ in rows)  # RRTConnect's detours do get cut
     with pytest.raises(ConfigError, match=r"`simplify` shortcuts with straight motions"):
         run_benchmark(_problem(field_map, None, "dubins"), ["astar"], 0.3, 1, tmp_path / "c", progress=False, simplify=True)
+
+
+def test_benchmark_refuses_an_experiment_name_that_ompls_log_reader_would_cut(field_map, tmp_path):
+    """OMPL's log reader keeps only the last word of the 'Experiment' line: the CLI once wrote
+    'mission5 (none)' and Planner Arena's problem menu showed '(none)'. A name with whitespace is
+    refused before any planning, with a one-word suggestion."""
+    from ompl_tactical.ompl_plugin.benchmark import run_benchmark
+
+    with pytest.raises(ConfigError, match=r"`experiment` must be one non-empty word .* e\.g\. 'mission5_\(none\)'"):
+        run_benchmark(_problem(field_map), ["astar"], 0.3, 1, tmp_path / "b", progress=False,
+                      experiment="mission5 (none)")
+    assert not (tmp_path / "b").exists()

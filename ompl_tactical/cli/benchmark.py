@@ -46,7 +46,7 @@ def _work(args, out: Path) -> int:
                                 kinematics=kinematics)
     source = f"built-in world seed {config.world.seed}" if world is not None else cloud.source
     paths = run_benchmark(problem, planners, args.time, args.runs, out,
-                          experiment=f"{config.name or 'mission'} ({kinematics})", progress=True,
+                          experiment="_".join(f"{config.name or 'mission'} {kinematics}".split()), progress=True,
                           properties=experiment_properties(problem, source), simplify=args.simplify)
     runs = read_runs(paths["db"])
     plot_benchmark(runs, out / "benchmark.png", title=f"{config.name} ({kinematics}): {args.runs} runs x {args.time:g} s per planner")

@@ -324,7 +324,10 @@ def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, r
     can raise the kappa cost) and records :data:`SIMPLIFY_COLUMNS`.
 
     Writes ``benchmark.log`` (OMPL's format, with the extra columns) and ``benchmark.db``
-    into ``out_dir``; returns their paths. Every claimed solution is checked
+    into ``out_dir``; returns their paths. ``experiment`` is one word: OMPL's log reader
+    (``ompl_benchmark_statistics``) keeps only the last whitespace-separated word of the
+    ``Experiment`` line, so a name with spaces reaches the database (and Planner Arena's problem
+    menu) cut short and is refused here. Every claimed solution is checked
     (:meth:`TerrainProblem.check_solution`): one that fails counts as unsolved (``solution
     valid`` 0, no cost) and its reason goes to ``invalid_solutions.csv`` (key ``invalid``).
     """
@@ -334,6 +337,10 @@ def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, r
         raise ConfigError(f"`time` must be > 0 seconds, got {time_s!r}")
     if not (isinstance(runs, int) and runs >= 1):
         raise ConfigError(f"`runs` must be an integer >= 1, got {runs!r}")
+    if not isinstance(experiment, str) or not experiment or any(c.isspace() for c in experiment):
+        raise ConfigError(f"`experiment` must be one non-empty word (OMPL's log reader keeps only the last word "
+                          f"of the experiment line), got {experiment!r}; e.g. "
+                          f"{'_'.join(str(experiment).split()) or 'ompl_tactical'!r}")
     if simplify and problem.kinematics != "none":
         raise ConfigError(f"`simplify` shortcuts with straight motions, which kinematics {problem.kinematics!r} "
                           "forbids")
