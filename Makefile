@@ -6,8 +6,11 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-$(shell sha1sum pyproject.toml | cut -c1-12)
 OUT    ?= out/demo
+ARENA_VENV  := .venv-arena
+ARENA_PY    := $(ARENA_VENV)/bin/python
+ARENA_STAMP := $(ARENA_VENV)/.installed-$(shell sha1sum benchmarks/planner_arena.requirements.txt | cut -c1-12)
 
-.PHONY: setup demo test bench clean syslibs
+.PHONY: setup demo test bench arena clean syslibs
 
 setup: syslibs $(STAMP)
 
@@ -35,5 +38,18 @@ bench: setup
 	$(PY) benchmarks/segmentation.py
 	$(PY) benchmarks/guidance.py
 
+# Planner Arena on a fresh benchmark database, in headless Chromium (Debian's package):
+# screenshots in out/arena, exit 1 on any Shiny or page error. Planner Arena and Playwright
+# live in their own environment (see benchmarks/planner_arena.requirements.txt).
+$(ARENA_STAMP): benchmarks/planner_arena.requirements.txt
+	@test -x $(ARENA_PY) || $(PYTHON) -m venv $(ARENA_VENV)
+	@$(ARENA_PY) -m pip install -q --disable-pip-version-check -r benchmarks/planner_arena.requirements.txt
+	@rm -f $(ARENA_VENV)/.installed-*
+	@touch $@
+
+arena: setup $(ARENA_STAMP)
+	@bash .ci/ensure-chromium.sh
+	$(ARENA_PY) benchmarks/planner_arena.py --bench-python $(PY) --out out/arena
+
 clean:
-	rm -rf $(VENV) out .pytest_cache .hypothesis
+	rm -rf $(VENV) $(ARENA_VENV) out .pytest_cache .hypothesis

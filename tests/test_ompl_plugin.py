@@ -277,7 +277,8 @@ def test_python_planner_inside_ompl_benchmark_survives_repeated_runs(tmp_path):
                            "ON runs.plannerid = plannerConfigs.id WHERE plannerConfigs.name = "
                            "'geometric_TacticalAStar'").fetchone()[0]
     con.close()
-    assert all(b == pytest.approx(c) and n > 0 for b, c, n in astar) and progress == 3
+    # from each run's finish to the 0.3 s limit every 0.05 s (A* takes < 0.3 s here)
+    assert all(b == pytest.approx(c) and n > 0 for b, c, n in astar) and progress >= 3 * 2
 
 
 def test_merge_run_columns_keeps_the_grammar():
@@ -676,6 +677,13 @@ def test_our_planner_rows_get_best_cost_states_and_progress():
     assert "99; 1234; 0.2; 400.500000; " in out and "99; 1200; 0.1; 400.500000; " in out
     assert "2 progress properties for each run\nbest cost DOUBLE\ntime REAL\n2 runs\n400.500000,0.200000,;" in out
     assert out.split("geometric_RRTstar")[1] == log.split("geometric_RRTstar")[1]  # others untouched
+    # sampled as OMPL samples an anytime planner, from the finish to the time limit (Planner
+    # Arena's loess smoother crashes on a planner with a handful of rows); a failed run: one row
+    out = fill_our_planner_rows(log, {"TacticalAStar": [(400.5, 0.12, 1234), (float("nan"), 0.1, 1200)]}, 99,
+                                time_limit_s=0.3, period_s=0.05)
+    progress = out.split("2 runs\n")[-1].split("\n")
+    assert progress[0] == "".join(f"400.500000,{t:.6f},;" for t in (0.12, 0.15, 0.2, 0.25, 0.3))
+    assert progress[1] == "nan,0.100000,;"
 
 
 def test_benchmark_figure_labels_every_planner(tmp_path):

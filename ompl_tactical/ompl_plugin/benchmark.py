@@ -13,6 +13,7 @@ planner reports one, else it is the run's time.
 
 from __future__ import annotations
 
+import math
 import os
 import signal
 import sqlite3
@@ -210,14 +211,30 @@ def describe_objective(log_text: str, cost) -> str:
     return re.sub(r"^Optimization Objective: Path Length.*$", line, log_text, flags=re.M)
 
 
-def fill_our_planner_rows(log_text: str, ours: dict[str, list[tuple[float, float, int]]], graph_edges: int) -> str:
+def fill_our_planner_rows(log_text: str, ours: dict[str, list[tuple[float, float, int]]], graph_edges: int,
+                          time_limit_s: float | None = None, period_s: float = 0.05) -> str:
     """Give our planners' blocks what OMPL's planners report: ``best cost`` (the eq. (3) cost of
     the path, the only one A* finds), ``graph states`` (the nodes it expanded), ``graph motions``
-    (the search graph's directed edges) and a progress table of one sample at its finish, so
-    Planner Arena's progress plots show A* too. ``ours[planner name]`` holds (cost, seconds,
-    expanded) per run. A Python planner cannot register progress properties (the bindings do
-    not expose ``addPlannerProgressProperty``): the log is completed here instead.
+    (the search graph's directed edges) and a progress table, so Planner Arena's progress plots
+    show A* too. ``ours[planner name]`` holds (cost, seconds, expanded) per run.
+
+    Progress is sampled as OMPL samples an anytime planner's (every ``period_s``, the request's
+    time between updates): from A*'s finish to ``time_limit_s``, its best cost is the cost it
+    returned (it does not change after), one sample at the finish when no limit is given or the
+    run failed. The samples matter to Planner Arena 1.0.1 as well: its progress plot (a loess
+    smoother, span 0.1) crashes the server (segmentation fault in scikit-misc) on a planner with
+    fewer than about 10 progress rows and reports an error below about 60. A Python planner
+    cannot register progress properties (the bindings do not expose
+    ``addPlannerProgressProperty``): the log is completed here instead.
     """
+    def samples(cost: float, finish: float) -> str:
+        if time_limit_s is None or not math.isfinite(cost) or finish >= time_limit_s:
+            return f"{cost:.6f},{finish:.6f},;"
+        last = math.floor(time_limit_s / period_s + 1e-9)  # 0.3 / 0.05 is 5.999...
+        times = [finish] + [period_s * k for k in range(math.floor(finish / period_s) + 1, last + 1)
+                            if period_s * k > finish]
+        return "".join(f"{cost:.6f},{t:.6f},;" for t in times)
+
     lines = log_text.splitlines()
     out: list[str] = []
     i = 0
@@ -255,7 +272,7 @@ def fill_our_planner_rows(log_text: str, ours: dict[str, list[tuple[float, float
                 i += 1
             if not any(x.endswith("progress properties for each run") for x in rest):
                 rest = ["2 progress properties for each run", "best cost DOUBLE", "time REAL", f"{k} runs"] + [
-                    f"{c:.6f},{t:.6f},;" for c, t, _ in (stats + [(float("nan"), 0.0, 0)] * k)[:k]]
+                    samples(c, t) for c, t, _ in (stats + [(float("nan"), 0.0, 0)] * k)[:k]]
             out.extend(rest)
             continue
         out.append(line)
@@ -409,7 +426,7 @@ def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, r
     bar.close()
     columns = EXTRA_COLUMNS + (SIMPLIFY_COLUMNS if simplify else ())
     merged = rescale_best_cost(merge_run_columns(text, extra, columns), 1.0 / problem.objective.scale)
-    merged = describe_objective(fill_our_planner_rows(merged, ours, problem.astar.graph.n_edges), problem.cost)
+    merged = describe_objective(fill_our_planner_rows(merged, ours, problem.astar.graph.n_edges, time_s, 0.05), problem.cost)
     paths = {"log": out_dir / "benchmark.log", "db": out_dir / "benchmark.db"}
     with atomic_path(paths["log"]) as tmp_log:
         tmp_log.write_text(merged)
