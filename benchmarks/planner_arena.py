@@ -335,7 +335,7 @@ def main(argv: list[str] | None = None) -> int:
         known = bool(last_lines) and all(KNOWN_PROGRESS_BUG in line for line in last_lines)
         if known:  # the progress tab's upstream bug, and nothing else: expected, noted
             page_errors = [e for e in page_errors if "progress" not in e]
-            notes.add(f"Planner Arena's progress tab on this database: {last_lines[0]} (upstream bug of "
+            notes.add(f"Planner Arena's progress tab on this database: {last_lines[0].split('; valid columns')[0]} (upstream bug of "
                          "plannerarena 1.0.1 on any database with experiment properties; checked on a copy without)")
         else:
             errors += [f"server: {line}" for line in last_lines]

@@ -443,35 +443,46 @@ SMALL_WORLD = ("world:\n  size_m: 150\n  start_xy_m: [20, 20]\n  goal_offset_m: 
     ("demo", [], 12.0, "summary.json"),
 ])
 def test_ctrl_c_at_random_moments(tmp_path, command, extra, latest, complete):
-    """Ctrl-C at seeded random moments of each long command (a small world): exit 130 with no
+    """Ctrl-C at 10 seeded random moments of each long command (a small world): exit 130 with no
     traceback and an output directory that is complete or absent, never a temporary left; a run
-    the signal came too late for exits as usual (0, or 1 for a drive short of the goal)."""
+    the signal came too late for exits as usual (0, or 1 for a drive short of the goal). Two runs
+    at a time (the machine's two cores), each with its own moment and output directory."""
     import signal
     import time
 
     cfg = tmp_path / "small.yaml"
     cfg.write_text(SMALL_WORLD)
     rng = np.random.default_rng({"simulate": 1, "benchmark": 2, "demo": 3}[command])
-    for k, delay in enumerate(np.sort(rng.uniform(0.5, latest, 3))):
-        out = tmp_path / f"out{k}"
-        proc = subprocess.Popen([sys.executable, "-m", "ompl_tactical", command, "--config", str(cfg), *extra,
-                                 "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        time.sleep(delay)
-        proc.send_signal(signal.SIGINT)
-        said, err = proc.communicate(timeout=300)
-        assert "Traceback" not in err, (command, delay, err[-2000:])
-        # -2: killed by SIGINT (a shell reports 130 too), with no message: seen in CI's cold first
-        # run at 0.5-1 s before the interrupt fixes of run(); its cause is not pinned down
-        assert proc.returncode in (130, -2, 0, 1), (command, delay, proc.returncode, err[-1000:])
-        if proc.returncode in (130, -2):
-            # the CLI says so on stderr; a drive the loop stopped says it in its summary on stdout
-            assert proc.returncode == -2 or "interrupted" in err + said, (command, delay, err[-800:], said[-400:])
-            assert not out.exists() or (out / complete).is_file(), (command, delay, sorted(out.iterdir()))
-            if proc.returncode == 130 and "interrupted" not in err:  # the loop kept the drive: written
-                assert command == "simulate" and (out / complete).is_file() and "kept what was driven" in said
-        else:
-            assert (out / complete).is_file()
-        assert _leftovers(tmp_path) == [], (command, delay)
+    delays = np.sort(rng.uniform(0.5, latest, 10))
+    codes = []
+    for first in range(0, len(delays), 2):
+        started = []
+        for k in range(first, min(first + 2, len(delays))):
+            out = tmp_path / f"out{k}"
+            proc = subprocess.Popen([sys.executable, "-m", "ompl_tactical", command, "--config", str(cfg), *extra,
+                                     "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            started.append((proc, out, float(delays[k]), time.monotonic()))
+        for proc, _, delay, t0 in sorted(started, key=lambda s: s[2]):
+            time.sleep(max(0.0, t0 + delay - time.monotonic()))
+            proc.send_signal(signal.SIGINT)
+        for proc, out, delay, _ in started:
+            said, err = proc.communicate(timeout=300)
+            codes.append(proc.returncode)
+            assert "Traceback" not in err, (command, delay, err[-2000:])
+            # -2: killed by SIGINT (a shell reports 130 too), with no message: seen in CI's cold
+            # first run at 0.5-1 s before the interrupt fixes of run(); its cause is not pinned down
+            assert proc.returncode in (130, -2, 0, 1), (command, delay, proc.returncode, err[-1000:])
+            if proc.returncode in (130, -2):
+                # the CLI says so on stderr; a drive the loop stopped says it in its summary on stdout
+                assert proc.returncode == -2 or "interrupted" in err + said, (command, delay, err[-800:], said[-400:])
+                assert not out.exists() or (out / complete).is_file(), (command, delay, sorted(out.iterdir()))
+                if proc.returncode == 130 and "interrupted" not in err:  # the loop kept the drive: written
+                    assert command == "simulate" and (out / complete).is_file() and "kept what was driven" in said
+            else:
+                assert (out / complete).is_file()
+        assert _leftovers(tmp_path) == [], (command, first)
+    print(command, "exit codes", codes)
+    assert sum(c in (130, -2) for c in codes) >= 3, codes  # the moments do land inside the work
 
 
 def test_an_interrupted_import_is_an_interrupt(monkeypatch, capsys):
