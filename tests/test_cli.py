@@ -97,6 +97,9 @@ def test_segment_on_a_full_disk_exits_2_and_leaves_nothing(tmp_path, capsys, mon
     [
         (["segment", "{tmp}/missing.las", "--out", "{tmp}/o.las"], r"missing\.las: no such file"),
         (["segment", "{tmp}/c.npy", "--out", "{tmp}/o.xyz"], r"cannot write extension '\.xyz'"),
+        (["segment", "{tmp}/c.npy", "--out", "{tmp}/"], r"is a directory; the output must be a point-cloud file"),
+        (["plan", "{tmp}/c.npy", "--start", "nan", "1", "--goal", "8", "8", "--mission", "mission1", "--out", "{tmp}/p"],
+         r"`start` must be two finite numbers \(x, y\) in metres, got \(nan, 1\.0\)"),
         (["segment", "{tmp}/c.npy", "--out", "{tmp}/o.las", "--units", "parsec"], r"`units` must be one of"),
         (["segment", "{tmp}/c.npy", "--out", "{tmp}/o.las", "--config", "{tmp}/bad.yaml"],
          r"bad\.yaml: `segmentation\.cone_angle_deg` must be in \(0, 90\), got 120"),
@@ -508,3 +511,17 @@ def test_an_interrupted_import_is_an_interrupt(monkeypatch, capsys):
     monkeypatch.setattr(quiet, "open3d_quiet", lambda verbose=False: (_ for _ in ()).throw(ImportError("no lib")))
     with pytest.raises(ImportError, match="no lib"):  # a real import failure is not an interrupt
         main(["world", "--out", "/nonexistent-dir-never-written/w.las"])
+
+
+def test_library_warnings_reach_a_quiet_command_line(tmp_path):
+    """Regression (issue 14, item 17): the mu2 = 1 warning showed only with --verbose. Quiet by
+    default keeps other libraries' chatter off, not this library's own warnings: one line."""
+    cloud = _small_cloud(tmp_path)
+    mission = tmp_path / "dijkstra.yaml"
+    mission.write_text("name: dijkstra\nplanner:\n  mu1: 1.0\n  mu2: 1.0\n  mu3: 0.7\n")
+    out = subprocess.run([sys.executable, "-m", "ompl_tactical", *_plan_argv(cloud, tmp_path / "p", str(mission))],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-800:]
+    lines = out.stderr.strip().splitlines()
+    assert lines == ["ompl-tactical plan: warning: mu2 = 1: kappa's minimum is 0 and the heuristic vanishes "
+                     "(A* becomes Dijkstra)"], out.stderr

@@ -227,3 +227,8 @@ def test_obstacle_distance_refuses_nan():
     assert d(np.array([[0.0, 2.0, 0.0]]))[0] == pytest.approx(2.0)
     with pytest.raises(TerrainError, match=r"`query` must hold finite \(x, y, z\) points, got 1 with NaN or inf"):
         d(np.array([[np.nan, 0.0, 0.0], [1.0, 1.0, 1.0]]))
+    with pytest.raises(TerrainError, match=r"`query` must be \(N, 3\) points \(x, y, z\) in metres, got shape \(1, 2\)"):
+        d(np.array([[np.nan, 1.0]]))
+    with pytest.raises(TerrainError, match=r"`query` must be numbers"):
+        d([["a", "b", "c"]])
+    assert d(np.array([0.0, 2.0, 0.0]))[0] == pytest.approx(2.0)  # one point, (3,)

@@ -165,11 +165,32 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _setup_logging(verbose: bool) -> None:
-    level = logging.INFO if verbose else logging.ERROR
-    fmt = "%(levelname)s %(name)s: %(message)s" if verbose else "%(message)s"
-    logging.basicConfig(level=level, format=fmt, stream=sys.stderr)
+class _OneLineFormatter(logging.Formatter):
+    """``ompl-tactical COMMAND: warning: message`` for warnings, the bare message otherwise."""
 
+    def __init__(self, command: str) -> None:
+        super().__init__("%(message)s")
+        self.command = command
+
+    def format(self, record: logging.LogRecord) -> str:
+        text = super().format(record)
+        if record.levelno >= logging.WARNING:
+            text = f"ompl-tactical {self.command}: {record.levelname.lower()}: {text}"
+        return text
+
+
+def _setup_logging(verbose: bool, command: str) -> None:
+    """``--verbose``: every library's INFO and up. Quiet (the default): other libraries' errors
+    only, and this library's own warnings (mu2 = 1, dropped non-finite points...), one line each
+    as ``ompl-tactical COMMAND: warning: ...``."""
+    if verbose:
+        logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
+        return
+    if not logging.getLogger().handlers:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(_OneLineFormatter(command))
+        logging.basicConfig(level=logging.ERROR, handlers=[handler])
+    logging.getLogger("ompl_tactical").setLevel(logging.WARNING)
 
 
 def _terminate(signum, frame) -> None:  # noqa: ARG001 (signal handler signature)
@@ -181,7 +202,7 @@ def main(argv: list[str] | None = None) -> int:
     130 Ctrl-C, 143 SIGTERM). Outputs are complete or absent after any of them."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    _setup_logging(args.verbose)
+    _setup_logging(args.verbose, args.command)
     previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         command = importlib.import_module(f".{COMMANDS[args.command]}", __package__)

@@ -260,5 +260,6 @@ def _finite_xy(xy, name: str) -> np.ndarray:
         a = np.zeros(0)
     if a.size < 2 or not np.isfinite(a[:2]).all():
         status = PlanStatus.INVALID_START if name == "start" else PlanStatus.INVALID_GOAL
-        raise PlanningError(f"`{name}` must be two finite numbers (x, y) in metres, got {xy!r}", status)
+        shown = tuple(float(v) for v in a) if 0 < a.size <= 4 else xy
+        raise PlanningError(f"`{name}` must be two finite numbers (x, y) in metres, got {shown!r}", status)
     return a[:2]

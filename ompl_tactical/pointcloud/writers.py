@@ -25,6 +25,9 @@ def check_writable(path: str | Path) -> Path:
     """Raise :class:`CloudFormatError` unless ``path`` has a writable point-cloud extension."""
     path = Path(path)
     ext = path.suffix.lower()
+    if path.is_dir():
+        raise CloudFormatError(f"{path}: is a directory; the output must be a point-cloud file "
+                               f"({', '.join(WRITABLE_EXTENSIONS)})")
     if ext not in WRITABLE_EXTENSIONS:
         raise CloudFormatError(
             f"{path}: cannot write extension {ext or '(none)'!r}; expected one of "

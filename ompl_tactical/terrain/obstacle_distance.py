@@ -42,7 +42,13 @@ class ObstacleDistance:
 
     def __call__(self, query: np.ndarray) -> np.ndarray:
         """(N,) distance from each (N, 3) query point to the nearest obstacle, <= ``cap_m``."""
-        query = np.asarray(query, dtype=np.float64).reshape(-1, 3)
+        try:
+            query = np.asarray(query, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise TerrainError(f"`query` must be numbers, (N, 3) points in metres: {exc}") from None
+        if query.ndim > 2 or query.shape[-1:] != (3,):
+            raise TerrainError(f"`query` must be (N, 3) points (x, y, z) in metres, got shape {query.shape}")
+        query = query.reshape(-1, 3)
         if not np.isfinite(query).all():
             raise TerrainError(f"`query` must hold finite (x, y, z) points, got {int((~np.isfinite(query)).any(1).sum())} "
                                "with NaN or inf")
