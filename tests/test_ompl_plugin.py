@@ -749,3 +749,25 @@ def test_benchmark_refuses_an_experiment_name_that_ompls_log_reader_would_cut(fi
         run_benchmark(_problem(field_map), ["astar"], 0.3, 1, tmp_path / "b", progress=False,
                       experiment="mission5 (none)")
     assert not (tmp_path / "b").exists()
+
+
+@pytest.mark.parametrize("mission", [(2.0, 0.0, 2.0), (1.0, 0.9, 0.7)])
+def test_relaxation_lowers_the_shortcut_and_keeps_every_motion_valid(field_map, mission):
+    """The corners of the straight shortcut settle towards the eq. (3) optimum: never above the
+    plain shortcut's cost (strictly below with the tactical mu), every motion still valid, the
+    ends unchanged; densifying never splits a motion into invalid pieces."""
+    from ompl_tactical.planning.simplify import shortcut_polyline
+
+    prob = _problem(field_map, mission)
+    ss = prob.simple_setup()
+    ss.setPlanner(prob.make_planner("astar"))
+    assert ss.solve(1.0)
+    xy = prob.path_xy(ss)
+    plain = shortcut_polyline(prob.layer, prob.objective.field, xy, relax=False)
+    relaxed = shortcut_polyline(prob.layer, prob.objective.field, xy)
+    cost = prob.objective.path_cost
+    assert cost(relaxed) <= cost(plain) + 1e-9 <= cost(xy) + 2e-9
+    if mission[1] > 0:
+        assert cost(relaxed) < cost(plain) - 0.05, (cost(relaxed), cost(plain))
+    assert np.allclose(relaxed[0], xy[0]) and np.allclose(relaxed[-1], xy[-1])
+    assert all(prob.layer.motion_valid(a, b) for a, b in zip(relaxed[:-1], relaxed[1:]))

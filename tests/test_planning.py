@@ -349,3 +349,4 @@ def test_misuse_gives_the_library_errors():
     g = SearchGraph.from_edges(np.zeros((2, 3)), np.array([[0, 1]]))
     with pytest.raises(PlanningError, match=r"edge costs need the traversability layer"):
         g.edge_costs(TacticalCost(1, 0.5, 1))
+

@@ -117,7 +117,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--goal-radius", type=float, help="goal disk radius (default 5 m)")
     p.add_argument("--mission", required=True, help="mission YAML or name (mission1..mission5, reckless, tactical)")
     p.add_argument("--planners", default=None,
-                   help="comma-separated: astar, astar_shortcut (A* + a cost-non-increasing shortcut, "
+                   help="comma-separated: astar, astar_shortcut (A* + a cost-non-increasing shortcut and relaxation, "
                         "kinematics none only) and any geometric planner of the installed OMPL wheel (AORRTC, "
                         "BFMT, BITstar, BKPIECE1, FMT, InformedRRTstar, KPIECE1, LBKPIECE1, RRT, RRTConnect, "
                         "RRTstar, SORRTstar in 2.0.1; PRM-type ones are refused), or 'all' "

@@ -173,6 +173,93 @@ def shortcut(xs, ys, valid, valid3, ground, known, ox, oy, cell, max_grade, kfie
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def _parts(xs, ys, i, spacing, valid, valid3, ground, known, ox, oy, cell, max_grade):  # pragma: no cover (JIT)
+    """Pieces segment i splits into: ceil(length / spacing), or 1 when one of the pieces is not a
+    valid motion (the footprint is sampled along each motion from its own start, so a piece of
+    a valid motion is not always valid)."""
+    parts = max(1, int(math.ceil(math.hypot(xs[i + 1] - xs[i], ys[i + 1] - ys[i]) / spacing)))
+    for j in range(parts):
+        t0 = j / parts
+        t1 = (j + 1) / parts
+        if not motion_valid(valid, valid3, ground, known, ox, oy, cell, max_grade,
+                            xs[i] + t0 * (xs[i + 1] - xs[i]), ys[i] + t0 * (ys[i + 1] - ys[i]),
+                            xs[i] + t1 * (xs[i + 1] - xs[i]), ys[i] + t1 * (ys[i + 1] - ys[i])):
+            return 1
+    return parts
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def densify(xs, ys, spacing, valid, valid3, ground, known, ox, oy, cell, max_grade):  # pragma: no cover (JIT)
+    """The polyline (xs, ys) with points inserted so no segment is longer than ``spacing``
+    where every piece stays a valid motion (the same curve, more vertices for :func:`relax`)."""
+    k = xs.shape[0]
+    parts = np.empty(max(k - 1, 0), np.int64)
+    n = 1
+    for i in range(k - 1):
+        parts[i] = _parts(xs, ys, i, spacing, valid, valid3, ground, known, ox, oy, cell, max_grade)
+        n += parts[i]
+    px = np.empty(n)
+    py = np.empty(n)
+    px[0] = xs[0]
+    py[0] = ys[0]
+    m = 1
+    for i in range(k - 1):
+        for j in range(1, parts[i] + 1):
+            t = j / parts[i]
+            px[m] = xs[i] + t * (xs[i + 1] - xs[i])
+            py[m] = ys[i] + t * (ys[i + 1] - ys[i])
+            m += 1
+    return px, py
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def relax(xs, ys, valid, valid3, ground, known, ox, oy, cell, max_grade, kfield, step0, step_min,
+          max_rounds):  # pragma: no cover (JIT)
+    """Move the interior vertices of (xs, ys) downhill in eq. (3) cost, never uphill.
+
+    Each round tries, for every interior vertex in turn, eight moves of ``step`` (the compass
+    directions) and keeps the one that lowers the cost of its two segments most, if both
+    motions stay valid (:func:`motion_valid`); a round that moves nothing halves ``step``,
+    down to ``step_min``. The ends stay where they are. Every accepted move lowers the total,
+    so the result never costs more than the input. Returns new arrays.
+    """
+    xs = xs.copy()
+    ys = ys.copy()
+    k = xs.shape[0]
+    step = step0
+    for _ in range(max_rounds):
+        moved = False
+        for i in range(1, k - 1):
+            base = (segment_cost(kfield, ground, known, ox, oy, cell, xs[i - 1], ys[i - 1], xs[i], ys[i])
+                    + segment_cost(kfield, ground, known, ox, oy, cell, xs[i], ys[i], xs[i + 1], ys[i + 1]))
+            best = base
+            bx = xs[i]
+            by = ys[i]
+            for d in range(8):
+                a = d * (math.pi / 4.0)
+                x = xs[i] + step * math.cos(a)
+                y = ys[i] + step * math.sin(a)
+                c = (segment_cost(kfield, ground, known, ox, oy, cell, xs[i - 1], ys[i - 1], x, y)
+                     + segment_cost(kfield, ground, known, ox, oy, cell, x, y, xs[i + 1], ys[i + 1]))
+                if c < best - 1e-9:
+                    if motion_valid(valid, valid3, ground, known, ox, oy, cell, max_grade, xs[i - 1], ys[i - 1], x, y) \
+                            and motion_valid(valid, valid3, ground, known, ox, oy, cell, max_grade, x, y,
+                                             xs[i + 1], ys[i + 1]):
+                        best = c
+                        bx = x
+                        by = y
+            if best < base - 1e-9:
+                xs[i] = bx
+                ys[i] = by
+                moved = True
+        if not moved:
+            step *= 0.5
+            if step < step_min:
+                break
+    return xs, ys
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def pair_dz(ground, known, ox, oy, cell, positions, pairs):  # pragma: no cover (JIT)
     """(M,) the height change :func:`motion_dz` of each undirected edge (mission-independent)."""
     out = np.empty(pairs.shape[0])

@@ -75,14 +75,32 @@ def knot_indices(points: np.ndarray, spacing_m: float) -> np.ndarray:
     return np.unique(np.clip(np.r_[0, idx, len(points) - 1], 0, len(points) - 1))
 
 
-def shortcut_polyline(layer, kfield: np.ndarray, xy: np.ndarray, max_skip: int = 80) -> np.ndarray:
+def shortcut_polyline(layer, kfield: np.ndarray, xy: np.ndarray, max_skip: int = 80, relax: bool = True,
+                      spacing_m: float = 2.0) -> np.ndarray:
     """The cost-non-increasing shortcut of a (K, 2) polyline on a traversability ``layer``:
     from each kept point to the farthest later one (at most ``max_skip`` ahead) whose straight
     motion the layer accepts and whose eq. (3) cost (kappa field ``kfield``) is no more than
-    the stretch it replaces (``_cost_kernels.shortcut``). Returns the kept points."""
-    from ._cost_kernels import shortcut
+    the stretch it replaces (``_cost_kernels.shortcut``). Returns the kept points.
+
+    ``relax`` then lets the corners settle: the shortcut is densified (a vertex every
+    ``spacing_m``), every interior vertex is moved downhill in eq. (3) cost while both its
+    motions stay valid (``_cost_kernels.relax``: compass moves from 2 m down to 2 cm) and the
+    result is shortcut again. Each step only ever lowers the cost, so the output never costs
+    more than the input (the property the tests check); a straight shortcut between graph
+    vertices cannot bend towards the cover an eq. (3) optimum hugs, and relaxation can.
+    """
+    from ._cost_kernels import densify, shortcut
+    from ._cost_kernels import relax as relax_vertices
 
     xy = np.asarray(xy, np.float64)
-    keep = shortcut(np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1]), *layer.kernel_args, kfield,
-                    int(max_skip))
-    return xy[keep]
+    args = layer.kernel_args
+    keep = shortcut(np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1]), *args, kfield, int(max_skip))
+    out = xy[keep]
+    if not relax or len(out) < 2:
+        return out
+    for _ in range(3):  # the second and third passes start from the settled, re-shortcut path
+        xs, ys = densify(np.ascontiguousarray(out[:, 0]), np.ascontiguousarray(out[:, 1]), float(spacing_m), *args)
+        xs, ys = relax_vertices(xs, ys, *args, kfield, 2.0, 0.01, 1000)
+        keep = shortcut(xs, ys, *args, kfield, int(max_skip))
+        out = np.column_stack([xs[keep], ys[keep]])
+    return out
