@@ -61,8 +61,8 @@ def test_defaults_hold_on_other_reliefs(kind, seed):
 
 
 # total error % per ISPRS sample (Sithole & Vosselman 2004), with a margin over what the
-# defaults reach (README: 2.90 / 1.27 / 2.60 / 2.31 / 5.63 / 3.43, mean 3.03)
-ISPRS_BOUNDS = {"samp12": 3.5, "samp21": 2.0, "samp31": 3.2, "samp42": 3.0, "samp53": 6.5, "samp61": 4.2}
+# defaults reach (README: 2.91 / 1.30 / 2.54 / 2.43 / 4.28 / 2.90, mean 2.73)
+ISPRS_BOUNDS = {"samp12": 3.4, "samp21": 1.8, "samp31": 3.0, "samp42": 2.9, "samp53": 5.0, "samp61": 3.4}
 
 
 @pytest.mark.slow
@@ -76,8 +76,9 @@ def test_isprs_filter_test_samples():
         e = filter_test_errors(segment_cloud(cloud), cloud.labels)
         totals[name] = e["total"]
         assert e["total"] <= bound, (name, e)
-        assert e["type_i"] <= 6.0 and e["type_ii"] <= 10.0, (name, e)
-    assert np.mean(list(totals.values())) <= 3.3, totals
+        # Type II reaches 13.9 % on samp53: the vegetation on its quarry faces is taken with them
+        assert e["type_i"] <= 5.0 and e["type_ii"] <= 15.0, (name, e)
+    assert np.mean(list(totals.values())) <= 3.0, totals
 
 
 def test_a_roof_reaching_the_tile_edges_is_not_ground():
@@ -163,3 +164,44 @@ def test_scores_ignore_unlabelled():
     assert s["terrain"]["precision"] == 1.0 and s["terrain"]["recall"] == 0.5
     assert s["obstacle"]["precision"] == 0.5 and s["obstacle"]["recall"] == 1.0
     assert s["terrain"]["support"] == 2
+
+
+def _grid_points(x0, x1, y0, y1, z, step=1.0):
+    xs, ys = np.meshgrid(np.arange(x0, x1, step) + 0.25, np.arange(y0, y1, step) + 0.25)
+    return np.column_stack([xs.ravel(), ys.ravel(), np.broadcast_to(z, xs.size) if np.isscalar(z) else z(xs.ravel())])
+
+
+def test_a_cliff_face_between_terrain_is_terrain_a_wall_under_a_roof_is_not():
+    """Stage 4's face rule: returns on a 10 m quarry wall, with terrain above and below it, join
+    the terrain; a building's wall, whose top is a roof (not terrain), stays an obstacle."""
+    from ompl_tactical.terrain.grid import Grid
+    from ompl_tactical.terrain.segmentation import _terrain_faces
+
+    low, high = _grid_points(0, 20, 0, 20, 0.0), _grid_points(22, 40, 0, 20, 10.0)
+    ys = np.arange(0, 20, 1.0) + 0.25
+    face = np.array([[x, y, 10.0 * (x - 20) / 2] for x in (20.3, 20.8, 21.3, 21.8) for y in ys])
+    for roof_is_terrain, expected in ((True, True), (False, False)):
+        pts = np.vstack([low, high, face])
+        terrain = np.r_[np.ones(len(low), bool), np.full(len(high), roof_is_terrain), np.zeros(len(face), bool)]
+        grid = Grid.covering(pts[:, :2], 1.0, origin=pts[:, :2].min(0))
+        got = _terrain_faces(pts, terrain, grid, grid.flat_index(pts[:, :2]), 1.0, 2.0)
+        on_face = got[len(low) + len(high):]
+        assert on_face.mean() > 0.9 if expected else not on_face.any(), (roof_is_terrain, on_face.mean())
+        assert not got[:len(low)].any()  # terrain already is not re-labelled
+
+
+def test_a_low_raised_bench_is_not_a_roof_a_storey_is():
+    """The plateau rule's gate: raised cells less than a storey (roof_height_m) above the ground
+    next to them are terrain (a terrace bench, a bump), higher ones stay roofs; a roof with no
+    ground near it (a wide roof's middle) stays a roof."""
+    from ompl_tactical.terrain.segmentation import _low_rimmed
+
+    zmin = np.zeros((40, 40))
+    zmin[10:30, 10:16] = 1.5   # a bench
+    zmin[10:30, 24:30] = 4.0   # a storey
+    roof = zmin > 0
+    ground = np.where(roof, np.nan, zmin)
+    low = _low_rimmed(roof, ground, zmin, 2.0, 3)
+    assert low[10:30, 10:16].all() and not low[10:30, 24:30].any() and not low[~roof].any()
+    wide = np.ones((40, 40), bool)  # no ground anywhere near: kept as a roof
+    assert not _low_rimmed(wide, np.full((40, 40), np.nan), np.full((40, 40), 1.0), 2.0, 3).any()

@@ -31,20 +31,28 @@ returns per-point labels (0 terrain, 1 obstacle).
        most of its rim and smaller than ``max_building_m`` across is a roof (or a bridge
        deck), if it also stands 2 m above the lowest surface over a window as large as
        the largest building (so a courtyard, a ditch's far bank or a hillside terrace is
-       not). No rim of ground around the roof is needed: a roof reaching the map's edge
-       is judged on the rim it has.
+       not) and 2 m (a storey) above the ground within about three point spacings where
+       there is ground that near (so a terrace bench or a bump on an embankment is not).
+       No rim of ground around the roof is needed: a roof reaching the map's edge is
+       judged on the rim it has.
     4. *Classification*: every return within ``threshold_m`` plus ``threshold_slope_scalar``
        times the local slope of the ground surface is terrain (first with the wider
        ``provisional_threshold_m`` and ``provisional_slope_scalar`` band, from which the
        surface is refit twice), except near-ground returns in a fine column that also
-       rises 0.3-1.2 m above it (the foot of a trunk, a wall or a rock).
+       rises 0.3-1.2 m above it (the foot of a trunk, a wall or a rock). Then *faces*:
+       a return with terrain both above and below it within about two point spacings,
+       where that terrain rises at least ``face_grade`` (rise over run), is terrain too:
+       cliffs, quarry walls and terrace risers, which every opening rejects with the rim
+       above them (a building's wall has a roof above it, not terrain).
 
 Parameters a user tunes: ``threshold_m`` (sensor noise and ground roughness; 0.3 m
 for a vehicle's LiDAR and most airborne surveys), ``max_window_m`` (the half-width of the
 largest object the openings remove; buildings up to ``max_building_m`` are found by
 stage 3), ``opening_slope`` (raise it on steep, rough terrain, lower it where low
 objects on flat ground matter), ``cone_angle_deg`` (the steepest ground to accept) and
-``max_building_m`` (the largest roof; a larger raised area is taken as a terrace).
+``max_building_m`` (the largest roof; a larger raised area is taken as a terrace) and
+``face_grade`` (0 turns the face rule off, e.g. where sheer walls stand on terrain and a
+terrace above them, as buildings dug into a hillside do).
 """
 
 from __future__ import annotations
@@ -153,6 +161,7 @@ class WholeMapSegmenter:
     refits: int = 2              # refits of the ground surface from the band's returns
     slope_smooth_m: float = 5.0  # the first pass's ground slope is taken over this window
     roof_height_m: float = 2.0   # a roof stands this high above the building-wide lowest surface
+    #                              and above the ground within ~3 point spacings, where there is some
 
     def segment(self, cloud: PointCloud, rng: np.random.Generator) -> np.ndarray:
         pts = cloud.points
@@ -182,7 +191,7 @@ class WholeMapSegmenter:
             usable &= ~low_outliers(pts, z_centred, cell_of_point, grid, spacing, c.low_outlier_m)
         zmin = cell_minimum(z_centred, cell_of_point, grid.size, usable).reshape(grid.shape)
         dem = self._ground_surface(zmin, lo, spacing)
-        terrain = self._classify(pts, dem, lo, grid, cell_of_point, usable)
+        terrain = self._classify(pts, dem, lo, grid, cell_of_point, usable, spacing)
         return _labels_from_mask(terrain)
 
     def _ground_surface(self, zmin: np.ndarray, lo: np.ndarray, spacing: float) -> np.ndarray:
@@ -213,13 +222,16 @@ class WholeMapSegmenter:
         surface = GroundSurface(lo, c.cell_m, ground_cells.copy())
         surface.reject_plateaus(c.max_step_m, c.max_building_m, max_gap_m=max(3 * c.cell_m, 5 * spacing))
         roof = np.isfinite(ground_cells) & ~np.isfinite(surface.z) & (zmin - roof_floor > self.roof_height_m)
+        if roof.any():  # terrace risers and bumps are raised plateaus too, but lower than a storey
+            reach = max(3, int(np.ceil(3 * spacing / c.cell_m)))
+            roof &= ~_low_rimmed(roof, ground_cells, zmin, self.roof_height_m, reach)
         ground_cells = np.where(roof, np.nan, ground_cells)
         if c.bridges == "ground":
             deck = _bridge_decks(filled, known, objects | roof, np.isfinite(ground_cells), c)
             ground_cells = np.where(deck & known, zmin, ground_cells)
         return fill_push_pull(ground_cells)
 
-    def _classify(self, pts, dem, lo, grid: Grid, cell_of_point, usable) -> np.ndarray:
+    def _classify(self, pts, dem, lo, grid: Grid, cell_of_point, usable, spacing: float) -> np.ndarray:
         """Stage 4: (N,) bool terrain: within the slope-adaptive band of the surface, which is
         refit ``refits`` times from the returns in it; the feet of obstacles excepted."""
         c = self.config
@@ -238,6 +250,8 @@ class WholeMapSegmenter:
         if c.foot_cell_m > 0:
             terrain &= ~_feet_of_obstacles(pts[:, :2], height, lo, c.foot_cell_m,
                                            c.threshold_m, c.foot_height_m, c.foot_min_points)
+        if c.face_grade > 0:
+            terrain |= usable & _terrain_faces(pts, terrain, grid, cell_of_point, spacing, c.face_grade)
         return terrain
 
     def _building_floor(self, filled: np.ndarray, cell_m: float) -> np.ndarray:
@@ -374,6 +388,59 @@ def _bridge_decks(filled: np.ndarray, known: np.ndarray, raised: np.ndarray, gro
             continue
         deck[win] |= mine
     return deck
+
+
+def _low_rimmed(roof: np.ndarray, ground: np.ndarray, zmin: np.ndarray, step_m: float, reach_cells: int) -> np.ndarray:
+    """(ny, nx) bool: cells of ``roof`` that stand less than ``step_m`` above the mean of the
+    known ``ground`` cells within ``reach_cells`` of them: terrain bumps and terrace risers, not
+    roofs. A roof cell with no ground that near (inside a wide roof, or a roof reaching the
+    map's edge) stays a roof."""
+    from scipy import ndimage
+
+    known = np.isfinite(ground) & ~roof
+    size = 2 * reach_cells + 1
+    count = ndimage.uniform_filter(known.astype(np.float64), size=size, mode="constant")
+    total = ndimage.uniform_filter(np.where(known, ground, 0.0), size=size, mode="constant")
+    near = count * size * size >= 3
+    mean = np.where(near, total / np.maximum(count, 1e-12), np.inf)
+    return roof & near & (zmin - mean < step_m)
+
+
+def _terrain_faces(pts: np.ndarray, terrain: np.ndarray, grid: Grid, cell_of_point: np.ndarray, spacing: float,
+                   face_grade: float, rounds: int = 6, margin_m: float = 0.2) -> np.ndarray:
+    """(N,) bool: returns on steep terrain faces (cliffs, quarry walls, the risers of
+    terraces), which every opening-based filter rejects with the rim above them.
+
+    A return is on a face when, within about two point spacings (at least 1.5 m), terrain
+    lies both above it and below it (by ``margin_m``) and that terrain rises at least
+    ``face_grade`` (rise over run; 2 is 63 deg) across the neighbourhood. A building wall has
+    ground below but a roof, not terrain, above; a tree on a slope stands far above the slope's
+    terrain. Grown ``rounds`` times (each round's faces are terrain for the next), cell by cell
+    on the segmenter's grid, so it stays O(N).
+    """
+    from scipy import ndimage
+
+    reach = max(2.0 * spacing, 1.5)
+    half = max(1, int(np.ceil(reach / grid.cell_m)))
+    run_m = (half + 0.5) * grid.cell_m
+    z = pts[:, 2]
+    face = np.zeros(len(pts), bool)
+    on = terrain.copy()
+    for _ in range(rounds):
+        top = np.full(grid.size, -np.inf)
+        bottom = np.full(grid.size, np.inf)
+        np.maximum.at(top, cell_of_point[on], z[on])
+        np.minimum.at(bottom, cell_of_point[on], z[on])
+        hi = ndimage.maximum_filter(top.reshape(grid.shape), size=2 * half + 1, mode="constant",
+                                    cval=-np.inf).reshape(-1)[cell_of_point]
+        lo = ndimage.minimum_filter(bottom.reshape(grid.shape), size=2 * half + 1, mode="constant",
+                                    cval=np.inf).reshape(-1)[cell_of_point]
+        new = ~on & (hi > z + margin_m) & (lo < z - margin_m) & (hi - lo >= face_grade * run_m)
+        if not new.any():
+            break
+        face |= new
+        on |= new
+    return face
 
 
 def _feet_of_obstacles(xy: np.ndarray, height: np.ndarray, origin: np.ndarray, cell_m: float,
