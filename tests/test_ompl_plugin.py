@@ -771,3 +771,40 @@ def test_relaxation_lowers_the_shortcut_and_keeps_every_motion_valid(field_map, 
         assert cost(relaxed) < cost(plain) - 0.05, (cost(relaxed), cost(plain))
     assert np.allclose(relaxed[0], xy[0]) and np.allclose(relaxed[-1], xy[-1])
     assert all(prob.layer.motion_valid(a, b) for a, b in zip(relaxed[:-1], relaxed[1:]))
+
+
+@pytest.fixture(scope="module")
+def bumpy_field():
+    """``wall_field``'s layout on wavy ground (0.8 m waves): splitting a segment there changes its
+    3-D length, which a flat field never shows."""
+    from ompl_tactical.pointcloud import prepare_cloud
+    from ompl_tactical.terrain import build_terrain_map
+
+    rng = np.random.default_rng(4)
+    g = rng.uniform([0, 0], [60, 40], (40000, 2))
+    ground = np.column_stack([g, 0.8 * np.sin(g[:, 0] / 2.0) * np.cos(g[:, 1] / 3.0)])
+    w = np.column_stack([rng.uniform(29.5, 30.5, 3000), rng.uniform(0, 28, 3000), rng.uniform(1.0, 2.5, 3000)])
+    labels = np.r_[np.zeros(len(ground)), np.ones(len(w))].astype(np.int8)
+    return build_terrain_map(prepare_cloud(np.vstack([ground, w]), labels), labels)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_shortcut_never_raises_the_cost_on_uneven_ground(bumpy_field, seed):
+    """Regression: densifying for the relaxation split segments whose 3-D length then grew over
+    the waves, and SORRT*'s simplified cost came out above its own in 3 runs of 10 (built-in
+    world, mission 1). Any polyline, its simplification costs no more, relaxed or not."""
+    from ompl_tactical.planning.simplify import shortcut_polyline
+
+    prob = _problem(bumpy_field, (1.0, 0.9, 0.7))
+    res = prob.astar.plan((10, 10), (50, 10), 3.0).raise_for_status()
+    rng = np.random.default_rng(seed)
+    xy = np.asarray(res.waypoints, np.float64)[:, :2]
+    xy = xy[np.sort(rng.choice(len(xy), size=max(3, len(xy) // (seed + 2)), replace=False))]
+    xy[1:-1] += rng.normal(0, 0.3 * seed, (len(xy) - 2, 2))
+    cost = prob.objective.path_cost
+    for relax in (False, True):
+        out = shortcut_polyline(prob.layer, prob.objective.field, xy, relax=relax)
+        assert cost(out) <= cost(xy) + 1e-6, (relax, cost(out), cost(xy))
+        # a near-optimal input (an anytime planner's late path) is where the split showed
+        again = shortcut_polyline(prob.layer, prob.objective.field, out, relax=relax)
+        assert cost(again) <= cost(out) + 1e-6, (relax, cost(again), cost(out))

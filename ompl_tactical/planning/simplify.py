@@ -89,7 +89,7 @@ def shortcut_polyline(layer, kfield: np.ndarray, xy: np.ndarray, max_skip: int =
     more than the input (the property the tests check); a straight shortcut between graph
     vertices cannot bend towards the cover an eq. (3) optimum hugs, and relaxation can.
     """
-    from ._cost_kernels import densify, shortcut
+    from ._cost_kernels import densify, path_cost, shortcut
     from ._cost_kernels import relax as relax_vertices
 
     xy = np.asarray(xy, np.float64)
@@ -98,9 +98,21 @@ def shortcut_polyline(layer, kfield: np.ndarray, xy: np.ndarray, max_skip: int =
     out = xy[keep]
     if not relax or len(out) < 2:
         return out
+    valid, valid3, ground, known, ox, oy, cell, _ = args
+
+    def cost(p: np.ndarray) -> float:
+        return float(path_cost(kfield, ground, known, ox, oy, cell, np.ascontiguousarray(p[:, 0]),
+                               np.ascontiguousarray(p[:, 1])))
+
+    best, best_cost = out, cost(out)
     for _ in range(3):  # the second and third passes start from the settled, re-shortcut path
         xs, ys = densify(np.ascontiguousarray(out[:, 0]), np.ascontiguousarray(out[:, 1]), float(spacing_m), *args)
         xs, ys = relax_vertices(xs, ys, *args, kfield, 2.0, 0.01, 1000)
         keep = shortcut(xs, ys, *args, kfield, int(max_skip))
         out = np.column_stack([xs[keep], ys[keep]])
-    return out
+        c = cost(out)
+        if c < best_cost:
+            best, best_cost = out, c
+    # Splitting a segment can raise its 3-D length over uneven ground (the pieces follow the
+    # ground's heights at their ends), so a pass is kept only when it is cheaper.
+    return best
