@@ -57,3 +57,33 @@ def test_canopy_above_the_box_does_not_block():
     assert fg.valid[r, c].any(axis=1).all()  # under the crown, next to the trunk, the box fits
     rt, ct, _ = tmap.voxels.grid.index(np.array([[15.0, 15.0]]))
     assert not fg.valid[rt[0], ct[0]].any()
+
+
+def test_ctrl_c_inside_an_fcl_callback_is_an_interrupt(wall_map, monkeypatch, capfd):
+    """Regression (found by the Ctrl-C test at a random moment of `benchmark`): a SIGINT landing
+    in FCL's collision callback was swallowed by its Cython wrapper, printed as a traceback, and
+    the build went on. Deferred, it stops the build as a KeyboardInterrupt with nothing printed."""
+    import os
+    import signal
+
+    import fcl
+
+    real = fcl.defaultCollisionCallback
+    calls = [0]
+
+    def interrupted(*args):
+        calls[0] += 1
+        if calls[0] == 5:
+            os.kill(os.getpid(), signal.SIGINT)
+        return real(*args)
+
+    monkeypatch.setattr(fcl, "defaultCollisionCallback", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        FootprintGrid.build(wall_map, VehicleConfig(length_m=3.0, width_m=2.0))
+    stopped_at = calls[0]
+    calls[0] = 10**9  # past the trigger: a whole build, counted from 10**9
+    FootprintGrid.build(wall_map, VehicleConfig(length_m=3.0, width_m=2.0))
+    whole = calls[0] - 10**9
+    assert 5 <= stopped_at < whole / 2, (stopped_at, whole)  # stopped soon after the signal
+    assert "Traceback" not in capfd.readouterr().err
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler

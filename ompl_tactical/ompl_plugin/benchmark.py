@@ -15,11 +15,8 @@ from __future__ import annotations
 
 import math
 import os
-import signal
 import sqlite3
-import sys
 import tempfile
-import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +25,7 @@ import numpy as np
 
 from .._atomic import atomic_path
 from .._progress import progress_bar
+from .._signals import DeferredSignals
 from ..config import DEFAULT_PLANNERS, TacticalConfig
 from ..errors import ConfigError
 from ..planning.cost import GoalDisk
@@ -440,8 +438,9 @@ def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, r
     return paths
 
 
-class _DeferredSignals:
-    """Ctrl-C (SIGINT) and SIGTERM while OMPL plans are recorded, not raised.
+class _DeferredSignals(DeferredSignals):
+    """Ctrl-C (SIGINT) and SIGTERM while OMPL plans are recorded, not raised
+    (:class:`~ompl_tactical._signals.DeferredSignals`).
 
     Raised inside a Python callback (the validity checker, the objective), the exception
     unwinds through OMPL's solve while its termination-condition thread is still joinable,
@@ -452,34 +451,8 @@ class _DeferredSignals:
     """
 
     def __init__(self, time_s: float) -> None:
+        super().__init__(f"stopping after the current run (at most {time_s:g} s)")
         self.time_s = time_s
-        self.received: list[int] = []
-        self.previous: dict[int, object] = {}
-
-    def _record(self, signum, frame) -> None:  # noqa: ARG002 (signal handler signature)
-        if not self.received:
-            print(f"stopping after the current run (at most {self.time_s:g} s)", file=sys.stderr, flush=True)
-        self.received.append(signum)
-
-    def __enter__(self) -> _DeferredSignals:
-        if threading.current_thread() is threading.main_thread():
-            self.previous = {sig: signal.signal(sig, self._record) for sig in (signal.SIGINT, signal.SIGTERM)}
-        return self
-
-    def __exit__(self, *exc) -> None:
-        for sig, handler in self.previous.items():
-            signal.signal(sig, handler)
-
-    def raise_if_any(self) -> None:
-        """Raise the first recorded signal as its own handler would (KeyboardInterrupt for
-        Ctrl-C; the caller's SIGTERM handler, e.g. the CLI's, for SIGTERM)."""
-        if not self.received:
-            return
-        sig = self.received[0]
-        handler = self.previous.get(sig)
-        if callable(handler):
-            handler(sig, None)
-        raise KeyboardInterrupt
 
 
 def _to_database(log: Path, db: Path) -> None:

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._signals import DeferredSignals
 from ..config import VehicleConfig
 
 __all__ = ["FootprintGrid", "HEADING_BINS", "clearance_grid"]
@@ -86,23 +87,31 @@ class FootprintGrid:
         request = fcl.CollisionRequest()
         checks = 0
         angles = (np.arange(bins) + 0.0) * np.pi / bins
-        for i in range(n_band):
-            n = normals[i]
-            if not np.isfinite(n).all():
-                valid[rows[i], cols[i], :] = False
-                continue
-            centre = np.array([centres[i, 0], centres[i, 1], ground[i]]) + n * (vehicle.ground_clearance_m + 0.5 * h)
-            for b, a in enumerate(angles):
-                fwd = np.array([np.cos(a), np.sin(a), 0.0])
-                x = fwd - n * (fwd @ n)
-                x /= np.linalg.norm(x)
-                rot = np.column_stack([x, np.cross(n, x), n])
-                box.setTransform(fcl.Transform(rot, centre))
-                data = fcl.CollisionData(request=request)
-                manager.collide(box, data, fcl.defaultCollisionCallback)
-                checks += 1
-                valid[rows[i], cols[i], b] = not data.result.is_collision
+        with DeferredSignals() as deferred:  # FCL's Cython callback swallows a KeyboardInterrupt
+            for i in range(n_band):
+                deferred.raise_if_any()
+                checks += _check_cell(fcl, manager, box, request, valid, rows[i], cols[i], centres[i], ground[i],
+                                      normals[i], angles, vehicle, h)
+        deferred.raise_if_any()
         return cls(valid, checks, n_band, clear)
+
+
+def _check_cell(fcl, manager, box, request, valid, row, col, centre_xy, ground, n, angles, vehicle, h) -> int:
+    """FCL checks of the vehicle box at one cell, every heading bin; returns the checks made."""
+    if not np.isfinite(n).all():
+        valid[row, col, :] = False
+        return 0
+    centre = np.array([centre_xy[0], centre_xy[1], ground]) + n * (vehicle.ground_clearance_m + 0.5 * h)
+    for b, a in enumerate(angles):
+        fwd = np.array([np.cos(a), np.sin(a), 0.0])
+        x = fwd - n * (fwd @ n)
+        x /= np.linalg.norm(x)
+        rot = np.column_stack([x, np.cross(n, x), n])
+        box.setTransform(fcl.Transform(rot, centre))
+        data = fcl.CollisionData(request=request)
+        manager.collide(box, data, fcl.defaultCollisionCallback)
+        valid[row, col, b] = not data.result.is_collision
+    return len(angles)
 
 
 def _near_band(points: np.ndarray, centres: np.ndarray, radius: float) -> np.ndarray:

@@ -1,0 +1,50 @@
+"""Ctrl-C (SIGINT) and SIGTERM deferred while C++ code that calls back into Python runs.
+
+Raised inside a callback that a C++ library invokes (OMPL's validity checker and objective,
+FCL's collision callback), a KeyboardInterrupt either unwinds through the library's frames
+(OMPL: "terminate called without an active exception", exit 134) or is swallowed and printed
+as a traceback while the work goes on (FCL's Cython callback). Recorded instead, the signal
+is raised by :meth:`DeferredSignals.raise_if_any` from plain Python, where unwinding is safe,
+as the handler it replaced would have raised it.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+
+
+class DeferredSignals:
+    """Context manager: record SIGINT/SIGTERM (main thread only); ``raise_if_any`` raises the
+    first as its previous handler would (KeyboardInterrupt for Ctrl-C; the caller's SIGTERM
+    handler, e.g. the CLI's, for SIGTERM). ``notice`` is printed to stderr at the first signal."""
+
+    def __init__(self, notice: str | None = None) -> None:
+        self.notice = notice
+        self.received: list[int] = []
+        self.previous: dict[int, object] = {}
+
+    def _record(self, signum, frame) -> None:  # noqa: ARG002 (signal handler signature)
+        if not self.received and self.notice:
+            print(self.notice, file=sys.stderr, flush=True)
+        self.received.append(signum)
+
+    def __enter__(self) -> DeferredSignals:
+        if threading.current_thread() is threading.main_thread():
+            self.previous = {sig: signal.signal(sig, self._record) for sig in (signal.SIGINT, signal.SIGTERM)}
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for sig, handler in self.previous.items():
+            signal.signal(sig, handler)
+        self.previous = {}
+
+    def raise_if_any(self) -> None:
+        if not self.received:
+            return
+        sig = self.received[0]
+        handler = self.previous.get(sig)
+        if callable(handler):
+            handler(sig, None)
+        raise KeyboardInterrupt
