@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ._viewshed import THREATS
 from .errors import ConfigError
 
 __all__ = [
@@ -373,11 +374,14 @@ class PlannerConfig:
     kinematics: str = "dubins"
     turn_radius_margin: float = 0.15
     primitive_length_m: float = 2.0
+    mu4: float = 0.0
 
     def __post_init__(self) -> None:
         _positive(self, "mu1", "mu3", "goal_radius_m", "waypoint_tolerance_m", "max_waypoint_spacing_m",
                   "primitive_length_m")
         _require(self.kinematics in KINEMATICS, "kinematics", " | ".join(KINEMATICS), self.kinematics)
+        _require(isinstance(self.mu4, (int, float)) and math.isfinite(self.mu4) and self.mu4 >= 0, "mu4",
+                 "a finite number >= 0 (the weight of the visibility prior; 0 = the paper's cost)", self.mu4)
         _require(isinstance(self.turn_radius_margin, (int, float)) and 0 <= self.turn_radius_margin <= 1,
                  "turn_radius_margin", "in [0, 1]", self.turn_radius_margin)
         _require(isinstance(self.mu2, (int, float)) and 0.0 <= self.mu2 <= 1.0, "mu2", "in [0, 1]",
@@ -420,13 +424,18 @@ class AttitudeConfig:
 
 @dataclass(frozen=True)
 class ExposureConfig:
-    """Exposure of a path to observers (a tactical measure beyond length and distance).
+    """Exposure of a path to observers (a tactical measure beyond length and distance), and
+    the threat model the planner's visibility prior assumes.
 
     ``observers`` observers stand at seeded random open positions of the true world
     (``min_clearance_m`` from any obstacle), eyes ``eye_height_m`` above the ground. A
     path point (``target_height_m`` above the ground, every ``sample_step_m``) is seen by
     an observer within ``range_m`` when the line of sight through the world's mesh is
-    clear.
+    clear. ``threat`` says where observers stand: ``uniform`` (any open spot alike) or
+    ``vantage`` (among ``candidates`` open spots, with probability proportional to the
+    square of each one's viewshed: observation posts on key terrain). The evaluation draws
+    with ``seed``; the planner's prior (:mod:`ompl_tactical.terrain.visibility`) draws
+    ``prior_candidates`` spots of its own with ``prior_seed`` and never sees the evaluation's.
     """
 
     observers: int = 50
@@ -436,10 +445,20 @@ class ExposureConfig:
     sample_step_m: float = 1.0
     min_clearance_m: float = 3.0
     seed: int = 0
+    threat: str = "uniform"
+    candidates: int = 400
+    prior_candidates: int = 200
+    prior_seed: int = 1
 
     def __post_init__(self) -> None:
         _require(isinstance(self.observers, int) and self.observers >= 1, "observers", "an integer >= 1",
                  self.observers)
+        _require(self.threat in THREATS, "threat", " | ".join(THREATS), self.threat)
+        for name in ("candidates", "prior_candidates"):
+            _require(isinstance(getattr(self, name), int) and 1 <= getattr(self, name) <= 100_000, name,
+                     "an integer in [1, 100000]", getattr(self, name))
+        _require(isinstance(self.prior_seed, int) and self.prior_seed >= 0, "prior_seed", "an integer >= 0",
+                 self.prior_seed)
         _positive(self, "range_m", "eye_height_m", "target_height_m", "sample_step_m")
         _require(self.min_clearance_m >= 0, "min_clearance_m", ">= 0", self.min_clearance_m)
         _require(isinstance(self.seed, int), "seed", "an integer", self.seed)

@@ -19,7 +19,7 @@ from .terrain import TerrainMap, build_terrain_map, segment_cloud
 from .trajectory import Trajectory, build_trajectory
 
 __all__ = ["plan", "TerrainStage", "terrain_from_cloud", "mission_summary", "plan_missions", "trajectory_for",
-           "trajectory_summary"]
+           "trajectory_summary", "attach_visibility_prior"]
 
 
 @dataclass(eq=False)
@@ -47,6 +47,22 @@ def terrain_from_cloud(cloud: PointCloud, config: TacticalConfig, seed: int = 0,
     return TerrainStage(labels, tmap, t1 - t0, time.perf_counter() - t1)
 
 
+def attach_visibility_prior(layer, points: np.ndarray, config: TacticalConfig, progress: bool = False):
+    """Compute the visibility prior of ``config.exposure``'s threat model on ``layer`` (its grid,
+    ground and valid cells) against the 2.5-D maximum-height surface of ``points`` (the whole
+    cloud: terrain, roofs and crowns), attach it (``layer.set_visibility``) and return it
+    (:class:`~ompl_tactical.terrain.visibility.VisibilityPrior`: seconds, rays per second)."""
+    from .terrain.visibility import max_height_surface, visibility_prior
+
+    ground = np.where(layer.known, layer.ground, np.nan)
+    fill = float(np.nanmean(ground)) if np.isfinite(ground).any() else 0.0
+    ground = np.where(np.isfinite(ground), ground, fill)
+    surface = max_height_surface(points, layer.grid, ground)
+    prior = visibility_prior(layer, surface, config.exposure)
+    layer.set_visibility(prior.probability)
+    return prior
+
+
 def mission_summary(name: str, cost: TacticalCost, result: PlanResult) -> dict:
     """The per-mission record of ``summary.json``."""
     m = result.metrics
@@ -55,6 +71,7 @@ def mission_summary(name: str, cost: TacticalCost, result: PlanResult) -> dict:
         "mu1": cost.mu1,
         "mu2": cost.mu2,
         "mu3": cost.mu3,
+        "mu4": cost.mu4,
         "reached_goal": result.reached_goal,
         "path_length_m": None if m is None else round(m.path_length_m, 3),
         "mean_obstacle_distance_m": None if m is None else round(m.mean_obstacle_distance_m, 3),
@@ -159,4 +176,6 @@ def plan(cloud: PointCloud | str, start_xy, goal_xy, mission: str = "mission1", 
     cfg = mission_config(mission, config)
     stage = terrain_from_cloud(cloud, cfg, seed)
     planner = TacticalPlanner(stage.tmap, cfg.vehicle, cfg.planner)
+    if cfg.planner.mu4 > 0:
+        attach_visibility_prior(planner.layer, cloud.points, cfg)
     return planner.plan(start_xy, goal_xy, goal_radius_m, TacticalCost.from_config(cfg.planner))

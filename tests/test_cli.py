@@ -525,3 +525,15 @@ def test_library_warnings_reach_a_quiet_command_line(tmp_path):
     lines = out.stderr.strip().splitlines()
     assert lines == ["ompl-tactical plan: warning: mu2 = 1: kappa's minimum is 0 and the heuristic vanishes "
                      "(A* becomes Dijkstra)"], out.stderr
+
+
+def test_plan_covert_computes_the_visibility_prior_from_the_cloud(tmp_path, capsys):
+    """`--mission covert` (mu4 > 0): the prior of the threat model is computed from the cloud and
+    recorded in summary.json; the path still reaches the goal."""
+    cloud = _small_cloud(tmp_path)
+    assert main(_plan_argv(cloud, tmp_path / "p", "covert")) == 0
+    out = capsys.readouterr().out
+    assert "visibility prior (uniform, 200 spots, 100 m)" in out
+    summary = json.loads((tmp_path / "p" / "summary.json").read_text())
+    assert summary["mu4"] == 3.0 and summary["visibility_prior"]["threat"] == "uniform"
+    assert summary["reached_goal"] is True

@@ -237,3 +237,10 @@ def test_interrupt_behind():
         assert isinstance(interrupt_behind(exc), Terminated)
     assert interrupt_behind(SystemError("other")) is None
     assert interrupt_behind(ValueError("x")) is None
+
+
+def test_the_online_loop_refuses_the_covert_term_for_now(world):
+    """mu4 > 0 needs the visibility prior, which the online map does not update yet: a clear
+    error before any scan, not a drive that silently ignores it."""
+    with pytest.raises(ConfigError, match=r"`planner.mu4` = 3: the online loop does not carry the visibility prior"):
+        GuidanceLoop(world, mission_config("covert"))

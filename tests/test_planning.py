@@ -26,7 +26,7 @@ from ompl_tactical.planning import (
     kappa,
     mission_config,
 )
-from ompl_tactical.planning.missions import PRESETS, TABLE_I
+from ompl_tactical.planning.missions import COVERT, PRESETS, TABLE_I
 from ompl_tactical.planning.simplify import simplify_path
 from ompl_tactical.pointcloud import read_cloud
 from ompl_tactical.terrain import build_terrain_map
@@ -96,16 +96,24 @@ def _random_graph(rng, n, p_edge):
     return SearchGraph.from_edges(pos, e, layer=layer)
 
 
+def _with_prior(g, rng, mu4):
+    """The graph's layer with a random visibility prior when mu4 > 0 (the covert term)."""
+    if mu4 > 0:
+        g.layer.set_visibility(rng.uniform(0.0, 1.0, g.layer.grid.shape))
+
+
 @settings(max_examples=40, deadline=None)
 @given(seed=st.integers(0, 10_000), mu=mus, n=st.integers(5, 300), p=st.floats(0.5, 1.0),
-       radius=st.floats(0.5, 15))
-def test_astar_cost_equals_dijkstra(seed, mu, n, p, radius):
-    """On the planner's own edge costs (eq. 3 along each motion), A* finds Dijkstra's optimum."""
+       radius=st.floats(0.5, 15), mu4=st.sampled_from([0.0, 0.5, 10.0]))
+def test_astar_cost_equals_dijkstra(seed, mu, n, p, radius, mu4):
+    """On the planner's own edge costs (eq. 3 along each motion, with mu4 x the visibility prior
+    added), A* finds Dijkstra's optimum: the eq. (4) heuristic stays admissible."""
     from scipy.sparse.csgraph import dijkstra
 
     rng = np.random.default_rng(seed)
     g = _random_graph(rng, n, p)
-    cost = TacticalCost(*mu)
+    _with_prior(g, rng, mu4)
+    cost = TacticalCost(*mu, mu4=mu4)
     goal = GoalDisk(tuple(rng.uniform(0, 50, 2)), radius)
     is_goal = goal.contains(g.positions)
     w = g.edge_costs(cost)
@@ -126,12 +134,14 @@ def test_astar_cost_equals_dijkstra(seed, mu, n, p, radius):
 
 
 @settings(max_examples=30, deadline=None)
-@given(seed=st.integers(0, 10_000), mu=mus, radius=st.floats(0.5, 15))
-def test_heuristic_is_consistent(seed, mu, radius):
-    """h(u) <= c(u, v) + h(v) on every edge, with the stored (float32) costs; h = 0 in the goal."""
+@given(seed=st.integers(0, 10_000), mu=mus, radius=st.floats(0.5, 15), mu4=st.sampled_from([0.0, 0.5, 10.0]))
+def test_heuristic_is_consistent(seed, mu, radius, mu4):
+    """h(u) <= c(u, v) + h(v) on every edge, with the stored (float32) costs; h = 0 in the goal;
+    the covert term (mu4 x the visibility prior, >= 0) keeps it so."""
     rng = np.random.default_rng(seed)
     g = _random_graph(rng, 200, 1.0)
-    cost = TacticalCost(*mu)
+    _with_prior(g, rng, mu4)
+    cost = TacticalCost(*mu, mu4=mu4)
     goal = GoalDisk(tuple(rng.uniform(0, 50, 2)), radius)
     h = cost.heuristic(g.positions, goal)
     src = g.edge_sources()
@@ -171,6 +181,18 @@ def test_mission_files_match_table_i():
         assert (cfg.planner.mu1, cfg.planner.mu2, cfg.planner.mu3) == mu
         assert cfg.name == name
         assert mission_config(name).planner == cfg.planner
+    for name, mu in COVERT.items():
+        cfg = mission_config(ROOT / "configs" / "missions" / f"{name}.yaml")
+        assert (cfg.planner.mu1, cfg.planner.mu2, cfg.planner.mu3, cfg.planner.mu4) == mu and cfg.name == name
+        assert mission_config(name).planner == cfg.planner
+    # a Table I name is the paper's cost whatever the base says: mu4 = 0
+    from dataclasses import replace
+
+    from ompl_tactical.config import TacticalConfig
+
+    base = TacticalConfig()
+    base = replace(base, planner=replace(base.planner, mu4=5.0))
+    assert mission_config("mission5", base).planner.mu4 == 0.0
     lo, hi = PRESETS["reckless"], PRESETS["tactical"]
     assert lo[0] > 1 and 0 <= lo[1] <= 0.5 and lo[2] > 0.7
     assert 0 < hi[0] < 1 and 0.5 < hi[1] <= 1 and 0 < hi[2] < 0.7
@@ -350,3 +372,31 @@ def test_misuse_gives_the_library_errors():
     with pytest.raises(PlanningError, match=r"edge costs need the traversability layer"):
         g.edge_costs(TacticalCost(1, 0.5, 1))
 
+
+
+def test_mu4_zero_is_the_papers_cost_and_mu4_needs_a_prior(rng):
+    """mu4 = 0: the field is kappa of d2 bit for bit (Table I unchanged); mu4 > 0 adds mu4 x the
+    prior and refuses a layer without one; a replaced prior is not served from the graph's cache."""
+    layer = _random_layer(rng)
+    plain = TacticalCost(1.0, 0.9, 0.7)
+    assert np.array_equal(TacticalCost(1.0, 0.9, 0.7, mu4=0.0).field(layer), plain.kappa(layer.d2))
+    covert = TacticalCost(1.0, 0.9, 0.7, mu4=4.0)
+    with pytest.raises(ConfigError, match=r"`mu4` = 4 weighs the visibility prior, which this traversability layer"):
+        covert.field(layer)
+    prior = rng.uniform(0, 1, layer.grid.shape)
+    layer.set_visibility(prior)
+    assert np.allclose(covert.field(layer), plain.kappa(layer.d2) + 4.0 * prior)
+    assert covert.field(layer).min() >= covert.kappa_min
+    with pytest.raises(ConfigError, match=r"`mu4` must be a finite number >= 0"):
+        TacticalCost(1.0, 0.9, 0.7, mu4=-1.0)
+    with pytest.raises(ConfigError, match=r"`planner.mu4` must be a finite number >= 0"):
+        config_from_dict({"planner": {"mu4": -0.5}})
+    from ompl_tactical.errors import TerrainError
+
+    with pytest.raises(TerrainError, match=r"the visibility prior must be a \(50, 50\) grid of probabilities"):
+        layer.set_visibility(np.full((3, 3), 0.5))
+    g = _random_graph(rng, 50, 1.0)
+    g.layer.set_visibility(np.zeros(g.layer.grid.shape))
+    before = g.edge_costs(covert).copy()
+    g.layer.set_visibility(np.ones(g.layer.grid.shape))
+    assert (g.edge_costs(covert) > before).all()  # recomputed, not the cached costs

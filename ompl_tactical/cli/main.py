@@ -93,7 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--goal-radius", type=float, help="goal disk radius (default: planner.goal_radius_m, 5 m)")
     p.add_argument("--mission", required=True,
                    help="mission YAML (configs/missions/mission1.yaml ...) or a name: mission1..mission5, "
-                        "reckless, tactical")
+                        "reckless, tactical, covert")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--mode", choices=SEGMENTATION_MODES,
                    help="segmentation mode (default: the configuration's)")
@@ -115,7 +115,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--start", nargs=2, type=float, metavar=("X", "Y"), help="start (cloud frame and units)")
     p.add_argument("--goal", nargs=2, type=float, metavar=("X", "Y"), help="goal disk centre")
     p.add_argument("--goal-radius", type=float, help="goal disk radius (default 5 m)")
-    p.add_argument("--mission", required=True, help="mission YAML or name (mission1..mission5, reckless, tactical)")
+    p.add_argument("--mission", required=True,
+                   help="mission YAML or name (mission1..mission5, reckless, tactical, covert)")
     p.add_argument("--planners", default=None,
                    help="comma-separated: astar, astar_shortcut (A* + a cost-non-increasing shortcut and relaxation, "
                         "kinematics none only) and any geometric planner of the installed OMPL wheel (AORRTC, "
@@ -145,7 +146,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "1 when the drive ended otherwise (collision, no path, cycle limit), 130 on "
                                    "Ctrl-C.")
     p.add_argument("--mission", required=True,
-                   help="mission YAML or name (mission1..mission5, reckless, tactical)")
+                   help="mission YAML or name (mission1..mission5, reckless, tactical, covert)")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--config", help="YAML configuration (its `world` and `guidance` sections)")
     p.add_argument("--cycles", type=int, help="at most this many cycles (default: guidance.max_cycles)")

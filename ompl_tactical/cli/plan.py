@@ -23,7 +23,12 @@ __all__ = ["run"]
 
 def _work(args, out: Path) -> int:
     """Carry out ``plan``, writing into ``out``; returns the exit status."""
-    from ..pipeline import mission_summary, terrain_from_cloud, trajectory_summary
+    from ..pipeline import (
+        attach_visibility_prior,
+        mission_summary,
+        terrain_from_cloud,
+        trajectory_summary,
+    )
     from ..planning import TacticalCost, TacticalPlanner, mission_config
     from ..plots import plot_frames, plot_paths_3d, plot_paths_top
 
@@ -37,6 +42,11 @@ def _work(args, out: Path) -> int:
 
     compile_astar()
     planner = TacticalPlanner(stage.tmap, config.vehicle, config.planner)
+    prior = None
+    if cost.mu4 > 0:  # the covert term: the visibility prior of the threat model, from the cloud itself
+        prior = attach_visibility_prior(planner.layer, cloud.points, config)
+        say(f"visibility prior ({prior.threat}, {prior.candidates} spots, {prior.range_m:g} m): {prior.seconds:.2f} s, "
+            f"{prior.rays_per_s:.3g} rays/s")
     result = planner.plan(start, goal, radius, cost).raise_for_status()
     if len(result.waypoints) < 2:
         d = float(np.hypot(*(np.asarray(start, float)[:2] - np.asarray(result.goal_xy or goal, float)[:2])))
@@ -51,6 +61,9 @@ def _work(args, out: Path) -> int:
                    goal_snapped_m=round(result.goal_snapped_m, 3), unseen_rule=stage.tmap.unseen_rule,
                    segmentation_s=round(stage.segmentation_s, 3), terrain_build_s=round(stage.terrain_s, 3),
                    graph_build_s=round(planner.graph_time_s, 3))
+    if prior is not None:
+        summary.update(visibility_prior={"threat": prior.threat, "candidates": prior.candidates, "seed": prior.seed,
+                                         "range_m": prior.range_m, "seconds": round(prior.seconds, 3)})
     write_json(out / "summary.json", summary)
     goal_xy = result.goal_xy or goal
     plot_paths_top(stage.tmap, [(config.name, result.waypoints)], out / "path_top.png", start, goal_xy, radius,

@@ -39,7 +39,7 @@ import numpy as np
 
 from .._polyline import resample_polyline
 from ..config import TacticalConfig
-from ..errors import SimulationError, TacticalError, interrupt_behind
+from ..errors import ConfigError, SimulationError, TacticalError, interrupt_behind
 from ..planning.astar import astar_csr
 from ..planning.cost import GoalDisk, TacticalCost
 from ..planning.planner import PlanResult
@@ -107,13 +107,17 @@ class GuidanceLoop:
     def __init__(self, world: BuiltinWorld, config: TacticalConfig, seed: int = 0):
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise SimulationError(f"`seed` must be an integer >= 0, got {seed!r}")
+        self.cost = TacticalCost.from_config(config.planner)
+        if self.cost.mu4 > 0:
+            raise ConfigError(f"`planner.mu4` = {self.cost.mu4:g}: the online loop does not carry the visibility prior "
+                              "yet (its map grows scan by scan); plan the covert mission offline (`plan`, `benchmark`, "
+                              "TerrainProblem) or drive with mu4 = 0")
         self.world = world
         self.config = config
         self.g = config.guidance
         self.rng = np.random.default_rng([seed, 0x601DE])
         self._scene = world.raycasting_scene()
         self._obstacles = world.raycasting_scene(obstacles_only=True)
-        self.cost = TacticalCost.from_config(config.planner)
         self.goal = GoalDisk(tuple(world.config.goal_xy_m), world.config.goal_radius_m)
         start = world.start_xyz
         self.map = OnlineMap(world.config.size_m, config, start_height_m=float(start[2]),

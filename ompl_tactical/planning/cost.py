@@ -54,12 +54,15 @@ class TacticalCost:
     mu1: float
     mu2: float
     mu3: float
+    mu4: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("mu1", "mu3"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise ConfigError(f"`{name}` must be > 0, got {v!r}")
+        if not (np.isfinite(self.mu4) and self.mu4 >= 0.0):
+            raise ConfigError(f"`mu4` must be a finite number >= 0, got {self.mu4!r}")
         if not (np.isfinite(self.mu2) and 0.0 <= self.mu2 <= 1.0):
             raise ConfigError(f"`mu2` must be in [0, 1], got {self.mu2!r}")
         if self.mu2 == 1.0:
@@ -68,7 +71,7 @@ class TacticalCost:
     @classmethod
     def from_config(cls, planner: PlannerConfig) -> TacticalCost:
         """kappa's parameters from a planner configuration."""
-        return cls(planner.mu1, planner.mu2, planner.mu3)
+        return cls(planner.mu1, planner.mu2, planner.mu3, planner.mu4)
 
     def kappa(self, alpha: np.ndarray) -> np.ndarray:
         """Eq. (5) at obstacle distances ``alpha`` (metres)."""
@@ -84,8 +87,21 @@ class TacticalCost:
         return (1.0 - self.mu2) * goal.distance(xy)
 
     def field(self, layer) -> np.ndarray:
-        """(ny, nx) kappa of a traversability layer's per-cell d2 (what the eq. (3) kernels integrate)."""
-        return self.kappa(layer.d2)
+        """(ny, nx) what the eq. (3) kernels integrate per metre in each cell: kappa of the layer's
+        d2, plus ``mu4`` x the layer's visibility prior (the probability that an observer of the
+        threat model sees the vehicle there, :mod:`ompl_tactical.terrain.visibility`) when
+        ``mu4 > 0``. The added term is >= 0, so every cell still costs >= 1 - mu2 per metre and
+        eq. (4)'s heuristic stays admissible and consistent; ``mu4 = 0`` is the paper's cost,
+        bit for bit."""
+        k = self.kappa(layer.d2)
+        if self.mu4 > 0:
+            prior = getattr(layer, "visibility", None)
+            if prior is None:
+                raise ConfigError(f"`mu4` = {self.mu4:g} weighs the visibility prior, which this traversability layer "
+                                  "has not: give the map one (TerrainMap.with_visibility_prior, or plan with a "
+                                  "mission that sets mu4 through the pipeline)")
+            k = k + self.mu4 * prior
+        return k
 
     def path_cost(self, layer, path_xy: np.ndarray, field: np.ndarray | None = None) -> float:
         """Eq. (3) along a polyline (K, 2+) over a traversability layer: the sum of its motions' costs.

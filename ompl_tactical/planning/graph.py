@@ -51,7 +51,7 @@ class SearchGraph:
     layer: TraversabilityMap | None = None
     pairs: np.ndarray | None = None  # (M, 2) the undirected edges
     pair_of_edge: np.ndarray | None = None  # (E,) int32: the undirected edge of each directed one
-    _costs: dict = field(default_factory=dict, repr=False)  # (mu1, mu2, mu3) -> (kappa field, edge costs)
+    _costs: dict = field(default_factory=dict, repr=False)  # (mu1..mu4, prior) -> (kappa field, edge costs)
     _pair_dz: np.ndarray | None = field(default=None, repr=False)  # height change of each pair
 
     @property
@@ -84,7 +84,7 @@ class SearchGraph:
     def edge_costs(self, cost: TacticalCost) -> np.ndarray:
         """(E,) float32, rounded up: the eq. (3) cost of every directed edge's motion.
 
-        Computed once per (mu1, mu2, mu3) and undirected edge (a motion costs the same
+        Computed once per (mu1, mu2, mu3, mu4, prior) and undirected edge (a motion costs the same
         both ways) with the kernel the OMPL objective uses, and kept; rounding up keeps
         the eq. (4) heuristic consistent (see ``csr_lengths``).
         """
@@ -97,7 +97,8 @@ class SearchGraph:
     def _mission(self, cost: TacticalCost) -> tuple[np.ndarray, np.ndarray]:
         if self.layer is None:
             raise PlanningError("edge costs need the traversability layer; build the graph with build_search_graph")
-        key = (cost.mu1, cost.mu2, cost.mu3)
+        version = getattr(self.layer, "visibility_version", 0) if cost.mu4 > 0 else None
+        key = (cost.mu1, cost.mu2, cost.mu3, cost.mu4, version)
         if key not in self._costs:
             from ._cost_kernels import graph_edge_costs, pair_dz
 

@@ -13,7 +13,7 @@ from pathlib import Path
 from ..config import TacticalConfig, load_config
 from ..errors import ConfigError
 
-__all__ = ["TABLE_I", "PRESETS", "mission_config", "TABLE_I_LENGTHS_M"]
+__all__ = ["TABLE_I", "PRESETS", "COVERT", "mission_config", "TABLE_I_LENGTHS_M"]
 
 #: Table I: (mu1, mu2, mu3) per mission.
 TABLE_I: dict[str, tuple[float, float, float]] = {
@@ -34,19 +34,27 @@ PRESETS: dict[str, tuple[float, float, float]] = {
     "tactical": (0.5, 0.8, 0.3),  # mu1 in (0, 1), mu2 in (0.5, 1], mu3 in (0, 0.7)
 }
 
+#: Missions with the exposure term (issue 16): (mu1, mu2, mu3, mu4). ``covert`` is mission 5's
+#: kappa plus 3 x the visibility prior: on the built-in world (vantage prior, 20 evaluation
+#: seeds) the smallest weight tried that lowered both exposures, at 1.03x mission 1's length;
+#: 10 and 30 lengthened the path more without a clear further gain (README, exposure results).
+COVERT: dict[str, tuple[float, float, float, float]] = {
+    "covert": (1.0, 0.9, 0.7, 3.0),
+}
+
 
 def mission_config(mission: str | Path, base: TacticalConfig | None = None) -> TacticalConfig:
     """A full configuration for a mission name (``mission1``..``mission5``, ``reckless``,
-    ``tactical``) or a YAML file; both keep ``base``'s other fields (a file overrides
+    ``tactical``, ``covert``) or a YAML file; both keep ``base``'s other fields (a file overrides
     only what it sets)."""
     base = base or TacticalConfig()
     if not isinstance(mission, (str, Path)):
         raise ConfigError(f"`mission` must be a mission name or a YAML file path, got {mission!r}")
     key = str(mission)
-    table = {**TABLE_I, **PRESETS}
-    if key in table:
-        mu1, mu2, mu3 = table[key]
-        return replace(base, name=key, planner=replace(base.planner, mu1=mu1, mu2=mu2, mu3=mu3))
+    table = {**{k: (*v, 0.0) for k, v in {**TABLE_I, **PRESETS}.items()}, **COVERT}
+    if key in table:  # a named mission is its own cost: the paper's (mu4 = 0) or the covert preset's
+        mu1, mu2, mu3, mu4 = table[key]
+        return replace(base, name=key, planner=replace(base.planner, mu1=mu1, mu2=mu2, mu3=mu3, mu4=mu4))
     path = Path(mission)
     if path.suffix.lower() not in (".yaml", ".yml"):
         raise ConfigError(f"`mission` must be a YAML file or one of {', '.join(table)}, got {key!r}")

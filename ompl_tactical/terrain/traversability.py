@@ -89,6 +89,19 @@ class TraversabilityMap:
     max_grade: float
     valid_heading: np.ndarray = None
     valid: np.ndarray = None
+    visibility: np.ndarray | None = None
+    visibility_version: int = 0
+
+    def set_visibility(self, probability: np.ndarray) -> None:
+        """Attach the visibility prior (per cell, the probability that an observer of the threat
+        model sees the vehicle there; :mod:`ompl_tactical.terrain.visibility`), which a cost with
+        ``mu4 > 0`` adds to kappa. Replacing it invalidates the search graph's cached costs."""
+        p = np.asarray(probability, np.float64)
+        if p.shape != self.grid.shape or not np.isfinite(p).all() or p.min() < 0 or p.max() > 1:
+            raise TerrainError(f"the visibility prior must be a {self.grid.shape} grid of probabilities in [0, 1], "
+                               f"got shape {p.shape}")
+        self.visibility = np.ascontiguousarray(p)
+        self.visibility_version += 1
 
     def __post_init__(self) -> None:
         shape = self.grid.shape

@@ -24,7 +24,7 @@ from .._polyline import resample_polyline
 from ..config import ExposureConfig
 from .builtin import BuiltinWorld
 
-__all__ = ["Exposure", "place_observers", "path_exposure", "ExposureMeter"]
+__all__ = ["Exposure", "place_observers", "path_exposure", "ExposureMeter", "true_surface"]
 
 
 @dataclass(frozen=True)
@@ -39,20 +39,60 @@ class Exposure:
         return {"exposure_share": round(self.share, 4), "exposure_mean_observers": round(self.mean_observers, 3)}
 
 
-def place_observers(world: BuiltinWorld, config: ExposureConfig) -> np.ndarray:
-    """(K, 3) observer eye positions at open spots of ``world``, deterministic in ``config.seed``."""
-    rng = np.random.default_rng([config.seed, 0x0B5E7E])
+def _open_spots(world: BuiltinWorld, count: int, clearance_m: float, rng: np.random.Generator) -> np.ndarray:
+    """(count, 2) random spots at least ``clearance_m`` from every obstacle's footprint."""
     size = world.config.size_m
     centres = np.array([ob.center[:2] for ob in world.obstacles]) if world.obstacles else np.zeros((0, 2))
     radii = np.array([ob.footprint_radius() for ob in world.obstacles]) if world.obstacles else np.zeros(0)
     out: list[np.ndarray] = []
-    while len(out) < config.observers:
-        xy = rng.uniform(0.0, size, (4 * config.observers, 2))
+    while len(out) < count:
+        xy = rng.uniform(0.0, size, (4 * count, 2))
         if len(centres):
             gap = np.linalg.norm(xy[:, None, :] - centres[None], axis=-1) - radii[None]
-            xy = xy[(gap >= config.min_clearance_m).all(axis=1)]
-        out.extend(xy[: config.observers - len(out)])
-    xy = np.asarray(out)
+            xy = xy[(gap >= clearance_m).all(axis=1)]
+        out.extend(xy[: count - len(out)])
+    return np.asarray(out)
+
+
+def true_surface(world: BuiltinWorld, cell_m: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """The true world's 2.5-D surface on a ``cell_m`` grid from (0, 0): (highest point of terrain
+    and obstacles over each cell centre, by vertical ray casting; the terrain's height there)."""
+    import open3d as o3d
+
+    n = int(np.ceil(world.config.size_m / cell_m))
+    ix, iy = np.meshgrid(np.arange(n), np.arange(n), indexing="xy")
+    x, y = ((ix + 0.5) * cell_m).ravel(), ((iy + 0.5) * cell_m).ravel()
+    top = float(world.obstacle_vertices[:, 2].max() if len(world.obstacle_vertices) else 0.0)
+    top = max(top, float(world.terrain_vertices[:, 2].max())) + 10.0
+    rays = np.column_stack([x, y, np.full(x.size, top), np.zeros(x.size), np.zeros(x.size), -np.ones(x.size)])
+    hit = world.raycasting_scene().cast_rays(o3d.core.Tensor(rays.astype(np.float32)))["t_hit"].numpy()
+    ground = world.relief.height(x, y)
+    surface = np.where(np.isfinite(hit), top - hit, ground)
+    return np.maximum(surface, ground).reshape(n, n), ground.reshape(n, n)
+
+
+def place_observers(world: BuiltinWorld, config: ExposureConfig) -> np.ndarray:
+    """(K, 3) observer eye positions at open spots of ``world``, deterministic in ``config.seed``.
+
+    ``threat: uniform``: ``observers`` open spots. ``vantage``: ``candidates`` open spots, of
+    which ``observers`` are drawn (with replacement) with probability proportional to the
+    square of each one's viewshed on the true world (:func:`true_surface`, range and heights
+    of ``config``): observation posts on key terrain.
+    """
+    rng = np.random.default_rng([config.seed, 0x0B5E7E])
+    if config.threat == "uniform":
+        xy = _open_spots(world, config.observers, config.min_clearance_m, rng)
+    else:
+        from .._viewshed import draw_observers, viewsheds
+
+        cell = 1.0
+        spots = _open_spots(world, config.candidates, config.min_clearance_m, rng)
+        surface, ground = true_surface(world, cell)
+        n = surface.shape[0]
+        rc = np.clip(np.floor(spots[:, ::-1] / cell).astype(np.int64), 0, n - 1)
+        _, sizes = viewsheds(surface, ground, cell, rc[:, 0], rc[:, 1], config.eye_height_m,
+                             config.target_height_m, config.range_m)
+        xy = spots[draw_observers(rc, sizes, "vantage", config.observers, rng)]
     z = world.relief.height(xy[:, 0], xy[:, 1]) + config.eye_height_m
     return np.column_stack([xy, z])
 

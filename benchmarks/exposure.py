@@ -1,0 +1,94 @@
+"""Benchmark: is the covert mission less exposed than mission 1, against observers it never saw?
+
+On the built-in world (seed 0): one terrain map, one search graph, the visibility prior of
+the planner's threat model (``--threat``, ``prior_candidates`` spots drawn with ``prior_seed``
+1) attached once; then missions 1 and 5 (Table I) and the covert preset (mission 5's kappa
+plus ``mu4`` x the prior; ``--mu4`` lists the weights to sweep) are planned with the default
+kinematic A*, and each path is scored by the true world's exposure meter (Open3D ray casting
+against the world's mesh) for ``--seeds`` evaluation seeds (100, 101, ...: never the prior's),
+under the vantage threat (10 observers within 200 m, drawn among 400 open spots with
+probability proportional to their viewshed squared) and the uniform one (the project's
+default meter: 50 observers within 100 m). Printed per path: length and its ratio to mission
+1's, mean (and standard deviation over the seeds) of the share seen and of the mean number of
+observers, and their ratios to mission 1's.
+
+    python benchmarks/exposure.py [--seeds 20] [--mu4 1,2,4,8] [--threat vantage]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+
+import numpy as np
+
+from ompl_tactical.config import ExposureConfig, TacticalConfig
+from ompl_tactical.pipeline import attach_visibility_prior, terrain_from_cloud
+from ompl_tactical.planning import TacticalCost, TacticalPlanner, mission_config
+from ompl_tactical.world import builtin_cloud
+from ompl_tactical.world.exposure import ExposureMeter
+
+VANTAGE = ExposureConfig(threat="vantage", observers=10, range_m=200.0)
+UNIFORM = ExposureConfig()
+
+
+def _path_length(xyz: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(xyz, axis=0), axis=1).sum())
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=20, help="evaluation seeds (100, 101, ...)")
+    ap.add_argument("--mu4", default="1,2,4,8", help="covert weights to sweep")
+    ap.add_argument("--threat", default="vantage", choices=("uniform", "vantage"), help="the planner's threat model")
+    ap.add_argument("--candidates", type=int, default=200, help="the prior's candidate spots")
+    ap.add_argument("--kinematics", default=None, choices=("none", "dubins", "reeds-shepp"),
+                    help="planner kinematics (default: the configuration's, dubins)")
+    args = ap.parse_args()
+    base = TacticalConfig()
+    if args.kinematics:
+        base = dataclasses.replace(base, planner=dataclasses.replace(base.planner, kinematics=args.kinematics))
+    prior_cfg = dataclasses.replace(VANTAGE if args.threat == "vantage" else UNIFORM, prior_seed=1,
+                                    prior_candidates=args.candidates)
+    base = dataclasses.replace(base, exposure=prior_cfg)
+    world, cloud = builtin_cloud(base.world)
+    stage = terrain_from_cloud(cloud, base, 0)
+    planner = TacticalPlanner(stage.tmap, base.vehicle, base.planner)
+    t0 = time.perf_counter()
+    prior = attach_visibility_prior(planner.layer, cloud.points, base)
+    print(f"visibility prior ({prior.threat}, {prior.candidates} candidate spots, {prior.range_m:g} m): "
+          f"{time.perf_counter() - t0:.2f} s, {prior.rays_per_s:.3g} rays/s; mean probability "
+          f"{prior.probability[planner.layer.valid].mean():.3f}")
+    w = world.config
+    paths = {}
+    for name in ["mission1", "mission5"] + [f"covert mu4={m}" for m in args.mu4.split(",")]:
+        cfg = mission_config(name.split()[0] if name.startswith("mission") else "mission5", base)
+        mu4 = float(name.split("=")[1]) if "=" in name else 0.0
+        cost = dataclasses.replace(TacticalCost.from_config(cfg.planner), mu4=mu4)
+        res = planner.plan(w.start_xy_m, w.goal_xy_m, w.goal_radius_m, cost)
+        if not res:
+            print(f"{name}: did not reach the goal ({res.status})")
+            continue
+        paths[name] = np.asarray(res.waypoints)
+    meters = {"vantage": [ExposureMeter(world, dataclasses.replace(VANTAGE, seed=100 + k)) for k in range(args.seeds)],
+              "uniform": [ExposureMeter(world, dataclasses.replace(UNIFORM, seed=100 + k)) for k in range(args.seeds)]}
+    ref = {}
+    print(f"{'path':16s} {'length':>8s} {'x m1':>6s} | {'vantage: seen':>14s} {'x m1':>6s} {'obs':>12s} {'x m1':>6s} "
+          f"| {'uniform: seen':>14s} {'x m1':>6s} {'obs':>12s} {'x m1':>6s}")
+    for name, xyz in paths.items():
+        length = _path_length(xyz)
+        cells = [f"{name:16s} {length:7.1f}m {length / _path_length(paths['mission1']):6.3f}"]
+        for threat, ms in meters.items():
+            ex = [m(xyz) for m in ms]
+            share = np.array([e.share for e in ex])
+            obs = np.array([e.mean_observers for e in ex])
+            if name == "mission1":
+                ref[threat] = (share.mean(), obs.mean())
+            cells.append(f"{share.mean():7.3f}+-{share.std():.3f} {share.mean() / ref[threat][0]:6.3f} "
+                         f"{obs.mean():6.3f}+-{obs.std():.2f} {obs.mean() / ref[threat][1]:6.3f}")
+        print(" | ".join(cells), flush=True)
+
+
+if __name__ == "__main__":
+    main()

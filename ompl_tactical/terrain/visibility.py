@@ -1,0 +1,123 @@
+r"""Who could see the vehicle where: viewsheds on a 2.5-D surface and the visibility prior.
+
+The paper's premise is that the opponents' positions are unknown; a planner can still
+expect where they would stand. A *threat model* (:class:`~ompl_tactical.config.ExposureConfig`)
+says how hypothetical observers are drawn:
+
+``uniform``
+    any open, valid cell alike;
+``vantage``
+    observation posts on key terrain: a candidate spot is chosen with probability
+    proportional to the square of its viewshed (the area it sees within ``range_m``).
+
+The **visibility prior** of a cell is the probability that one observer drawn from the
+threat model sees a target ``target_height_m`` above the ground there, from eyes
+``eye_height_m`` above its own ground, within ``range_m``, by line of sight over a
+*surface*: the highest return of every cell (terrain, roofs and crowns alike; a 2.5-D
+maximum-height grid, :func:`max_height_surface`), so it needs no more than the map. The
+expected number of the model's ``observers`` that see the cell is that probability times
+``observers``. Over the candidates drawn with the planner's seed the expectation is exact
+(each candidate's viewshed weighted by its probability), not sampled again.
+
+Viewsheds are radial sweeps (:mod:`ompl_tactical._viewshed`); the vantage weights need every
+candidate's viewshed size, so the viewsheds are kept (one sweep) while that fits in memory.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._viewshed import (
+    THREATS,
+    draw_observers,
+    threat_weights,
+    viewshed,
+    viewshed_stack,
+    viewsheds,
+)
+from ..config import ExposureConfig
+from ..errors import TerrainError
+from .grid import Grid
+
+#: Keep every candidate's viewshed (one sweep) while candidates x cells stays below this.
+STACK_CELLS = 200_000_000
+
+__all__ = ["max_height_surface", "viewshed", "viewsheds", "VisibilityPrior", "visibility_prior",
+           "draw_observers", "THREATS"]
+
+
+
+def max_height_surface(points: np.ndarray, grid: Grid, ground: np.ndarray) -> np.ndarray:
+    """(ny, nx) the highest return of each cell (all of ``points``: terrain and obstacles),
+    ``ground`` where a cell has none (nothing there to block a line of sight)."""
+    pts = np.asarray(points, np.float64)
+    top = np.full(grid.size, -np.inf)
+    inside = grid.contains(pts[:, :2])
+    idx = grid.flat_index(pts[inside, :2])
+    np.maximum.at(top, idx, pts[inside, 2])
+    top = top.reshape(grid.shape)
+    return np.where(np.isfinite(top), np.maximum(top, ground), ground)
+
+
+@dataclass(frozen=True)
+class VisibilityPrior:
+    """Per cell of the layer's grid, the probability that one observer of the threat model
+    sees the vehicle there (:func:`visibility_prior`), with what it was computed from."""
+
+    probability: np.ndarray
+    threat: str
+    observers: int
+    candidates: int
+    seed: int
+    range_m: float
+    seconds: float
+    rays_per_s: float
+
+    def expected_observers(self) -> np.ndarray:
+        """(ny, nx) expected number of the model's ``observers`` that see each cell."""
+        return self.probability * self.observers
+
+
+def visibility_prior(layer, surface: np.ndarray, config: ExposureConfig, seed: int | None = None
+                     ) -> VisibilityPrior:
+    """The visibility prior on ``layer`` (its grid, ground and valid cells) over ``surface``.
+
+    ``config.prior_candidates`` hypothetical observer spots are drawn uniformly among the
+    layer's valid cells with ``seed`` (default ``config.prior_seed``), each one's viewshed
+    swept, and the viewsheds averaged with the threat model's weights (``config.threat``).
+    """
+    t0 = time.perf_counter()
+    seed = config.prior_seed if seed is None else int(seed)
+    rng = np.random.default_rng([seed, 0x7157B1])
+    valid_rc = np.argwhere(layer.valid)
+    if len(valid_rc) == 0:
+        raise TerrainError("the visibility prior needs valid cells to stand observers on; the layer has none")
+    pick = valid_rc[rng.choice(len(valid_rc), size=config.prior_candidates, replace=len(valid_rc) < config.prior_candidates)]
+    cell = layer.grid.cell_m
+    ground = np.where(layer.known, layer.ground, np.nan)
+    ground = np.where(np.isfinite(ground), ground, np.nanmean(ground) if np.isfinite(ground).any() else 0.0)
+    if config.threat == "uniform":
+        acc, _ = viewsheds(surface, ground, cell, pick[:, 0], pick[:, 1], config.eye_height_m,
+                           config.target_height_m, config.range_m)
+        prob, passes = acc / len(pick), 1
+    elif len(pick) * surface.size <= STACK_CELLS:  # keep every viewshed: one sweep, then the weights
+        vs = viewshed_stack(surface, ground, cell, pick[:, 0], pick[:, 1], config.eye_height_m,
+                            config.target_height_m, config.range_m)
+        w = threat_weights(vs.reshape(len(pick), -1).sum(axis=1), config.threat)
+        prob, passes = np.tensordot(w, vs, axes=1), 1
+    else:  # too many to keep: sizes first, then the weighted sum on a second sweep
+        _, sizes = viewsheds(surface, ground, cell, pick[:, 0], pick[:, 1], config.eye_height_m,
+                             config.target_height_m, config.range_m)
+        prob, _ = viewsheds(surface, ground, cell, pick[:, 0], pick[:, 1], config.eye_height_m,
+                            config.target_height_m, config.range_m, threat_weights(sizes, config.threat))
+        passes = 2
+    seconds = time.perf_counter() - t0
+    from .._viewshed_kernels import RAYS_PER_CELL
+
+    n_rays = max(8, int(math.ceil(RAYS_PER_CELL * 2.0 * math.pi * config.range_m / cell)))
+    return VisibilityPrior(np.clip(prob, 0.0, 1.0), config.threat, config.observers, len(pick), seed,
+                           config.range_m, seconds, passes * n_rays * len(pick) / max(seconds, 1e-9))
