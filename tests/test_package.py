@@ -180,7 +180,7 @@ def test_packaged_configs_and_markers():
     assert DEFAULT_CONFIG_PATH.is_file() and DEFAULT_CONFIG_PATH.parent.parent == PKG
     assert load_config(DEFAULT_CONFIG_PATH) == TacticalConfig()
     assert sorted(p.stem for p in MISSIONS_DIR.glob("*.yaml")) == sorted(
-        ["mission1", "mission2", "mission3", "mission4", "mission5", "reckless", "tactical"])
+        ["covert", "mission1", "mission2", "mission3", "mission4", "mission5", "reckless", "tactical"])
     assert (PKG / "py.typed").is_file()
 
 

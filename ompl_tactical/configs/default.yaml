@@ -99,6 +99,7 @@ planner:                    # tactical A* (Section II-C); mission files set mu1.
   kinematics: dubins        # none (the paper's graph A*) | dubins | reeds-shepp (forward arcs of the turning radius)
   turn_radius_margin: 0.15  # kinematic plans turn at min_turn_radius_m x (1 + this); the spline through them keeps the radius
   primitive_length_m: 2.0   # kinematic A*: length of each arc
+  mu4: 0.0                  # weight of the visibility prior (the covert term; 0 = the paper's cost)
 
 speed:                      # eq. (17), used by the trajectory stage
   eta_per_s: 0.5
@@ -113,14 +114,18 @@ attitude:
   wheelbase_m: 2.0
   sample_dt_s: 0.05
 
-exposure:                   # observers at random open spots of the true world (built-in world only)
+exposure:                   # observers at random open spots of the true world (built-in world only), and the prior's threat model
   observers: 50
   range_m: 100.0
   eye_height_m: 1.7
   target_height_m: 1.0      # the vehicle's height seen from the observers
   sample_step_m: 1.0
   min_clearance_m: 3.0
-  seed: 0
+  seed: 0                   # the evaluation's observers
+  threat: uniform           # uniform | vantage (spots drawn with p ~ viewshed^2: observation posts)
+  candidates: 400           # vantage: open spots the observers are drawn among
+  prior_candidates: 200     # the planner's visibility prior (mu4 > 0): hypothetical observer spots
+  prior_seed: 1             # ... drawn with this seed, never the evaluation's
 
 guidance:                   # the online loop (ompl-tactical simulate)
   cycle_s: 2.0              # simulated seconds driven per cycle
