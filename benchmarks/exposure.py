@@ -10,7 +10,10 @@ under the vantage threat (10 observers within 200 m, drawn among 400 open spots 
 probability proportional to their viewshed squared) and the uniform one (the project's
 default meter: 50 observers within 100 m). Printed per path: length and its ratio to mission
 1's, mean (and standard deviation over the seeds) of the share seen and of the mean number of
-observers, and their ratios to mission 1's.
+observers, and their ratios to mission 1's. Then the bound: per evaluation seed an *oracle* path
+that knows that seed's vantage observers (their exact viewsheds on the true surface as its prior,
+weights 3-300, the least exposed path within the first covert path's length, and within 1.15x
+mission 1's), and the share of the oracle's reduction the covert mission achieves.
 
     python benchmarks/exposure.py [--seeds 20] [--mu4 1,2,4,8] [--threat vantage]
 """
@@ -43,6 +46,8 @@ def main() -> None:
     ap.add_argument("--mu4", default="1,2,4,8", help="covert weights to sweep")
     ap.add_argument("--threat", default="vantage", choices=("uniform", "vantage"), help="the planner's threat model")
     ap.add_argument("--candidates", type=int, default=200, help="the prior's candidate spots")
+    ap.add_argument("--no-oracle", dest="oracle", action="store_false",
+                    help="skip the bound (an evaluation-aware path per seed)")
     ap.add_argument("--kinematics", default=None, choices=("none", "dubins", "reeds-shepp"),
                     help="planner kinematics (default: the configuration's, dubins)")
     args = ap.parse_args()
@@ -88,6 +93,55 @@ def main() -> None:
             cells.append(f"{share.mean():7.3f}+-{share.std():.3f} {share.mean() / ref[threat][0]:6.3f} "
                          f"{obs.mean():6.3f}+-{obs.std():.2f} {obs.mean() / ref[threat][1]:6.3f}")
         print(" | ".join(cells), flush=True)
+    if args.oracle:
+        oracle(world, planner, paths, meters["vantage"], base, args)
+
+
+def oracle(world, planner, paths, meters, base, args) -> None:
+    """The bound: per evaluation seed, paths that know that seed's vantage observers (their exact
+    viewsheds on the true surface as the prior, weights 3-300); for each length budget (the covert
+    path's length, and the issue's 1.15x mission 1), the least exposed one within it. Restores the
+    planner's own prior afterwards."""
+    from ompl_tactical._viewshed import viewsheds
+    from ompl_tactical.world.exposure import true_surface
+
+    layer = planner.layer
+    own = layer.visibility
+    covert_name = next(n for n in paths if n.startswith("covert"))
+    budgets = {f"{covert_name}'s length": _path_length(paths[covert_name]),
+               "1.15x mission 1": 1.15 * _path_length(paths["mission1"])}
+    surface, ground = true_surface(world, layer.grid.cell_m)
+    w = world.config
+    m5 = mission_config("mission5", base)
+    rows = {b: [] for b in budgets}
+    ref = []
+    for meter in meters:
+        eyes = meter.observers
+        rc = np.clip(np.floor(eyes[:, 1::-1] / layer.grid.cell_m).astype(np.int64), 0, surface.shape[0] - 1)
+        acc, _ = viewsheds(surface, ground, layer.grid.cell_m, rc[:, 0], rc[:, 1], VANTAGE.eye_height_m,
+                           VANTAGE.target_height_m, VANTAGE.range_m)
+        layer.set_visibility(np.clip(acc / len(eyes), 0.0, 1.0))
+        tried = []
+        for mu4 in (3.0, 10.0, 30.0, 100.0, 300.0):
+            cost = dataclasses.replace(TacticalCost.from_config(m5.planner), mu4=mu4)
+            res = planner.plan(w.start_xy_m, w.goal_xy_m, w.goal_radius_m, cost)
+            if res:
+                xyz = np.asarray(res.waypoints)
+                tried.append((_path_length(xyz), meter(xyz)))
+        e1, ec = meter(paths["mission1"]), meter(paths[covert_name])
+        ref.append((e1.share, e1.mean_observers, ec.share, ec.mean_observers))
+        for b, limit in budgets.items():
+            fits = [e for length, e in tried if length <= limit * 1.0001] or [ec]
+            best = min(fits, key=lambda e: e.share)
+            rows[b].append((best.share, best.mean_observers))
+    layer.set_visibility(own)
+    s1, o1, sc, oc = np.mean(ref, axis=0)
+    for b, vals in rows.items():
+        s, o = np.mean(vals, axis=0)
+        print(f"oracle within {b} ({budgets[b]:.1f} m), knowing each seed's vantage observers: seen {s:.3f} "
+              f"({s / s1:.3f}x mission 1), observers {o:.3f} ({o / o1:.3f}x); {covert_name} achieves "
+              f"{(s1 - sc) / max(s1 - s, 1e-9):.0%} of its share reduction, {(o1 - oc) / max(o1 - o, 1e-9):.0%} of "
+              "its observer reduction")
 
 
 if __name__ == "__main__":
