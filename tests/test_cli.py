@@ -537,3 +537,38 @@ def test_plan_covert_computes_the_visibility_prior_from_the_cloud(tmp_path, caps
     summary = json.loads((tmp_path / "p" / "summary.json").read_text())
     assert summary["mu4"] == 3.0 and summary["visibility_prior"]["threat"] == "uniform"
     assert summary["reached_goal"] is True
+
+
+def test_exposure_scores_a_plan_on_its_cloud_surface(tmp_path, capsys):
+    """`exposure RUN_DIR` on a real-cloud plan: observers on the cloud's own surface, one line per
+    path, exposure.json beside the plan; bad input is one line and exit 2."""
+    cloud = _small_cloud(tmp_path)
+    assert main(_plan_argv(cloud, tmp_path / "p")) == 0
+    capsys.readouterr()
+    assert main(["exposure", str(tmp_path / "p"), "--threat", "vantage", "--observers", "5", "--range", "30"]) == 0
+    out = json.loads((tmp_path / "p" / "exposure.json").read_text())
+    assert out["threat"] == "vantage" and out["observers"] == 5 and out["range_m"] == 30.0
+    assert out["evaluated_on"].startswith("the surface of") and 0.0 <= out["exposure_share"] <= 1.0
+    assert 0.0 <= out["exposure_mean_observers"] <= 5.0 and out["paths"]["mission1"]["samples"] > 10
+    assert "mission1: seen" in capsys.readouterr().out
+    assert main(["exposure", str(tmp_path / "p"), "--observers", "0"]) == 2
+    assert main(["exposure", str(tmp_path / "nothing")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["ompl-tactical exposure: error: exposure: `observers` must be an integer >= 1, got 0",
+                   f"ompl-tactical exposure: error: {tmp_path / 'nothing'}: no such run directory"]
+
+
+def test_exposure_scores_a_demo_on_the_true_world(tmp_path, capsys):
+    """A demo-style run directory on the (small) built-in world: scored on the true world, per
+    mission; a path across open ground is seen, the share a fraction."""
+    cfg = tmp_path / "small.yaml"
+    cfg.write_text(SMALL_WORLD)
+    run = tmp_path / "d"
+    (run / "m1").mkdir(parents=True)
+    (run / "summary.json").write_text(json.dumps({"world": {"seed": 0}, "missions": [
+        {"name": "m1", "reached_goal": True}, {"name": "m2", "reached_goal": False}]}))
+    (run / "m1" / "path.csv").write_text("x,y,z\n" + "".join(f"{20 + k},{20 + 0.9 * k},0\n" for k in range(90)))
+    assert main(["exposure", str(run), "--config", str(cfg), "--observers", "20"]) == 0
+    out = json.loads((run / "exposure.json").read_text())
+    assert out["evaluated_on"] == "the true built-in world (seed 0)" and list(out["paths"]) == ["m1"]
+    assert 0.0 < out["paths"]["m1"]["exposure_share"] <= 1.0

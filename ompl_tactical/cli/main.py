@@ -22,7 +22,7 @@ __all__ = ["main", "build_parser", "COMMANDS"]
 
 #: Subcommand -> the module (in this package) whose ``run(args)`` carries it out.
 COMMANDS = {"world": "world", "segment": "segment", "terrain": "terrain", "plan": "plan",
-            "benchmark": "benchmark", "simulate": "simulate", "demo": "demo"}
+            "benchmark": "benchmark", "simulate": "simulate", "demo": "demo", "exposure": "exposure"}
 
 
 def _common(p: argparse.ArgumentParser, seed: bool = True) -> None:
@@ -163,6 +163,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/demo", help="output directory (default out/demo)")
     p.add_argument("--config", help="YAML configuration")
     _common(p)
+
+    p = sub.add_parser("exposure", help="score a run's paths against observers of a threat model",
+                       description="Score the paths of a plan, demo or simulate run directory against observers "
+                                   "the planner never saw: on the true world for the built-in world, against the "
+                                   "cloud's own surface (1 m highest returns, viewshed sweeps) for a real cloud. "
+                                   "Writes RUN_DIR/exposure.json (exposure_share, exposure_mean_observers per path).")
+    p.add_argument("run_dir", metavar="RUN_DIR", help="a plan, demo or simulate output directory")
+    p.add_argument("--threat", choices=("uniform", "vantage"), help="where observers stand (default: exposure.threat)")
+    p.add_argument("--observers", type=int, help="how many (default: exposure.observers)")
+    p.add_argument("--observer-seed", type=int, help="their seed (default: exposure.seed)")
+    p.add_argument("--range", type=float, help="their range in metres (default: exposure.range_m)")
+    p.add_argument("--config", help="YAML configuration (its `exposure` and `world` sections)")
+    _common(p, seed=False)
     return parser
 
 
