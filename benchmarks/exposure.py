@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -46,6 +47,7 @@ def main() -> None:
     ap.add_argument("--mu4", default="1,2,4,8", help="covert weights to sweep")
     ap.add_argument("--threat", default="vantage", choices=("uniform", "vantage"), help="the planner's threat model")
     ap.add_argument("--candidates", type=int, default=200, help="the prior's candidate spots")
+    ap.add_argument("--out", default="out/exposure", help="where the figures go")
     ap.add_argument("--no-oracle", dest="oracle", action="store_false",
                     help="skip the bound (an evaluation-aware path per seed)")
     ap.add_argument("--kinematics", default=None, choices=("none", "dubins", "reeds-shepp"),
@@ -67,7 +69,7 @@ def main() -> None:
           f"{prior.probability[planner.layer.valid].mean():.3f}")
     w = world.config
     paths = {}
-    for name in ["mission1", "mission5"] + [f"covert mu4={m}" for m in args.mu4.split(",")]:
+    for name in [f"mission{k}" for k in range(1, 6)] + [f"covert mu4={m}" for m in args.mu4.split(",")]:
         cfg = mission_config(name.split()[0] if name.startswith("mission") else "mission5", base)
         mu4 = float(name.split("=")[1]) if "=" in name else 0.0
         cost = dataclasses.replace(TacticalCost.from_config(cfg.planner), mu4=mu4)
@@ -79,6 +81,7 @@ def main() -> None:
     meters = {"vantage": [ExposureMeter(world, dataclasses.replace(VANTAGE, seed=100 + k)) for k in range(args.seeds)],
               "uniform": [ExposureMeter(world, dataclasses.replace(UNIFORM, seed=100 + k)) for k in range(args.seeds)]}
     ref = {}
+    rows = {}
     print(f"{'path':16s} {'length':>8s} {'x m1':>6s} | {'vantage: seen':>14s} {'x m1':>6s} {'obs':>12s} {'x m1':>6s} "
           f"| {'uniform: seen':>14s} {'x m1':>6s} {'obs':>12s} {'x m1':>6s}")
     for name, xyz in paths.items():
@@ -90,11 +93,50 @@ def main() -> None:
             obs = np.array([e.mean_observers for e in ex])
             if name == "mission1":
                 ref[threat] = (share.mean(), obs.mean())
+            rows.setdefault(name, {})[threat] = (length, share.mean(), share.std(), obs.mean())
             cells.append(f"{share.mean():7.3f}+-{share.std():.3f} {share.mean() / ref[threat][0]:6.3f} "
                          f"{obs.mean():6.3f}+-{obs.std():.2f} {obs.mean() / ref[threat][1]:6.3f}")
         print(" | ".join(cells), flush=True)
-    if args.oracle:
-        oracle(world, planner, paths, meters["vantage"], base, args)
+    bound = oracle(world, planner, paths, meters["vantage"], base, args) if args.oracle else {}
+    figures(Path(args.out), planner.layer, paths, rows, bound, args.seeds)
+
+
+def figures(out: Path, layer, paths, rows, bound, seeds: int) -> None:
+    """The prior under the paths (top-down) and exposure against length (vantage threat)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    g = layer.grid
+    x0, y0 = g.origin_xy
+    ny, nx = g.shape
+    fig, ax = plt.subplots(figsize=(7.5, 6.5))
+    im = ax.imshow(layer.visibility, origin="lower", cmap="magma", extent=(x0, x0 + nx * g.cell_m, y0, y0 + ny * g.cell_m))
+    fig.colorbar(im, ax=ax, label="P(seen by one observer of the threat model)")
+    for name, color in (("mission1", "tab:cyan"), ("mission5", "tab:green")):
+        ax.plot(paths[name][:, 0], paths[name][:, 1], color=color, lw=1.6, label=name)
+    covert = next(n for n in paths if n.startswith("covert"))
+    ax.plot(paths[covert][:, 0], paths[covert][:, 1], color="white", lw=1.6, label=covert)
+    ax.set(xlabel="x (m, local frame)", ylabel="y (m)", title="visibility prior (vantage) under the paths")
+    ax.legend(loc="upper left", fontsize=8)
+    fig.savefig(out / "prior_paths.png", dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    for name, r in rows.items():
+        length, share, sd, _ = r["vantage"]
+        ax.errorbar(length, share, yerr=sd / np.sqrt(max(seeds, 1)), fmt="o" if name.startswith("mission") else "s",
+                    capsize=3, label=name)
+    for label, (length, share) in bound.items():
+        ax.plot(length, share, "k*", ms=12)
+        ax.annotate(f"oracle ({label})", (length, share), textcoords="offset points", xytext=(5, 5), fontsize=7)
+    ax.set(xlabel="path length (m)", ylabel="share seen (vantage; mean, standard error over seeds)",
+           title="exposure against length")
+    ax.legend(fontsize=7)
+    fig.savefig(out / "exposure_vs_length.png", dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    print(f"wrote {out / 'prior_paths.png'}, {out / 'exposure_vs_length.png'}")
 
 
 def oracle(world, planner, paths, meters, base, args) -> None:
@@ -131,17 +173,21 @@ def oracle(world, planner, paths, meters, base, args) -> None:
         e1, ec = meter(paths["mission1"]), meter(paths[covert_name])
         ref.append((e1.share, e1.mean_observers, ec.share, ec.mean_observers))
         for b, limit in budgets.items():
-            fits = [e for length, e in tried if length <= limit * 1.0001] or [ec]
-            best = min(fits, key=lambda e: e.share)
-            rows[b].append((best.share, best.mean_observers))
+            fits = [(length, e) for length, e in tried if length <= limit * 1.0001] or \
+                [(_path_length(paths[covert_name]), ec)]
+            length, best = min(fits, key=lambda f: f[1].share)
+            rows[b].append((best.share, best.mean_observers, length))
     layer.set_visibility(own)
     s1, o1, sc, oc = np.mean(ref, axis=0)
+    found = {}
     for b, vals in rows.items():
-        s, o = np.mean(vals, axis=0)
+        s, o, length = np.mean(vals, axis=0)
+        found[b] = (length, s)
         print(f"oracle within {b} ({budgets[b]:.1f} m), knowing each seed's vantage observers: seen {s:.3f} "
               f"({s / s1:.3f}x mission 1), observers {o:.3f} ({o / o1:.3f}x); {covert_name} achieves "
               f"{(s1 - sc) / max(s1 - s, 1e-9):.0%} of its share reduction, {(o1 - oc) / max(o1 - o, 1e-9):.0%} of "
               "its observer reduction")
+    return found
 
 
 if __name__ == "__main__":

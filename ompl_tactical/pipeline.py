@@ -52,12 +52,9 @@ def attach_visibility_prior(layer, points: np.ndarray, config: TacticalConfig, p
     ground and valid cells) against the 2.5-D maximum-height surface of ``points`` (the whole
     cloud: terrain, roofs and crowns), attach it (``layer.set_visibility``) and return it
     (:class:`~ompl_tactical.terrain.visibility.VisibilityPrior`: seconds, rays per second)."""
-    from .terrain.visibility import max_height_surface, visibility_prior
+    from .terrain.visibility import layer_ground, max_height_surface, visibility_prior
 
-    ground = np.where(layer.known, layer.ground, np.nan)
-    fill = float(np.nanmean(ground)) if np.isfinite(ground).any() else 0.0
-    ground = np.where(np.isfinite(ground), ground, fill)
-    surface = max_height_surface(points, layer.grid, ground)
+    surface = max_height_surface(points, layer.grid, layer_ground(layer))
     prior = visibility_prior(layer, surface, config.exposure)
     layer.set_visibility(prior.probability)
     return prior

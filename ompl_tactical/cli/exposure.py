@@ -65,21 +65,18 @@ def _run_paths(run_dir: Path) -> tuple[dict[str, np.ndarray], str | None, int | 
 
 def _cloud_meter(cloud, config):
     """A scorer of local-frame paths against the cloud's own surface."""
-    from .._polyline import resample_polyline
     from .._viewshed import draw_observers, viewsheds
     from ..terrain.grid import Grid
-    from ..terrain.lowest_surface import fill_push_pull
+    from ..terrain.lowest_surface import cell_minimum, fill_push_pull
+    from ..terrain.visibility import max_height_surface
+    from ..world.exposure import exposure_of_counts, path_samples
 
     pts = cloud.points
     grid = Grid.covering(pts[:, :2], 1.0, origin=pts[:, :2].min(axis=0))
-    idx = grid.flat_index(pts[:, :2])
-    top = np.full(grid.size, -np.inf)
-    low = np.full(grid.size, np.inf)
-    np.maximum.at(top, idx, pts[:, 2])
-    np.minimum.at(low, idx, pts[:, 2])
-    seen = np.isfinite(low).reshape(grid.shape)
-    ground = fill_push_pull(np.where(seen, low.reshape(grid.shape), np.nan))
-    surface = np.where(seen, top.reshape(grid.shape), ground)
+    low = cell_minimum(pts[:, 2], grid.flat_index(pts[:, :2]), grid.size).reshape(grid.shape)
+    seen = np.isfinite(low)
+    ground = fill_push_pull(low)
+    surface = max_height_surface(pts, grid, ground)
     open_rc = np.argwhere(seen & (surface - ground <= OPEN_SPOT_M))
     if len(open_rc) == 0:
         raise TacticalError(f"{cloud.source}: no open spot to stand an observer on")
@@ -94,14 +91,9 @@ def _cloud_meter(cloud, config):
                          config.target_height_m, config.range_m)
 
     def score(path_local: np.ndarray) -> dict:
-        samples = resample_polyline(np.asarray(path_local, float), config.sample_step_m)
-        w = np.ones(len(samples))
-        if len(w) > 1:
-            w[[0, -1]] = 0.5
-        r, c, _ = grid.index(samples[:, :2])
-        seen_by = count[r, c]
-        return {"exposure_share": round(float(np.sum(w * (seen_by > 0)) / w.sum()), 4),
-                "exposure_mean_observers": round(float(np.sum(w * seen_by) / w.sum()), 3), "samples": len(samples)}
+        r, c, _ = grid.index(path_samples(path_local, config.sample_step_m)[:, :2])
+        ex = exposure_of_counts(count[r, c])
+        return {**ex.as_dict(), "samples": ex.samples}
 
     return score
 

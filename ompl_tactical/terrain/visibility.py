@@ -46,9 +46,17 @@ from .grid import Grid
 #: Keep every candidate's viewshed (one sweep) while candidates x cells stays below this.
 STACK_CELLS = 200_000_000
 
-__all__ = ["max_height_surface", "viewshed", "viewsheds", "VisibilityPrior", "visibility_prior",
+__all__ = ["layer_ground", "max_height_surface", "viewshed", "viewsheds", "VisibilityPrior", "visibility_prior",
            "draw_observers", "THREATS"]
 
+
+
+def layer_ground(layer) -> np.ndarray:
+    """(ny, nx) the layer's ground where known, its mean elsewhere (nothing there to block a line of
+    sight, nor a height to stand on that is better known)."""
+    ground = np.where(layer.known, layer.ground, np.nan)
+    fill = float(np.nanmean(ground)) if np.isfinite(ground).any() else 0.0
+    return np.where(np.isfinite(ground), ground, fill)
 
 
 def max_height_surface(points: np.ndarray, grid: Grid, ground: np.ndarray) -> np.ndarray:
@@ -98,8 +106,7 @@ def visibility_prior(layer, surface: np.ndarray, config: ExposureConfig, seed: i
         raise TerrainError("the visibility prior needs valid cells to stand observers on; the layer has none")
     pick = valid_rc[rng.choice(len(valid_rc), size=config.prior_candidates, replace=len(valid_rc) < config.prior_candidates)]
     cell = layer.grid.cell_m
-    ground = np.where(layer.known, layer.ground, np.nan)
-    ground = np.where(np.isfinite(ground), ground, np.nanmean(ground) if np.isfinite(ground).any() else 0.0)
+    ground = layer_ground(layer)
     if config.threat == "uniform":
         acc, _ = viewsheds(surface, ground, cell, pick[:, 0], pick[:, 1], config.eye_height_m,
                            config.target_height_m, config.range_m)

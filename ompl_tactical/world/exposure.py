@@ -24,7 +24,8 @@ from .._polyline import resample_polyline
 from ..config import ExposureConfig
 from .builtin import BuiltinWorld
 
-__all__ = ["Exposure", "place_observers", "path_exposure", "ExposureMeter", "true_surface"]
+__all__ = ["Exposure", "place_observers", "path_exposure", "ExposureMeter", "true_surface", "path_samples",
+           "exposure_of_counts"]
 
 
 @dataclass(frozen=True)
@@ -125,16 +126,26 @@ class ExposureMeter:
 
     def __call__(self, path_xyz: np.ndarray) -> Exposure:
         """Exposure of a path of ground points (K, 3) in the world frame (metres)."""
-        path_xyz = np.asarray(path_xyz, dtype=np.float64)
-        pts = resample_polyline(path_xyz, self.config.sample_step_m)
-        w = np.ones(len(pts))  # equally spaced samples: trapezoid weights, half at the ends
-        if len(w) > 1:
-            w[[0, -1]] = 0.5
+        pts = path_samples(path_xyz, self.config.sample_step_m)
         ground = self.world.relief.height(pts[:, 0], pts[:, 1])
         targets = np.column_stack([pts[:, :2], ground + self.config.target_height_m])
-        count = self.seen_by(targets)
-        return Exposure(share=float(np.sum(w * (count > 0)) / np.sum(w)),
-                        mean_observers=float(np.sum(w * count) / np.sum(w)), samples=len(pts))
+        return exposure_of_counts(self.seen_by(targets))
+
+
+def path_samples(path_xyz: np.ndarray, step_m: float) -> np.ndarray:
+    """The path resampled every ``step_m`` of its 3-D length (the exposure's samples)."""
+    return resample_polyline(np.asarray(path_xyz, dtype=np.float64), step_m)
+
+
+def exposure_of_counts(count: np.ndarray) -> Exposure:
+    """:class:`Exposure` from the number of observers that see each of a path's equally spaced
+    samples (trapezoid weights: half at the ends)."""
+    count = np.asarray(count, np.float64)
+    w = np.ones(len(count))
+    if len(w) > 1:
+        w[[0, -1]] = 0.5
+    return Exposure(share=float(np.sum(w * (count > 0)) / np.sum(w)),
+                    mean_observers=float(np.sum(w * count) / np.sum(w)), samples=len(count))
 
 
 def path_exposure(world: BuiltinWorld, path_xyz: np.ndarray, config: ExposureConfig | None = None) -> Exposure:
