@@ -36,9 +36,8 @@ class DeferredSignals:
         return self
 
     def __exit__(self, *exc) -> None:
-        for sig, handler in self.previous.items():
+        for sig, handler in self.previous.items():  # kept: raise_if_any may still be called after
             signal.signal(sig, handler)
-        self.previous = {}
 
     def raise_if_any(self) -> None:
         if not self.received:

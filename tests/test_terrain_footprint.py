@@ -87,3 +87,27 @@ def test_ctrl_c_inside_an_fcl_callback_is_an_interrupt(wall_map, monkeypatch, ca
     assert 5 <= stopped_at < whole / 2, (stopped_at, whole)  # stopped soon after the signal
     assert "Traceback" not in capfd.readouterr().err
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_a_signal_recorded_in_the_last_cell_is_raised_as_its_own_handler_would(monkeypatch):
+    """After the deferral ends (the build's last cell), a recorded SIGTERM still goes to the handler
+    it replaced (the CLI's: exit 143), not a generic KeyboardInterrupt."""
+    import signal
+
+    from ompl_tactical._signals import DeferredSignals
+
+    class Term(Exception):
+        pass
+
+    def on_term(signum, frame):
+        raise Term
+
+    previous = signal.signal(signal.SIGTERM, on_term)
+    try:
+        with DeferredSignals() as deferred:
+            signal.raise_signal(signal.SIGTERM)  # recorded, not raised
+        assert signal.getsignal(signal.SIGTERM) is on_term
+        with pytest.raises(Term):
+            deferred.raise_if_any()
+    finally:
+        signal.signal(signal.SIGTERM, previous)
