@@ -572,3 +572,28 @@ def test_exposure_scores_a_demo_on_the_true_world(tmp_path, capsys):
     out = json.loads((run / "exposure.json").read_text())
     assert out["evaluated_on"] == "the true built-in world (seed 0)" and list(out["paths"]) == ["m1"]
     assert 0.0 < out["paths"]["m1"]["exposure_share"] <= 1.0
+
+
+def test_an_exception_while_an_interrupt_unwinds_is_that_interrupt(monkeypatch, capsys):
+    """Regression (CI, Ctrl-C at 1.6 s of `demo`): a C extension interrupted in its init raised an
+    ImportError that did not chain the KeyboardInterrupt, and the CLI printed a traceback. A signal
+    this run received makes the exception that follows it an interrupt: 130 (SIGINT), 143 (SIGTERM)."""
+    import os
+    import signal
+    import time
+
+    import ompl_tactical.cli.world as world_cmd
+
+    for sig, code, word in ((signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")):
+        def hit(args, sig=sig):
+            try:
+                os.kill(os.getpid(), sig)
+                time.sleep(5)
+            except BaseException:
+                raise ImportError("numba._devicearray failed to import") from None
+            return 0
+
+        monkeypatch.setattr(world_cmd, "run", hit)
+        assert main(["world", "--out", "/nonexistent-dir-never-written/w.las"]) == code
+        assert capsys.readouterr().err.strip() == f"ompl-tactical world: {word}"
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler

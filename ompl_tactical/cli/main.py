@@ -211,14 +211,43 @@ def _terminate(signum, frame) -> None:  # noqa: ARG001 (signal handler signature
     raise Terminated()
 
 
+#: Commands whose work runs numba kernels (every one but `world`).
+NUMBA_COMMANDS = frozenset(COMMANDS) - {"world"}
+
+
+def _import_numba_uninterrupted() -> None:
+    """Import numba with Ctrl-C and SIGTERM deferred, then deliver them.
+
+    Interrupted while its C extensions initialise (``_dispatcher`` importing ``_devicearray``),
+    numba prints the KeyboardInterrupt's traceback itself and raises an ImportError that does
+    not chain it: a traceback on stderr for a Ctrl-C. Deferred, the signal lands after the
+    import (a fraction of a second later) and unwinds like any interrupt.
+    """
+    from .._signals import DeferredSignals
+
+    with DeferredSignals() as deferred:
+        import numba  # noqa: F401
+    deferred.raise_if_any()
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 ok, 1 goal not reached, 2 error,
     130 Ctrl-C, 143 SIGTERM). Outputs are complete or absent after any of them."""
     parser = build_parser()
     args = parser.parse_args(argv)
     _setup_logging(args.verbose, args.command)
-    previous = signal.signal(signal.SIGTERM, _terminate)
+    received: list[int] = []  # the signals this run got, whatever the exception they turned into
+
+    def on_signal(signum, frame) -> None:  # noqa: ARG001 (signal handler signature)
+        received.append(signum)
+        if signum == signal.SIGTERM:
+            _terminate(signum, frame)
+        raise KeyboardInterrupt
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
+        if args.command in NUMBA_COMMANDS:
+            _import_numba_uninterrupted()
         command = importlib.import_module(f".{COMMANDS[args.command]}", __package__)
         if args.verbose:
             return command.run(args)
@@ -235,15 +264,19 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except BaseException as exc:  # a Ctrl-C, also as the SystemError of a numba call or the
         interrupt = interrupt_behind(exc)  # ImportError of a C extension it interrupted
-        if interrupt is None:
+        if interrupt is None and not received:
             raise
-        if isinstance(interrupt, Terminated):
+        # A C extension interrupted while it initialises (numba's _dispatcher importing
+        # _devicearray) can raise its ImportError with the KeyboardInterrupt printed, not chained:
+        # an exception while a signal this run received unwinds is that signal.
+        if isinstance(interrupt, Terminated) or (interrupt is None and received[-1] == signal.SIGTERM):
             print(f"ompl-tactical {args.command}: terminated", file=sys.stderr)
             return 143
         print(f"ompl-tactical {args.command}: interrupted", file=sys.stderr)
         return 130
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def run() -> None:
