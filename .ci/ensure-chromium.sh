@@ -5,13 +5,4 @@ set -euo pipefail
 if [ -x /usr/bin/chromium ]; then
     exit 0
 fi
-echo "installing Debian's chromium (for headless browser checks)" >&2
-SUDO=""
-if [ "$(id -u)" -ne 0 ]; then
-    if command -v sudo >/dev/null 2>&1; then SUDO="sudo"; else
-        echo "error: /usr/bin/chromium is missing and this user cannot install it; run: apt-get install chromium" >&2
-        exit 1
-    fi
-fi
-export DEBIAN_FRONTEND=noninteractive
-$SUDO apt-get install -y -qq chromium >/dev/null 2>&1 || { $SUDO apt-get update -qq && $SUDO apt-get install -y -qq chromium >/dev/null; }
+exec bash "$(dirname "$0")/apt-install.sh" "/usr/bin/chromium is missing and the headless browser checks need it" chromium
