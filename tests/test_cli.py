@@ -597,3 +597,32 @@ def test_an_exception_while_an_interrupt_unwinds_is_that_interrupt(monkeypatch, 
         assert main(["world", "--out", "/nonexistent-dir-never-written/w.las"]) == code
         assert capsys.readouterr().err.strip() == f"ompl-tactical world: {word}"
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_ctrl_c_inside_a_ctypes_callback_is_an_interrupt(monkeypatch, capfd):
+    """Regression (CI, Ctrl-C at 1.1 s of `simulate`): the KeyboardInterrupt landed in llvmlite's
+    ctypes callback while numba loaded a kernel; Python printed "Exception ignored ..." with a
+    traceback and went on. Raised again outside the callback, it is an interrupt: 130, one line."""
+    import ctypes
+    import os
+    import signal
+    import time
+
+    import ompl_tactical.cli.world as world_cmd
+
+    @ctypes.CFUNCTYPE(None)
+    def callback():
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.2)  # the signal lands in here
+
+    def run(args):
+        callback()  # the interrupt cannot leave the callback...
+        time.sleep(5)  # ...so it would be lost: the command would finish
+        return 0
+
+    monkeypatch.setattr(world_cmd, "run", run)
+    t0 = time.monotonic()
+    assert main(["world", "--out", "/nonexistent-dir-never-written/w.las"]) == 130
+    assert time.monotonic() - t0 < 3
+    err = capfd.readouterr().err
+    assert err.strip() == "ompl-tactical world: interrupted" and "Exception ignored" not in err

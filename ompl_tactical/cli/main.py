@@ -245,6 +245,23 @@ def main(argv: list[str] | None = None) -> int:
         raise KeyboardInterrupt
 
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    previous_hook = sys.unraisablehook
+
+    def swallowed(unraisable) -> None:
+        # A KeyboardInterrupt raised inside a C callback (llvmlite's ctypes callbacks while numba
+        # loads a kernel) cannot propagate: Python prints "Exception ignored ..." and goes on.
+        # Send the signal again a moment later instead (from a timer thread: raised here, it
+        # would land in this hook): it reaches Python outside the callback and unwinds like any
+        # interrupt (inside another callback, it comes back here and is sent again).
+        if isinstance(unraisable.exc_value, KeyboardInterrupt) and received:
+            import os
+            import threading
+
+            threading.Timer(0.02, os.kill, (os.getpid(), received[-1])).start()
+            return
+        previous_hook(unraisable)
+
+    sys.unraisablehook = swallowed
     try:
         if args.command in NUMBA_COMMANDS:
             _import_numba_uninterrupted()
@@ -275,6 +292,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"ompl-tactical {args.command}: interrupted", file=sys.stderr)
         return 130
     finally:
+        sys.unraisablehook = previous_hook
         for sig, handler in previous.items():
             signal.signal(sig, handler)
 
