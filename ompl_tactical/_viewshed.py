@@ -25,6 +25,18 @@ __all__ = ["THREATS", "viewshed", "viewsheds", "viewshed_stack", "draw_observers
 THREATS = ("uniform", "vantage")
 
 
+def _over_cores(n: int, work) -> list:
+    """``work(indices)`` on one chunk of ``range(n)`` per core, in threads (the kernels release
+    the GIL); the results in chunk order."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    chunks = [c for c in np.array_split(np.arange(n), max(1, min(os.cpu_count() or 1, n))) if len(c)]
+    if not chunks:
+        return []
+    with ThreadPoolExecutor(max_workers=len(chunks)) as pool:
+        return list(pool.map(work, chunks))
+
+
 def viewshed(surface: np.ndarray, ground: np.ndarray, cell_m: float, observer_rc: tuple[int, int],
              eye_height_m: float, target_height_m: float, range_m: float) -> np.ndarray:
     """(ny, nx) bool: the cells where a target ``target_height_m`` above ``ground`` is in sight
@@ -42,8 +54,6 @@ def viewsheds(surface: np.ndarray, ground: np.ndarray, cell_m: float, rows: np.n
               weights: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Sum of ``weights[i]`` x viewshed of observer i over the grid, and each viewshed's size
     in cells."""
-    from concurrent.futures import ThreadPoolExecutor
-
     from ._viewshed_kernels import accumulate
 
     rows = np.ascontiguousarray(rows, np.int64)
@@ -52,8 +62,6 @@ def viewsheds(surface: np.ndarray, ground: np.ndarray, cell_m: float, rows: np.n
     surface = np.ascontiguousarray(surface, np.float64)
     ground = np.ascontiguousarray(ground, np.float64)
     sizes = np.zeros(len(rows), np.int64)
-    chunks = [c for c in np.array_split(np.arange(len(rows)), max(1, min(os.cpu_count() or 1, len(rows)))) if len(c)]
-
     def run(idx: np.ndarray) -> np.ndarray:
         acc = np.zeros(surface.shape)
         part = np.zeros(len(idx), np.int64)
@@ -62,8 +70,7 @@ def viewsheds(surface: np.ndarray, ground: np.ndarray, cell_m: float, rows: np.n
         sizes[idx] = part
         return acc
 
-    with ThreadPoolExecutor(max_workers=len(chunks)) as pool:  # the kernel releases the GIL
-        acc = sum(pool.map(run, chunks), np.zeros(surface.shape))
+    acc = sum(_over_cores(len(rows), run), np.zeros(surface.shape))
     return acc, sizes
 
 
@@ -71,8 +78,6 @@ def viewshed_stack(surface: np.ndarray, ground: np.ndarray, cell_m: float, rows:
                    eye_height_m: float, target_height_m: float, range_m: float) -> np.ndarray:
     """(n, ny, nx) bool: every observer's viewshed, kept (for weights known only once all are
     swept, as the vantage threat's); one thread per core."""
-    from concurrent.futures import ThreadPoolExecutor
-
     from ._viewshed_kernels import stack
 
     rows = np.ascontiguousarray(rows, np.int64)
@@ -80,16 +85,13 @@ def viewshed_stack(surface: np.ndarray, ground: np.ndarray, cell_m: float, rows:
     surface = np.ascontiguousarray(surface, np.float64)
     ground = np.ascontiguousarray(ground, np.float64)
     out = np.zeros((len(rows), *surface.shape), bool)
-    chunks = [c for c in np.array_split(np.arange(len(rows)), max(1, min(os.cpu_count() or 1, len(rows)))) if len(c)]
-
     def run(idx: np.ndarray) -> None:
         part = np.zeros((len(idx), *surface.shape), bool)
         stack(surface, ground, float(cell_m), rows[idx], cols[idx], float(eye_height_m), float(target_height_m),
               float(range_m), part)
         out[idx] = part
 
-    with ThreadPoolExecutor(max_workers=len(chunks)) as pool:
-        list(pool.map(run, chunks))
+    _over_cores(len(rows), run)
     return out
 
 
