@@ -1,6 +1,7 @@
 # Two commands do all the set-up: `make demo` and `make test`.
 # Both create .venv when missing, install the package with its dependencies when
-# pyproject.toml changed, install the system library Open3D needs, then do their job.
+# pyproject.toml changed, install the system library Open3D needs (and, for `make test`,
+# Debian's Chromium for the browser tests), then do their job.
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
@@ -20,7 +21,7 @@ syslibs:
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	@$(PY) -m pip install -q --disable-pip-version-check --upgrade "pip>=23"
-	@$(PY) -m pip install -q --disable-pip-version-check -e '.[dev,bench,csf,patchwork,smrf]'
+	@$(PY) -m pip install -q --disable-pip-version-check -e '.[dev,bench,csf,patchwork,smrf,geo,view,browser]'
 	@rm -f $(VENV)/.installed-*
 	@touch $@
 
@@ -28,6 +29,7 @@ demo: setup
 	$(VENV)/bin/ompl-tactical demo --out $(OUT)
 
 test: setup
+	@bash .ci/ensure-chromium.sh
 	$(PY) -m pytest -q
 
 bench: setup

@@ -41,6 +41,22 @@ def builtin(_private_cache):
 
 
 @pytest.fixture(scope="session")
+def demo_run(builtin, tmp_path_factory):
+    """(directory, stdout, exit status) of one `ompl-tactical demo` run, shared by the tests of
+    its outputs (Table I, the GIS layers, the viewer)."""
+    import contextlib
+    import io
+
+    from ompl_tactical.cli.main import main
+
+    out = tmp_path_factory.mktemp("demo") / "demo"
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        code = main(["demo", "--out", str(out)])
+    return out, buf.getvalue(), code
+
+
+@pytest.fixture(scope="session")
 def builtin_segmented(builtin):
     from ompl_tactical.terrain import segment_cloud
 

@@ -141,10 +141,10 @@ def test_terrain_command_outputs(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_demo_table_i(builtin, tmp_path, capsys):
-    code, out, _ = _run(capsys, "demo", "--out", str(tmp_path / "demo"))
+def test_demo_table_i(demo_run):
+    demo, out, code = demo_run
     assert code == 0, out
-    summary = json.loads((tmp_path / "demo" / "summary.json").read_text())
+    summary = json.loads((demo / "summary.json").read_text())
     assert summary["world"]["segmentation"]["scores"]["terrain"]["f1"] >= 0.97
     assert summary["world"]["segmentation"]["scores"]["obstacle"]["f1"] >= 0.97
     rows = {m["name"]: m for m in summary["missions"]}
@@ -162,13 +162,13 @@ def test_demo_table_i(builtin, tmp_path, capsys):
     spread = max(lengths.values()) / min(lengths.values())
     assert 1.0 < spread < 1.3  # Table I: 516 / 456 = 1.13; kinematic paths (default) 428-442 m
     for name in ("fig1_paths_3d.png", "fig2_paths_top.png", "fig3_frames.png", "terrain.png"):
-        assert (tmp_path / "demo" / name).stat().st_size > 10_000
+        assert (demo / name).stat().st_size > 10_000
     for name, m in rows.items():
         for key in ("duration_s", "max_speed_mps", "min_speed_mps", "max_accel_mps2"):
             assert m[key] > 0 or key == "min_speed_mps", (name, key)
         assert set(m["timings"]) == {"paper", "toppra"}
         assert m["timings"]["toppra"]["duration_s"] > m["timings"]["paper"]["duration_s"] * 0.9
-        data = np.loadtxt(tmp_path / "demo" / name / "trajectory.csv", delimiter=",", skiprows=1)
+        data = np.loadtxt(demo / name / "trajectory.csv", delimiter=",", skiprows=1)
         assert data.shape[1] == 14 and np.isfinite(data).all()
         assert data[-1, 0] == pytest.approx(m["duration_s"], abs=1e-3)
         # toppra (default): from rest, below Vmax, within the acceleration limits; the turning radius kept
@@ -177,6 +177,14 @@ def test_demo_table_i(builtin, tmp_path, capsys):
         assert m["max_curvature_per_m"] <= 1.01 / 4.0 and m["drivability"]["samples_outside_corridor"] == 0
         assert m["min_clearance_m"] >= 1.0  # half the vehicle width
     assert "mission5" in out and "paper" in out
+    # the GIS outputs: every mission's GeoJSON (the built-in world's local frame, no CRS) and the layers
+    for name in rows:
+        gj = json.loads((demo / name / "path.geojson").read_text())
+        csv = np.loadtxt(demo / name / "path.csv", delimiter=",", skiprows=1)
+        assert gj["crs"] is None and np.array_equal(np.array(gj["features"][0]["geometry"]["coordinates"]), csv)
+        assert (demo / name / "trajectory.geojson").is_file() and not (demo / name / "path.gpx").exists()
+    layers = sorted(p.name for p in (demo / "layers").iterdir())
+    assert layers == ["d2.tif", "ground.tif", *[f"kappa_{n}.tif" for n in rows], "traversable.tif"]
 
 
 def test_plan_in_the_cloud_frame_and_units(tmp_path, capsys):
@@ -302,8 +310,43 @@ def test_plan_on_autzen_end_to_end(autzen_plans):
         assert np.hypot(*(path[-1, :2] - _native((140, -70)))) <= 5 / FT + 1e-6
     s1 = json.loads((autzen_plans["mission1"][0] / "summary.json").read_text())
     s5 = json.loads((autzen_plans["mission5"][0] / "summary.json").read_text())
+    assert s5["crs"] == "NAD_1983_HARN_Lambert_Conformal_Conic"
     assert s1["path_length_m"] < s5["path_length_m"]
     assert s5["share_within_3m"] > s1["share_within_3m"]
+
+
+@pytest.mark.slow
+def test_autzen_gis_outputs_in_the_source_crs(autzen_plans):
+    """The issue's target: path.geojson in Oregon Lambert (feet), its coordinates those of
+    path.csv, a vertex through PROJ lands in Eugene; GPX in WGS84; the layers as COGs in the
+    same CRS, stacked on the same grid."""
+    import pyproj
+    import rasterio
+
+    out, _ = autzen_plans["mission5"]
+    gj = json.loads((out / "path.geojson").read_text())
+    crs = pyproj.CRS.from_user_input(gj["crs"]["properties"]["name"])
+    assert crs.name == "NAD_1983_HARN_Lambert_Conformal_Conic" and crs.axis_info[0].unit_name == "foot"
+    coords = np.array(gj["features"][0]["geometry"]["coordinates"])
+    assert np.array_equal(coords, np.loadtxt(out / "path.csv", delimiter=",", skiprows=1))
+    lon, lat = pyproj.Transformer.from_crs(crs, "EPSG:4326", always_xy=True).transform(*coords[0, :2])
+    assert 44.04 < lat < 44.06 and -123.09 < lon < -123.06  # Eugene, Oregon
+    gpx = (out / "path.gpx").read_text()
+    assert f'lat="{lat:.8f}" lon="{lon:.8f}"' in gpx
+    tj = json.loads((out / "trajectory.geojson").read_text())
+    traj = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
+    assert len(tj["features"][0]["geometry"]["coordinates"]) == len(traj)
+    grids = set()
+    for name in ("ground", "traversable", "d2", "kappa_mission5"):
+        with rasterio.open(out / "layers" / f"{name}.tif") as ds:
+            assert ds.crs.to_wkt() == rasterio.crs.CRS.from_user_input(gj["crs"]["properties"]["name"]).to_wkt()
+            grids.add((ds.shape, tuple(ds.transform)[:6]))
+            if name == "ground":  # the ground under the path's first vertex, within a foot or two
+                t = ds.transform
+                a = ds.read(1)
+                z = a[int((coords[0, 1] - t.f) // t.e), int((coords[0, 0] - t.c) // t.a)]
+                assert abs(z - coords[0, 2]) < 3.0
+    assert len(grids) == 1
 
 
 @pytest.mark.slow
@@ -371,6 +414,11 @@ def _leftovers(parent):
     return sorted(p.name for p in parent.iterdir() if p.name.startswith(".") and not p.name.endswith(".lock"))
 
 
+def _files(directory: Path) -> dict[str, bytes]:
+    """Every file under ``directory`` (relative path -> content)."""
+    return {str(p.relative_to(directory)): p.read_bytes() for p in sorted(directory.rglob("*")) if p.is_file()}
+
+
 def test_output_directory_is_written_as_a_set(tmp_path, capsys):
     """A rerun replaces the directory whole; a failed rerun leaves the old one as it was; a file
     in the way and a directory another process is writing are refused before any work."""
@@ -384,9 +432,9 @@ def test_output_directory_is_written_as_a_set(tmp_path, capsys):
     (out / "stale.txt").write_text("from an older run")
     assert main(_plan_argv(cloud, out, "mission5")) == 0
     assert not (out / "stale.txt").exists() and json.loads((out / "summary.json").read_text())["name"] == "mission5"
-    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    before = _files(out)
     assert main(_plan_argv(cloud, out, "mission9")) == 2  # fails: the old set stays, untouched
-    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert _files(out) == before
     assert _leftovers(tmp_path) == []
     (tmp_path / "afile").write_text("x")
     assert main(_plan_argv(cloud, tmp_path / "afile")) == 2
@@ -395,7 +443,7 @@ def test_output_directory_is_written_as_a_set(tmp_path, capsys):
         fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
         assert main(_plan_argv(cloud, out)) == 2
         assert "p: another process is writing this output directory" in capsys.readouterr().err
-    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert _files(out) == before
 
 
 @pytest.mark.slow

@@ -22,7 +22,8 @@ __all__ = ["main", "build_parser", "COMMANDS"]
 
 #: Subcommand -> the module (in this package) whose ``run(args)`` carries it out.
 COMMANDS = {"world": "world", "segment": "segment", "terrain": "terrain", "plan": "plan",
-            "benchmark": "benchmark", "simulate": "simulate", "demo": "demo", "exposure": "exposure"}
+            "benchmark": "benchmark", "simulate": "simulate", "demo": "demo", "exposure": "exposure",
+            "view": "view"}
 
 
 def _common(p: argparse.ArgumentParser, seed: bool = True) -> None:
@@ -83,8 +84,11 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Segment the cloud, build the terrain map and plan with kappa-weighted A* "
                                    "from START to the goal disk. Coordinates and --goal-radius are in the "
                                    "cloud's own frame and units. Writes DIR/path.csv (x, y, z in the cloud's "
-                                   "frame), DIR/trajectory.csv, DIR/summary.json and the figures DIR/path_top.png, "
-                                   "DIR/path_3d.png and DIR/attitude.png.")
+                                   "frame), DIR/trajectory.csv, DIR/summary.json, the figures DIR/path_top.png, "
+                                   "DIR/path_3d.png and DIR/attitude.png (axes in the cloud's frame), "
+                                   "DIR/path.geojson and DIR/trajectory.geojson (the cloud's CRS), DIR/path.gpx "
+                                   "(WGS84, when the cloud declares a CRS), the layers as Cloud-Optimised GeoTIFFs "
+                                   "in DIR/layers/ and DIR/scene.npz for `ompl-tactical view`.")
     _cloud_args(p)
     p.add_argument("--start", nargs=2, type=float, metavar=("X", "Y"),
                    help="start (default for 'builtin': the world's r0)")
@@ -141,7 +145,9 @@ def build_parser() -> argparse.ArgumentParser:
                                    "sensors have seen: each cycle scan, segment in the sensor frame, update the "
                                    "map where the scan landed, replan (unexplored = traversable), re-fit the "
                                    "trajectory and drive one cycle. Writes DIR/simulate.json, DIR/drive.csv "
-                                   "(columns as trajectory.csv), DIR/drive.png and DIR/drive.gif. Ctrl-C stops "
+                                   "(columns as trajectory.csv), DIR/drive.png, DIR/drive.gif, the drive as GeoJSON, "
+                                   "the online map's layers in DIR/layers/ and DIR/scene.npz (ompl-tactical view). "
+                                   "Ctrl-C stops "
                                    "and still writes what was driven. Exit status 0 when the goal was reached, "
                                    "1 when the drive ended otherwise (collision, no path, cycle limit), 130 on "
                                    "Ctrl-C.")
@@ -159,7 +165,8 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Build the built-in world, segment it, build the terrain map and plan "
                                    "missions 1-5 of Table I; print the table and write summary.json, "
                                    "fig1_paths_3d.png, fig2_paths_top.png, fig3_frames.png, terrain.png and "
-                                   "each mission's path.csv and trajectory.csv into DIR.")
+                                   "each mission's path.csv, trajectory.csv and GeoJSON, the layers as GeoTIFFs in "
+                                   "DIR/layers/ and DIR/scene.npz (ompl-tactical view) into DIR.")
     p.add_argument("--out", default="out/demo", help="output directory (default out/demo)")
     p.add_argument("--config", help="YAML configuration")
     _common(p)
@@ -175,6 +182,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--observer-seed", type=int, help="their seed (default: exposure.seed)")
     p.add_argument("--range", type=float, help="their range in metres (default: exposure.range_m)")
     p.add_argument("--config", help="YAML configuration (its `exposure` and `world` sections)")
+    _common(p, seed=False)
+
+    p = sub.add_parser("view", help="the interactive 3-D view of a run (a self-contained HTML page)",
+                       description="Build the 3-D page of a plan, demo or simulate run directory: terrain surface, "
+                                   "obstacle points, every mission's path, its trajectory coloured by speed and "
+                                   "its attitude frames; for simulate, a time slider replaying the drive with the "
+                                   "map growing. Click a legend entry to hide or show a mission. With --html, "
+                                   "write the page; otherwise serve it on 127.0.0.1 and open a browser (Ctrl-C "
+                                   "stops). Needs plotly: pip install 'ompl_tactical[view]'.")
+    p.add_argument("run_dir", metavar="RUN_DIR", help="a plan, demo or simulate output directory")
+    p.add_argument("--html", metavar="FILE", help="write the page to FILE instead of serving it")
+    p.add_argument("--port", type=int, default=8050, help="port to serve on, on 127.0.0.1 (default 8050; 0: any)")
+    p.add_argument("--max-points", type=int, default=None,
+                   help="terrain vertices + obstacle points to draw (default 60000, at most 2000000; the default "
+                        "loads in seconds even without a GPU)")
+    p.add_argument("--no-browser", action="store_true", help="serve without opening a browser")
     _common(p, seed=False)
     return parser
 
@@ -211,8 +234,8 @@ def _terminate(signum, frame) -> None:  # noqa: ARG001 (signal handler signature
     raise Terminated()
 
 
-#: Commands whose work runs numba kernels (every one but `world`).
-NUMBA_COMMANDS = frozenset(COMMANDS) - {"world"}
+#: Commands whose work runs numba kernels (every one but `world` and `view`).
+NUMBA_COMMANDS = frozenset(COMMANDS) - {"world", "view"}
 
 
 def _import_numba_uninterrupted() -> None:

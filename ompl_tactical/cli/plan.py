@@ -23,6 +23,7 @@ __all__ = ["run"]
 
 def _work(args, out: Path) -> int:
     """Carry out ``plan``, writing into ``out``; returns the exit status."""
+    from ..geo import OutputFrame, write_layers_geodata, write_mission_geodata
     from ..pipeline import (
         attach_visibility_prior,
         mission_summary,
@@ -31,6 +32,7 @@ def _work(args, out: Path) -> int:
     )
     from ..planning import TacticalCost, TacticalPlanner, mission_config
     from ..plots import plot_frames, plot_paths_3d, plot_paths_top
+    from ..view.scene import write_scene
 
     config = mission_config(args.mission, load(args))
     cost = TacticalCost.from_config(config.planner)
@@ -64,6 +66,15 @@ def _work(args, out: Path) -> int:
     if prior is not None:
         summary.update(visibility_prior={"threat": prior.threat, "candidates": prior.candidates, "seed": prior.seed,
                                          "range_m": prior.range_m, "seconds": round(prior.seconds, 3)})
+    frame = OutputFrame.of_cloud(cloud)
+    write_mission_geodata(out, frame, config.name, result.waypoints, traj,
+                          {"mission": config.name, "path_length_m": round(result.metrics.path_length_m, 3)})
+    write_layers_geodata(out / "layers", planner.layer, frame, {config.name: cost})
+    layer = planner.layer
+    write_scene(out, "plan", frame, layer.grid, layer.ground, layer.known, stage.tmap.distance.points,
+                [{"name": config.name, "path": "path.csv", "trajectory": "trajectory.csv"}], result.waypoints[0],
+                [*(result.goal_xy or goal)[:2], result.waypoints[-1][2]], radius)
+    summary.update(crs=frame.crs_name(), crs_epsg=frame.epsg())
     write_json(out / "summary.json", summary)
     goal_xy = result.goal_xy or goal
     plot_paths_top(stage.tmap, [(config.name, result.waypoints)], out / "path_top.png", start, goal_xy, radius,

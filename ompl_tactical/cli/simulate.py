@@ -83,9 +83,45 @@ def _write_drive(out: Path, result: DriveResult, loop: GuidanceLoop, summary: di
     if gif and result.snapshots:
         written.append(animate_drive(result.snapshots, w.size_m, w.goal_xy_m, w.goal_radius_m, out / "drive.gif",
                                      title=loop.config.name or "online drive"))
+    written.extend(_write_geodata(out, result, loop, full_map_path))
     with atomic_path(out / "simulate.json") as tmp:
         tmp.write_text(json.dumps(summary, indent=2))
     written.append(out / "simulate.json")
+    return written
+
+
+def _write_geodata(out: Path, result: DriveResult, loop: GuidanceLoop, full_map_path: np.ndarray | None) -> list[Path]:
+    """The drive as GeoJSON (driven track, full-map plan), the final online map's layers as
+    GeoTIFFs, and scene.npz for ``ompl-tactical view`` (the map growing, snapshot by snapshot)."""
+    from ..geo import OutputFrame, Track, write_layers_geodata, write_mission_geodata
+    from ..view.scene import sample_mesh_surface, write_scene
+    from ._common import write_path_csv
+
+    name = loop.config.name or "mission"
+    frame = OutputFrame(source=f"builtin world seed {loop.world.config.seed} (online drive)")
+    driven = result.driven_table()
+    written = []
+    missions = []
+    if full_map_path is not None and len(full_map_path) >= 2:
+        write_path_csv(out / "full_map_path.csv", full_map_path)
+        written.append(out / "full_map_path.csv")
+        missions.append({"name": "full-map plan", "path": "full_map_path.csv", "trajectory": None})
+    if len(driven) >= 2:
+        track = Track(driven[:, 1:4], driven[:, 0], driven[:, 7])
+        written += write_mission_geodata(out, frame, name, driven[:, 1:4], track,
+                                         {"mission": name, "status": str(result.status)})
+        missions.append({"name": f"{name}: driven", "path": None, "trajectory": "drive.csv"})
+    written += write_layers_geodata(out / "layers", loop.map.layer, frame, {name: loop.cost})
+    w = loop.world
+    centres = loop.map.grid.centres()
+    ground = w.relief.height(centres[..., 0], centres[..., 1])
+    obstacles = sample_mesh_surface(w.obstacle_vertices, w.obstacle_triangles, 200_000, seed=0)
+    snaps = result.snapshots or None
+    snap_cell = None
+    if snaps:
+        snap_cell = loop.map.cell_m * max(1, round(loop.map.shape[0] / snaps[0][1].shape[0]))
+    written.append(write_scene(out, "simulate", frame, loop.map.grid, ground, None, obstacles, missions,
+                               w.start_xyz, w.goal_xyz, w.config.goal_radius_m, snaps, snap_cell))
     return written
 
 

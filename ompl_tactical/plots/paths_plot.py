@@ -7,7 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..geo.frame import unit_symbol
 from ..terrain.terrain_map import TerrainMap
+from .native_axes import label_native_axes
 from .terrain_plot import draw_map, map_figsize, save_figure
 
 __all__ = ["plot_paths_top", "plot_paths_3d", "MISSION_COLOURS"]
@@ -49,7 +51,7 @@ def plot_paths_top(tmap: TerrainMap, paths: list[tuple[str, np.ndarray]], path: 
     ax.plot([], [], "o", color="gold", mec="black", label="goal disk $\\mathcal{G}$")
     ax.legend(handles=handles + ax.get_legend_handles_labels()[0], loc="upper center", bbox_to_anchor=(0.5, -0.09),
               ncol=4, fontsize=8, frameon=False)
-    fig.colorbar(sm, ax=ax, shrink=0.8, label="terrain height [m]")
+    fig.colorbar(sm, ax=ax, shrink=0.8, label=f"terrain height [{unit_symbol(tmap.unit_scale)}]")
     ax.set_title(title)
     fig.tight_layout()
     return save_figure(fig, path)
@@ -86,9 +88,7 @@ def plot_paths_3d(tmap: TerrainMap, paths: list[tuple[str, np.ndarray]], path: s
     for i, (label, wp) in enumerate(paths):
         ax.plot(wp[:, 0], wp[:, 1], wp[:, 2] + 0.8, "-", color=_colour(i) if i < 4 else "#f5f5f5",
                 lw=2.2, label=label, zorder=10)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("z [m]")
+    label_native_axes(ax, tmap.offset, tmap.unit_scale, "xyz")
     zr = np.nanmax(v.ground) - np.nanmin(v.ground)
     ext = v.grid.extent
     ax.set_box_aspect((ext[1] - ext[0], ext[3] - ext[2], max(zr * 4, 40)))

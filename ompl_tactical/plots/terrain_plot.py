@@ -8,7 +8,9 @@ from pathlib import Path
 import numpy as np
 
 from .._atomic import atomic_path
+from ..geo.frame import unit_symbol
 from ..terrain.terrain_map import NODE_INCENTER, TerrainMap
+from .native_axes import label_native_axes
 
 __all__ = ["plot_terrain_map", "draw_map", "save_figure"]
 
@@ -42,9 +44,9 @@ def draw_map(ax, tmap: TerrainMap, unexplored: bool = True):
         handles.append(Patch(color="#1f4e79", label="no return, seen (blocked)"))
     ax.set_xlim(ext[0], ext[1])
     ax.set_ylim(ext[2], ext[3])
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    sm = plt.cm.ScalarMappable(cmap="terrain", norm=plt.Normalize(np.nanmin(z), np.nanmax(z)))
+    label_native_axes(ax, tmap.offset, tmap.unit_scale)
+    zn = z / tmap.unit_scale + tmap.offset[2]  # the colour bar in the input's vertical frame and units
+    sm = plt.cm.ScalarMappable(cmap="terrain", norm=plt.Normalize(np.nanmin(zn), np.nanmax(zn)))
     return handles, sm
 
 
@@ -88,7 +90,7 @@ def plot_terrain_map(tmap: TerrainMap, path: str | Path, title: str = "Terrain m
         ax.add_patch(Circle(goal_xy, goal_radius_m or 5.0, fc="gold", ec="black", lw=1.0, zorder=5))
         ax.plot([], [], "o", color="gold", mec="black", label="goal disk")
     ax.set_title(title)
-    fig.colorbar(sm, ax=ax, shrink=0.8, label="terrain height [m]")
+    fig.colorbar(sm, ax=ax, shrink=0.8, label=f"terrain height [{unit_symbol(tmap.unit_scale)}]")
 
     # inset: triangles and incenters around a spot with an obstacle edge
     if inset_centre is None:
