@@ -6,7 +6,6 @@ import os
 import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -26,9 +25,6 @@ from ompl_tactical.view import (
     write_scene,
 )
 
-CHROMIUM = os.environ.get("CHROMIUM", "/usr/bin/chromium")
-CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 FT = 0.3048
 
 
@@ -153,40 +149,12 @@ def test_view_serves_on_loopback_only(tmp_path):
 # -- in a real browser -----------------------------------------------------------------------
 
 def _browser():
-    if not Path(CHROMIUM).exists():
-        pytest.skip(f"{CHROMIUM} is absent: install Debian's chromium (make test does) or set CHROMIUM")
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        pytest.skip("playwright is not installed: pip install 'ompl_tactical[browser]' (make test does)")
-    return sync_playwright
+    from ompl_tactical.view.browser import HeadlessPage, browser_missing
 
-
-class _Page:
-    """A page in headless Chromium that records console errors and page errors."""
-
-    def __init__(self, pw, html: Path):
-        self.browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
-        self.page = self.browser.new_page(viewport={"width": 1280, "height": 860})
-        self.errors = []
-        self.page.on("console", lambda m: self.errors.append(m.text) if m.type == "error" else None)
-        self.page.on("pageerror", lambda e: self.errors.append(str(e)))
-        t0 = time.perf_counter()
-        self.page.goto(html.as_uri())
-        self.page.wait_for_function("() => { const g = document.getElementById('view'); "
-                                    "return g && g._fullLayout && g._fullLayout.scene && g.querySelector('canvas'); }",
-                                    timeout=60_000)
-        self.page.wait_for_timeout(500)
-        self.load_s = time.perf_counter() - t0
-
-    def shot(self, path=None) -> bytes:
-        return self.page.locator("#view").screenshot(path=path)
-
-    def js(self, expr: str):
-        return self.page.evaluate(expr)
-
-    def close(self):
-        self.browser.close()
+    reason = browser_missing()
+    if reason:
+        pytest.skip(reason)
+    return HeadlessPage
 
 
 def _changed(a: bytes, b: bytes) -> float:
@@ -205,33 +173,29 @@ def _changed(a: bytes, b: bytes) -> float:
 def test_demo_page_in_chromium(demo_run, tmp_path):
     """The demo's page renders (WebGL, no console error), and hiding a mission from the legend
     changes the picture; the page is self-contained and at most 30 MB."""
-    sync_playwright = _browser()
+    HeadlessPage = _browser()
     demo, _, code = demo_run
     assert code == 0
     html = write_page(demo, tmp_path / "demo.html")
     assert html.stat().st_size <= 30e6
     assert "cdn.plot.ly" not in html.read_text()[:200_000] and "<script src=\"http" not in html.read_text()
-    with sync_playwright() as pw:
-        page = _Page(pw, html)
-        try:
-            before = page.shot(tmp_path / "demo_view.png")
-            missions = page.js("document.getElementById('view').layout.meta.missions")
-            assert missions == ["mission1", "mission2", "mission3", "mission4", "mission5"]
-            # click mission 5's legend group title entry: every trace of its group is hidden
-            page.page.locator("g.legend g.traces", has_text="path").nth(4).click()
-            page.page.wait_for_timeout(800)
-            hidden = page.js("document.getElementById('view').data.filter(t => t.legendgroup === 'mission5')"
-                             ".map(t => t.visible)")
-            assert hidden and all(v == "legendonly" for v in hidden), hidden
-            shown = page.js("document.getElementById('view').data.filter(t => t.legendgroup === 'mission1')"
-                            ".map(t => t.visible === undefined || t.visible === true)")
-            assert all(shown)
-            after = page.shot()
-            assert _changed(before, after) > 0.002
-            assert not page.errors, page.errors
-        finally:
-            page.close()
-    keep = os.environ.get("OMPL_TACTICAL_SCREENSHOTS")
+    with HeadlessPage(html) as page:
+        before = page.shot(tmp_path / "demo_view.png")
+        missions = page.js("document.getElementById('view').layout.meta.missions")
+        assert missions == ["mission1", "mission2", "mission3", "mission4", "mission5"]
+        # click mission 5's legend group title entry: every trace of its group is hidden
+        page.page.locator("g.legend g.traces", has_text="path").nth(4).click()
+        page.page.wait_for_timeout(800)
+        hidden = page.js("document.getElementById('view').data.filter(t => t.legendgroup === 'mission5')"
+                         ".map(t => t.visible)")
+        assert hidden and all(v == "legendonly" for v in hidden), hidden
+        shown = page.js("document.getElementById('view').data.filter(t => t.legendgroup === 'mission1')"
+                        ".map(t => t.visible === undefined || t.visible === true)")
+        assert all(shown)
+        after = page.shot()
+        assert _changed(before, after) > 0.002
+        assert not page.errors, page.errors
+    keep = os.environ.get("OMPL_TACTICAL_SCREENSHOTS")  # the README's screenshots
     if keep:
         shutil.copy(tmp_path / "demo_view.png", Path(keep) / "viewer_demo.png")
 
@@ -240,32 +204,31 @@ def test_demo_page_in_chromium(demo_run, tmp_path):
 @pytest.mark.browser
 def test_simulate_page_slider_replays_the_drive(tmp_path, capsys):
     """A simulate run's page: moving the time slider moves the vehicle and grows the map."""
-    sync_playwright = _browser()
+    HeadlessPage = _browser()
     code = main(["simulate", "--mission", "mission5", "--cycles", "24", "--no-full-map", "--no-gif",
                  "--out", str(tmp_path / "sim")])
     capsys.readouterr()
     assert code in (0, 1)
     html = write_page(tmp_path / "sim", tmp_path / "sim.html")
-    with sync_playwright() as pw:
-        page = _Page(pw, html)
-        try:
-            before = page.shot(tmp_path / "sim_view.png")
-            n_steps = page.js("document.getElementById('view').layout.sliders[0].steps.length")
-            assert n_steps >= 5
-            vehicle = "(() => { const g = document.getElementById('view'); " \
-                      "const t = g._fullData.find(t => t.name === 'vehicle'); return [t.x[0], t.y[0]]; })()"
-            trail = "document.getElementById('view')._fullData.find(t => t.name === 'driven so far').x.length"
-            seen = "(() => { const g = document.getElementById('view'); let n = 0; " \
-                   "for (const row of g._fullData[0].surfacecolor) for (const v of row) n += v > 0; return n; })()"
-            v0, n0, s0 = page.js(vehicle), page.js(trail), page.js(seen)
-            rail = page.page.locator("g.slider-container rect.slider-rail-rect").bounding_box()
-            page.page.mouse.click(rail["x"] + 0.9 * rail["width"], rail["y"] + rail["height"] / 2)
-            page.page.wait_for_timeout(1500)
-            active = page.js("document.getElementById('view').layout.sliders[0].active")
-            assert active >= 0.7 * (n_steps - 1), active
-            v1, n1, s1 = page.js(vehicle), page.js(trail), page.js(seen)
-            assert np.hypot(v1[0] - v0[0], v1[1] - v0[1]) > 10.0 and n1 > n0 and s1 > s0
-            assert _changed(before, page.shot()) > 0.002
-            assert not page.errors, page.errors
-        finally:
-            page.close()
+    with HeadlessPage(html) as page:
+        before = page.shot()
+        n_steps = page.js("document.getElementById('view').layout.sliders[0].steps.length")
+        assert n_steps >= 5
+        vehicle = "(() => { const g = document.getElementById('view'); " \
+                  "const t = g._fullData.find(t => t.name === 'vehicle'); return [t.x[0], t.y[0]]; })()"
+        trail = "document.getElementById('view')._fullData.find(t => t.name === 'driven so far').x.length"
+        seen = "(() => { const g = document.getElementById('view'); let n = 0; " \
+               "for (const row of g._fullData[0].surfacecolor) for (const v of row) n += v > 0; return n; })()"
+        v0, n0, s0 = page.js(vehicle), page.js(trail), page.js(seen)
+        rail = page.page.locator("g.slider-container rect.slider-rail-rect").bounding_box()
+        page.page.mouse.click(rail["x"] + 0.9 * rail["width"], rail["y"] + rail["height"] / 2)
+        page.page.wait_for_timeout(1500)
+        active = page.js("document.getElementById('view').layout.sliders[0].active")
+        assert active >= 0.7 * (n_steps - 1), active
+        v1, n1, s1 = page.js(vehicle), page.js(trail), page.js(seen)
+        assert np.hypot(v1[0] - v0[0], v1[1] - v0[1]) > 10.0 and n1 > n0 and s1 > s0
+        assert _changed(before, page.shot(tmp_path / "sim_view.png")) > 0.002
+        assert not page.errors, page.errors
+    keep = os.environ.get("OMPL_TACTICAL_SCREENSHOTS")
+    if keep:
+        shutil.copy(tmp_path / "sim_view.png", Path(keep) / "viewer_simulate.png")

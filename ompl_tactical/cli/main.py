@@ -195,7 +195,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--html", metavar="FILE", help="write the page to FILE instead of serving it")
     p.add_argument("--port", type=int, default=8050, help="port to serve on, on 127.0.0.1 (default 8050; 0: any)")
     p.add_argument("--max-points", type=int, default=None,
-                   help="terrain vertices + obstacle points to draw (default 60000, at most 2000000; the default "
+                   help="terrain vertices + obstacle points to draw (default 40000, at most 2000000; the default "
                         "loads in seconds even without a GPU)")
     p.add_argument("--no-browser", action="store_true", help="serve without opening a browser")
     _common(p, seed=False)

@@ -29,7 +29,7 @@ from .scene import Scene, read_scene
 __all__ = ["build_figure", "render_page", "write_page", "DEFAULT_MAX_POINTS", "MAX_POINTS", "VIEW_EXTRA"]
 
 VIEW_EXTRA = "pip install 'ompl_tactical[view]'"
-DEFAULT_MAX_POINTS = 60_000
+DEFAULT_MAX_POINTS = 40_000
 MAX_POINTS = 2_000_000
 #: The most snapshots the time slider steps through (a longer drive is subsampled).
 MAX_FRAMES = 60
