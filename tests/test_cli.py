@@ -339,7 +339,7 @@ def test_autzen_gis_outputs_in_the_source_crs(autzen_plans):
     grids = set()
     for name in ("ground", "traversable", "d2", "kappa_mission5"):
         with rasterio.open(out / "layers" / f"{name}.tif") as ds:
-            assert ds.crs.to_wkt() == rasterio.crs.CRS.from_user_input(gj["crs"]["properties"]["name"]).to_wkt()
+            assert pyproj.CRS.from_wkt(ds.crs.to_wkt()).equals(crs, ignore_axis_order=True), ds.crs
             grids.add((ds.shape, tuple(ds.transform)[:6]))
             if name == "ground":  # the ground under the path's first vertex, within a foot or two
                 t = ds.transform
