@@ -13,28 +13,15 @@ The numba kernel releases the GIL; the observers are split over one thread per c
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
+from ._parallel import over_cores
 from .errors import TacticalError
 
 __all__ = ["THREATS", "viewshed", "viewsheds", "viewshed_stack", "draw_observers", "threat_weights"]
 
 #: Where observers stand: anywhere open alike, or on key terrain (probability ~ viewshed^2).
 THREATS = ("uniform", "vantage")
-
-
-def _over_cores(n: int, work) -> list:
-    """``work(indices)`` on one chunk of ``range(n)`` per core, in threads (the kernels release
-    the GIL); the results in chunk order."""
-    from concurrent.futures import ThreadPoolExecutor
-
-    chunks = [c for c in np.array_split(np.arange(n), max(1, min(os.cpu_count() or 1, n))) if len(c)]
-    if not chunks:
-        return []
-    with ThreadPoolExecutor(max_workers=len(chunks)) as pool:
-        return list(pool.map(work, chunks))
 
 
 def viewshed(surface: np.ndarray, ground: np.ndarray, cell_m: float, observer_rc: tuple[int, int],
@@ -70,7 +57,7 @@ def viewsheds(surface: np.ndarray, ground: np.ndarray, cell_m: float, rows: np.n
         sizes[idx] = part
         return acc
 
-    acc = sum(_over_cores(len(rows), run), np.zeros(surface.shape))
+    acc = sum(over_cores(len(rows), run), np.zeros(surface.shape))
     return acc, sizes
 
 
@@ -91,7 +78,7 @@ def viewshed_stack(surface: np.ndarray, ground: np.ndarray, cell_m: float, rows:
               float(range_m), part)
         out[idx] = part
 
-    _over_cores(len(rows), run)
+    over_cores(len(rows), run)
     return out
 
 

@@ -19,6 +19,7 @@ PKG = Path(ompl_tactical.__file__).resolve().parent
 #: Layers, lowest first: a module may import its own subpackage and lower layers only.
 LAYERS = [
     {"errors", "status", "_version", "_viewshed_kernels"},
+    {"_parallel"},
     {"_atomic", "_quiet", "_progress", "_polyline", "_signals", "_viewshed"},
     {"config"},
     {"pointcloud"},

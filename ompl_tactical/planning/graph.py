@@ -23,7 +23,6 @@ from ..config import PlannerConfig, VehicleConfig
 from ..errors import PlanningError
 from ..terrain.terrain_map import TerrainMap
 from ..terrain.traversability import TraversabilityMap
-from .astar import csr_indptr, csr_lengths
 from .cost import TacticalCost
 
 __all__ = ["SearchGraph", "build_search_graph"]
@@ -65,21 +64,19 @@ class SearchGraph:
     @classmethod
     def from_edges(cls, positions: np.ndarray, edges: np.ndarray, node_valid: np.ndarray | None = None,
                    layer: TraversabilityMap | None = None) -> SearchGraph:
-        """CSR graph from undirected (M, 2) edges (each becomes two directed edges)."""
-        positions = np.asarray(positions, dtype=np.float64)
+        """CSR graph from undirected (M, 2) edges (each becomes two directed edges, grouped by
+        source by a counting sort: :func:`~ompl_tactical.planning._graph_kernels.csr_from_pairs`)."""
+        from ._graph_kernels import csr_from_pairs
+
+        positions = np.ascontiguousarray(positions, dtype=np.float64)
         n = len(positions)
-        edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
-        lengths = np.linalg.norm(positions[edges[:, 0]] - positions[edges[:, 1]], axis=1)
-        src = np.concatenate([edges[:, 0], edges[:, 1]])
-        dst = np.concatenate([edges[:, 1], edges[:, 0]])
-        order = np.argsort(src, kind="stable")
-        indptr = np.zeros(n + 1, dtype=np.int64)
-        np.cumsum(np.bincount(src, minlength=n), out=indptr[1:])
-        pair = np.tile(np.arange(len(edges), dtype=np.int32), 2)[order]
-        return cls(positions=positions, indptr=csr_indptr(indptr), indices=dst[order].astype(np.int32),
-                   lengths=csr_lengths(np.concatenate([lengths, lengths])[order]),
+        edges = np.ascontiguousarray(np.asarray(edges, dtype=np.int64).reshape(-1, 2))
+        if 2 * len(edges) >= 2 ** 31:
+            raise PlanningError(f"A* takes graphs below 2**31 edges, got {2 * len(edges)}")
+        indptr, indices, lengths, pair = csr_from_pairs(edges, n, positions)
+        return cls(positions=positions, indptr=indptr, indices=indices, lengths=lengths,
                    node_valid=np.ones(n, bool) if node_valid is None else np.asarray(node_valid, bool),
-                   layer=layer, pairs=np.ascontiguousarray(edges), pair_of_edge=pair)
+                   layer=layer, pairs=edges, pair_of_edge=pair)
 
     def edge_costs(self, cost: TacticalCost) -> np.ndarray:
         """(E,) float32, rounded up: the eq. (3) cost of every directed edge's motion.
@@ -121,21 +118,9 @@ class SearchGraph:
 
 def _mesh_edges(tmap: TerrainMap) -> np.ndarray:
     """Undirected node-index edges: vertex-vertex, incenter-vertex, incenter-incenter."""
-    tri = tmap.mesh.triangles
-    n_v = len(tmap.mesh.vertices)
-    t_ids = np.arange(len(tri))
-    inc = n_v + t_ids  # node index of each triangle's incenter (nodes: vertices then incenters)
-    e = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
-    owner = np.concatenate([t_ids, t_ids, t_ids])
-    e.sort(axis=1)
-    key = e[:, 0] * (n_v + 1) + e[:, 1]
-    order = np.argsort(key, kind="stable")
-    ks = key[order]
-    same = np.flatnonzero(ks[1:] == ks[:-1])
-    inc_inc = np.column_stack([inc[owner[order[same]]], inc[owner[order[same + 1]]]])
-    vv = np.column_stack(np.divmod(ks[np.r_[True, ks[1:] != ks[:-1]]], n_v + 1))
-    iv = np.column_stack([np.repeat(inc, 3), tri.reshape(-1)])
-    return np.concatenate([vv, iv, inc_inc])
+    from ._graph_kernels import candidate_edges
+
+    return candidate_edges(np.ascontiguousarray(tmap.mesh.triangles, dtype=np.int64), len(tmap.mesh.vertices))
 
 
 def build_search_graph(tmap: TerrainMap, vehicle: VehicleConfig, planner: PlannerConfig | None = None,
@@ -147,10 +132,20 @@ def build_search_graph(tmap: TerrainMap, vehicle: VehicleConfig, planner: Planne
     planner = planner or PlannerConfig()
     if layer is None:
         layer = TraversabilityMap.from_terrain_map(tmap, vehicle, planner.footprint_margin_m)
-    pos = tmap.nodes
+    from .._parallel import over_cores
+    from ._graph_kernels import csr_of_kept, valid_edges
+
+    pos = np.ascontiguousarray(tmap.nodes, dtype=np.float64)
     r, c, inside = layer.grid.index(pos[:, :2])
     valid = inside & layer.valid[r, c]
     edges = _mesh_edges(tmap)
-    edges = edges[valid[edges[:, 0]] & valid[edges[:, 1]]]
-    keep = layer.motions_valid(pos[edges[:, 0], :2], pos[edges[:, 1], :2])
-    return SearchGraph.from_edges(pos, edges[keep], node_valid=valid, layer=layer)
+    keep = np.empty(len(edges), np.bool_)
+    px, py = np.ascontiguousarray(pos[:, 0]), np.ascontiguousarray(pos[:, 1])
+    args = layer.kernel_args
+    over_cores(len(edges), lambda chunk: valid_edges(edges, int(chunk[0]), int(chunk[-1]) + 1, valid, px, py,
+                                                     *args, keep))
+    if len(edges) >= 2 ** 30:
+        raise PlanningError(f"A* takes graphs below 2**31 edges, got {2 * len(edges)} candidates")
+    pairs, indptr, indices, lengths, pair = csr_of_kept(edges, keep, len(pos), pos)
+    return SearchGraph(positions=pos, indptr=indptr, indices=indices, lengths=lengths, node_valid=valid,
+                       layer=layer, pairs=pairs, pair_of_edge=pair)

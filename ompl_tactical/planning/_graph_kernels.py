@@ -1,0 +1,145 @@
+"""numba kernels of the search graph's construction (:mod:`ompl_tactical.planning.graph`).
+
+The mesh's candidate edges in one pass over the sorted triangle edges, the validity of each
+candidate read with the traversability layer's own motion rule, and the CSR arrays by a
+counting sort: linear in the edges, where numpy needed fancy-index copies and an argsort
+(6.4 s -> about 1 s for the built-in world's 5.6 M directed edges). Each function gives the
+arrays the numpy version gave, in the same order.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..terrain._traversability_kernels import motion_valid
+
+
+@njit(cache=True, nogil=True)
+def edge_keys(tri, n_v):  # pragma: no cover
+    """(3T,) int64 keys lo * (n_v + 1) + hi of each triangle's edges (0-1, 1-2, 2-0 blocks)."""
+    t = tri.shape[0]
+    keys = np.empty(3 * t, np.int64)
+    for k in range(3):
+        a_col, b_col = k, (k + 1) % 3
+        for i in range(t):
+            a, b = tri[i, a_col], tri[i, b_col]
+            lo, hi = (a, b) if a < b else (b, a)
+            keys[k * t + i] = lo * (n_v + 1) + hi
+    return keys
+
+
+@njit(cache=True, nogil=True)
+def mesh_edges(tri, n_v, keys, order):  # pragma: no cover
+    """Undirected node-index edges, (M, 2) int64: the distinct vertex-vertex edges (ascending
+    key), each incenter to its triangle's three corners, and incenter-incenter for triangles
+    that share an edge (``order`` is the stable argsort of ``keys``)."""
+    t = tri.shape[0]
+    m = keys.shape[0]
+    n_vv = 0
+    n_ii = 0
+    for j in range(m):
+        if j == 0 or keys[order[j]] != keys[order[j - 1]]:
+            n_vv += 1
+        else:
+            n_ii += 1
+    out = np.empty((n_vv + 3 * t + n_ii, 2), np.int64)
+    w = 0
+    for j in range(m):
+        kj = keys[order[j]]
+        if j == 0 or kj != keys[order[j - 1]]:
+            out[w, 0] = kj // (n_v + 1)
+            out[w, 1] = kj % (n_v + 1)
+            w += 1
+    for i in range(t):
+        for c in range(3):
+            out[w, 0] = n_v + i
+            out[w, 1] = tri[i, c]
+            w += 1
+    for j in range(1, m):
+        if keys[order[j]] == keys[order[j - 1]]:
+            out[w, 0] = n_v + order[j - 1] % t
+            out[w, 1] = n_v + order[j] % t
+            w += 1
+    return out
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def valid_edges(edges, lo, hi, node_valid, px, py, valid, valid3, ground, known, ox, oy, cell,
+                max_grade, keep):  # pragma: no cover
+    """``keep[e]`` for edges ``lo <= e < hi``: both nodes valid and the layer's motion rule holds."""
+    for e in range(lo, hi):
+        a, b = edges[e, 0], edges[e, 1]
+        keep[e] = node_valid[a] and node_valid[b] and motion_valid(
+            valid, valid3, ground, known, ox, oy, cell, max_grade, px[a], py[a], px[b], py[b])
+
+
+@njit(cache=True, nogil=True)
+def csr_from_pairs(pairs, n, positions):  # pragma: no cover
+    """(indptr int32, indices int32, lengths float32, pair_of_edge int32): both directions of each
+    undirected edge, grouped by source; within a source, first the edges where it is the pair's
+    first node, then where it is the second, each in pair order (a stable sort by source). Lengths
+    are rounded up to float32, as :func:`~ompl_tactical.planning.astar.csr_lengths` does."""
+    m = pairs.shape[0]
+    count = np.zeros(n + 1, np.int64)
+    for k in range(m):
+        count[pairs[k, 0] + 1] += 1
+        count[pairs[k, 1] + 1] += 1
+    for i in range(n):
+        count[i + 1] += count[i]
+    indptr = count.astype(np.int32)
+    fill = count[:-1].copy()
+    indices = np.empty(2 * m, np.int32)
+    lengths = np.empty(2 * m, np.float32)
+    pair_of = np.empty(2 * m, np.int32)
+    for side in range(2):
+        for k in range(m):
+            s, d = pairs[k, side], pairs[k, 1 - side]
+            dx = positions[s, 0] - positions[d, 0]
+            dy = positions[s, 1] - positions[d, 1]
+            dz = positions[s, 2] - positions[d, 2]
+            slot = fill[s]
+            fill[s] += 1
+            indices[slot] = d
+            v = math.sqrt(dx * dx + dy * dy + dz * dz)
+            y = np.float32(v)
+            if np.float64(y) < v:
+                y = np.nextafter(y, np.float32(np.inf))
+            lengths[slot] = y
+            pair_of[slot] = k
+    return indptr, indices, lengths, pair_of
+
+
+@njit(cache=True, nogil=True)
+def kept_rows(edges, keep):  # pragma: no cover
+    """``edges[keep]`` for (M, 2) edges, without numpy's boolean-mask copy of a 2-D array."""
+    n = 0
+    for e in range(keep.shape[0]):
+        n += keep[e]
+    out = np.empty((n, 2), edges.dtype)
+    w = 0
+    for e in range(keep.shape[0]):
+        if keep[e]:
+            out[w, 0] = edges[e, 0]
+            out[w, 1] = edges[e, 1]
+            w += 1
+    return out
+
+
+@njit(cache=True, nogil=True)
+def candidate_edges(tri, n_v):  # pragma: no cover
+    """:func:`mesh_edges` of a triangle array (keys and their stable sort included): one
+    compiled entry point, so a fresh process loads one cached kernel, not three."""
+    keys = edge_keys(tri, n_v)
+    return mesh_edges(tri, n_v, keys, np.argsort(keys, kind="mergesort"))
+
+
+@njit(cache=True, nogil=True)
+def csr_of_kept(edges, keep, n, positions):  # pragma: no cover
+    """(pairs, indptr, indices, lengths, pair_of_edge) of the kept edges (:func:`kept_rows`,
+    :func:`csr_from_pairs`)."""
+    pairs = kept_rows(edges, keep)
+    indptr, indices, lengths, pair_of = csr_from_pairs(pairs, n, positions)
+    return pairs, indptr, indices, lengths, pair_of
