@@ -158,14 +158,25 @@ def plan(cloud: PointCloud | str, start_xy, goal_xy, mission: str = "mission1", 
          goal_radius_m: float | None = None, seed: int = 0) -> PlanResult:
     """One tactical plan from a cloud: segment, build the terrain map, A* (eqs. 2-5).
 
-    ``cloud`` is a :class:`PointCloud` or a file path (read with :func:`read_cloud`);
-    ``start_xy``, ``goal_xy`` and ``goal_radius_m`` are in the cloud's local metric frame
-    (``cloud.from_native`` converts from the file's frame and units). ``mission`` is a
-    mission name or YAML file laid over ``config``. Returns the :class:`PlanResult`
-    (check ``bool(result)`` or call ``result.raise_for_status()``).
+    ``cloud`` is a :class:`PointCloud`, a file path (read with :func:`read_cloud`) or a saved
+    map's directory (``ompl-tactical terrain --out DIR``, :func:`~ompl_tactical.saved_map.load_saved_map`:
+    no segmentation or map building); ``start_xy``, ``goal_xy`` and ``goal_radius_m`` are in the
+    cloud's local metric frame (``cloud.from_native``, or the saved map's ``frame.to_local``,
+    converts from the file's frame and units). ``mission`` is a mission name or YAML file laid
+    over ``config``. Returns the :class:`PlanResult` (check ``bool(result)`` or call
+    ``result.raise_for_status()``).
     """
     from .planning import mission_config
+    from .saved_map import is_saved_map, load_saved_map
 
+    if not isinstance(cloud, PointCloud) and is_saved_map(cloud):
+        cfg = mission_config(mission, config)
+        saved = load_saved_map(cloud, cfg)
+        planner = saved.planner
+        if cfg.planner.mu4 > 0:
+            attach_visibility_prior(planner.layer, np.vstack([saved.tmap.nodes[:, :3], saved.tmap.distance.points]),
+                                    cfg)
+        return planner.plan(start_xy, goal_xy, goal_radius_m, TacticalCost.from_config(cfg.planner))
     if not isinstance(cloud, PointCloud):
         from .pointcloud import read_cloud
 

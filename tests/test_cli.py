@@ -133,11 +133,10 @@ def test_terrain_command_outputs(tmp_path, capsys):
     code, out, _ = _run(capsys, "terrain", str(tmp_path / "c.las"), "--out", str(tmp_path / "t"))
     assert code == 0 and "terrain map:" in out
     names = sorted(p.name for p in (tmp_path / "t").iterdir())
-    assert names == ["terrain.json", "terrain.png", "terrain_map.npz", "terrain_mesh.ply"]
+    assert names == ["arrays", "manifest.json", "terrain.json", "terrain.png", "terrain_mesh.ply"]
     meta = json.loads((tmp_path / "t" / "terrain.json").read_text())
     assert meta["occupied_cells"] >= 4
-    with np.load(tmp_path / "t" / "terrain_map.npz") as z:
-        assert z["occupied"][10:12, 10:12].all()
+    assert np.load(tmp_path / "t" / "arrays" / "voxels.occupied.npy")[10:12, 10:12].all()
 
 
 @pytest.mark.slow

@@ -27,6 +27,7 @@ LAYERS = [
     {"planning"},
     {"attitude"},
     {"trajectory"},
+    {"saved_map"},
     {"pipeline"},
     {"guidance", "ompl_plugin"},
     {"table_i"},

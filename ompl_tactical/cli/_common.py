@@ -10,7 +10,7 @@ from pathlib import Path
 
 from ..errors import TacticalError
 
-__all__ = ["BUILTIN", "load", "read", "endpoints", "say", "say_notes", "write_path_csv",
+__all__ = ["BUILTIN", "load", "read", "read_saved_map", "endpoints", "say", "say_notes", "write_path_csv",
            "write_json", "writes_directory"]
 
 BUILTIN = "builtin"
@@ -54,6 +54,22 @@ def read(args, config):
 
         cloud = drop_outliers(cloud)
     return cloud, None
+
+
+def read_saved_map(args, config):
+    """The saved map of a CLOUD argument that is a ``terrain --out`` directory, or None. The
+    options that shape a map (--units, --drop-outliers, --mode, --ground-truth) are refused
+    with one: the map was built with its own, recorded in its manifest."""
+    from ..saved_map import is_saved_map, load_saved_map
+
+    if args.cloud == BUILTIN or not is_saved_map(args.cloud):
+        return None
+    given = [f"--{name.replace('_', '-')}" for name in ("units", "drop_outliers", "mode", "ground_truth")
+             if getattr(args, name, None)]
+    if given:
+        raise TacticalError(f"{args.cloud} is a saved terrain map, built with its own reading and segmentation "
+                            f"options (its manifest.json): {', '.join(given)} do not apply")
+    return load_saved_map(args.cloud, config)
 
 
 def endpoints(args, cloud, world, config):

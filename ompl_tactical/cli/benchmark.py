@@ -6,7 +6,15 @@ import argparse
 from pathlib import Path
 
 from ..errors import TacticalError
-from ._common import BUILTIN, endpoints, load, read, say, writes_directory
+from ._common import (
+    BUILTIN,
+    endpoints,
+    load,
+    read,
+    read_saved_map,
+    say,
+    writes_directory,
+)
 
 __all__ = ["run"]
 
@@ -39,12 +47,23 @@ def _work(args, out: Path) -> int:
     from ompl import util as ou
 
     ou.RNG.setSeed(int(args.seed) + 1)  # once, before any OMPL object exists (OMPL rejects seed 0)
-    cloud, world = read(argparse.Namespace(cloud=args.cloud or BUILTIN, units=args.units,
-                                           drop_outliers=args.drop_outliers), config)
-    start, goal, radius = endpoints(args, cloud, world, config)
-    problem = benchmark_problem(cloud, config, start, goal, radius, seed=args.seed, ground_truth=args.ground_truth,
-                                kinematics=kinematics)
-    source = f"built-in world seed {config.world.seed}" if world is not None else cloud.source
+    where = argparse.Namespace(cloud=args.cloud or BUILTIN, units=args.units, drop_outliers=args.drop_outliers,
+                               ground_truth=args.ground_truth)
+    saved = read_saved_map(where, config)
+    if saved is not None:  # a `terrain --out` directory: the map and graph as built
+        import types
+
+        say(f"{args.cloud}: saved terrain map of {saved.source} ({saved.load_s:.2f} s to load)")
+        world = types.SimpleNamespace(config=config.world) if saved.is_builtin else None
+        start, goal, radius = endpoints(args, saved.frame, world, config)
+        problem = benchmark_problem(saved, config, start, goal, radius, seed=args.seed, kinematics=kinematics)
+        source = f"built-in world seed {config.world.seed}" if saved.is_builtin else saved.source
+    else:
+        cloud, world = read(where, config)
+        start, goal, radius = endpoints(args, cloud, world, config)
+        problem = benchmark_problem(cloud, config, start, goal, radius, seed=args.seed,
+                                    ground_truth=args.ground_truth, kinematics=kinematics)
+        source = f"built-in world seed {config.world.seed}" if world is not None else cloud.source
     paths = run_benchmark(problem, planners, args.time, args.runs, out,
                           experiment="_".join(f"{config.name or 'mission'} {kinematics}".split()), progress=True,
                           properties=experiment_properties(problem, source), simplify=args.simplify)

@@ -33,8 +33,8 @@ def _common(p: argparse.ArgumentParser, seed: bool = True) -> None:
 
 
 def _cloud_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("cloud", help="point cloud (.ply .pcd .xyz .txt .csv .npy .las .laz) or 'builtin' "
-                                 "for the built-in world")
+    p.add_argument("cloud", help="point cloud (.ply .pcd .xyz .txt .csv .npy .las .laz), 'builtin' for the "
+                                 "built-in world, or (plan) a saved terrain map: the --out directory of `terrain`")
     p.add_argument("--config", help="YAML configuration (default: built-in defaults)")
     p.add_argument("--units", help="override the file's linear unit: m, ft, us-ft or metres per unit")
     p.add_argument("--drop-outliers", action="store_true",
@@ -113,7 +113,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "PRM and PRM* are not offered: with Python callbacks they deadlock in OMPL 2.0.1's "
                     "bindings (PRM's second thread waits for the GIL held by the first).")
     p.add_argument("--world", default="builtin", choices=("builtin",), help="the built-in world (default)")
-    p.add_argument("--cloud", help="a point-cloud file instead of the built-in world")
+    p.add_argument("--cloud", help="a point-cloud file, or a saved terrain map (the --out of `terrain`), instead of "
+                                   "the built-in world")
     p.add_argument("--units", help="override the cloud's linear unit")
     p.add_argument("--drop-outliers", action="store_true", help="remove the cloud's outliers first (see plan)")
     p.add_argument("--start", nargs=2, type=float, metavar=("X", "Y"), help="start (cloud frame and units)")

@@ -11,6 +11,7 @@ from ._common import (
     endpoints,
     load,
     read,
+    read_saved_map,
     say,
     say_notes,
     write_json,
@@ -36,51 +37,66 @@ def _work(args, out: Path) -> int:
 
     config = mission_config(args.mission, load(args))
     cost = TacticalCost.from_config(config.planner)
-    cloud, world = read(args, config)
-    say_notes(cloud)
-    start, goal, radius = endpoints(args, cloud, world, config)
-    stage = terrain_from_cloud(cloud, config, args.seed, args.mode, args.ground_truth)
+    saved = read_saved_map(args, config)
     from ..planning import compile_astar
 
-    compile_astar()
-    planner = TacticalPlanner(stage.tmap, config.vehicle, config.planner)
+    if saved is not None:  # built once by `terrain`: no segmentation, no map, no graph to build
+        world, frame, tmap, planner = None, saved.frame, saved.tmap, saved.planner
+        source, seg_s, terrain_s = saved.source, 0.0, 0.0
+        say(f"{args.cloud}: saved terrain map of {source} ({saved.load_s:.2f} s to load)")
+        import types
+
+        builtin = types.SimpleNamespace(config=config.world) if saved.is_builtin else None  # r0 and goal defaults
+        start, goal, radius = endpoints(args, frame, builtin, config)
+        compile_astar()
+        prior_points = np.vstack([tmap.nodes[:, :3], tmap.distance.points])
+    else:
+        cloud, world = read(args, config)
+        say_notes(cloud)
+        frame, source = OutputFrame.of_cloud(cloud), cloud.source
+        start, goal, radius = endpoints(args, cloud, world, config)
+        stage = terrain_from_cloud(cloud, config, args.seed, args.mode, args.ground_truth)
+        compile_astar()
+        tmap, seg_s, terrain_s = stage.tmap, stage.segmentation_s, stage.terrain_s
+        planner = TacticalPlanner(tmap, config.vehicle, config.planner)
+        prior_points = cloud.points
     prior = None
     if cost.mu4 > 0:  # the covert term: the visibility prior of the threat model, from the cloud itself
-        prior = attach_visibility_prior(planner.layer, cloud.points, config)
+        prior = attach_visibility_prior(planner.layer, prior_points, config)
         say(f"visibility prior ({prior.threat}, {prior.candidates} spots, {prior.range_m:g} m): {prior.seconds:.2f} s, "
             f"{prior.rays_per_s:.3g} rays/s")
     result = planner.plan(start, goal, radius, cost).raise_for_status()
     if len(result.waypoints) < 2:
         d = float(np.hypot(*(np.asarray(start, float)[:2] - np.asarray(result.goal_xy or goal, float)[:2])))
-        raise TacticalError(f"the start is already inside the goal disk ({d / cloud.unit_scale:g} units from its "
-                            f"centre, radius {radius / cloud.unit_scale:g}): nothing to plan")
-    write_path_csv(out / "path.csv", cloud.to_native(result.waypoints))
-    traj, tsum = trajectory_summary(result, stage.tmap, config, planner.layer)
-    traj.to_csv(out / "trajectory.csv", offset_m=cloud.offset * cloud.unit_scale)
+        raise TacticalError(f"the start is already inside the goal disk ({d / frame.unit_scale:g} units from its "
+                            f"centre, radius {radius / frame.unit_scale:g}): nothing to plan")
+    write_path_csv(out / "path.csv", frame.to_native(result.waypoints))
+    traj, tsum = trajectory_summary(result, tmap, config, planner.layer)
+    traj.to_csv(out / "trajectory.csv", offset_m=frame.offset * frame.unit_scale)
     summary = mission_summary(config.name, cost, result)
     summary.update(tsum)
-    summary.update(cloud=cloud.source, units_to_m=cloud.unit_scale, start_snapped_m=round(result.start_snapped_m, 3),
-                   goal_snapped_m=round(result.goal_snapped_m, 3), unseen_rule=stage.tmap.unseen_rule,
-                   segmentation_s=round(stage.segmentation_s, 3), terrain_build_s=round(stage.terrain_s, 3),
-                   graph_build_s=round(planner.graph_time_s, 3))
+    summary.update(cloud=source, units_to_m=frame.unit_scale, start_snapped_m=round(result.start_snapped_m, 3),
+                   goal_snapped_m=round(result.goal_snapped_m, 3), unseen_rule=tmap.unseen_rule,
+                   segmentation_s=round(seg_s, 3), terrain_build_s=round(terrain_s, 3),
+                   graph_build_s=round(0.0 if saved else planner.graph_time_s, 3),
+                   saved_map=None if saved is None else str(saved.directory))
     if prior is not None:
         summary.update(visibility_prior={"threat": prior.threat, "candidates": prior.candidates, "seed": prior.seed,
                                          "range_m": prior.range_m, "seconds": round(prior.seconds, 3)})
-    frame = OutputFrame.of_cloud(cloud)
     write_mission_geodata(out, frame, config.name, result.waypoints, traj,
                           {"mission": config.name, "path_length_m": round(result.metrics.path_length_m, 3)})
     write_layers_geodata(out / "layers", planner.layer, frame, {config.name: cost})
     layer = planner.layer
-    write_scene(out, "plan", frame, layer.grid, layer.ground, layer.known, stage.tmap.distance.points,
+    write_scene(out, "plan", frame, layer.grid, layer.ground, layer.known, tmap.distance.points,
                 [{"name": config.name, "path": "path.csv", "trajectory": "trajectory.csv"}], result.waypoints[0],
                 [*(result.goal_xy or goal)[:2], result.waypoints[-1][2]], radius)
     summary.update(crs=frame.crs_name(), crs_epsg=frame.epsg())
     write_json(out / "summary.json", summary)
     goal_xy = result.goal_xy or goal
-    plot_paths_top(stage.tmap, [(config.name, result.waypoints)], out / "path_top.png", start, goal_xy, radius,
-                   title=f"{config.name} on {cloud.source}", trajectories=[traj.position])
-    plot_paths_3d(stage.tmap, [(config.name, result.waypoints)], out / "path_3d.png",
-                  obstacle_points=stage.tmap.distance.points, title=f"{config.name} on {cloud.source}")
+    plot_paths_top(tmap, [(config.name, result.waypoints)], out / "path_top.png", start, goal_xy, radius,
+                   title=f"{config.name} on {source}", trajectories=[traj.position])
+    plot_paths_3d(tmap, [(config.name, result.waypoints)], out / "path_3d.png",
+                  obstacle_points=tmap.distance.points, title=f"{config.name} on {source}")
     plot_frames(traj, out / "attitude.png", title=f"{config.name}: Frenet-Serret vs rotation-minimizing frame",
                 min_turn_radius_m=config.vehicle.min_turn_radius_m, a_lat_max_mps2=config.speed.a_lat_max_mps2)
     m = result.metrics

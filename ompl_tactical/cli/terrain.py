@@ -1,4 +1,5 @@
-"""``ompl-tactical terrain``: build and save the terrain map (voxel map, Delaunay mesh, incenters)."""
+"""``ompl-tactical terrain``: build the terrain map once (voxel map, Delaunay mesh, incenters, the
+traversability layer and the search graph) and save it for ``plan`` and ``benchmark``."""
 
 from __future__ import annotations
 
@@ -12,8 +13,11 @@ __all__ = ["run"]
 
 def _work(args, out: Path) -> int:
     """Carry out ``terrain``, writing into ``out``; returns the exit status."""
+    from ..geo import OutputFrame
     from ..pipeline import terrain_from_cloud
+    from ..planning import TacticalPlanner
     from ..plots import plot_terrain_map
+    from ..saved_map import save_map
 
     config = load(args)
     t0 = time.perf_counter()
@@ -22,8 +26,16 @@ def _work(args, out: Path) -> int:
     say_notes(cloud)
     stage = terrain_from_cloud(cloud, config, args.seed, args.mode, args.ground_truth)
     tmap = stage.tmap
-    tmap.timings_s = {"read": t_read, "segmentation": stage.segmentation_s, **tmap.timings_s}
-    tmap.save(out)
+    planner = TacticalPlanner(tmap, config.vehicle, config.planner)
+    tmap.timings_s = {"read": t_read, "segmentation": stage.segmentation_s, **tmap.timings_s,
+                      "layer_and_graph": planner.graph_time_s}
+    t1 = time.perf_counter()
+    frame = OutputFrame.of_cloud(cloud)
+    source = args.cloud if world is None else f"builtin world seed {config.world.seed}"
+    save_map(out, tmap, planner, config, frame, source,
+             {"units": args.units, "drop_outliers": bool(args.drop_outliers), "mode": args.mode or
+              config.segmentation.mode, "ground_truth": bool(args.ground_truth), "seed": args.seed})
+    tmap.save(out, npz=False)
     kw = {}
     if world is not None:
         kw = dict(start_xy=world.config.start_xy_m, goal_xy=world.config.goal_xy_m,
@@ -32,8 +44,9 @@ def _work(args, out: Path) -> int:
     s = tmap.summary()
     say(f"terrain map: {s['grid'][0]} x {s['grid'][1]} cells of {s['cell_size_m']:g} m, "
          f"{s['terrain_cells']:,} terrain, {s['occupied_cells']:,} occupied, {s['unexplored_cells']:,} "
-         f"unexplored; {s['mesh_triangles']:,} triangles; read, segmented and built in "
-         f"{sum(tmap.timings_s.values()):.2f} s -> {args.out}/")
+         f"unexplored; {s['mesh_triangles']:,} triangles; search graph {planner.graph.n_nodes:,} nodes, "
+         f"{planner.graph.n_edges:,} edges; read, segmented and built in {sum(tmap.timings_s.values()):.2f} s, "
+         f"saved in {time.perf_counter() - t1:.2f} s -> {args.out}/ (plan and benchmark take it as CLOUD)")
     return 0
 
 

@@ -106,6 +106,8 @@ class OutputFrame:
         k = native.shape[-1]
         return (native - self.offset[:k]) * self.unit_scale
 
+    from_native = to_local  # PointCloud's name for it
+
     # -- what needs pyproj --------------------------------------------------------------
     def pyproj_crs(self):
         """The CRS as a ``pyproj.CRS``; :class:`OutputError` when there is none or pyproj is missing."""

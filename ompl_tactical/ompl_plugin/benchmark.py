@@ -29,7 +29,6 @@ from .._signals import DeferredSignals
 from ..config import DEFAULT_PLANNERS, TacticalConfig
 from ..errors import ConfigError
 from ..planning.cost import GoalDisk
-from ..pointcloud.cloud import PointCloud
 from .planners import refusal
 from .problem import TerrainProblem
 
@@ -147,17 +146,24 @@ def read_runs(db_path: str | Path) -> list[BenchmarkRun]:
     return out
 
 
-def benchmark_problem(cloud: PointCloud, config: TacticalConfig, start_xy, goal_xy, goal_radius_m: float,
+def benchmark_problem(cloud, config: TacticalConfig, start_xy, goal_xy, goal_radius_m: float,
                       seed: int = 0, ground_truth: bool = False, kinematics: str | None = None) -> TerrainProblem:
     """The OMPL problem of one benchmark: segment ``cloud`` (or take its labels), build its
-    terrain map and set up the :class:`TerrainProblem` (local metres; ``kinematics`` as there)."""
-    from ..pipeline import terrain_from_cloud
+    terrain map and set up the :class:`TerrainProblem` (local metres; ``kinematics`` as there).
+    ``cloud`` may be a :class:`~ompl_tactical.saved_map.SavedMap` instead: its map and search
+    graph are used as they are."""
     from ..planning import compile_astar
+
+    goal = GoalDisk(tuple(goal_xy), goal_radius_m)
+    if hasattr(cloud, "planner"):  # a saved map: built once, nothing to segment or build
+        compile_astar()
+        return TerrainProblem(cloud.tmap, config, tuple(start_xy), goal, seed=seed, kinematics=kinematics,
+                              astar=cloud.planner)
+    from ..pipeline import terrain_from_cloud
 
     stage = terrain_from_cloud(cloud, config, seed, None, ground_truth)
     compile_astar()
-    return TerrainProblem(stage.tmap, config, tuple(start_xy), GoalDisk(tuple(goal_xy), goal_radius_m), seed=seed,
-                          kinematics=kinematics)
+    return TerrainProblem(stage.tmap, config, tuple(start_xy), goal, seed=seed, kinematics=kinematics)
 
 
 def format_runs(runs: list[BenchmarkRun]) -> list[str]:

@@ -47,8 +47,9 @@ __all__ = ["TerrainProblem", "PLANNERS", "DEFAULT_PLANNERS", "check_planner_kine
 class TerrainProblem:
     """Everything OMPL needs, kept alive together (the bindings keep raw pointers).
 
-    ``astar`` is the graph A* (:class:`TacticalPlanner`) and ``layer`` its traversability
-    layer, which the validity checker, motion validator and objective read.
+    ``astar`` is the graph A* (:class:`TacticalPlanner`; built on ``tmap`` unless given) and
+    ``layer`` its traversability layer, which the validity checker, motion validator and
+    objective read.
     """
 
     tmap: TerrainMap
@@ -86,7 +87,8 @@ class TerrainProblem:
         self.start_xy = tuple(_finite_xy(self.start_xy, "start"))
         if not isinstance(self.goal, GoalDisk):
             raise ConfigError(f"`goal` must be a GoalDisk, got {self.goal!r}")
-        self.astar = TacticalPlanner(self.tmap, cfg.vehicle, cfg.planner)
+        if self.astar is None:  # else a planner built on this map already (a saved map's)
+            self.astar = TacticalPlanner(self.tmap, cfg.vehicle, cfg.planner)
         self.layer = self.astar.layer
         if cfg.planner.mu4 > 0 and self.layer.visibility is None:  # the covert term, from the map's own points
             from ..pipeline import attach_visibility_prior

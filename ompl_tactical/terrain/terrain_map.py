@@ -83,8 +83,9 @@ class TerrainMap:
             "timings_s": {k: round(t, 4) for k, t in self.timings_s.items()},
         }
 
-    def save(self, directory: str | Path) -> dict[str, Path]:
-        """Write ``terrain_map.npz`` (grid and nodes), ``terrain_mesh.ply`` and ``terrain.json``.
+    def save(self, directory: str | Path, npz: bool = True) -> dict[str, Path]:
+        """Write ``terrain_map.npz`` (grid and nodes; not with ``npz=False``, when a saved map
+        (:mod:`ompl_tactical.saved_map`) holds them), ``terrain_mesh.ply`` and ``terrain.json``.
 
         Coordinates are in the local metric frame; ``offset`` and ``unit_scale`` in the
         files give the input frame back: native = local / unit_scale + offset.
@@ -96,12 +97,15 @@ class TerrainMap:
         out = {"map": directory / "terrain_map.npz", "mesh": directory / "terrain_mesh.ply",
                "summary": directory / "terrain.json"}
         v = self.voxels
-        with atomic_path(out["map"]) as tmp:
-            np.savez_compressed(
-                tmp, origin=v.origin, cell_m=v.cell_m, height=v.height, ground=v.ground,
-                occupied=v.occupied, unexplored=v.unexplored, void=v.void, terrain_count=v.terrain_count,
-                nodes=self.nodes, node_kind=self.node_kind, obstacle_distance=self.obstacle_distance,
-                triangles=self.mesh.triangles, offset=self.offset, unit_scale=self.unit_scale)
+        if not npz:
+            del out["map"]
+        else:
+            with atomic_path(out["map"]) as tmp:
+                np.savez_compressed(
+                    tmp, origin=v.origin, cell_m=v.cell_m, height=v.height, ground=v.ground,
+                    occupied=v.occupied, unexplored=v.unexplored, void=v.void, terrain_count=v.terrain_count,
+                    nodes=self.nodes, node_kind=self.node_kind, obstacle_distance=self.obstacle_distance,
+                    triangles=self.mesh.triangles, offset=self.offset, unit_scale=self.unit_scale)
         m = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(self.mesh.vertices),
                                       o3d.utility.Vector3iVector(self.mesh.triangles.astype(np.int32)))
         m.compute_vertex_normals()

@@ -1,0 +1,259 @@
+"""Build once, plan many: the terrain map, its traversability layer and search graph saved as a
+directory that ``plan``, ``benchmark`` and the library load in place of a cloud.
+
+Format (version :data:`FORMAT_VERSION`), plain arrays and JSON, nothing that runs code when
+opened (``np.load(..., allow_pickle=False)``):
+
+- ``manifest.json``: the format and its version; the source cloud (path, size, modification
+  time, SHA-256) and how it was read (units, outliers, segmentation mode or its own labels,
+  seed); the configuration sections the map depends on (``segmentation``, ``terrain``,
+  ``vehicle``, ``planner.footprint_margin_m``) and their hash; the frame (offset, metres per
+  unit, CRS); the scalars of each part; for every array its file, dtype, shape and SHA-256;
+  the map's summary.
+- ``arrays/<part>.<name>.npy``: one ``.npy`` per array (memory-mappable with
+  ``np.load(mmap_mode="r")``), local metres.
+
+:func:`load_saved_map` refuses, with the reason: a directory that is not a saved map, another
+format version, a missing, truncated or changed array (checksums), a configuration that
+differs from the one the map was built with (the fields named), and a source cloud that has
+changed since (its hash) when it is still where it was.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ._atomic import atomic_path
+from .config import TacticalConfig
+from .errors import TacticalError
+
+__all__ = ["SavedMap", "save_map", "load_saved_map", "is_saved_map", "map_key", "FORMAT_VERSION", "MANIFEST",
+           "StaleMapError"]
+
+FORMAT = "ompl_tactical terrain map"
+FORMAT_VERSION = 1
+MANIFEST = "manifest.json"
+
+
+class StaleMapError(TacticalError, ValueError):
+    """A saved map does not match the configuration or the source cloud it is used with."""
+
+
+@dataclass(eq=False)
+class SavedMap:
+    """A loaded map: the terrain map, the planner built on it, the output frame and the manifest."""
+
+    tmap: object
+    planner: object
+    frame: object
+    manifest: dict
+    directory: Path
+    load_s: float = 0.0
+
+    @property
+    def source(self) -> str:
+        return self.manifest["source"]["path"]
+
+    @property
+    def is_builtin(self) -> bool:
+        """The map of the built-in world (whose r0 and goal are the defaults of ``plan``)."""
+        return self.source.startswith("builtin world")
+
+
+def is_saved_map(path: str | os.PathLike) -> bool:
+    """True when ``path`` is a directory holding a saved map's manifest."""
+    p = Path(path)
+    return p.is_dir() and (p / MANIFEST).is_file()
+
+
+def map_key(config: TacticalConfig, world: bool = False) -> dict:
+    """The configuration a map depends on (what a change of would make it stale); ``world``: the
+    built-in world's section too (the map of the built-in world is built from it)."""
+    key = {"segmentation": dataclasses.asdict(config.segmentation), "terrain": dataclasses.asdict(config.terrain),
+           "vehicle": dataclasses.asdict(config.vehicle),
+           "planner": {"footprint_margin_m": config.planner.footprint_margin_m}}
+    if world:
+        key["world"] = dataclasses.asdict(config.world)
+    return key
+
+
+def _hash(data: bytes | str) -> str:
+    return hashlib.sha256(data if isinstance(data, bytes) else data.encode()).hexdigest()
+
+
+def _file_sha256(path: Path) -> str:
+    with path.open("rb") as fh:
+        return hashlib.file_digest(fh, "sha256").hexdigest()
+
+
+def _source_record(source: str) -> dict:
+    p = Path(source)
+    if not p.is_file():  # the built-in world, a cloud in memory
+        return {"path": source}
+    st = p.stat()
+    return {"path": str(p.resolve()), "size": st.st_size, "mtime_ns": st.st_mtime_ns, "sha256": _file_sha256(p)}
+
+
+def _parts(tmap, planner) -> dict[str, dict]:
+    v, m, layer, g = tmap.voxels, tmap.mesh, planner.layer, planner.graph
+    return {
+        "voxels": {"origin": v.origin, "height": v.height, "ground": v.ground, "occupied": v.occupied,
+                   "unexplored": v.unexplored, "terrain_count": v.terrain_count, "terrain_xy": v.terrain_xy,
+                   "void": v.void},
+        "mesh": {"vertices": m.vertices, "triangles": m.triangles, "normals": m.normals, "incenters": m.incenters},
+        "nodes": {"positions": tmap.nodes, "kind": tmap.node_kind, "obstacle_distance": tmap.obstacle_distance,
+                  "obstacle_points": tmap.distance.points, "offset": tmap.offset},
+        "layer": {"ground": layer.ground, "known": layer.known, "cell_ok": layer.cell_ok,
+                  "clearance": layer.clearance, "footprint": layer.footprint, "d2": layer.d2},
+        "graph": {"indptr": g.indptr, "indices": g.indices, "lengths": g.lengths, "node_valid": g.node_valid,
+                  "pairs": g.pairs, "pair_of_edge": g.pair_of_edge},
+    }
+
+
+def save_map(directory: str | Path, tmap, planner, config: TacticalConfig, frame, source: str,
+             read_options: dict | None = None) -> Path:
+    """Write the saved map of ``tmap`` and its ``planner`` (a
+    :class:`~ompl_tactical.planning.TacticalPlanner`) into ``directory``; returns the manifest path."""
+    directory = Path(directory)
+    arrays: dict[str, dict] = {}
+    for part, items in _parts(tmap, planner).items():
+        for name, value in items.items():
+            a = np.ascontiguousarray(value)
+            rel = f"arrays/{part}.{name}.npy"
+            with atomic_path(directory / rel) as tmp:
+                np.save(tmp, a, allow_pickle=False)
+            arrays[f"{part}.{name}"] = {"file": rel, "dtype": a.dtype.str, "shape": list(a.shape),
+                                        "sha256": _file_sha256(directory / rel)}
+    key = map_key(config, world=source.startswith("builtin world"))
+    manifest = {
+        "format": FORMAT, "version": FORMAT_VERSION,
+        "source": _source_record(source), "read": read_options or {},
+        "config": key, "config_sha256": _hash(json.dumps(key, sort_keys=True)),
+        "frame": {"offset": [float(x) for x in frame.offset], "unit_scale": frame.unit_scale, "crs": frame.crs,
+                  "units": "local metres; native = local / unit_scale + offset"},
+        "scalars": {"cell_m": tmap.voxels.cell_m, "unit_scale": tmap.unit_scale, "cap_m": tmap.distance.cap_m,
+                    "obstacle_voxel_m": tmap.obstacle_voxel_m, "unseen_rule": tmap.unseen_rule,
+                    "obstacle_distance_mode": tmap.obstacle_distance_mode, "max_grade": planner.layer.max_grade},
+        "arrays": arrays,
+        "summary": dict(tmap.summary(), graph_nodes=planner.graph.n_nodes, graph_edges=planner.graph.n_edges),
+    }
+    path = directory / MANIFEST
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(manifest, indent=1))
+    return path
+
+
+def _read_manifest(directory: Path) -> dict:
+    path = directory / MANIFEST
+    if not path.is_file():
+        raise TacticalError(f"{directory}: not a saved terrain map (no {MANIFEST}); write one with "
+                            "`ompl-tactical terrain CLOUD --out DIR`")
+    try:
+        manifest = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise TacticalError(f"{path}: not a readable manifest ({exc})") from None
+    if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
+        raise TacticalError(f"{path}: not a saved terrain map's manifest (format {manifest.get('format')!r})"
+                            if isinstance(manifest, dict) else f"{path}: not a saved terrain map's manifest")
+    if manifest.get("version") != FORMAT_VERSION:
+        raise TacticalError(f"{path}: format version {manifest.get('version')!r}; this ompl_tactical reads version "
+                            f"{FORMAT_VERSION}: rebuild the map with `ompl-tactical terrain`")
+    return manifest
+
+
+def _differences(saved, now, prefix: str = "") -> list[str]:
+    if isinstance(saved, dict) and isinstance(now, dict):
+        out = []
+        for k in sorted(set(saved) | set(now)):
+            out += _differences(saved.get(k), now.get(k), f"{prefix}{k}.")
+        return out
+    return [] if saved == now else [f"{prefix[:-1]} = {saved!r} in the map, {now!r} now"]
+
+
+def _check_fresh(manifest: dict, config: TacticalConfig | None, directory: Path, check_source: bool) -> None:
+    if config is not None:
+        now = map_key(config, world="world" in manifest["config"])
+        diff = _differences(manifest["config"], json.loads(json.dumps(now)))
+        if diff:
+            raise StaleMapError(f"{directory}: built with another configuration ({'; '.join(diff[:4])}"
+                                f"{'; ...' if len(diff) > 4 else ''}): rebuild it with `ompl-tactical terrain`")
+    src = manifest["source"]
+    if check_source and "sha256" in src and Path(src["path"]).is_file():
+        p = Path(src["path"])
+        st = p.stat()
+        if (st.st_size, st.st_mtime_ns) != (src["size"], src["mtime_ns"]) and _file_sha256(p) != src["sha256"]:
+            raise StaleMapError(f"{directory}: its source {p} has changed since the map was built (SHA-256 differs): "
+                                "rebuild it with `ompl-tactical terrain`")
+
+
+def _load_arrays(directory: Path, manifest: dict) -> dict[str, dict[str, np.ndarray]]:
+    out: dict[str, dict[str, np.ndarray]] = {}
+    for key, meta in manifest["arrays"].items():
+        path = directory / meta["file"]
+        if not path.is_file():
+            raise TacticalError(f"{path}: missing from the saved map")
+        if _file_sha256(path) != meta["sha256"]:
+            raise TacticalError(f"{path}: checksum mismatch (the file was changed or truncated since the map was "
+                                "saved): rebuild the map")
+        try:
+            # copy-on-write maps of the files just hashed (so in the page cache): nothing is copied
+            # until written, and the arrays stay writable (numba compiles one kernel for both)
+            a = np.load(path, allow_pickle=False, mmap_mode="c")
+        except (ValueError, OSError, EOFError) as exc:
+            raise TacticalError(f"{path}: not a readable array ({exc})") from None
+        if a.dtype.str != meta["dtype"] or list(a.shape) != meta["shape"]:
+            raise TacticalError(f"{path}: {a.dtype.str} {list(a.shape)}, the manifest says {meta['dtype']} "
+                                f"{meta['shape']}")
+        part, name = key.split(".", 1)
+        out.setdefault(part, {})[name] = a
+    return out
+
+
+def load_saved_map(directory: str | Path, config: TacticalConfig | None = None, check_source: bool = True) -> SavedMap:
+    """Load a saved map (module docstring); ``config`` (its map sections) must be the one it was
+    built with, else :class:`StaleMapError` names the fields that differ."""
+    import time
+
+    from .geo import OutputFrame
+    from .planning import TacticalPlanner
+    from .planning.graph import SearchGraph
+    from .terrain.mesh import TerrainMesh
+    from .terrain.obstacle_distance import ObstacleDistance
+    from .terrain.terrain_map import TerrainMap
+    from .terrain.traversability import TraversabilityMap
+    from .terrain.voxel_map import VoxelMap
+
+    t0 = time.perf_counter()
+    directory = Path(directory)
+    manifest = _read_manifest(directory)
+    _check_fresh(manifest, config, directory, check_source)
+    a = _load_arrays(directory, manifest)
+    s = manifest["scalars"]
+    try:
+        v, m, n, lay, g = a["voxels"], a["mesh"], a["nodes"], a["layer"], a["graph"]
+        voxels = VoxelMap(origin=v["origin"], cell_m=float(s["cell_m"]), height=v["height"], ground=v["ground"],
+                          occupied=v["occupied"], unexplored=v["unexplored"], terrain_count=v["terrain_count"],
+                          terrain_xy=v["terrain_xy"], void=v["void"])
+        tmap = TerrainMap(voxels=voxels, mesh=TerrainMesh(m["vertices"], m["triangles"], m["normals"], m["incenters"]),
+                          nodes=n["positions"], node_kind=n["kind"], obstacle_distance=n["obstacle_distance"],
+                          distance=ObstacleDistance(n["obstacle_points"], float(s["cap_m"])), offset=n["offset"],
+                          unit_scale=float(s["unit_scale"]), obstacle_voxel_m=float(s["obstacle_voxel_m"]),
+                          unseen_rule=s["unseen_rule"], obstacle_distance_mode=s["obstacle_distance_mode"])
+        layer = TraversabilityMap(voxels.grid, lay["ground"], lay["known"], lay["cell_ok"], lay["clearance"],
+                                  lay["footprint"], lay["d2"], float(s["max_grade"]))
+        graph = SearchGraph(positions=tmap.nodes, indptr=g["indptr"], indices=g["indices"], lengths=g["lengths"],
+                            node_valid=g["node_valid"], layer=layer, pairs=g["pairs"], pair_of_edge=g["pair_of_edge"])
+    except KeyError as exc:
+        raise TacticalError(f"{directory / MANIFEST}: the saved map lacks {exc}") from None
+    cfg = config or TacticalConfig()
+    planner = TacticalPlanner(tmap, cfg.vehicle, cfg.planner, graph=graph)
+    f = manifest["frame"]
+    frame = OutputFrame(f["offset"], float(f["unit_scale"]), f["crs"], manifest["source"]["path"])
+    return SavedMap(tmap, planner, frame, manifest, directory, time.perf_counter() - t0)

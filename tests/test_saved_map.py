@@ -1,0 +1,181 @@
+"""Build once, plan many: `terrain --out DIR` saves the map, `plan DIR` and `benchmark --cloud DIR`
+load it; stale, tampered and foreign directories are refused with why."""
+
+import json
+
+import numpy as np
+import pytest
+
+from ompl_tactical.cli.main import main
+from ompl_tactical.config import load_config
+from ompl_tactical.errors import TacticalError
+from ompl_tactical.pointcloud import prepare_cloud, write_cloud
+from ompl_tactical.saved_map import (
+    FORMAT_VERSION,
+    StaleMapError,
+    is_saved_map,
+    load_saved_map,
+)
+
+FT = 0.3048
+OFFSET = np.array([5.0e5, 4.0e6, 100.0])
+
+
+@pytest.fixture(scope="module")
+def saved(tmp_path_factory):
+    """A LAS cloud in feet far from the origin (a wall across it), and its saved map."""
+    d = tmp_path_factory.mktemp("saved")
+    r = np.random.default_rng(2)
+    g = r.uniform([0, 0], [50, 40], (25000, 2))
+    wall = np.column_stack([r.uniform(24.5, 25.5, 2500), r.uniform(0, 30, 2500), r.uniform(0.3, 1.6, 2500)])
+    metres = np.vstack([np.column_stack([g, 0.02 * g[:, 0]]), wall])
+    cloud = prepare_cloud(metres / FT + OFFSET, np.r_[np.zeros(len(g)), np.ones(len(wall))], unit_scale=FT)
+    las = write_cloud(d / "c.las", cloud)
+    assert main(["terrain", str(las), "--units", "ft", "--ground-truth", "--out", str(d / "map")]) == 0
+    return d, las, d / "map"
+
+
+def _native(xy_m):
+    return (np.asarray(xy_m, float) / FT + OFFSET[:2]).tolist()
+
+
+def _plan(cloud, out, *extra):
+    return main(["plan", str(cloud), "--start", *map(str, _native((5, 36))), "--goal", *map(str, _native((45, 30))),
+                 "--mission", "mission5", "--out", str(out), *extra])
+
+
+def test_saved_map_is_plain_arrays_with_checksums(saved):
+    _, las, d = saved
+    assert is_saved_map(d) and not is_saved_map(las)
+    manifest = json.loads((d / "manifest.json").read_text())
+    assert manifest["version"] == FORMAT_VERSION and manifest["source"]["path"] == str(las.resolve())
+    assert manifest["read"]["units"] == "ft" and manifest["read"]["ground_truth"] is True
+    assert manifest["frame"]["unit_scale"] == FT and np.allclose(manifest["frame"]["offset"][:2], OFFSET[:2], atol=200)
+    assert {"graph.indptr", "graph.indices", "layer.footprint", "mesh.triangles", "voxels.ground"} <= set(
+        manifest["arrays"])
+    for meta in manifest["arrays"].values():
+        a = np.load(d / meta["file"], allow_pickle=False, mmap_mode="r")
+        assert a.dtype.str == meta["dtype"] and list(a.shape) == meta["shape"]
+
+
+def test_plan_on_the_saved_map_equals_plan_on_the_cloud(saved, tmp_path, capsys):
+    _, las, d = saved
+    assert _plan(las, tmp_path / "from_cloud", "--units", "ft", "--ground-truth") == 0
+    assert _plan(d, tmp_path / "from_map") == 0
+    out = capsys.readouterr().out
+    assert "saved terrain map of" in out
+    a = np.loadtxt(tmp_path / "from_cloud" / "path.csv", delimiter=",", skiprows=1)
+    b = np.loadtxt(tmp_path / "from_map" / "path.csv", delimiter=",", skiprows=1)
+    assert np.array_equal(a, b)
+    s = json.loads((tmp_path / "from_map" / "summary.json").read_text())
+    assert s["saved_map"] == str(d) and s["segmentation_s"] == 0.0
+    ga = json.loads((tmp_path / "from_map" / "path.geojson").read_text())  # the frame comes back with the map
+    assert np.array_equal(np.array(ga["features"][0]["geometry"]["coordinates"]), b)
+
+
+def test_a_map_built_with_another_configuration_is_refused(saved, tmp_path, capsys):
+    _, _, d = saved
+    cfg = tmp_path / "wide.yaml"
+    cfg.write_text("vehicle:\n  width_m: 2.4\n")
+    assert _plan(d, tmp_path / "p", "--config", str(cfg)) == 2
+    err = capsys.readouterr().err
+    assert "built with another configuration (vehicle.width_m = 2.0 in the map, 2.4 now)" in err
+    assert "rebuild it with `ompl-tactical terrain`" in err and len(err.strip().splitlines()) == 1
+    with pytest.raises(StaleMapError):
+        load_saved_map(d, load_config(cfg))
+
+
+def test_options_that_shape_a_map_do_not_apply_to_a_saved_one(saved, tmp_path, capsys):
+    _, _, d = saved
+    assert _plan(d, tmp_path / "p", "--mode", "csf") == 2
+    assert "is a saved terrain map, built with its own reading and segmentation options" in capsys.readouterr().err
+
+
+def _copy(d, tmp_path):
+    import shutil
+
+    c = tmp_path / "copy"
+    shutil.copytree(d, c)
+    return c
+
+
+def test_tampered_truncated_and_pickled_arrays_are_refused(saved, tmp_path):
+    _, _, d = saved
+    c = _copy(d, tmp_path)
+    f = c / "arrays" / "graph.lengths.npy"
+    data = bytearray(f.read_bytes())
+    data[-3] ^= 0xFF
+    f.write_bytes(bytes(data))
+    with pytest.raises(TacticalError, match=r"graph.lengths.npy: checksum mismatch"):
+        load_saved_map(c)
+    f.write_bytes(bytes(data[: len(data) // 2]))
+    with pytest.raises(TacticalError, match=r"graph.lengths.npy: checksum mismatch \(the file was changed or truncated"):
+        load_saved_map(c)
+    # an object array (opening it would unpickle) with a matching checksum: refused, not loaded
+    import hashlib
+
+    np.save(f, np.array([{"x": 1}], dtype=object), allow_pickle=True)
+    m = json.loads((c / "manifest.json").read_text())
+    m["arrays"]["graph.lengths"]["sha256"] = hashlib.sha256(f.read_bytes()).hexdigest()
+    (c / "manifest.json").write_text(json.dumps(m))
+    with pytest.raises(TacticalError, match=r"graph.lengths.npy: not a readable array \(.*(objects|Object arrays)"):
+        load_saved_map(c)
+    (c / "arrays" / "mesh.normals.npy").unlink()
+    del m["arrays"]["graph.lengths"]
+    (c / "manifest.json").write_text(json.dumps(m))
+    with pytest.raises(TacticalError, match=r"mesh.normals.npy: missing from the saved map"):
+        load_saved_map(c)
+
+
+def test_another_version_and_a_foreign_manifest_are_refused(saved, tmp_path):
+    _, _, d = saved
+    c = _copy(d, tmp_path)
+    m = json.loads((c / "manifest.json").read_text())
+    m["version"] = 99
+    (c / "manifest.json").write_text(json.dumps(m))
+    with pytest.raises(TacticalError, match=r"format version 99; this ompl_tactical reads version 1"):
+        load_saved_map(c)
+    (c / "manifest.json").write_text(json.dumps({"format": "something else"}))
+    with pytest.raises(TacticalError, match=r"not a saved terrain map's manifest \(format 'something else'\)"):
+        load_saved_map(c)
+    with pytest.raises(TacticalError, match=r"not a saved terrain map \(no manifest.json\)"):
+        load_saved_map(tmp_path)
+
+
+def test_a_changed_source_cloud_makes_the_map_stale(saved, tmp_path):
+    import shutil
+
+    src_dir, las, d = saved
+    moved = tmp_path / "c.las"
+    shutil.copy(las, moved)
+    c = _copy(d, tmp_path)
+    m = json.loads((c / "manifest.json").read_text())
+    m["source"]["path"] = str(moved)
+    (c / "manifest.json").write_text(json.dumps(m))
+    load_saved_map(c)  # unchanged content (another mtime): still fresh
+    data = bytearray(moved.read_bytes())
+    data[-5] ^= 0x01
+    moved.write_bytes(bytes(data))
+    with pytest.raises(StaleMapError, match=r"its source .*c.las has changed since the map was built"):
+        load_saved_map(c)
+    load_saved_map(c, check_source=False)
+
+
+def test_benchmark_on_a_saved_map(saved, tmp_path, capsys):
+    _, _, d = saved
+    code = main(["benchmark", "--cloud", str(d), "--start", *map(str, _native((5, 5))), "--goal",
+                 *map(str, _native((45, 5))), "--mission", "mission1", "--planners", "astar,RRTConnect",
+                 "--kinematics", "none", "--time", "0.3", "--runs", "2", "--out", str(tmp_path / "b")])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    assert "saved terrain map of" in out and (tmp_path / "b" / "benchmark.db").stat().st_size > 0
+
+
+def test_library_plan_takes_a_saved_map(saved):
+    import ompl_tactical
+
+    _, _, d = saved
+    m = ompl_tactical.load_saved_map(d)
+    start, goal = m.frame.to_local(np.array(_native((5, 36)))), m.frame.to_local(np.array(_native((45, 30))))
+    res = ompl_tactical.plan(d, start, goal, "mission5").raise_for_status()
+    assert res.reached_goal and np.hypot(*(res.waypoints[0, :2] - start)) < 1.5
