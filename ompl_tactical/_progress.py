@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-__all__ = ["progress_bar"]
+__all__ = ["progress_bar", "StageBar"]
 
 
 def progress_bar(total: int, desc: str, unit: str, enabled: bool = True):
@@ -12,3 +12,29 @@ def progress_bar(total: int, desc: str, unit: str, enabled: bool = True):
     from tqdm import tqdm
 
     return tqdm(total=total, desc=desc, unit=unit, leave=False, disable=not (enabled and sys.stderr.isatty()))
+
+
+class StageBar:
+    """A bar over a command's stages (read, segment, map, graph, ...), each named as it begins:
+    ``with StageBar("terrain", ["read", "segment"]) as bar: bar.stage("read"); ...``. Shown
+    only when stderr is a terminal; the elapsed time tells how long the current stage has run."""
+
+    def __init__(self, desc: str, stages: list[str], enabled: bool = True) -> None:
+        self.stages = list(stages)
+        self.desc = desc
+        self._bar = progress_bar(len(self.stages), desc, "stage", enabled)
+        self._done = 0
+
+    def stage(self, name: str) -> None:
+        """Stage ``name`` begins (the stages before it are done)."""
+        k = self.stages.index(name) if name in self.stages else self._done
+        if k > self._done:
+            self._bar.update(k - self._done)
+            self._done = k
+        self._bar.set_description_str(f"{self.desc}: {name}")
+
+    def __enter__(self) -> StageBar:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._bar.close()

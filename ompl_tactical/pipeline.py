@@ -33,9 +33,12 @@ class TerrainStage:
 
 
 def terrain_from_cloud(cloud: PointCloud, config: TacticalConfig, seed: int = 0, mode: str | None = None,
-                       ground_truth: bool = False) -> TerrainStage:
-    """Segment ``cloud`` (or take its own labels) and build its terrain map."""
+                       ground_truth: bool = False, on_stage=None) -> TerrainStage:
+    """Segment ``cloud`` (or take its own labels) and build its terrain map; ``on_stage(name)``,
+    when given, is told as each stage begins ("segment", "terrain map")."""
+    on_stage = on_stage or (lambda _name: None)
     t0 = time.perf_counter()
+    on_stage("segment")
     if ground_truth:
         if not cloud.has_labels:
             raise TacticalError(f"{cloud.source}: --ground-truth needs a labelled cloud; this one has no labels")
@@ -43,6 +46,7 @@ def terrain_from_cloud(cloud: PointCloud, config: TacticalConfig, seed: int = 0,
     else:
         labels = segment_cloud(cloud, config.segmentation, seed=seed, mode=mode)
     t1 = time.perf_counter()
+    on_stage("terrain map")
     tmap = build_terrain_map(cloud, labels, config)
     return TerrainStage(labels, tmap, t1 - t0, time.perf_counter() - t1)
 

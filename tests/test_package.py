@@ -206,3 +206,22 @@ def test_wheel_ships_configs_and_loads_them(tmp_path):
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().startswith(str(target))
 
+
+
+def test_stage_bar_names_each_stage_on_a_terminal_and_is_silent_otherwise(monkeypatch):
+    import io
+
+    from ompl_tactical._progress import StageBar
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    for stream, shown in ((Terminal(), True), (io.StringIO(), False)):
+        monkeypatch.setattr(sys, "stderr", stream)
+        with StageBar("terrain", ["read", "segment", "graph"]) as bar:
+            bar.stage("read")
+            bar.stage("segment")
+            bar.stage("graph")
+        text = stream.getvalue()
+        assert ("terrain: segment" in text and "2/3" in text) is shown, text

@@ -24,6 +24,7 @@ __all__ = ["run"]
 
 def _work(args, out: Path) -> int:
     """Carry out ``plan``, writing into ``out``; returns the exit status."""
+    from .._progress import StageBar
     from ..geo import OutputFrame, write_layers_geodata, write_mission_geodata
     from ..pipeline import (
         attach_visibility_prior,
@@ -51,14 +52,17 @@ def _work(args, out: Path) -> int:
         compile_astar()
         prior_points = np.vstack([tmap.nodes[:, :3], tmap.distance.points])
     else:
-        cloud, world = read(args, config)
-        say_notes(cloud)
-        frame, source = OutputFrame.of_cloud(cloud), cloud.source
-        start, goal, radius = endpoints(args, cloud, world, config)
-        stage = terrain_from_cloud(cloud, config, args.seed, args.mode, args.ground_truth)
-        compile_astar()
-        tmap, seg_s, terrain_s = stage.tmap, stage.segmentation_s, stage.terrain_s
-        planner = TacticalPlanner(tmap, config.vehicle, config.planner)
+        with StageBar("plan", ["read", "segment", "terrain map", "layer and graph"]) as bar:
+            bar.stage("read")
+            cloud, world = read(args, config)
+            say_notes(cloud)
+            frame, source = OutputFrame.of_cloud(cloud), cloud.source
+            start, goal, radius = endpoints(args, cloud, world, config)
+            stage = terrain_from_cloud(cloud, config, args.seed, args.mode, args.ground_truth, on_stage=bar.stage)
+            bar.stage("layer and graph")
+            compile_astar()
+            tmap, seg_s, terrain_s = stage.tmap, stage.segmentation_s, stage.terrain_s
+            planner = TacticalPlanner(tmap, config.vehicle, config.planner)
         prior_points = cloud.points
     prior = None
     if cost.mu4 > 0:  # the covert term: the visibility prior of the threat model, from the cloud itself

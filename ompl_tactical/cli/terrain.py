@@ -13,6 +13,7 @@ __all__ = ["run"]
 
 def _work(args, out: Path) -> int:
     """Carry out ``terrain``, writing into ``out``; returns the exit status."""
+    from .._progress import StageBar
     from ..geo import OutputFrame
     from ..pipeline import terrain_from_cloud
     from ..planning import TacticalPlanner
@@ -20,22 +21,26 @@ def _work(args, out: Path) -> int:
     from ..saved_map import save_map
 
     config = load(args)
-    t0 = time.perf_counter()
-    cloud, world = read(args, config)
-    t_read = time.perf_counter() - t0
-    say_notes(cloud)
-    stage = terrain_from_cloud(cloud, config, args.seed, args.mode, args.ground_truth)
-    tmap = stage.tmap
-    planner = TacticalPlanner(tmap, config.vehicle, config.planner)
-    tmap.timings_s = {"read": t_read, "segmentation": stage.segmentation_s, **tmap.timings_s,
-                      "layer_and_graph": planner.graph_time_s}
-    t1 = time.perf_counter()
-    frame = OutputFrame.of_cloud(cloud)
-    source = args.cloud if world is None else f"builtin world seed {config.world.seed}"
-    save_map(out, tmap, planner, config, frame, source,
-             {"units": args.units, "drop_outliers": bool(args.drop_outliers), "mode": args.mode or
-              config.segmentation.mode, "ground_truth": bool(args.ground_truth), "seed": args.seed})
-    tmap.save(out, npz=False)
+    with StageBar("terrain", ["read", "segment", "terrain map", "layer and graph", "save"]) as bar:
+        bar.stage("read")
+        t0 = time.perf_counter()
+        cloud, world = read(args, config)
+        t_read = time.perf_counter() - t0
+        say_notes(cloud)
+        stage = terrain_from_cloud(cloud, config, args.seed, args.mode, args.ground_truth, on_stage=bar.stage)
+        tmap = stage.tmap
+        bar.stage("layer and graph")
+        planner = TacticalPlanner(tmap, config.vehicle, config.planner)
+        tmap.timings_s = {"read": t_read, "segmentation": stage.segmentation_s, **tmap.timings_s,
+                          "layer_and_graph": planner.graph_time_s}
+        bar.stage("save")
+        t1 = time.perf_counter()
+        frame = OutputFrame.of_cloud(cloud)
+        source = args.cloud if world is None else f"builtin world seed {config.world.seed}"
+        save_map(out, tmap, planner, config, frame, source,
+                 {"units": args.units, "drop_outliers": bool(args.drop_outliers), "mode": args.mode or
+                  config.segmentation.mode, "ground_truth": bool(args.ground_truth), "seed": args.seed})
+        tmap.save(out, npz=False)
     kw = {}
     if world is not None:
         kw = dict(start_xy=world.config.start_xy_m, goal_xy=world.config.goal_xy_m,

@@ -159,11 +159,14 @@ def benchmark_problem(cloud, config: TacticalConfig, start_xy, goal_xy, goal_rad
         compile_astar()
         return TerrainProblem(cloud.tmap, config, tuple(start_xy), goal, seed=seed, kinematics=kinematics,
                               astar=cloud.planner)
+    from .._progress import StageBar
     from ..pipeline import terrain_from_cloud
 
-    stage = terrain_from_cloud(cloud, config, seed, None, ground_truth)
-    compile_astar()
-    return TerrainProblem(stage.tmap, config, tuple(start_xy), goal, seed=seed, kinematics=kinematics)
+    with StageBar("benchmark set-up", ["segment", "terrain map", "layer and graph"]) as bar:
+        stage = terrain_from_cloud(cloud, config, seed, None, ground_truth, on_stage=bar.stage)
+        bar.stage("layer and graph")
+        compile_astar()
+        return TerrainProblem(stage.tmap, config, tuple(start_xy), goal, seed=seed, kinematics=kinematics)
 
 
 def format_runs(runs: list[BenchmarkRun]) -> list[str]:
