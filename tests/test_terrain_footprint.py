@@ -111,3 +111,26 @@ def test_a_signal_recorded_in_the_last_cell_is_raised_as_its_own_handler_would(m
             deferred.raise_if_any()
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+def test_box_poses_are_rotations_along_the_terrain_normal_and_heading():
+    """The vectorised poses of the FCL box: proper rotations, body z the terrain normal, body x
+    the heading bin's direction projected on the terrain plane; no pose where the normal is unknown."""
+    from ompl_tactical.terrain.footprint import _box_poses
+
+    rng = np.random.default_rng(5)
+    n = rng.normal([0, 0, 1], 0.3, (200, 3))
+    n /= np.linalg.norm(n, axis=1)[:, None]
+    n[7] = np.nan
+    angles = np.arange(8) * np.pi / 8
+    rots, centres, ok = _box_poses(rng.uniform(0, 50, (200, 2)), rng.uniform(0, 5, 200), n, angles, 0.9)
+    assert not ok[7] and ok.sum() == 199
+    R = rots[ok]
+    eye = np.einsum("kbji,kbjl->kbil", R, R)
+    assert np.allclose(eye, np.eye(3), atol=1e-12) and np.allclose(np.linalg.det(R), 1.0)
+    assert np.allclose(R[:, :, :, 2], n[ok][:, None, :])
+    fwd = np.stack([np.cos(angles), np.sin(angles), np.zeros(8)], 1)
+    x = R[:, :, :, 0]
+    assert (np.einsum("kbi,bi->kb", x, fwd) > 0).all()  # forward, and in the plane of the heading and the normal
+    coplanar = np.linalg.det(np.stack([x, np.broadcast_to(fwd, x.shape), R[:, :, :, 2]], axis=3))
+    assert np.allclose(coplanar, 0.0, atol=1e-12)

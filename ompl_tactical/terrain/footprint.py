@@ -85,33 +85,39 @@ class FootprintGrid:
         h = vehicle.height_m - vehicle.ground_clearance_m
         box = fcl.CollisionObject(fcl.Box(vehicle.length_m, vehicle.width_m, h), fcl.Transform())
         request = fcl.CollisionRequest()
-        checks = 0
         angles = (np.arange(bins) + 0.0) * np.pi / bins
+        rots, poses, ok = _box_poses(centres, ground, normals, angles, vehicle.ground_clearance_m + 0.5 * h)
+        valid[rows[~ok], cols[~ok], :] = False  # no terrain normal there: no pose to check
+        checks = 0
         with DeferredSignals() as deferred:  # FCL's Cython callback swallows a KeyboardInterrupt
-            for i in range(n_band):
+            for i in np.flatnonzero(ok):
                 deferred.raise_if_any()
-                checks += _check_cell(fcl, manager, box, request, valid, rows[i], cols[i], centres[i], ground[i],
-                                      normals[i], angles, vehicle, h)
+                r, c = rows[i], cols[i]
+                for b in range(bins):
+                    box.setTransform(fcl.Transform(rots[i, b], poses[i]))
+                    data = fcl.CollisionData(request=request)
+                    manager.collide(box, data, fcl.defaultCollisionCallback)
+                    valid[r, c, b] = not data.result.is_collision
+                checks += bins
         deferred.raise_if_any()
         return cls(valid, checks, n_band, clear)
 
 
-def _check_cell(fcl, manager, box, request, valid, row, col, centre_xy, ground, n, angles, vehicle, h) -> int:
-    """FCL checks of the vehicle box at one cell, every heading bin; returns the checks made."""
-    if not np.isfinite(n).all():
-        valid[row, col, :] = False
-        return 0
-    centre = np.array([centre_xy[0], centre_xy[1], ground]) + n * (vehicle.ground_clearance_m + 0.5 * h)
-    for b, a in enumerate(angles):
-        fwd = np.array([np.cos(a), np.sin(a), 0.0])
-        x = fwd - n * (fwd @ n)
-        x /= np.linalg.norm(x)
-        rot = np.column_stack([x, np.cross(n, x), n])
-        box.setTransform(fcl.Transform(rot, centre))
-        data = fcl.CollisionData(request=request)
-        manager.collide(box, data, fcl.defaultCollisionCallback)
-        valid[row, col, b] = not data.result.is_collision
-    return len(angles)
+def _box_poses(centres_xy: np.ndarray, ground: np.ndarray, normals: np.ndarray, angles: np.ndarray,
+               lift_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The box's rotation (K, B, 3, 3) and centre (K, 3) at each band cell, and where a pose exists
+    (K,) (a finite terrain normal): body z along the normal, body x the heading projected on the
+    terrain, the centre ``lift_m`` above the ground along the normal; all cells at once."""
+    n = np.asarray(normals, np.float64)
+    ok = np.isfinite(n).all(axis=1)
+    n = np.where(ok[:, None], n, [0.0, 0.0, 1.0])
+    centre = np.column_stack([centres_xy[:, 0], centres_xy[:, 1], ground]) + n * lift_m
+    fwd = np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], axis=1)  # (B, 3)
+    x = fwd[None, :, :] - n[:, None, :] * (fwd @ n.T).T[:, :, None]  # (K, B, 3)
+    x /= np.sqrt((x * x).sum(axis=2))[:, :, None]
+    y = np.cross(n[:, None, :], x)
+    rots = np.ascontiguousarray(np.stack([x, y, np.broadcast_to(n[:, None, :], x.shape)], axis=3))
+    return rots, centre, ok
 
 
 def _near_band(points: np.ndarray, centres: np.ndarray, radius: float) -> np.ndarray:
