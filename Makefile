@@ -21,7 +21,7 @@ syslibs:
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	@$(PY) -m pip install -q --disable-pip-version-check --upgrade "pip>=23"
-	@$(PY) -m pip install -q --disable-pip-version-check -e '.[dev,bench,csf,patchwork,smrf,geo,view,browser]'
+	@$(PY) -m pip install -q --disable-pip-version-check -e '.[dev,bench,csf,patchwork,smrf,geo,view,browser,sweep]'
 	@rm -f $(VENV)/.installed-*
 	@touch $@
 

@@ -32,6 +32,7 @@ LAYERS = [
     {"guidance", "ompl_plugin"},
     {"table_i"},
     {"plots", "view"},
+    {"sweep"},
     {"cli"},
     {"__init__", "__main__"},
 ]

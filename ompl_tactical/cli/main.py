@@ -23,7 +23,7 @@ __all__ = ["main", "build_parser", "COMMANDS"]
 #: Subcommand -> the module (in this package) whose ``run(args)`` carries it out.
 COMMANDS = {"world": "world", "segment": "segment", "terrain": "terrain", "plan": "plan",
             "benchmark": "benchmark", "simulate": "simulate", "demo": "demo", "exposure": "exposure",
-            "view": "view"}
+            "view": "view", "sweep": "sweep"}
 
 
 def _common(p: argparse.ArgumentParser, seed: bool = True) -> None:
@@ -185,6 +185,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", help="YAML configuration (its `exposure` and `world` sections)")
     _common(p, seed=False)
 
+    p = sub.add_parser("sweep", help="a benchmark sweep (worlds x missions x planners x runs) on Dask",
+                       description="Run every (problem, planner, chunk of runs) of SPEC.yaml as a Dask task: on a "
+                                   "local cluster of --workers processes (one thread each, listening on 127.0.0.1 "
+                                   "only) or on the scheduler at --scheduler. Each world's terrain map is built once "
+                                   "(a task of its own, saved under DIR/maps/). Writes every task's OMPL log under "
+                                   "DIR/tasks/, one log per problem under DIR/problems/, DIR/sweep.db (OMPL's "
+                                   "ompl_benchmark_statistics; Planner Arena opens it), DIR/runs.csv, "
+                                   "DIR/cost_ratio.png, DIR/planners.png and DIR/sweep.json. A rerun skips finished "
+                                   "tasks; a failed task is recorded and the sweep goes on (exit 1 at the end); "
+                                   "Ctrl-C keeps what finished (exit 130). A Dask scheduler runs whatever code a "
+                                   "client sends: use TLS (see the README) on any network you do not trust.")
+    p.add_argument("spec", metavar="SPEC.yaml", help="the sweep: worlds, missions, planners, kinematics, time, runs")
+    p.add_argument("--out", required=True, help="output directory (kept between runs: a rerun resumes)")
+    p.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tls://host:8786")
+    _common(p, seed=False)
+
     p = sub.add_parser("view", help="the interactive 3-D view of a run (a self-contained HTML page)",
                        description="Build the 3-D page of a plan, demo or simulate run directory: terrain surface, "
                                    "obstacle points, every mission's path, its trajectory coloured by speed and "
@@ -236,7 +253,7 @@ def _terminate(signum, frame) -> None:  # noqa: ARG001 (signal handler signature
 
 
 #: Commands whose work runs numba kernels (every one but `world` and `view`).
-NUMBA_COMMANDS = frozenset(COMMANDS) - {"world", "view"}
+NUMBA_COMMANDS = frozenset(COMMANDS) - {"world", "view", "sweep"}
 
 
 def _import_numba_uninterrupted() -> None:

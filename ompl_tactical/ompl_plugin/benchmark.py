@@ -34,7 +34,7 @@ from .problem import TerrainProblem
 
 __all__ = ["SIMPLIFY_COLUMNS", "benchmark_problem", "run_benchmark", "experiment_properties", "describe_objective",
            "rescale_best_cost", "fill_our_planner_rows", "merge_run_columns", "read_runs", "format_runs", "parse_planners",
-           "BenchmarkRun", "EXTRA_COLUMNS"]
+           "BenchmarkRun", "EXTRA_COLUMNS", "read_runs_by_experiment", "to_database"]
 
 EXTRA_COLUMNS = ("solution cost REAL", "path length 3d REAL", "solution valid BOOLEAN")
 #: With ``simplify``: the cost-non-increasing shortcut of each valid path (R^2), in OMPL's
@@ -122,12 +122,17 @@ def read_runs(db_path: str | Path) -> list[BenchmarkRun]:
     """Per-run results from a benchmark database (planner, solved, times, cost, length); a run
     counts as solved only when OMPL says so and our check of its solution agrees
     (``solution valid``)."""
+    return [r for runs in read_runs_by_experiment(db_path).values() for r in runs]
+
+
+def read_runs_by_experiment(db_path: str | Path) -> dict[str, list[BenchmarkRun]]:
+    """:func:`read_runs` grouped by experiment name (a sweep's database holds one per problem)."""
     con = sqlite3.connect(str(db_path))
     try:
         rows = con.execute(
-            "SELECT runs.id, plannerConfigs.name, runs.solved AND runs.solution_valid, runs.time, "
+            "SELECT runs.id, experiments.name, plannerConfigs.name, runs.solved AND runs.solution_valid, runs.time, "
             "runs.solution_cost, runs.path_length_3d FROM runs JOIN plannerConfigs ON runs.plannerid = plannerConfigs.id "
-            "ORDER BY runs.id").fetchall()
+            "JOIN experiments ON runs.experimentid = experiments.id ORDER BY runs.id").fetchall()
         cols = [c[1] for c in con.execute("PRAGMA table_info(progress)").fetchall()]
         first: dict[int, float] = {}
         if "best_cost" in cols:
@@ -136,13 +141,13 @@ def read_runs(db_path: str | Path) -> list[BenchmarkRun]:
                 first[rid] = float(t)
     finally:
         con.close()
-    out = []
-    for rid, name, solved, t, cost, length in rows:
+    out: dict[str, list[BenchmarkRun]] = {}
+    for rid, exp, name, solved, t, cost, length in rows:
         name = _planner_name(name)
         ok = bool(solved) and cost is not None
-        out.append(BenchmarkRun(name, ok, float(t), min(first.get(rid, float(t)), float(t)),
-                                float(cost) if cost is not None else float("nan"),
-                                float(length) if length is not None else float("nan")))
+        out.setdefault(exp, []).append(BenchmarkRun(name, ok, float(t), min(first.get(rid, float(t)), float(t)),
+                                                    float(cost) if cost is not None else float("nan"),
+                                                    float(length) if length is not None else float("nan")))
     return out
 
 
@@ -340,15 +345,17 @@ def rescale_best_cost(log_text: str, factor: float) -> str:
 
 def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, runs: int, out_dir: str | Path,
                   experiment: str = "ompl_tactical", progress: bool = True,
-                  properties: dict[str, float | str] | None = None, simplify: bool = False) -> dict[str, Path]:
+                  properties: dict[str, float | str] | None = None, simplify: bool = False,
+                  database: bool = True) -> dict[str, Path]:
     """Run ``planners`` ``runs`` times each for ``time_s`` seconds on ``problem``.
 
     ``simplify`` (R^2 only) also shortcuts every valid path with the cost-non-increasing
     shortcut (:meth:`TerrainProblem.shortcut_xy`; OMPL's own simplifier shortens by length and
     can raise the kappa cost) and records :data:`SIMPLIFY_COLUMNS`.
 
-    Writes ``benchmark.log`` (OMPL's format, with the extra columns) and ``benchmark.db``
-    into ``out_dir``; returns their paths. ``experiment`` is one word: OMPL's log reader
+    Writes ``benchmark.log`` (OMPL's format, with the extra columns) and (unless ``database``
+    is False: a sweep converts its merged logs once) ``benchmark.db`` into ``out_dir``; returns
+    their paths. ``experiment`` is one word: OMPL's log reader
     (``ompl_benchmark_statistics``) keeps only the last whitespace-separated word of the
     ``Experiment`` line, so a name with spaces reaches the database (and Planner Arena's problem
     menu) cut short and is refused here. Every claimed solution is checked
@@ -434,11 +441,13 @@ def run_benchmark(problem: TerrainProblem, planners: list[str], time_s: float, r
     columns = EXTRA_COLUMNS + (SIMPLIFY_COLUMNS if simplify else ())
     merged = rescale_best_cost(merge_run_columns(text, extra, columns), 1.0 / problem.objective.scale)
     merged = describe_objective(fill_our_planner_rows(merged, ours, problem.astar.graph.n_edges, time_s, 0.05), problem.cost)
-    paths = {"log": out_dir / "benchmark.log", "db": out_dir / "benchmark.db"}
+    paths = {"log": out_dir / "benchmark.log"}
     with atomic_path(paths["log"]) as tmp_log:
         tmp_log.write_text(merged)
-    with atomic_path(paths["db"]) as tmp_db:
-        _to_database(paths["log"], tmp_db)
+    if database:
+        paths["db"] = out_dir / "benchmark.db"
+        with atomic_path(paths["db"]) as tmp_db:
+            to_database([paths["log"]], tmp_db)
     if invalid:  # runs whose claimed solution failed the check: why, one line each
         paths["invalid"] = out_dir / "invalid_solutions.csv"
         with atomic_path(paths["invalid"]) as tmp_csv:
@@ -464,13 +473,15 @@ class _DeferredSignals(DeferredSignals):
         self.time_s = time_s
 
 
-def _to_database(log: Path, db: Path) -> None:
+def to_database(logs: list[Path], db: Path) -> None:
+    """OMPL's own converter (``ompl_benchmark_statistics``, in the ompl wheel): ``logs`` into the
+    SQLite database ``db``, one experiment per log, then its views."""
     import contextlib
     import io
 
     from ompl import tools as ot
 
     with contextlib.redirect_stdout(io.StringIO()):  # the converter prints its progress
-        ot.readBenchmarkLog(str(db), [str(log)], False)
+        ot.readBenchmarkLog(str(db), [str(log) for log in logs], False)
     with contextlib.suppress(Exception), contextlib.redirect_stdout(io.StringIO()):
         ot.computeViews(str(db), False)
