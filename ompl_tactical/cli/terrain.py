@@ -40,6 +40,8 @@ def _work(args, out: Path) -> int:
         save_map(out, tmap, planner, config, frame, source,
                  {"units": args.units, "drop_outliers": bool(args.drop_outliers), "mode": args.mode or
                   config.segmentation.mode, "ground_truth": bool(args.ground_truth), "seed": args.seed})
+        t_save = time.perf_counter() - t1
+        tmap.timings_s["save_map"] = t_save  # in terrain.json with the other stages' seconds
         tmap.save(out, npz=False)
     kw = {}
     if world is not None:
@@ -50,8 +52,8 @@ def _work(args, out: Path) -> int:
     say(f"terrain map: {s['grid'][0]} x {s['grid'][1]} cells of {s['cell_size_m']:g} m, "
          f"{s['terrain_cells']:,} terrain, {s['occupied_cells']:,} occupied, {s['unexplored_cells']:,} "
          f"unexplored; {s['mesh_triangles']:,} triangles; search graph {planner.graph.n_nodes:,} nodes, "
-         f"{planner.graph.n_edges:,} edges; read, segmented and built in {sum(tmap.timings_s.values()):.2f} s, "
-         f"saved in {time.perf_counter() - t1:.2f} s -> {args.out}/ (plan and benchmark take it as CLOUD)")
+         f"{planner.graph.n_edges:,} edges; read, segmented and built in "
+         f"{sum(v for k, v in tmap.timings_s.items() if k != 'save_map'):.2f} s, saved in {t_save:.2f} s -> {args.out}/ (plan and benchmark take it as CLOUD)")
     return 0
 
 

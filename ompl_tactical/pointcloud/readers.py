@@ -128,15 +128,16 @@ def prepare_cloud(
         labels = None if labels is None else labels[finite]
         notes.append(f"dropped {n_bad} points with NaN or infinite coordinates")
         log.warning("%s: dropped %d non-finite points", source, n_bad)
-    _check_geometry(xyz, source)
+    lo, hi = xyz.min(axis=0), xyz.max(axis=0)
+    _check_geometry(xyz, source, lo, hi)
     offset = np.zeros(3)
-    if recentre and np.abs(xyz).max() > RECENTRE_THRESHOLD:
-        lo, hi = xyz.min(axis=0), xyz.max(axis=0)
+    if recentre and max(float(hi.max()), -float(lo.min())) > RECENTRE_THRESHOLD:
         offset = np.round((lo + hi) / 2.0)
         notes.append(
             "recentred: subtracted offset (%.0f, %.0f, %.0f) in native units" % tuple(offset)
         )
-    points = (xyz - offset) * unit_scale
+    points = xyz - offset  # one new array (the caller's is not changed), scaled in place
+    points *= unit_scale
     return PointCloud(points=points, labels=labels, offset=offset, unit_scale=float(unit_scale),
                       source=source, notes=tuple(notes), las_header=las_header)
 
@@ -146,17 +147,31 @@ def prepare_cloud(
 MAX_COORDINATE = 1e10
 
 
-def _check_geometry(xyz: np.ndarray, source: str) -> None:
-    """Reject clouds that cannot describe terrain: one point, a line, a vertical plane."""
+def _check_geometry(xyz: np.ndarray, source: str, lo: np.ndarray | None = None, hi: np.ndarray | None = None) -> None:
+    """Reject clouds that cannot describe terrain: one point, a line, a vertical plane.
+
+    ``lo``, ``hi`` are the per-axis bounds when the caller has them. The covariance is summed
+    over chunks of a million points about a first estimate of the mean: no temporary the size
+    of the cloud, and no cancellation for coordinates far from the origin."""
     n = xyz.shape[0]
     if n < 3:
         raise CloudContentError(f"{source}: {n} point(s) is too few; at least 3 are needed for a surface")
-    biggest = float(np.abs(xyz).max())
+    lo = xyz.min(axis=0) if lo is None else lo
+    hi = xyz.max(axis=0) if hi is None else hi
+    biggest = max(float(hi.max()), -float(lo.min()))
     if biggest > MAX_COORDINATE:
         raise CloudContentError(f"{source}: a coordinate of magnitude {biggest:.3g} is no position on Earth in "
                                 f"any unit (at most {MAX_COORDINATE:.0e}); is the file corrupt?")
-    centred = xyz - xyz.mean(axis=0)
-    cov = centred.T @ centred / n
+    step = 1_000_000
+    centre = xyz[:: max(1, n // step)].mean(axis=0)
+    total = np.zeros(3)
+    cov = np.zeros((3, 3))
+    for i in range(0, n, step):
+        c = xyz[i:i + step] - centre
+        total += c.sum(axis=0)
+        cov += c.T @ c
+    mean = total / n
+    cov = cov / n - np.outer(mean, mean)
     evals, evecs = np.linalg.eigh(cov)  # ascending
     span = float(np.sqrt(max(evals[2], 0.0)))
     if span == 0.0:
@@ -294,15 +309,19 @@ def _read_las(path: Path):
     scales = np.asarray(hdr.scales, dtype=np.float64)
     if not (np.all(np.isfinite(scales)) and np.all(scales > 0)):
         raise CloudFormatError(f"{path}: the LAS header's scale factors {scales.tolist()} must be finite and > 0")
-    xyz = np.column_stack([
-        np.asarray(las.X, dtype=np.float64) * hdr.scales[0] + hdr.offsets[0],
-        np.asarray(las.Y, dtype=np.float64) * hdr.scales[1] + hdr.offsets[1],
-        np.asarray(las.Z, dtype=np.float64) * hdr.scales[2] + hdr.offsets[2],
-    ])
-    cls = np.asarray(las.classification, dtype=np.int16)
+    # scaled into one (N, 3) array in place: no float64 temporaries of the whole cloud (at 10 M
+    # points they cost more in page faults than the decoding itself); the same numbers as
+    # float64(X) * scale + offset
+    xyz = np.empty((len(las.points), 3))
+    for k, raw in enumerate((las.X, las.Y, las.Z)):
+        np.multiply(np.asarray(raw), float(hdr.scales[k]), out=xyz[:, k], casting="unsafe")
+        xyz[:, k] += float(hdr.offsets[k])
+    is_terrain = np.zeros(256, bool)  # a lookup over the class values, not np.isin twice over the cloud
+    is_terrain[list(LAS_TERRAIN_CLASSES)] = True
+    terrain = is_terrain[np.asarray(las.classification).astype(np.uint8, copy=False)]
     labels = None
-    if np.isin(cls, LAS_TERRAIN_CLASSES).any():
-        labels = np.where(np.isin(cls, LAS_TERRAIN_CLASSES), TERRAIN, OBSTACLE).astype(np.int8)
+    if terrain.any():
+        labels = np.where(terrain, TERRAIN, OBSTACLE).astype(np.int8)
     return xyz, labels, hdr
 
 

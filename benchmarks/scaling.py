@@ -1,0 +1,109 @@
+"""Benchmark: how `ompl-tactical terrain` scales, stage by stage, with the size of the map.
+
+Synthetic airborne tiles ("hills" relief with buildings and trees, world/airborne.py) of growing
+area at a fixed density (10 points/m^2), written as LAZ, for each size in ``--sizes`` (millions
+of points; 1, 3 and 10 by default, 30 and 100 where the machine has the memory and the time), and
+the built-in world at ``--world-sizes`` metres (250 and 500 by default; 1000 takes minutes to
+sense). Each `terrain` runs in its own process, so its peak resident memory is its own. Printed
+per size: the seconds of every stage (from terrain.json: read, segmentation, voxel map, Delaunay
+and incenters, obstacle distances, layer and graph, saving the map), the whole command, its peak
+memory, and the floor: laspy alone reading the same file into float64 coordinates; then the
+log-log slope of each stage's time against the number of points (1 is linear; n log n over this
+range is about 1.05-1.1).
+
+    python benchmarks/scaling.py [--sizes 1,3,10] [--world-sizes 250,500] [--kind hills]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+STAGES = ("read", "segmentation", "voxel_map", "delaunay_incenters", "obstacle_distance", "layer_and_graph",
+          "save_map")
+
+
+def _floor(path: Path) -> float:
+    import laspy
+
+    t0 = time.perf_counter()
+    las = laspy.read(str(path))
+    xyz = np.empty((len(las.points), 3))
+    xyz[:, 0], xyz[:, 1], xyz[:, 2] = las.x, las.y, las.z
+    return time.perf_counter() - t0
+
+
+def _terrain(cloud: str, out: Path, config: Path | None = None) -> dict:
+    cmd = ["/usr/bin/time", "-f", "%M %e", sys.executable, "-m", "ompl_tactical.cli.main", "terrain", cloud,
+           "--out", str(out)]
+    if config:
+        cmd += ["--config", str(config)]
+    p = subprocess.run(cmd, capture_output=True, text=True)
+    if p.returncode != 0:
+        raise SystemExit(f"terrain {cloud} failed: {p.stderr.strip().splitlines()[-2:]}")
+    peak_kb, wall = p.stderr.strip().splitlines()[-1].split()
+    meta = json.loads((out / "terrain.json").read_text())
+    return {"timings": meta["timings_s"], "peak_gb": int(peak_kb) / 1e6, "wall": float(wall),
+            "nodes": meta["nodes"]}
+
+
+def _row(label: str, n: int, r: dict, floor: float | None) -> str:
+    t = r["timings"]
+    cells = " ".join(f"{t.get(s, float('nan')):7.2f}" for s in STAGES)
+    fl = "-" if floor is None else f"{floor:.2f}"
+    ratio = "-" if floor is None else f"{r['wall'] / floor:.1f}x"
+    return f"{label:<14} {n / 1e6:7.2f} {cells} {r['wall']:7.1f} {r['peak_gb']:6.2f} {fl:>6} {ratio:>7}"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", default="1,3,10", help="millions of points of the airborne tiles")
+    ap.add_argument("--world-sizes", default="250,500", help="sides of the built-in world, metres")
+    ap.add_argument("--kind", default="hills", help="airborne relief (world/airborne.py AIRBORNE_KINDS)")
+    ap.add_argument("--density", type=float, default=10.0, help="points per m^2")
+    args = ap.parse_args(argv)
+    from ompl_tactical.pointcloud import write_cloud
+    from ompl_tactical.world.airborne import airborne_scene
+
+    head = " ".join(f"{s[:7]:>7}" for s in STAGES)
+    print(f"{'map':<14} {'M pts':>7} {head} {'total':>7} {'GB':>6} {'floor':>6} {'x floor':>7}")
+    sizes, times = [], {s: [] for s in (*STAGES, "total")}
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        for m in [float(v) for v in args.sizes.split(",") if v]:
+            side = math.sqrt(m * 1e6 / args.density)
+            cloud = airborne_scene(args.kind, seed=1, size_m=side, density_per_m2=args.density)
+            n = len(cloud)
+            path = write_cloud(tmp / f"tile{m:g}.laz", cloud)
+            del cloud
+            floor = _floor(path)
+            r = _terrain(str(path), tmp / f"t{m:g}")
+            print(_row(f"{args.kind} {side:.0f} m", n, r, floor), flush=True)
+            sizes.append(n)
+            for s in STAGES:
+                times[s].append(r["timings"].get(s, float("nan")))
+            times["total"].append(r["wall"])
+            path.unlink()
+        for side in [float(v) for v in args.world_sizes.split(",") if v]:
+            cfg = tmp / f"world{side:g}.yaml"
+            cfg.write_text(f"world:\n  size_m: {side}\n")
+            r = _terrain("builtin", tmp / f"w{side:g}", cfg)
+            print(_row(f"builtin {side:.0f} m", r["nodes"], r, None) + "   (nodes, not points)", flush=True)
+    if len(sizes) >= 2:
+        x = np.log(sizes)
+        slopes = {s: np.polyfit(x, np.log(np.maximum(v, 1e-3)), 1)[0] for s, v in times.items()}
+        print("log-log slope of time against points (airborne tiles): " +
+              ", ".join(f"{s} {k:.2f}" for s, k in slopes.items()))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
