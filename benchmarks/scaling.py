@@ -94,7 +94,9 @@ def main(argv=None) -> int:
             path.unlink()
         for side in [float(v) for v in args.world_sizes.split(",") if v]:
             cfg = tmp / f"world{side:g}.yaml"
-            cfg.write_text(f"world:\n  size_m: {side}\n")
+            k = side / 500.0  # r0 and the goal offset scaled with the world (they must lie inside it)
+            cfg.write_text(f"world:\n  size_m: {side}\n  start_xy_m: [{60 * k:g}, {150 * k:g}]\n"
+                           f"  goal_offset_m: [{376 * k:g}, {184 * k:g}]\n")
             r = _terrain("builtin", tmp / f"w{side:g}", cfg)
             print(_row(f"builtin {side:.0f} m", r["nodes"], r, None) + "   (nodes, not points)", flush=True)
     if len(sizes) >= 2:
