@@ -50,3 +50,24 @@ def test_bilinear_is_exact_on_planes_and_equals_the_kernel(a, b, c, seed):
     np.testing.assert_allclose(got, ker, atol=1e-12)
     with pytest.raises(TerrainError, match=r"`values` must have the grid's shape"):
         g.bilinear(values[:-1], q)
+
+
+def test_index_kernel_equals_the_numpy_rule(monkeypatch):
+    """Grid.index's numba pass (large inputs) gives numpy's answer, NaN, inf and huge values
+    (outside, clipped to cell 0 or the last) included."""
+    from ompl_tactical.terrain import grid as G
+
+    rng = np.random.default_rng(3)
+    g = G.Grid((-3.3, 7.1), 0.5, (80, 120))
+    xy = rng.uniform(-30, 90, (5000, 2))
+    xy[::97] = np.nan
+    xy[1::89, 0] = np.inf
+    xy[2::83, 1] = -1e30
+    xy[3::79, 0] = 1e300
+    xy[4::73] = g.origin_xy + np.array(g.shape[::-1]) * g.cell_m  # the far edges exactly
+    monkeypatch.setattr(G, "KERNEL_MIN_POINTS", 10 ** 12)
+    numpy_rule = g.index(xy)
+    monkeypatch.setattr(G, "KERNEL_MIN_POINTS", 1)
+    kernel = g.index(xy)
+    for a, b in zip(numpy_rule, kernel):
+        assert a.dtype == b.dtype and np.array_equal(a, b)

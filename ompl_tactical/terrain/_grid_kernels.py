@@ -3,6 +3,8 @@
 Imported lazily: numba's import takes most of a second.
 """
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -44,3 +46,28 @@ def bilinear_many(grid, ox, oy, cell, xs, ys):  # pragma: no cover (JIT)
     for i in range(xs.shape[0]):
         out[i] = bilinear(grid, ox, oy, cell, xs[i], ys[i])
     return out
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def cell_indices(xy, ox, oy, cell, ny, nx, row, col, inside):  # pragma: no cover (JIT)
+    """:meth:`Grid.index` in one pass: floor((p - origin) / cell) per axis, non-finite or
+    beyond-int64 values outside (as numpy's cast to INT64_MIN makes them), rows and columns
+    clipped to the grid."""
+    big = 9.2e18
+    for i in range(xy.shape[0]):
+        fx = math.floor((xy[i, 0] - ox) / cell)
+        fy = math.floor((xy[i, 1] - oy) / cell)
+        ok = True
+        if not (-big < fx < big):  # NaN too
+            c = -(2 ** 63)
+            ok = False
+        else:
+            c = int(fx)
+        if not (-big < fy < big):
+            r = -(2 ** 63)
+            ok = False
+        else:
+            r = int(fy)
+        inside[i] = ok and 0 <= c < nx and 0 <= r < ny
+        row[i] = min(max(r, 0), ny - 1)
+        col[i] = min(max(c, 0), nx - 1)

@@ -24,6 +24,11 @@ __all__ = ["Grid", "MAX_GRID_CELLS", "grade"]
 MAX_GRID_CELLS = 100_000_000
 
 
+#: From this many points on, :meth:`Grid.index` runs its numba kernel (below, numpy's copies cost
+#: less than a kernel call and numba's import).
+KERNEL_MIN_POINTS = 200_000
+
+
 @dataclass(frozen=True)
 class Grid:
     """Origin (2,) metres, cell size in metres and shape ``(ny, nx)``."""
@@ -83,13 +88,26 @@ class Grid:
         return (xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1)
 
     def index(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(row, col, inside) of (N, 2) points; row and col are clipped to the grid."""
-        f = np.asarray(xy, dtype=np.float64).reshape(-1, 2) - self.origin_xy
+        """(row, col, inside) of (N, 2) points; row and col are clipped to the grid.
+
+        From :data:`KERNEL_MIN_POINTS` points on, one numba pass
+        (:func:`~ompl_tactical.terrain._grid_kernels.cell_indices`: no float and int copies of the
+        whole input); the same answer either way."""
+        pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        ny, nx = self.shape
+        if len(pts) >= KERNEL_MIN_POINTS:
+            from ._grid_kernels import cell_indices
+
+            row = np.empty(len(pts), np.int64)
+            col = np.empty(len(pts), np.int64)
+            inside = np.empty(len(pts), np.bool_)
+            cell_indices(pts, self.origin[0], self.origin[1], self.cell_m, ny, nx, row, col, inside)
+            return row, col, inside
+        f = pts - self.origin_xy
         f /= self.cell_m
         np.floor(f, out=f)
         with np.errstate(invalid="ignore"):  # NaN, inf and huge values cast to INT64_MIN: outside
             ij = f.astype(np.int64)
-        ny, nx = self.shape
         col, row = ij[:, 0], ij[:, 1]
         inside = (col >= 0) & (col < nx) & (row >= 0) & (row < ny)
         return np.clip(row, 0, ny - 1, out=row), np.clip(col, 0, nx - 1, out=col), inside
