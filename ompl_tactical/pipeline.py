@@ -51,16 +51,66 @@ def terrain_from_cloud(cloud: PointCloud, config: TacticalConfig, seed: int = 0,
     return TerrainStage(labels, tmap, t1 - t0, time.perf_counter() - t1)
 
 
-def attach_visibility_prior(layer, points: np.ndarray, config: TacticalConfig, progress: bool = False):
+def attach_visibility_prior(layer, points: np.ndarray, config: TacticalConfig, progress: bool = False,
+                            cache_dir=None):
     """Compute the visibility prior of ``config.exposure``'s threat model on ``layer`` (its grid,
     ground and valid cells) against the 2.5-D maximum-height surface of ``points`` (the whole
     cloud: terrain, roofs and crowns), attach it (``layer.set_visibility``) and return it
-    (:class:`~ompl_tactical.terrain.visibility.VisibilityPrior`: seconds, rays per second)."""
-    from .terrain.visibility import layer_ground, max_height_surface, visibility_prior
+    (:class:`~ompl_tactical.terrain.visibility.VisibilityPrior`: seconds, rays per second).
 
+    ``cache_dir`` (a saved map's ``visibility/``: the map and its points fixed) keeps each
+    threat model's prior as ``<key>.npy`` + ``<key>.json``, the key a hash of the model's fields;
+    a cached prior is read back (``seconds`` 0, ``cached`` True) instead of swept again. A cache
+    that cannot be written is a warning, not an error."""
+    import hashlib
+    import json
+    from pathlib import Path
+
+    from .terrain.visibility import (
+        VisibilityPrior,
+        layer_ground,
+        max_height_surface,
+        visibility_prior,
+    )
+
+    e = config.exposure
+    model = {k: getattr(e, k) for k in ("threat", "observers", "range_m", "eye_height_m", "target_height_m",
+                                         "prior_candidates", "prior_seed")}
+    path = None
+    if cache_dir is not None:
+        key = hashlib.sha256(json.dumps(dict(model, grid=list(layer.grid.shape)), sort_keys=True).encode()).hexdigest()
+        path = Path(cache_dir) / f"{key[:20]}.npy"
+        meta_path = path.with_suffix(".json")
+        if path.is_file() and meta_path.is_file():
+            try:
+                prob = np.load(path, allow_pickle=False)
+                meta = json.loads(meta_path.read_text())
+                if prob.shape == layer.grid.shape and meta.get("model") == json.loads(json.dumps(model)):
+                    prior = VisibilityPrior(prob, **{k: meta["prior"][k] for k in (
+                        "threat", "observers", "candidates", "seed", "range_m", "rays_per_s")}, seconds=0.0,
+                        cached=True)
+                    layer.set_visibility(prior.probability)
+                    return prior
+            except (OSError, ValueError, KeyError, TypeError):
+                pass  # a damaged cache entry: computed again below, and rewritten
     surface = max_height_surface(points, layer.grid, layer_ground(layer))
     prior = visibility_prior(layer, surface, config.exposure)
     layer.set_visibility(prior.probability)
+    if path is not None:
+        from ._atomic import atomic_path
+
+        try:
+            with atomic_path(path) as tmp:
+                np.save(tmp, prior.probability, allow_pickle=False)
+            with atomic_path(path.with_suffix(".json")) as tmp:
+                tmp.write_text(json.dumps({"model": model, "prior": {
+                    k: getattr(prior, k) for k in ("threat", "observers", "candidates", "seed", "range_m", "seconds",
+                                                   "rays_per_s")}}, indent=1))
+        except OSError as exc:
+            import warnings
+
+            warnings.warn(f"the visibility prior could not be cached in {cache_dir} ({exc}); it is recomputed next "
+                          "time", stacklevel=2)
     return prior
 
 
@@ -179,7 +229,7 @@ def plan(cloud: PointCloud | str, start_xy, goal_xy, mission: str = "mission1", 
         planner = saved.planner
         if cfg.planner.mu4 > 0:
             attach_visibility_prior(planner.layer, np.vstack([saved.tmap.nodes[:, :3], saved.tmap.distance.points]),
-                                    cfg)
+                                    cfg, cache_dir=saved.directory / "visibility")
         return planner.plan(start_xy, goal_xy, goal_radius_m, TacticalCost.from_config(cfg.planner))
     if not isinstance(cloud, PointCloud):
         from .pointcloud import read_cloud

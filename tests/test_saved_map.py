@@ -179,3 +179,31 @@ def test_library_plan_takes_a_saved_map(saved):
     start, goal = m.frame.to_local(np.array(_native((5, 36)))), m.frame.to_local(np.array(_native((45, 30))))
     res = ompl_tactical.plan(d, start, goal, "mission5").raise_for_status()
     assert res.reached_goal and np.hypot(*(res.waypoints[0, :2] - start)) < 1.5
+
+
+def test_the_visibility_prior_is_cached_beside_the_saved_map(saved, tmp_path, capsys):
+    """`plan DIR --mission covert` sweeps the threat model's prior once and keeps it in
+    DIR/visibility/ (one entry per threat model); the next plan reads it back, with the same path.
+    A damaged entry is swept again and rewritten."""
+    _, _, d = saved
+    c = _copy(d, tmp_path)
+    assert _plan(c, tmp_path / "a", "--mission", "covert") == 0
+    first = capsys.readouterr().out
+    assert "visibility prior (uniform" in first and "from the saved map's cache" not in first
+    entries = sorted(p.name for p in (c / "visibility").iterdir())
+    assert len(entries) == 2 and entries[0].endswith(".json") and entries[1].endswith(".npy")
+    assert _plan(c, tmp_path / "b", "--mission", "covert") == 0
+    assert "from the saved map's cache" in capsys.readouterr().out
+    a = (tmp_path / "a" / "path.csv").read_bytes()
+    assert a == (tmp_path / "b" / "path.csv").read_bytes()
+    cfg = tmp_path / "vantage.yaml"
+    cfg.write_text("exposure:\n  threat: vantage\n")
+    assert _plan(c, tmp_path / "v", "--mission", "covert", "--config", str(cfg)) == 0
+    assert "from the saved map's cache" not in capsys.readouterr().out
+    assert len(list((c / "visibility").glob("*.npy"))) == 2  # one per threat model
+    npy = next(p for p in (c / "visibility").glob("*.npy") if p.stem == entries[1][:-4])
+    npy.write_bytes(b"not an array")
+    assert _plan(c, tmp_path / "d", "--mission", "covert") == 0
+    assert "from the saved map's cache" not in capsys.readouterr().out
+    assert (tmp_path / "d" / "path.csv").read_bytes() == a
+    assert np.load(npy, allow_pickle=False).ndim == 2  # rewritten

@@ -66,9 +66,11 @@ def _work(args, out: Path) -> int:
         prior_points = cloud.points
     prior = None
     if cost.mu4 > 0:  # the covert term: the visibility prior of the threat model, from the cloud itself
-        prior = attach_visibility_prior(planner.layer, prior_points, config)
-        say(f"visibility prior ({prior.threat}, {prior.candidates} spots, {prior.range_m:g} m): {prior.seconds:.2f} s, "
-            f"{prior.rays_per_s:.3g} rays/s")
+        cache = None if saved is None else saved.directory / "visibility"  # a saved map keeps its priors
+        prior = attach_visibility_prior(planner.layer, prior_points, config, cache_dir=cache)
+        say(f"visibility prior ({prior.threat}, {prior.candidates} spots, {prior.range_m:g} m): " +
+            (f"from the saved map's cache ({cache})" if prior.cached else
+             f"{prior.seconds:.2f} s, {prior.rays_per_s:.3g} rays/s"))
     result = planner.plan(start, goal, radius, cost).raise_for_status()
     if len(result.waypoints) < 2:
         d = float(np.hypot(*(np.asarray(start, float)[:2] - np.asarray(result.goal_xy or goal, float)[:2])))

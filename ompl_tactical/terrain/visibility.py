@@ -84,6 +84,7 @@ class VisibilityPrior:
     range_m: float
     seconds: float
     rays_per_s: float
+    cached: bool = False  # read back from a cache (pipeline.attach_visibility_prior), not swept now
 
     def expected_observers(self) -> np.ndarray:
         """(ny, nx) expected number of the model's ``observers`` that see each cell."""
