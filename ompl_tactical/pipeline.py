@@ -228,8 +228,8 @@ def plan(cloud: PointCloud | str, start_xy, goal_xy, mission: str = "mission1", 
         saved = load_saved_map(cloud, cfg)
         planner = saved.planner
         if cfg.planner.mu4 > 0:
-            attach_visibility_prior(planner.layer, np.vstack([saved.tmap.nodes[:, :3], saved.tmap.distance.points]),
-                                    cfg, cache_dir=saved.directory / "visibility")
+            attach_visibility_prior(planner.layer, saved.tmap.surface_points(), cfg,
+                                    cache_dir=saved.directory / "visibility")
         return planner.plan(start_xy, goal_xy, goal_radius_m, TacticalCost.from_config(cfg.planner))
     if not isinstance(cloud, PointCloud):
         from .pointcloud import read_cloud

@@ -57,12 +57,9 @@ def _work(args, out: Path) -> int:
         world = types.SimpleNamespace(config=config.world) if saved.is_builtin else None
         start, goal, radius = endpoints(args, saved.frame, world, config)
         if config.planner.mu4 > 0:  # the covert term's prior: from the saved map's cache when there
-            import numpy as np
-
             from ..pipeline import attach_visibility_prior
 
-            attach_visibility_prior(saved.planner.layer, np.vstack([saved.tmap.nodes[:, :3],
-                                                                    saved.tmap.distance.points]), config,
+            attach_visibility_prior(saved.planner.layer, saved.tmap.surface_points(), config,
                                     cache_dir=saved.directory / "visibility")
         problem = benchmark_problem(saved, config, start, goal, radius, seed=args.seed, kinematics=kinematics)
         source = f"built-in world seed {config.world.seed}" if saved.is_builtin else saved.source

@@ -50,7 +50,7 @@ def _work(args, out: Path) -> int:
         builtin = types.SimpleNamespace(config=config.world) if saved.is_builtin else None  # r0 and goal defaults
         start, goal, radius = endpoints(args, frame, builtin, config)
         compile_astar()
-        prior_points = np.vstack([tmap.nodes[:, :3], tmap.distance.points])
+        prior_points = tmap.surface_points()
     else:
         with StageBar("plan", ["read", "segment", "terrain map", "layer and graph"]) as bar:
             bar.stage("read")

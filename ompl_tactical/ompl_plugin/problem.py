@@ -93,7 +93,7 @@ class TerrainProblem:
         if cfg.planner.mu4 > 0 and self.layer.visibility is None:  # the covert term, from the map's own points
             from ..pipeline import attach_visibility_prior
 
-            attach_visibility_prior(self.layer, np.vstack([self.tmap.nodes[:, :3], self.tmap.distance.points]), cfg)
+            attach_visibility_prior(self.layer, self.tmap.surface_points(), cfg)
         node, snapped = self.astar.snap_start(self.start_xy)  # raises PlanningError (INVALID_START) with the reason
         self.start_snapped_m = 0.0
         if not self.layer.is_valid(*self.start_xy):  # OMPL's planners start where A* does: the nearest valid node

@@ -63,6 +63,11 @@ class TerrainMap:
     unseen_rule: str = "traversable"
     obstacle_distance_mode: str = "points"
 
+    def surface_points(self) -> np.ndarray:
+        """(K + M, 3) the map's nodes and its obstacle points: what a visibility surface is built
+        from when the cloud itself is not at hand (a saved map, an OMPL problem)."""
+        return np.vstack([self.nodes[:, :3], self.distance.points])
+
     def summary(self) -> dict:
         v = self.voxels
         ny, nx = v.shape
