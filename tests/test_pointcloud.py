@@ -458,3 +458,35 @@ def test_pcd_header_fields_are_named(tmp_path, old, new, message):
     (tmp_path / "p.pcd").write_bytes(cut)
     with pytest.raises(CloudFormatError, match=r"p\.pcd: " + message):
         read_cloud(tmp_path / "p.pcd")
+
+
+@pytest.mark.slow
+def test_las_is_read_in_chunks_within_a_memory_bound(tmp_path):
+    """Reading a LAZ file holds the cloud's own arrays (x, y, z float64, the class and the
+    label: 26 bytes a point) plus at most 64 MB: laspy decodes one chunk at a time straight
+    into them, and the points are recentred and scaled in place (traced allocations)."""
+    import tracemalloc
+
+    from ompl_tactical.world.airborne import airborne_scene
+
+    path = write_cloud(tmp_path / "t.laz", airborne_scene("flat", seed=2, size_m=450.0, density_per_m2=10.0))
+    tracemalloc.start()
+    try:
+        cloud = read_cloud(path)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    n = len(cloud)
+    assert n > 2_000_000 and cloud.labels is not None
+    assert peak <= 26 * n + 64e6, (peak / 1e6, 26 * n / 1e6)
+
+
+def test_prepare_cloud_leaves_the_callers_array_unless_in_place():
+    rng = np.random.default_rng(1)
+    xyz = rng.uniform(0, 100, (1000, 3)) + [5e5, 4e6, 10]
+    before = xyz.copy()
+    c = prepare_cloud(xyz, unit_scale=0.3048)
+    assert np.array_equal(xyz, before) and c.points is not xyz
+    own = xyz.copy()
+    d = prepare_cloud(own, unit_scale=0.3048, in_place=True)
+    assert d.points is own and np.array_equal(d.points, c.points)  # the same numbers, no second array

@@ -99,7 +99,7 @@ def read_cloud(path: str | Path, units: str | None = None) -> PointCloud:
                          f"{step_m:g} m steps, coarser than {COARSE_QUANTUM_M:g} m: heights and cells "
                          "will be blocky")
     return prepare_cloud(xyz, labels, unit_scale=scale, source=str(path), notes=notes,
-                         las_header=header)
+                         las_header=header, in_place=True)
 
 
 def prepare_cloud(
@@ -111,8 +111,13 @@ def prepare_cloud(
     notes: list[str] | None = None,
     las_header=None,
     recentre: bool = True,
+    in_place: bool = False,
 ) -> PointCloud:
-    """Validate raw native coordinates and build a metric, recentred :class:`PointCloud`."""
+    """Validate raw native coordinates and build a metric, recentred :class:`PointCloud`.
+
+    ``in_place``: ``xyz`` (float64) becomes the cloud's points, recentred and scaled where it is,
+    with no second array of the cloud's size (the readers pass arrays of their own); otherwise
+    the caller's array is left as it was."""
     notes = list(notes or [])
     xyz = np.asarray(xyz, dtype=np.float64)
     if xyz.ndim != 2 or xyz.shape[1] != 3:
@@ -136,7 +141,11 @@ def prepare_cloud(
         notes.append(
             "recentred: subtracted offset (%.0f, %.0f, %.0f) in native units" % tuple(offset)
         )
-    points = xyz - offset  # one new array (the caller's is not changed), scaled in place
+    if in_place and xyz.dtype == np.float64 and xyz.flags.writeable and xyz.flags.c_contiguous:
+        points = xyz
+        points -= offset
+    else:
+        points = xyz - offset  # one new array: the caller's is not changed
     points *= unit_scale
     return PointCloud(points=points, labels=labels, offset=offset, unit_scale=float(unit_scale),
                       source=source, notes=tuple(notes), las_header=las_header)
@@ -297,31 +306,50 @@ def _check_laz_layout(path: Path, size: int, offset: int, n: int, rec_len: int, 
                                f"fit {n} points in chunks of {chunk_size if fixed else 'variable size'} (corrupt)")
 
 
+#: Points decoded at a time from a LAS/LAZ file (laspy's chunk iterator).
+LAS_CHUNK_POINTS = 250_000
+
+
 def _read_las(path: Path):
+    """Coordinates, labels and header of a LAS/LAZ file, read in chunks of
+    :data:`LAS_CHUNK_POINTS`: the points go straight into one (N, 3) float64 array and one class
+    array, so beside them only one chunk of decoded records is held (laspy.read holds every
+    record, then its coordinates were copied out)."""
     import laspy
 
     _check_las_header(path)
     try:
-        las = laspy.read(str(path))
+        with laspy.open(str(path)) as reader:
+            hdr = reader.header
+            scales = np.asarray(hdr.scales, dtype=np.float64)
+            if not (np.all(np.isfinite(scales)) and np.all(scales > 0)):
+                raise CloudFormatError(f"{path}: the LAS header's scale factors {scales.tolist()} must be finite "
+                                       "and > 0")
+            offsets = np.asarray(hdr.offsets, dtype=np.float64)
+            n = int(hdr.point_count)
+            xyz = np.empty((n, 3))
+            cls = np.empty(n, np.uint8)
+            i = 0
+            for chunk in reader.chunk_iterator(LAS_CHUNK_POINTS):
+                k = min(len(chunk), n - i)
+                # the same numbers as float64(X) * scale + offset, without temporaries of the cloud
+                for d, raw in enumerate((chunk.X, chunk.Y, chunk.Z)):
+                    np.multiply(np.asarray(raw)[:k], scales[d], out=xyz[i:i + k, d], casting="unsafe")
+                    xyz[i:i + k, d] += offsets[d]
+                cls[i:i + k] = np.asarray(chunk.classification)[:k]
+                i += k
+    except CloudFormatError:
+        raise
     except Exception as exc:  # laspy raises several types for bad files
         raise CloudFormatError(f"{path}: cannot read as LAS/LAZ ({_first_line(exc)})") from None
-    hdr = las.header
-    scales = np.asarray(hdr.scales, dtype=np.float64)
-    if not (np.all(np.isfinite(scales)) and np.all(scales > 0)):
-        raise CloudFormatError(f"{path}: the LAS header's scale factors {scales.tolist()} must be finite and > 0")
-    # scaled into one (N, 3) array in place: no float64 temporaries of the whole cloud (at 10 M
-    # points they cost more in page faults than the decoding itself); the same numbers as
-    # float64(X) * scale + offset
-    xyz = np.empty((len(las.points), 3))
-    for k, raw in enumerate((las.X, las.Y, las.Z)):
-        np.multiply(np.asarray(raw), float(hdr.scales[k]), out=xyz[:, k], casting="unsafe")
-        xyz[:, k] += float(hdr.offsets[k])
+    if i < n:  # fewer records than the header declares
+        xyz, cls = xyz[:i], cls[:i]
     is_terrain = np.zeros(256, bool)  # a lookup over the class values, not np.isin twice over the cloud
     is_terrain[list(LAS_TERRAIN_CLASSES)] = True
-    terrain = is_terrain[np.asarray(las.classification).astype(np.uint8, copy=False)]
+    terrain = is_terrain[cls]
     labels = None
     if terrain.any():
-        labels = np.where(terrain, TERRAIN, OBSTACLE).astype(np.int8)
+        labels = np.where(terrain, np.int8(TERRAIN), np.int8(OBSTACLE))  # int8 straight away
     return xyz, labels, hdr
 
 
