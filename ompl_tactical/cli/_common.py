@@ -10,7 +10,7 @@ from pathlib import Path
 
 from ..errors import TacticalError
 
-__all__ = ["BUILTIN", "load", "read", "read_saved_map", "endpoints", "say", "say_notes", "write_path_csv",
+__all__ = ["BUILTIN", "load", "read", "read_saved_map", "saved_map_endpoints", "endpoints", "say", "say_notes", "write_path_csv",
            "write_json", "writes_directory"]
 
 BUILTIN = "builtin"
@@ -69,7 +69,18 @@ def read_saved_map(args, config):
     if given:
         raise TacticalError(f"{args.cloud} is a saved terrain map, built with its own reading and segmentation "
                             f"options (its manifest.json): {', '.join(given)} do not apply")
-    return load_saved_map(args.cloud, config)
+    saved = load_saved_map(args.cloud, config)
+    say(f"{args.cloud}: saved terrain map of {saved.source} ({saved.load_s:.2f} s to load)")
+    return saved
+
+
+def saved_map_endpoints(args, saved, config):
+    """:func:`endpoints` on a saved map: in its source cloud's frame and units, with the built-in
+    world's r0 and goal disk as the defaults for the built-in world's map."""
+    import types
+
+    world = types.SimpleNamespace(config=config.world) if saved.is_builtin else None
+    return endpoints(args, saved.frame, world, config)
 
 
 def endpoints(args, cloud, world, config):

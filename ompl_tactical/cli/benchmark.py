@@ -12,6 +12,7 @@ from ._common import (
     load,
     read,
     read_saved_map,
+    saved_map_endpoints,
     say,
     writes_directory,
 )
@@ -51,11 +52,7 @@ def _work(args, out: Path) -> int:
                                ground_truth=args.ground_truth)
     saved = read_saved_map(where, config)
     if saved is not None:  # a `terrain --out` directory: the map and graph as built
-        import types
-
-        say(f"{args.cloud}: saved terrain map of {saved.source} ({saved.load_s:.2f} s to load)")
-        world = types.SimpleNamespace(config=config.world) if saved.is_builtin else None
-        start, goal, radius = endpoints(args, saved.frame, world, config)
+        start, goal, radius = saved_map_endpoints(args, saved, config)
         if config.planner.mu4 > 0:  # the covert term's prior: from the saved map's cache when there
             from ..pipeline import attach_visibility_prior
 

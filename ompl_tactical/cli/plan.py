@@ -12,6 +12,7 @@ from ._common import (
     load,
     read,
     read_saved_map,
+    saved_map_endpoints,
     say,
     say_notes,
     write_json,
@@ -44,11 +45,7 @@ def _work(args, out: Path) -> int:
     if saved is not None:  # built once by `terrain`: no segmentation, no map, no graph to build
         world, frame, tmap, planner = None, saved.frame, saved.tmap, saved.planner
         source, seg_s, terrain_s = saved.source, 0.0, 0.0
-        say(f"{args.cloud}: saved terrain map of {source} ({saved.load_s:.2f} s to load)")
-        import types
-
-        builtin = types.SimpleNamespace(config=config.world) if saved.is_builtin else None  # r0 and goal defaults
-        start, goal, radius = endpoints(args, frame, builtin, config)
+        start, goal, radius = saved_map_endpoints(args, saved, config)
         compile_astar()
         prior_points = tmap.surface_points()
     else:

@@ -158,9 +158,10 @@ def benchmark_problem(cloud, config: TacticalConfig, start_xy, goal_xy, goal_rad
     ``cloud`` may be a :class:`~ompl_tactical.saved_map.SavedMap` instead: its map and search
     graph are used as they are."""
     from ..planning import compile_astar
+    from ..saved_map import SavedMap
 
     goal = GoalDisk(tuple(goal_xy), goal_radius_m)
-    if hasattr(cloud, "planner"):  # a saved map: built once, nothing to segment or build
+    if isinstance(cloud, SavedMap):  # built once: nothing to segment or build
         compile_astar()
         return TerrainProblem(cloud.tmap, config, tuple(start_xy), goal, seed=seed, kinematics=kinematics,
                               astar=cloud.planner)

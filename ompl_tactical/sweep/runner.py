@@ -73,9 +73,7 @@ def _client(workers: int | None, scheduler: str | None, verbose: bool = False):
             raise TacticalError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
     import os
 
-    n = workers or os.cpu_count() or 1
-    if n < 1:
-        raise ConfigError(f"`--workers` must be >= 1, got {n}")
+    n = workers or os.cpu_count() or 1  # (the CLI refuses --workers < 1)
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                            dashboard_address="127.0.0.1:0", silence_logs=logging.INFO if verbose else logging.CRITICAL)
     return Client(cluster), cluster
@@ -97,8 +95,9 @@ def run_sweep(spec: SweepSpec, out: str | Path, workers: int | None = None, sche
     todo = []
     for t in tasks:
         f = task_dir(out, t) / RESULT
-        if f.is_file() and json.loads(f.read_text()).get("status") == "ok":
-            result.records.append(dict(json.loads(f.read_text()), skipped=True))
+        record = json.loads(f.read_text()) if f.is_file() else {}
+        if record.get("status") == "ok":
+            result.records.append(dict(record, skipped=True))
         else:
             todo.append(t)
     timings = {"cluster_start_s": 0.0, "merge_s": 0.0}
