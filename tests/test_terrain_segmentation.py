@@ -205,3 +205,36 @@ def test_a_low_raised_bench_is_not_a_roof_a_storey_is():
     assert low[10:30, 10:16].all() and not low[10:30, 24:30].any() and not low[~roof].any()
     wide = np.ones((40, 40), bool)  # no ground anywhere near: kept as a roof
     assert not _low_rimmed(wide, np.full((40, 40), np.nan), np.full((40, 40), 1.0), 2.0, 3).any()
+
+
+@pytest.mark.parametrize("kind", ["hills", "city"])
+def test_the_large_cloud_kernels_give_the_numpy_labels(monkeypatch, kind):
+    """From KERNEL_MIN_POINTS returns on, the whole-map segmenter runs numba passes (counting
+    sort, plane scores, centred heights, the band, the refit sums, the bilinear ground): the
+    labels are the NumPy expressions' exactly."""
+    from ompl_tactical.terrain import grid, ground_surface, segmentation
+
+    cloud = airborne_scene(kind, seed=5, size_m=110.0, density_per_m2=3.0)
+
+    def labels(threshold):
+        for module in (grid, ground_surface, segmentation):
+            monkeypatch.setattr(module, "KERNEL_MIN_POINTS", threshold)
+        return segment_cloud(cloud, seed=2)
+
+    numpy_labels = labels(10 ** 12)
+    kernel_labels = labels(1)
+    assert np.array_equal(numpy_labels, kernel_labels)
+    assert 0.2 < (numpy_labels == 0).mean() < 0.98  # both classes present: the test has teeth
+
+
+def test_the_bilinear_ground_kernel_extrapolates_like_map_coordinates(monkeypatch):
+    from ompl_tactical.terrain import ground_surface
+    from ompl_tactical.terrain.ground_surface import GroundSurface
+
+    rng = np.random.default_rng(0)
+    surface = GroundSurface(np.array([2.5, -4.0]), 0.5, rng.normal(0, 1, (30, 40)))
+    xy = rng.uniform([0, -7], [25, 14], (4000, 2))  # beyond the grid on every side too
+    monkeypatch.setattr(ground_surface, "KERNEL_MIN_POINTS", 10 ** 12)
+    reference = surface.height_at(xy)
+    monkeypatch.setattr(ground_surface, "KERNEL_MIN_POINTS", 1)
+    np.testing.assert_allclose(surface.height_at(xy), reference, rtol=0, atol=1e-12)

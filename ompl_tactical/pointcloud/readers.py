@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._arrays import column_max, column_min
 from ..errors import CloudContentError, CloudFileNotFoundError, CloudFormatError
 from .cloud import OBSTACLE, TERRAIN, UNLABELLED, PointCloud
 from .units import MAX_UNIT_M, MIN_UNIT_M, las_declared_units, parse_units
@@ -133,7 +134,7 @@ def prepare_cloud(
         labels = None if labels is None else labels[finite]
         notes.append(f"dropped {n_bad} points with NaN or infinite coordinates")
         log.warning("%s: dropped %d non-finite points", source, n_bad)
-    lo, hi = xyz.min(axis=0), xyz.max(axis=0)
+    lo, hi = column_min(xyz), column_max(xyz)
     _check_geometry(xyz, source, lo, hi)
     offset = np.zeros(3)
     if recentre and max(float(hi.max()), -float(lo.min())) > RECENTRE_THRESHOLD:
@@ -165,8 +166,8 @@ def _check_geometry(xyz: np.ndarray, source: str, lo: np.ndarray | None = None, 
     n = xyz.shape[0]
     if n < 3:
         raise CloudContentError(f"{source}: {n} point(s) is too few; at least 3 are needed for a surface")
-    lo = xyz.min(axis=0) if lo is None else lo
-    hi = xyz.max(axis=0) if hi is None else hi
+    lo = column_min(xyz) if lo is None else lo
+    hi = column_max(xyz) if hi is None else hi
     biggest = max(float(hi.max()), -float(lo.min()))
     if biggest > MAX_COORDINATE:
         raise CloudContentError(f"{source}: a coordinate of magnitude {biggest:.3g} is no position on Earth in "

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._arrays import column_max, column_min
 from ..errors import MapSizeError, TerrainError
 
 __all__ = ["Grid", "MAX_GRID_CELLS", "grade"]
@@ -52,9 +53,9 @@ class Grid:
         """
         xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
         if origin is None:
-            origin = np.floor(xy.min(axis=0) / cell_m) * cell_m
+            origin = np.floor(column_min(xy) / cell_m) * cell_m
         origin = np.asarray(origin, dtype=np.float64)
-        span = xy.max(axis=0) - origin
+        span = column_max(xy) - origin
         nx, ny = (np.floor(span / cell_m) + 1).tolist()
         if nx * ny > MAX_GRID_CELLS:
             raise MapSizeError(

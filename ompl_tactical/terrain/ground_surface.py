@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .grid import Grid
+from .grid import KERNEL_MIN_POINTS, Grid
 
 __all__ = ["GroundSurface", "raised_components"]
 
@@ -81,14 +81,19 @@ class GroundSurface:
         Within half a cell of the grid's edge the surface is extrapolated linearly
         from the last two cells (clamping there would flatten a slope at the border).
         """
-        from scipy import ndimage
-
         z = self.z
+        shift = 0.0
         if min(z.shape) >= 2:
             z = np.pad(z, 1, mode="reflect", reflect_type="odd")
-            f = (xy - self.origin) / self.cell_m + 0.5
-        else:
-            f = (xy - self.origin) / self.cell_m - 0.5
+            shift = self.cell_m  # the padded grid starts a cell before the surface's origin
+        if len(xy) >= KERNEL_MIN_POINTS:  # one numba pass, no (N, 2) temporaries: large clouds
+            from ._grid_kernels import bilinear_many
+
+            return bilinear_many(np.ascontiguousarray(z, np.float64), self.origin[0] - shift,
+                                 self.origin[1] - shift, self.cell_m, xy[:, 0], xy[:, 1])
+        from scipy import ndimage
+
+        f = (xy - self.origin) / self.cell_m + (0.5 if shift else -0.5)
         return ndimage.map_coordinates(z, [f[:, 1], f[:, 0]], order=1, mode="nearest")
 
 

@@ -63,11 +63,12 @@ from typing import Protocol
 
 import numpy as np
 
+from .._arrays import column_min
 from ..config import SegmentationConfig
 from ..errors import MapSizeError, SegmentationError
 from ..pointcloud.cloud import OBSTACLE, TERRAIN, PointCloud
 from ..pointcloud.scans import scans_in_sensor_frames
-from .grid import Grid, grade
+from .grid import KERNEL_MIN_POINTS, Grid, grade
 from .ground_surface import GroundSurface
 from .lowest_surface import (
     cell_minimum,
@@ -166,26 +167,32 @@ class WholeMapSegmenter:
     def segment(self, cloud: PointCloud, rng: np.random.Generator) -> np.ndarray:
         pts = cloud.points
         c = self.config
-        lo = pts[:, :2].min(axis=0)
-        spacing = _point_spacing(pts[:, :2])
+        lo = column_min(pts[:, :2])
+        spacing = _point_spacing(pts[:, :2], lo)
         # 1. Algorithm 1 per tile: the local ground plane (its slope) under the lowest-surface prior
         tile_m = max(c.tile_size_m, spacing * np.sqrt(self.tile_points))
         tiles = Grid.covering(pts[:, :2], tile_m, origin=lo)
-        planes, best_tilt = self._tile_planes(pts, tiles, rng)
+        tile_of_point = tiles.flat_index(pts[:, :2])
+        planes, best_tilt = self._tile_planes(pts, tiles, tile_of_point, rng)
         if not np.isfinite(planes[:, 2]).any():
             raise SegmentationError(
                 f"{cloud.source}: no tile of {tile_m:g} m has a ground plane within the cone "
                 f"angle: the flattest RANSAC plane is tilted {best_tilt:.1f} deg from Z, above "
                 f"cone_angle_deg = {c.cone_angle_deg:g} (is the cloud's Z axis up?)"
             )
-        tile_of_point = tiles.flat_index(pts[:, :2])
-        slope_x = np.nan_to_num(planes[tile_of_point, 0])
-        slope_y = np.nan_to_num(planes[tile_of_point, 1])
         # 2. the lowest surface: cell minima at the cell centres, low outliers dropped
         grid = Grid.covering(pts[:, :2], c.cell_m, origin=lo)
         cell_of_point = grid.flat_index(pts[:, :2])
-        centre = grid.flat_centres()[cell_of_point]
-        z_centred = pts[:, 2] - slope_x * (pts[:, 0] - centre[:, 0]) - slope_y * (pts[:, 1] - centre[:, 1])
+        if len(pts) >= KERNEL_MIN_POINTS:  # one pass, no (N,) temporaries
+            from ._segmentation_kernels import centred_heights
+
+            z_centred = centred_heights(pts, cell_of_point, tile_of_point, planes, grid.origin[0], grid.origin[1],
+                                        grid.cell_m, grid.shape[1])
+        else:
+            slope_x = np.nan_to_num(planes[tile_of_point, 0])
+            slope_y = np.nan_to_num(planes[tile_of_point, 1])
+            centre = grid.flat_centres()[cell_of_point]
+            z_centred = pts[:, 2] - slope_x * (pts[:, 0] - centre[:, 0]) - slope_y * (pts[:, 1] - centre[:, 1])
         usable = np.ones(len(pts), bool)
         if c.low_outlier_m > 0:
             usable &= ~low_outliers(pts, z_centred, cell_of_point, grid, spacing, c.low_outlier_m)
@@ -236,15 +243,27 @@ class WholeMapSegmenter:
         refit ``refits`` times from the returns in it; the feet of obstacles excepted."""
         c = self.config
 
+        kernels = len(pts) >= KERNEL_MIN_POINTS  # one pass each, no (N,) temporaries
+        if kernels:
+            from ._segmentation_kernels import band_in_place, masked_cell_sums
+
         def band(dem, threshold, scalar):
-            height = pts[:, 2] - GroundSurface(lo, c.cell_m, dem).height_at(pts[:, :2])
+            ground = GroundSurface(lo, c.cell_m, dem).height_at(pts[:, :2])
+            if kernels:
+                inside = band_in_place(ground, pts[:, 2], grade(dem, c.cell_m).reshape(-1), cell_of_point, usable,
+                                       threshold, scalar)
+                return ground, inside
+            height = pts[:, 2] - ground
             slope = grade(dem, c.cell_m).reshape(-1)[cell_of_point]  # the cell's grade
             return height, usable & (np.abs(height) <= threshold + scalar * slope)
 
         height, terrain = band(dem, c.provisional_threshold_m, c.provisional_slope_scalar)
         for _ in range(self.refits):
-            cnt = np.bincount(cell_of_point[terrain], minlength=grid.size)
-            tot = np.bincount(cell_of_point[terrain], weights=height[terrain], minlength=grid.size)
+            if kernels:
+                cnt, tot = masked_cell_sums(cell_of_point, height, terrain, grid.size)
+            else:
+                cnt = np.bincount(cell_of_point[terrain], minlength=grid.size)
+                tot = np.bincount(cell_of_point[terrain], weights=height[terrain], minlength=grid.size)
             dem = dem + fill_push_pull(np.where(cnt > 0, tot / np.maximum(cnt, 1), np.nan).reshape(grid.shape))
             height, terrain = band(dem, c.threshold_m, c.threshold_slope_scalar)
         if c.foot_cell_m > 0:
@@ -271,18 +290,24 @@ class WholeMapSegmenter:
         eroded = np.where(inside, eroded, -np.inf)
         return ndimage.maximum_filter(eroded, size=size, mode="constant", cval=-np.inf)
 
-    def _tile_planes(self, pts: np.ndarray, tiles: Grid, rng: np.random.Generator
+    def _tile_planes(self, pts: np.ndarray, tiles: Grid, tid: np.ndarray, rng: np.random.Generator
                      ) -> tuple[np.ndarray, float]:
         """Per tile (a, b, z_centre, score) of the best admissible plane z = z0 + a dx + b dy,
-        and the smallest tilt (degrees from Z) of any hypothesis drawn.
+        and the smallest tilt (degrees from Z) of any hypothesis drawn; ``tid`` is each point's
+        flat tile index.
 
         Tiles with too few points, or no admissible hypothesis, get NaN.
         """
         c = self.config
-        tid = tiles.flat_index(pts[:, :2])
-        order = np.argsort(tid, kind="stable")
         counts = np.bincount(tid, minlength=tiles.size)
         starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        kernels = len(pts) >= KERNEL_MIN_POINTS
+        if kernels:
+            from ._segmentation_kernels import order_by_bucket, plane_scores
+
+            order = order_by_bucket(tid, starts)
+        else:
+            order = np.argsort(tid, kind="stable")
         out = np.full((tiles.size, 4), np.nan)
         good = np.flatnonzero(counts >= c.min_tile_points)
         cos_cone = np.cos(np.deg2rad(c.cone_angle_deg))
@@ -304,9 +329,12 @@ class WholeMapSegmenter:
             off = -np.einsum("thk,thk->th", nrm, tri[:, :, 0])
             sp = st[:, None] + (rng.random((len(chunk), m)) * ct[:, None]).astype(np.int64)
             q = pts[order[sp]]  # (T, M, 3)
-            r = np.einsum("thk,tmk->thm", nrm, q) + off[..., None]
             eps = c.distance_threshold_m
-            score = (np.abs(r) <= eps).sum(-1) - c.below_penalty * (r < -eps).sum(-1)
+            if kernels:
+                score = plane_scores(nrm, off, q, eps, float(c.below_penalty))
+            else:
+                r = np.einsum("thk,tmk->thm", nrm, q) + off[..., None]
+                score = (np.abs(r) <= eps).sum(-1) - c.below_penalty * (r < -eps).sum(-1)
             score = np.where(admissible, score, -np.inf)
             best = np.argmax(score, axis=1)
             ar = np.arange(len(chunk))
@@ -323,12 +351,12 @@ class WholeMapSegmenter:
         return out, float(np.rad2deg(np.arccos(np.clip(flattest, -1.0, 1.0))))
 
 
-def _point_spacing(xy: np.ndarray) -> float:
-    """The mean distance between returns: sqrt(area / N) over the 5 m cells that hold any
-    (so an irregular survey outline or a lake does not count as sparse)."""
-    cell = np.floor((xy - xy.min(axis=0)) / 5.0).astype(np.int64)
-    flat = cell[:, 1] * (int(cell[:, 0].max()) + 1) + cell[:, 0]
-    occupied = len(np.unique(flat))
+def _point_spacing(xy: np.ndarray, lo: np.ndarray) -> float:
+    """The mean distance between returns: sqrt(area / N) over the 5 m cells from ``lo`` (the
+    points' lower-left bound) that hold any (so an irregular survey outline or a lake does not
+    count as sparse)."""
+    cells = Grid.covering(xy, 5.0, origin=lo)
+    occupied = np.count_nonzero(np.bincount(cells.flat_index(xy), minlength=cells.size))
     return float(np.sqrt(25.0 * occupied / max(len(xy), 1)))
 
 

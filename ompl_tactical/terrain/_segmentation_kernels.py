@@ -1,0 +1,96 @@
+"""numba kernels of the whole-map segmenter (:class:`~ompl_tactical.terrain.segmentation.WholeMapSegmenter`)
+for clouds of :data:`~ompl_tactical.terrain.grid.KERNEL_MIN_POINTS` returns or more: the same
+answers as the NumPy expressions they replace (the labels are identical, tested), in one pass
+each, without their (N,) and (tiles x hypotheses x points) temporaries.
+
+Imported lazily: numba's import takes most of a second.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, nogil=True)
+def order_by_bucket(keys, starts):  # pragma: no cover (JIT)
+    """``np.argsort(keys, kind="stable")`` for integer keys in [0, len(starts)) whose buckets
+    start at ``starts`` (the cumulative counts): a counting sort, O(N)."""
+    pos = starts.copy()
+    out = np.empty(keys.shape[0], np.int64)
+    for i in range(keys.shape[0]):
+        k = keys[i]
+        out[pos[k]] = i
+        pos[k] += 1
+    return out
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def plane_scores(nrm, off, q, eps, below_penalty):  # pragma: no cover (JIT)
+    """(T, H) score of hypothesis planes n . p + d = 0 (``nrm`` (T, H, 3), ``off`` (T, H))
+    on each tile's sample ``q`` (T, M, 3): the points within ``eps`` of the plane less
+    ``below_penalty`` per point more than ``eps`` below it (Algorithm 1 under the
+    lowest-surface prior)."""
+    t_n, h_n = off.shape
+    m_n = q.shape[1]
+    out = np.empty((t_n, h_n))
+    for t in range(t_n):
+        for h in range(h_n):
+            a, b, c, d = nrm[t, h, 0], nrm[t, h, 1], nrm[t, h, 2], off[t, h]
+            inliers = 0
+            below = 0
+            for m in range(m_n):
+                r = a * q[t, m, 0] + b * q[t, m, 1] + c * q[t, m, 2] + d
+                if abs(r) <= eps:
+                    inliers += 1
+                elif r < -eps:
+                    below += 1
+            out[t, h] = inliers - below_penalty * below
+    return out
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def centred_heights(pts, cell_of_point, tile_of_point, planes, ox, oy, cell, nx):  # pragma: no cover (JIT)
+    """(N,) each return's height moved along its tile's ground plane (slopes ``planes[:, 0:2]``,
+    NaN read as flat) to the centre of its cell of the (., nx) grid at (ox, oy)."""
+    out = np.empty(pts.shape[0])
+    for i in range(pts.shape[0]):
+        k = cell_of_point[i]
+        t = tile_of_point[i]
+        a = planes[t, 0]
+        b = planes[t, 1]
+        if not math.isfinite(a):
+            a = 0.0
+        if not math.isfinite(b):
+            b = 0.0
+        cx = ox + ((k % nx) + 0.5) * cell
+        cy = oy + ((k // nx) + 0.5) * cell
+        out[i] = pts[i, 2] - a * (pts[i, 0] - cx) - b * (pts[i, 1] - cy)
+    return out
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def band_in_place(height, z, cell_grade, cell_of_point, usable, threshold, scalar):  # pragma: no cover (JIT)
+    """Given the ground height under each return in ``height``, make it the return's height
+    above the ground (z - ground) and return the (N,) mask of usable returns within
+    ``threshold + scalar * grade`` of it (the slope-adaptive band)."""
+    mask = np.empty(height.shape[0], np.bool_)
+    for i in range(height.shape[0]):
+        h = z[i] - height[i]
+        height[i] = h
+        mask[i] = usable[i] and abs(h) <= threshold + scalar * cell_grade[cell_of_point[i]]
+    return mask
+
+
+@njit(cache=True, nogil=True)
+def masked_cell_sums(cell_of_point, values, mask, size):  # pragma: no cover (JIT)
+    """(count, sum of ``values``) per cell over the returns in ``mask`` (``np.bincount`` of
+    the masked returns, in their order)."""
+    count = np.zeros(size, np.int64)
+    total = np.zeros(size)
+    for i in range(cell_of_point.shape[0]):
+        if mask[i]:
+            k = cell_of_point[i]
+            count[k] += 1
+            total[k] += values[i]
+    return count, total
