@@ -66,23 +66,14 @@ class TerrainMesh:
 
     @classmethod
     def triangulate(cls, vertices: np.ndarray, max_edge_m: float | None = None) -> TerrainMesh:
-        """Delaunay-triangulate (V, 3) vertices in XY; drop triangles with longer edges."""
-        from scipy.spatial import Delaunay, QhullError
+        """Delaunay-triangulate (V, 3) vertices in XY (:func:`~ompl_tactical.terrain.delaunay.delaunay_triangles`,
+        on all cores for large maps); drop triangles with longer edges."""
+        from .delaunay import delaunay_triangles
 
         vertices = np.asarray(vertices, dtype=np.float64)
         if len(vertices) < 3:
             raise TerrainError(f"the terrain map has {len(vertices)} nodes; at least 3 are needed")
-        try:
-            tri = Delaunay(vertices[:, :2], qhull_options="Qbb Qc Qz Q12")
-        except QhullError as exc:
-            raise TerrainError(f"Delaunay triangulation of the terrain failed ({str(exc).splitlines()[0]})") \
-                from None
-        simplices = tri.simplices.astype(np.int64)
-        if max_edge_m is not None:
-            p = vertices[simplices][:, :, :2]
-            e = np.stack([np.linalg.norm(p[:, 1] - p[:, 0], axis=1), np.linalg.norm(p[:, 2] - p[:, 1], axis=1),
-                          np.linalg.norm(p[:, 0] - p[:, 2], axis=1)], 1)
-            simplices = simplices[e.max(axis=1) <= max_edge_m]
+        simplices = delaunay_triangles(vertices[:, :2], max_edge_m)
         if len(simplices) == 0:
             raise TerrainError("the terrain mesh has no triangles (the terrain nodes are too sparse)")
         # counter-clockwise in XY so that normals point up
