@@ -351,6 +351,9 @@ def run() -> None:
     """
     import os
 
+    from .._memory import keep_freed_memory
+
+    keep_freed_memory()  # this process runs one command and exits: reuse freed memory, fault less
     code = main()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if code in (130, 143):
