@@ -7,7 +7,7 @@ the built-in world at ``--world-sizes`` metres (250 and 500 by default; 1000 tak
 sense). Each `terrain` runs in its own process, so its peak resident memory is its own. Printed
 per size: the seconds of every stage (from terrain.json: read, segmentation, voxel map, Delaunay
 and incenters, obstacle distances, layer and graph, saving the map), the whole command, its peak
-memory, and the floor: laspy alone reading the same file into float64 coordinates; then the
+memory (and, on the next line, the peak by the end of each of the command's stages), and the floor: laspy alone reading the same file into float64 coordinates; then the
 log-log slope of each stage's time against the number of points (1 is linear; n log n over this
 range is about 1.05-1.1).
 
@@ -52,7 +52,11 @@ def _terrain(cloud: str, out: Path, config: Path | None = None) -> dict:
     peak_kb, wall = p.stderr.strip().splitlines()[-1].split()
     meta = json.loads((out / "terrain.json").read_text())
     return {"timings": meta["timings_s"], "peak_gb": int(peak_kb) / 1e6, "wall": float(wall),
-            "nodes": meta["nodes"]}
+            "nodes": meta["nodes"], "stage_peaks": meta.get("peak_rss_gb", {})}
+
+
+def _peaks(r: dict) -> str:
+    return "    peak GB by the end of: " + ", ".join(f"{k} {g:.2f}" for k, g in r["stage_peaks"].items())
 
 
 def _row(label: str, n: int, r: dict, floor: float | None) -> str:
@@ -87,6 +91,7 @@ def main(argv=None) -> int:
             floor = _floor(path)
             r = _terrain(str(path), tmp / f"t{m:g}")
             print(_row(f"{args.kind} {side:.0f} m", n, r, floor), flush=True)
+            print(_peaks(r), flush=True)
             sizes.append(n)
             for s in STAGES:
                 times[s].append(r["timings"].get(s, float("nan")))
@@ -99,6 +104,7 @@ def main(argv=None) -> int:
                            f"  goal_offset_m: [{376 * k:g}, {184 * k:g}]\n")
             r = _terrain("builtin", tmp / f"w{side:g}", cfg)
             print(_row(f"builtin {side:.0f} m", r["nodes"], r, None) + "   (nodes, not points)", flush=True)
+            print(_peaks(r), flush=True)
     if len(sizes) >= 2:
         x = np.log(sizes)
         slopes = {s: np.polyfit(x, np.log(np.maximum(v, 1e-3)), 1)[0] for s, v in times.items()}

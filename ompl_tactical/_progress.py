@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-__all__ = ["progress_bar", "StageBar"]
+__all__ = ["progress_bar", "peak_rss_gb", "StageBar"]
 
 
 def progress_bar(total: int, desc: str, unit: str, enabled: bool = True):
@@ -24,9 +24,18 @@ class StageBar:
         self.desc = desc
         self._bar = progress_bar(len(self.stages), desc, "stage", enabled)
         self._done = 0
+        self._current: str | None = None
+        #: the process's peak resident memory (GB) by the end of each stage, in stage order
+        self.peak_rss_gb: dict[str, float] = {}
+
+    def _close_stage(self) -> None:
+        if self._current is not None:
+            self.peak_rss_gb[self._current] = peak_rss_gb()
 
     def stage(self, name: str) -> None:
         """Stage ``name`` begins (the stages before it are done)."""
+        self._close_stage()
+        self._current = name
         k = self.stages.index(name) if name in self.stages else self._done
         if k > self._done:
             self._bar.update(k - self._done)
@@ -37,4 +46,16 @@ class StageBar:
         return self
 
     def __exit__(self, *exc) -> None:
+        self._close_stage()
+        self._current = None
         self._bar.close()
+
+
+def peak_rss_gb() -> float:
+    """The process's peak resident memory so far, GB (NaN where the OS does not say)."""
+    try:
+        import resource
+    except ImportError:  # not on a Unix
+        return float("nan")
+    kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return kb / 1e6 if sys.platform != "darwin" else kb / 1e9  # macOS counts bytes

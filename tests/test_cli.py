@@ -136,6 +136,9 @@ def test_terrain_command_outputs(tmp_path, capsys):
     assert names == ["arrays", "manifest.json", "terrain.json", "terrain.png", "terrain_mesh.ply"]
     meta = json.loads((tmp_path / "t" / "terrain.json").read_text())
     assert meta["occupied_cells"] >= 4
+    peaks = meta["peak_rss_gb"]  # the peak memory by the end of each stage, never falling
+    assert list(peaks) == ["read", "segment", "terrain map", "layer and graph", "save"]
+    assert 0.05 < peaks["read"] and list(peaks.values()) == sorted(peaks.values())
     assert np.load(tmp_path / "t" / "arrays" / "voxels.occupied.npy")[10:12, 10:12].all()
 
 

@@ -42,7 +42,8 @@ def _work(args, out: Path) -> int:
                   config.segmentation.mode, "ground_truth": bool(args.ground_truth), "seed": args.seed})
         t_save = time.perf_counter() - t1
         tmap.timings_s["save_map"] = t_save  # in terrain.json with the other stages' seconds
-        tmap.save(out, npz=False)
+    tmap.peak_rss_gb = dict(bar.peak_rss_gb)  # and the peak memory by the end of each stage
+    tmap.save(out, npz=False)
     kw = {}
     if world is not None:
         kw = dict(start_xy=world.config.start_xy_m, goal_xy=world.config.goal_xy_m,

@@ -48,6 +48,8 @@ class TerrainMap:
     distance : ObstacleDistance — for queries anywhere
     offset, unit_scale — to go back to the input's frame (see :class:`PointCloud`)
     timings_s : dict — seconds per build stage
+    peak_rss_gb : dict — the process's peak resident memory by the end of each stage (set by
+        the command line; empty otherwise)
     """
 
     voxels: VoxelMap
@@ -59,6 +61,7 @@ class TerrainMap:
     offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
     unit_scale: float = 1.0
     timings_s: dict = field(default_factory=dict)
+    peak_rss_gb: dict = field(default_factory=dict)
     obstacle_voxel_m: float = 0.25
     unseen_rule: str = "traversable"
     obstacle_distance_mode: str = "points"
@@ -86,6 +89,7 @@ class TerrainMap:
             "nodes": int(len(self.nodes)),
             "obstacle_points": int(len(self.distance.points)),
             "timings_s": {k: round(t, 4) for k, t in self.timings_s.items()},
+            **({"peak_rss_gb": {k: round(g, 3) for k, g in self.peak_rss_gb.items()}} if self.peak_rss_gb else {}),
         }
 
     def save(self, directory: str | Path, npz: bool = True) -> dict[str, Path]:
