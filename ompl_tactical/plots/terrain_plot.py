@@ -98,7 +98,7 @@ def plot_terrain_map(tmap: TerrainMap, path: str | Path, title: str = "Terrain m
     cx, cy = inset_centre
     h = inset_half_m
     m = tmap.mesh
-    tri_c = m.vertices[m.triangles].mean(axis=1)
+    tri_c = m.incenters  # inside each triangle (no (T, 3, 3) gather of a large mesh)
     sel = (np.abs(tri_c[:, 0] - cx) < h) & (np.abs(tri_c[:, 1] - cy) < h)
     for t in m.triangles[sel]:
         p = m.vertices[np.r_[t, t[0]]]
