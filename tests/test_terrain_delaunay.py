@@ -26,16 +26,21 @@ def _as_set(tri: np.ndarray) -> set:
     return set(map(tuple, np.sort(tri, axis=1).tolist()))
 
 
-@pytest.mark.parametrize("strips", [2, 3, 5])
+@pytest.mark.parametrize("cores,per_core", [(2, 1), (3, 1), (2, 2), (5, 1)])
 @pytest.mark.parametrize("max_edge", [1.5, 2.5])
 @pytest.mark.parametrize("margin", [1.0, 4.0])
-def test_strips_give_qhulls_triangles(monkeypatch, strips, max_edge, margin):
-    xy = _nodes(seed=strips)
+def test_strips_give_qhulls_triangles(monkeypatch, cores, per_core, max_edge, margin):
+    xy = _nodes(seed=cores + per_core)
     serial = D.delaunay_triangles(xy, max_edge)  # below the threshold: Qhull once
     monkeypatch.setattr(D, "PARALLEL_MIN_VERTICES", 1)
     monkeypatch.setattr(D, "MARGIN_EDGES", margin)
-    monkeypatch.setattr(D, "core_count", lambda: strips)
+    monkeypatch.setattr(D, "STRIPS_PER_CORE", per_core)
+    monkeypatch.setattr(D, "core_count", lambda: cores)
+    strips = []
+    real = D._in_strips
+    monkeypatch.setattr(D, "_in_strips", lambda xy, m, k: strips.append(k) or real(xy, m, k))
     parallel = D.delaunay_triangles(xy, max_edge)
+    assert strips == [cores * per_core]
     assert len(parallel) == len(serial) > 0.5 * len(xy)
     assert _as_set(parallel) == _as_set(serial)
 

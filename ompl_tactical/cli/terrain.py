@@ -28,14 +28,15 @@ def _work(args, out: Path) -> int:
         t_read = time.perf_counter() - t0
         say_notes(cloud)
         stage = terrain_from_cloud(cloud, config, args.seed, args.mode, args.ground_truth, on_stage=bar.stage)
-        tmap = stage.tmap
+        tmap, segmentation_s = stage.tmap, stage.segmentation_s
+        frame, cloud_source = OutputFrame.of_cloud(cloud), cloud.source
+        del cloud, stage  # the map holds what it needs: free the points and labels before the graph
         bar.stage("layer and graph")
         planner = TacticalPlanner(tmap, config.vehicle, config.planner)
-        tmap.timings_s = {"read": t_read, "segmentation": stage.segmentation_s, **tmap.timings_s,
+        tmap.timings_s = {"read": t_read, "segmentation": segmentation_s, **tmap.timings_s,
                           "layer_and_graph": planner.graph_time_s}
         bar.stage("save")
         t1 = time.perf_counter()
-        frame = OutputFrame.of_cloud(cloud)
         source = args.cloud if world is None else f"builtin world seed {config.world.seed}"
         save_map(out, tmap, planner, config, frame, source,
                  {"units": args.units, "drop_outliers": bool(args.drop_outliers), "mode": args.mode or
@@ -48,7 +49,7 @@ def _work(args, out: Path) -> int:
     if world is not None:
         kw = dict(start_xy=world.config.start_xy_m, goal_xy=world.config.goal_xy_m,
                   goal_radius_m=world.config.goal_radius_m)
-    plot_terrain_map(tmap, out / "terrain.png", title=f"Terrain map of {cloud.source}", **kw)
+    plot_terrain_map(tmap, out / "terrain.png", title=f"Terrain map of {cloud_source}", **kw)
     s = tmap.summary()
     say(f"terrain map: {s['grid'][0]} x {s['grid'][1]} cells of {s['cell_size_m']:g} m, "
          f"{s['terrain_cells']:,} terrain, {s['occupied_cells']:,} occupied, {s['unexplored_cells']:,} "

@@ -3,9 +3,10 @@ for large maps.
 
 Qhull is serial: 1 M nodes take 7-8 s here. From :data:`PARALLEL_MIN_VERTICES` nodes on (and where
 only triangles with edges up to ``max_edge_m`` are wanted, as the terrain mesh wants) the nodes are
-cut into one vertical strip per core at the x quantiles, each strip widened by a margin ``w`` of at
-least ``max_edge_m`` on both sides, and each widened strip triangulated in its own thread (scipy
-releases the GIL inside Qhull). A triangle of the whole set is kept from the strip that holds its
+cut into vertical strips at the x quantiles (:data:`STRIPS_PER_CORE` per core, a core's strips one
+after the other, so Qhull's memory is that of a strip: 1 M nodes 0.7 GB at once, 0.4 GB in four
+strips), each strip widened by a margin ``w`` of at least ``max_edge_m`` on both sides, and the
+cores' strips triangulated in threads (scipy releases the GIL inside Qhull). A triangle of the whole set is kept from the strip that holds its
 centroid, so it is kept once. Why the result is the whole set's triangulation (for points in general
 position):
 
@@ -33,6 +34,7 @@ from ..errors import TerrainError
 __all__ = ["PARALLEL_MIN_VERTICES", "delaunay_triangles"]
 
 PARALLEL_MIN_VERTICES = 500_000
+STRIPS_PER_CORE = 2  # run a core's strips one after the other: Qhull's memory (~0.7 kB a node) per strip
 MARGIN_EDGES = 4.0  # the strips' margin w, in longest kept edges (at least 1): wider, fewer circles to check
 QHULL_OPTIONS = "Qbb Qc Qz Q12"
 
@@ -41,9 +43,9 @@ def delaunay_triangles(xy: np.ndarray, max_edge_m: float | None = None) -> np.nd
     """(T, 3) int64 vertex indices of the Delaunay triangles of (V, 2) points, those with an edge
     longer than ``max_edge_m`` dropped (none dropped when it is None)."""
     xy = np.ascontiguousarray(xy, dtype=np.float64)
-    strips = core_count()
-    if max_edge_m is not None and len(xy) >= PARALLEL_MIN_VERTICES and strips >= 2:
-        return _in_strips(xy, float(max_edge_m), strips)
+    cores = core_count()
+    if max_edge_m is not None and len(xy) >= PARALLEL_MIN_VERTICES and cores >= 2:
+        return _in_strips(xy, float(max_edge_m), cores * STRIPS_PER_CORE)
     simplices = _qhull(xy).astype(np.int64)
     if max_edge_m is not None:
         simplices = simplices[_longest_edge(xy[simplices]) <= max_edge_m]
