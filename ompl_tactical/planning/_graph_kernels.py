@@ -33,7 +33,8 @@ def edge_keys(tri, n_v):  # pragma: no cover
 
 @njit(cache=True, nogil=True)
 def mesh_edges(tri, n_v, keys, order):  # pragma: no cover
-    """Undirected node-index edges, (M, 2) int64: the distinct vertex-vertex edges (ascending
+    """Undirected node-index edges, (M, 2) int32 (node indices below 2**31; half the memory of
+    int64: 10.9 M edges 175 MB): the distinct vertex-vertex edges (ascending
     key), each incenter to its triangle's three corners, and incenter-incenter for triangles
     that share an edge (``order`` is the stable argsort of ``keys``)."""
     t = tri.shape[0]
@@ -45,7 +46,7 @@ def mesh_edges(tri, n_v, keys, order):  # pragma: no cover
             n_vv += 1
         else:
             n_ii += 1
-    out = np.empty((n_vv + 3 * t + n_ii, 2), np.int64)
+    out = np.empty((n_vv + 3 * t + n_ii, 2), np.int32)
     w = 0
     for j in range(m):
         kj = keys[order[j]]

@@ -120,6 +120,9 @@ def _mesh_edges(tmap: TerrainMap) -> np.ndarray:
     """Undirected node-index edges: vertex-vertex, incenter-vertex, incenter-incenter."""
     from ._graph_kernels import candidate_edges
 
+    if len(tmap.mesh.vertices) + len(tmap.mesh.triangles) >= 2 ** 31:
+        raise PlanningError(f"the search graph takes below 2**31 nodes, got "
+                            f"{len(tmap.mesh.vertices) + len(tmap.mesh.triangles)}")
     return candidate_edges(np.ascontiguousarray(tmap.mesh.triangles, dtype=np.int64), len(tmap.mesh.vertices))
 
 
