@@ -67,7 +67,10 @@ def test_index_kernel_equals_the_numpy_rule(monkeypatch):
     xy[4::73] = g.origin_xy + np.array(g.shape[::-1]) * g.cell_m  # the far edges exactly
     monkeypatch.setattr(G, "KERNEL_MIN_POINTS", 10 ** 12)
     numpy_rule = g.index(xy)
+    numpy_flat = g.flat_index(xy)
     monkeypatch.setattr(G, "KERNEL_MIN_POINTS", 1)
     kernel = g.index(xy)
     for a, b in zip(numpy_rule, kernel):
         assert a.dtype == b.dtype and np.array_equal(a, b)
+    kernel_flat = g.flat_index(xy)
+    assert kernel_flat.dtype == numpy_flat.dtype and np.array_equal(kernel_flat, numpy_flat)

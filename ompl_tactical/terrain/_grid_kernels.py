@@ -48,26 +48,40 @@ def bilinear_many(grid, ox, oy, cell, xs, ys):  # pragma: no cover (JIT)
     return out
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def cell_indices(xy, ox, oy, cell, ny, nx, row, col, inside):  # pragma: no cover (JIT)
-    """:meth:`Grid.index` in one pass: floor((p - origin) / cell) per axis, non-finite or
-    beyond-int64 values outside (as numpy's cast to INT64_MIN makes them), rows and columns
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _cell_of(x, y, ox, oy, cell, ny, nx):  # pragma: no cover (JIT)
+    """(row, col, inside) of (x, y): floor((p - origin) / cell) per axis, non-finite or
+    beyond-int64 values outside (as numpy's cast to INT64_MIN makes them), row and column
     clipped to the grid."""
     big = 9.2e18
+    fx = math.floor((x - ox) / cell)
+    fy = math.floor((y - oy) / cell)
+    ok = True
+    if not (-big < fx < big):  # NaN too
+        c = -(2 ** 63)
+        ok = False
+    else:
+        c = int(fx)
+    if not (-big < fy < big):
+        r = -(2 ** 63)
+        ok = False
+    else:
+        r = int(fy)
+    inside = ok and 0 <= c < nx and 0 <= r < ny
+    return min(max(r, 0), ny - 1), min(max(c, 0), nx - 1), inside
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def cell_indices(xy, ox, oy, cell, ny, nx, row, col, inside):  # pragma: no cover (JIT)
+    """:meth:`Grid.index` in one pass (:func:`_cell_of` per point)."""
     for i in range(xy.shape[0]):
-        fx = math.floor((xy[i, 0] - ox) / cell)
-        fy = math.floor((xy[i, 1] - oy) / cell)
-        ok = True
-        if not (-big < fx < big):  # NaN too
-            c = -(2 ** 63)
-            ok = False
-        else:
-            c = int(fx)
-        if not (-big < fy < big):
-            r = -(2 ** 63)
-            ok = False
-        else:
-            r = int(fy)
-        inside[i] = ok and 0 <= c < nx and 0 <= r < ny
-        row[i] = min(max(r, 0), ny - 1)
-        col[i] = min(max(c, 0), nx - 1)
+        row[i], col[i], inside[i] = _cell_of(xy[i, 0], xy[i, 1], ox, oy, cell, ny, nx)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def flat_cell_indices(xy, ox, oy, cell, ny, nx, flat):  # pragma: no cover (JIT)
+    """:meth:`Grid.flat_index` in one pass: row * nx + col of :func:`_cell_of`, with no row and
+    column arrays."""
+    for i in range(xy.shape[0]):
+        r, c, _ = _cell_of(xy[i, 0], xy[i, 1], ox, oy, cell, ny, nx)
+        flat[i] = r * nx + c

@@ -114,8 +114,16 @@ class Grid:
         return np.clip(row, 0, ny - 1, out=row), np.clip(col, 0, nx - 1, out=col), inside
 
     def flat_index(self, xy: np.ndarray) -> np.ndarray:
-        """(N,) row-major cell index of (N, 2) points, clipped to the grid."""
-        r, c, _ = self.index(xy)
+        """(N,) row-major cell index of (N, 2) points, clipped to the grid (from
+        :data:`KERNEL_MIN_POINTS` points on, one numba pass with no row and column arrays)."""
+        pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        if len(pts) >= KERNEL_MIN_POINTS:
+            from ._grid_kernels import flat_cell_indices
+
+            flat = np.empty(len(pts), np.int64)
+            flat_cell_indices(pts, self.origin[0], self.origin[1], self.cell_m, self.shape[0], self.shape[1], flat)
+            return flat
+        r, c, _ = self.index(pts)
         return r * self.shape[1] + c
 
     def centres(self) -> np.ndarray:
