@@ -43,6 +43,8 @@ def _work(args, out: Path) -> int:
                   config.segmentation.mode, "ground_truth": bool(args.ground_truth), "seed": args.seed})
         t_save = time.perf_counter() - t1
         tmap.timings_s["save_map"] = t_save  # in terrain.json with the other stages' seconds
+    graph_size = planner.graph.n_nodes, planner.graph.n_edges
+    del planner  # saved: free the graph before the mesh file and the figure
     tmap.peak_rss_gb = dict(bar.peak_rss_gb)  # and the peak memory by the end of each stage
     tmap.save(out, npz=False)
     kw = {}
@@ -53,8 +55,8 @@ def _work(args, out: Path) -> int:
     s = tmap.summary()
     say(f"terrain map: {s['grid'][0]} x {s['grid'][1]} cells of {s['cell_size_m']:g} m, "
          f"{s['terrain_cells']:,} terrain, {s['occupied_cells']:,} occupied, {s['unexplored_cells']:,} "
-         f"unexplored; {s['mesh_triangles']:,} triangles; search graph {planner.graph.n_nodes:,} nodes, "
-         f"{planner.graph.n_edges:,} edges; read, segmented and built in "
+         f"unexplored; {s['mesh_triangles']:,} triangles; search graph {graph_size[0]:,} nodes, "
+         f"{graph_size[1]:,} edges; read, segmented and built in "
          f"{sum(v for k, v in tmap.timings_s.items() if k != 'save_map'):.2f} s, saved in {t_save:.2f} s -> {args.out}/ (plan and benchmark take it as CLOUD)")
     return 0
 
