@@ -210,14 +210,14 @@ def test_a_low_raised_bench_is_not_a_roof_a_storey_is():
 @pytest.mark.parametrize("kind", ["hills", "city"])
 def test_the_large_cloud_kernels_give_the_numpy_labels(monkeypatch, kind):
     """From KERNEL_MIN_POINTS returns on, the whole-map segmenter runs numba passes (counting
-    sort, plane scores, centred heights, the band, the refit sums, the bilinear ground): the
-    labels are the NumPy expressions' exactly."""
-    from ompl_tactical.terrain import grid, ground_surface, segmentation
+    sort, plane scores, centred heights, the band, the refit sums, the bilinear ground, the cell
+    minima and maxima, the flat cell index): the labels are the NumPy expressions' exactly."""
+    from ompl_tactical.terrain import grid, ground_surface, lowest_surface, segmentation
 
     cloud = airborne_scene(kind, seed=5, size_m=110.0, density_per_m2=3.0)
 
     def labels(threshold):
-        for module in (grid, ground_surface, segmentation):
+        for module in (grid, ground_surface, lowest_surface, segmentation):
             monkeypatch.setattr(module, "KERNEL_MIN_POINTS", threshold)
         return segment_cloud(cloud, seed=2)
 

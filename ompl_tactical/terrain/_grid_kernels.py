@@ -85,3 +85,19 @@ def flat_cell_indices(xy, ox, oy, cell, ny, nx, flat):  # pragma: no cover (JIT)
     for i in range(xy.shape[0]):
         r, c, _ = _cell_of(xy[i, 0], xy[i, 1], ox, oy, cell, ny, nx)
         flat[i] = r * nx + c
+
+
+@njit(cache=True, nogil=True)
+def masked_cell_min(out, flat, values, mask):  # pragma: no cover (JIT)
+    """``np.minimum.at(out, flat[mask], values[mask])`` for finite values, in one pass."""
+    for i in range(flat.shape[0]):
+        if mask[i] and values[i] < out[flat[i]]:
+            out[flat[i]] = values[i]
+
+
+@njit(cache=True, nogil=True)
+def masked_cell_max(out, flat, values, mask):  # pragma: no cover (JIT)
+    """``np.maximum.at(out, flat[mask], values[mask])`` for finite values, in one pass."""
+    for i in range(flat.shape[0]):
+        if mask[i] and values[i] > out[flat[i]]:
+            out[flat[i]] = values[i]

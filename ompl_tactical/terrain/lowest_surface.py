@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .grid import Grid
+from .grid import KERNEL_MIN_POINTS, Grid
 
 __all__ = ["cell_minimum", "fill_push_pull", "progressive_opening", "low_outliers", "shifted"]
 
@@ -32,7 +32,11 @@ def cell_minimum(z: np.ndarray, flat: np.ndarray, size: int, mask: np.ndarray | 
     """(size,) the minimum of ``z`` over the points of each cell (``flat`` their cell
     indices), NaN where a cell holds none (or none with ``mask``)."""
     out = np.full(size, np.inf)
-    if mask is None:
+    if len(z) >= KERNEL_MIN_POINTS:  # one pass, no masked copies
+        from ._grid_kernels import masked_cell_min
+
+        masked_cell_min(out, flat, z, np.ones(len(z), np.bool_) if mask is None else mask)
+    elif mask is None:
         np.minimum.at(out, flat, z)
     else:
         np.minimum.at(out, flat[mask], z[mask])

@@ -457,8 +457,14 @@ def _terrain_faces(pts: np.ndarray, terrain: np.ndarray, grid: Grid, cell_of_poi
     for _ in range(rounds):
         top = np.full(grid.size, -np.inf)
         bottom = np.full(grid.size, np.inf)
-        np.maximum.at(top, cell_of_point[on], z[on])
-        np.minimum.at(bottom, cell_of_point[on], z[on])
+        if len(z) >= KERNEL_MIN_POINTS:
+            from ._grid_kernels import masked_cell_max, masked_cell_min
+
+            masked_cell_max(top, cell_of_point, z, on)
+            masked_cell_min(bottom, cell_of_point, z, on)
+        else:
+            np.maximum.at(top, cell_of_point[on], z[on])
+            np.minimum.at(bottom, cell_of_point[on], z[on])
         hi = ndimage.maximum_filter(top.reshape(grid.shape), size=2 * half + 1, mode="constant",
                                     cval=-np.inf).reshape(-1)[cell_of_point]
         lo = ndimage.minimum_filter(bottom.reshape(grid.shape), size=2 * half + 1, mode="constant",
