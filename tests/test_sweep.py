@@ -164,11 +164,14 @@ def test_a_killed_worker_loses_nothing_and_counts_nothing_twice(tmp_path):
         deadline = time.time() + 120
         while time.time() < deadline and not killed:
             if any((out / "tasks").glob("*/result.json")):  # the map is built and tasks are running
-                workers = [p for p in psutil.Process(os.getpid()).children(recursive=True)
-                           if p.children() == [] and "python" in p.name().lower()]
-                if workers:
-                    workers[-1].kill()
-                    killed.append(workers[-1].pid)
+                try:
+                    workers = [p for p in psutil.Process(os.getpid()).children(recursive=True)
+                               if p.children() == [] and "python" in p.name().lower()]
+                    if workers:
+                        workers[-1].kill()
+                        killed.append(workers[-1].pid)
+                except psutil.Error:  # a process ended while it was being listed: look again
+                    pass
             time.sleep(0.1)
 
     th = threading.Thread(target=killer, daemon=True)
