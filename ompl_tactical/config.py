@@ -477,7 +477,10 @@ class GuidanceConfig:
     the vehicle width for a cell to be a valid node (the grid clearance is measured to
     occupied cells, not to the obstacle surface). ``odometry_drift`` > 0 aligns the scans
     with a drifting pose estimate (a random walk of this many metres per metre driven,
-    and a tenth of it in radians of heading), instead of the ground-truth pose.
+    and a tenth of it in radians of heading), instead of the ground-truth pose. With
+    ``planner.mu4`` > 0 the visibility prior of ``exposure``'s threat model is swept again over
+    the whole map every ``prior_every`` cycles, on ``prior_cell_m`` cells from
+    ``prior_candidates`` hypothetical observers (:mod:`ompl_tactical.guidance.online_prior`).
     """
 
     cycle_s: float = 2.0
@@ -489,9 +492,16 @@ class GuidanceConfig:
     clearance_margin_m: float = 0.5
     odometry_drift: float = 0.0
     snapshot_every: int = 2
+    prior_every: int = 5
+    prior_cell_m: float = 2.0
+    prior_candidates: int = 48
 
     def __post_init__(self) -> None:
-        _positive(self, "cycle_s", "distance_cap_m", "scan_range_m", "obstacle_floor_m")
+        _positive(self, "cycle_s", "distance_cap_m", "scan_range_m", "obstacle_floor_m", "prior_cell_m")
+        for name in ("prior_every", "prior_candidates"):
+            value = getattr(self, name)
+            _require(isinstance(value, int) and not isinstance(value, bool) and value >= 1, name, "an integer >= 1",
+                     value)
         _require(isinstance(self.max_cycles, int) and self.max_cycles >= 1, "max_cycles", "an integer >= 1",
                  self.max_cycles)
         _require(self.segmentation in ("whole-map", "single-plane"), "segmentation",

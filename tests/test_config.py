@@ -39,6 +39,9 @@ def test_cell_size_follows_vehicle():
         ({"world": {"start_xy_m": [1, 2, 3]}}, r"`world.start_xy_m` must be a list of 2 numbers"),
         ({"vehicle": {"ground_clearance_m": 2.0}}, r"`vehicle.ground_clearance_m` must be below height_m"),
         ({"vehicle": 3}, r"`vehicle` must be a mapping"),
+        ({"guidance": {"prior_every": 0}}, r"`guidance.prior_every` must be an integer >= 1, got 0"),
+        ({"guidance": {"prior_candidates": 2.5}}, r"`guidance.prior_candidates` must be an integer"),
+        ({"guidance": {"prior_cell_m": -2}}, r"`guidance.prior_cell_m` must be > 0"),
     ],
 )
 def test_bad_fields_are_named(data, message):

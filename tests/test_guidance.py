@@ -8,7 +8,7 @@ import pytest
 
 from ompl_tactical.cli.main import main
 from ompl_tactical.config import TacticalConfig, config_from_dict
-from ompl_tactical.errors import ConfigError
+from ompl_tactical.errors import ConfigError, TerrainError
 from ompl_tactical.guidance import GuidanceLoop, OnlineMap
 from ompl_tactical.guidance.online_map import NEIGHBOURS
 from ompl_tactical.planning import mission_config
@@ -239,8 +239,63 @@ def test_interrupt_behind():
     assert interrupt_behind(ValueError("x")) is None
 
 
-def test_the_online_loop_refuses_the_covert_term_for_now(world):
-    """mu4 > 0 needs the visibility prior, which the online map does not update yet: a clear
-    error before any scan, not a drive that silently ignores it."""
-    with pytest.raises(ConfigError, match=r"`planner.mu4` = 3: the online loop does not carry the visibility prior"):
-        GuidanceLoop(world, mission_config("covert"))
+def test_the_online_map_weighs_the_visibility_prior_like_the_offline_field():
+    """set_visibility: kappa + mu4 x prior per cell, every edge re-costed, and the term kept by the
+    window updates of later scans (equal to a global recompute)."""
+    cfg = mission_config("covert")
+    m = OnlineMap(60.0, cfg, distance_cap_m=10.0, cost=None)
+    rng = np.random.default_rng(0)
+    ground = _field(rng, 0, 60, 0, 60, 20000)
+    m.add_scan(ground, np.zeros(len(ground), np.int8))
+    before = m.costs.copy()
+    p = np.zeros(m.shape)
+    p[:, 30:] = 0.5  # the east half seen by half the observers
+    m.set_visibility(p)
+    mu4 = cfg.planner.mu4
+    np.testing.assert_allclose(m.kfield, m.cost.kappa(m.distance) + mu4 * p)
+    finite = np.isfinite(before)
+    assert (m.costs[:, 32:][finite[:, 32:]] > before[:, 32:][finite[:, 32:]]).all()  # dearer where seen
+    np.testing.assert_array_equal(m.costs[:, :28], before[:, :28])  # unchanged where unseen
+    wall = np.column_stack([rng.uniform(40, 41, 400), rng.uniform(10, 20, 400), rng.uniform(0.1, 1.5, 400)])
+    m.add_scan(wall, np.ones(len(wall), np.int8))  # a window update after the prior was set
+    np.testing.assert_allclose(m.kfield, m.cost.kappa(m.distance) + mu4 * p)
+    with pytest.raises(TerrainError, match="probabilities in \\[0, 1\\]"):
+        m.set_visibility(np.full(m.shape, 1.5))
+
+
+def test_the_online_prior_is_lower_behind_a_wall_and_deterministic():
+    from ompl_tactical.config import ExposureConfig, GuidanceConfig
+    from ompl_tactical.guidance.online_prior import OnlinePrior
+
+    n = 80
+    ground = np.zeros((n, n))
+    surface = ground.copy()
+    surface[:, 40] = 6.0  # a tall wall along a column
+    valid = np.ones((n, n), bool)
+    valid[:, 40] = False
+    exposure = ExposureConfig(threat="vantage", range_m=60.0)
+    prior = OnlinePrior((n, n), 1.0, exposure, GuidanceConfig(prior_candidates=40, prior_cell_m=2.0))
+    west = prior.rows * 0 + (prior.cols * 2 < 40)  # candidates west of the wall
+    p = prior.compute(ground, surface, valid)
+    assert p.shape == (n, n) and (0 <= p).all() and (p <= 1).all()
+    assert np.array_equal(p, prior.compute(ground, surface, valid))  # the same map: the same prior
+    open_p = prior.compute(ground, ground, np.ones((n, n), bool))
+    # the wall hides each side from the other side's observers: less seen than in the open
+    assert p[:, 2:38].mean() < open_p[:, 2:38].mean() and p[:, 43:78].mean() < open_p[:, 43:78].mean()
+    assert 0 < west.sum() < len(west)
+    again = OnlinePrior((n, n), 1.0, exposure, GuidanceConfig(prior_candidates=40, prior_cell_m=2.0))
+    assert np.array_equal(again.rows, prior.rows) and np.array_equal(again.cols, prior.cols)
+
+
+def test_a_covert_drive_sweeps_the_prior_on_schedule(world):
+    """mu4 > 0 online: the prior is swept on cycles 0, prior_every, ..., and the edges carry it."""
+    cfg = mission_config("covert")
+    cfg = dataclasses.replace(cfg, guidance=dataclasses.replace(cfg.guidance, max_cycles=6, prior_every=5,
+                                                                prior_candidates=16))
+    loop = GuidanceLoop(world, cfg, seed=0)
+    result = loop.run()
+    assert len(result.cycles) == 6 and loop.prior.sweeps == 2
+    assert [c.seconds["prior"] > 0 for c in result.cycles] == [True, False, False, False, False, True]
+    m = loop.map
+    assert m.visibility is not None and m.visibility.max() > 0
+    np.testing.assert_allclose(m.kfield, m.cost.kappa(m.distance) + cfg.planner.mu4 * m.visibility)

@@ -45,7 +45,12 @@ def _work(args, out: Path) -> int:
     if not args.no_full_map and result.status is not DriveStatus.INTERRUPTED:
         _, cloud = builtin_cloud(config.world)
         stage = terrain_from_cloud(cloud, config, args.seed)
-        ref = TacticalPlanner(stage.tmap, config.vehicle, config.planner).plan(
+        reference = TacticalPlanner(stage.tmap, config.vehicle, config.planner)
+        if config.planner.mu4 > 0:  # a covert mission: the full-map plan with the offline prior, as `plan`
+            from ..pipeline import attach_visibility_prior
+
+            attach_visibility_prior(reference.layer, cloud.points, config)
+        ref = reference.plan(
             world.config.start_xy_m, world.config.goal_xy_m, world.config.goal_radius_m)
         full_path = ref.waypoints if ref else None
     summary = drive_summary(result, loop, full_path, ExposureMeter(world, config.exposure))

@@ -137,5 +137,8 @@ guidance:                   # the online loop (ompl-tactical simulate)
   clearance_margin_m: 0.5   # added to half the vehicle width for a valid cell
   odometry_drift: 0.0       # > 0: align scans with a drifting pose (m per m driven)
   snapshot_every: 2         # cycles between frames of drive.gif
+  prior_every: 5            # mu4 > 0: cycles between sweeps of the visibility prior over the whole map
+  prior_cell_m: 2.0         # the prior's coarse cells online (a sweep ~ one cycle's time)
+  prior_candidates: 48      # hypothetical observers of the online prior (exposure.prior_candidates offline)
 
 name: ""

@@ -39,7 +39,7 @@ import numpy as np
 
 from .._polyline import resample_polyline
 from ..config import TacticalConfig
-from ..errors import ConfigError, SimulationError, TacticalError, interrupt_behind
+from ..errors import SimulationError, TacticalError, interrupt_behind
 from ..planning.astar import astar_csr
 from ..planning.cost import GoalDisk, TacticalCost
 from ..planning.planner import PlanResult
@@ -54,7 +54,7 @@ from .online_map import OnlineMap
 
 __all__ = ["GuidanceLoop", "Cycle", "DriveResult", "STAGES"]
 
-STAGES = ("scan", "segment", "map", "plan", "trajectory")
+STAGES = ("scan", "segment", "map", "prior", "plan", "trajectory")
 
 
 @dataclass(frozen=True)
@@ -108,10 +108,6 @@ class GuidanceLoop:
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise SimulationError(f"`seed` must be an integer >= 0, got {seed!r}")
         self.cost = TacticalCost.from_config(config.planner)
-        if self.cost.mu4 > 0:
-            raise ConfigError(f"`planner.mu4` = {self.cost.mu4:g}: the online loop does not carry the visibility prior "
-                              "yet (its map grows scan by scan); plan the covert mission offline (`plan`, `benchmark`, "
-                              "TerrainProblem) or drive with mu4 = 0")
         self.world = world
         self.config = config
         self.g = config.guidance
@@ -128,6 +124,11 @@ class GuidanceLoop:
         self.is_goal_xy = self.goal.contains(self.map.centres.reshape(-1, 2))
         self._ones = np.ones(self.map.grid.size)  # edge costs carry kappa; nodes weigh 1
         self.segmenter = make_segmenter(config.segmentation, self.g.segmentation)
+        self.prior = None  # the visibility prior, swept again every few cycles (mu4 > 0: a covert mission)
+        if self.cost.mu4 > 0:
+            from .online_prior import OnlinePrior
+
+            self.prior = OnlinePrior(self.map.shape, self.map.cell_m, config.exposure, self.g)
         self.state = np.array([*world.config.start_xy_m,
                                np.arctan2(*(np.subtract(world.config.goal_xy_m, world.config.start_xy_m)[::-1]))])
         self.estimate = self.state.copy()
@@ -144,12 +145,21 @@ class GuidanceLoop:
                                               config.planner)
 
     def warm_up(self) -> None:
-        """Load the numba kernels (A*, RMF) so the first cycle's times are the loop's own."""
+        """Load the numba kernels (A*, RMF, the viewsheds of a covert mission's prior) so the first
+        cycle's times are the loop's own."""
         import open3d as o3d
 
         from ..planning import compile_astar
 
         compile_astar()
+        if self.prior is not None:
+            from .._viewshed import viewshed, viewshed_stack, viewsheds
+
+            z = np.zeros((8, 8))
+            rc = np.array([2])
+            viewshed(z, z, 1.0, (2, 2), 1.0, 1.0, 5.0)
+            viewsheds(z, z, 1.0, rc, rc, 1.0, 1.0, 5.0)
+            viewshed_stack(z, z, 1.0, rc, rc, 1.0, 1.0, 5.0)
         ray = o3d.core.Tensor(np.array([[0, 0, 100, 0, 0, -1]], np.float32))
         self._scene.cast_rays(ray)  # builds the BVHs, lazily built on the first query
         self._obstacles.compute_distance(o3d.core.Tensor(np.zeros((1, 3), np.float32)))
@@ -343,10 +353,13 @@ class GuidanceLoop:
                 labels = self.segment(local)
                 t2 = time.perf_counter()
                 upd = self.map.add_scan(self.align(local), labels)
-                t3 = time.perf_counter()
+                t3 = t3p = time.perf_counter()
+                if self.prior is not None and self.prior.due(i):
+                    self.map.set_visibility(self.prior.compute(self.map.ground, self.map.surface(), self.map.valid))
+                    t3p = time.perf_counter()
                 planned = self.plan()
                 t4 = time.perf_counter()
-                sec.update(scan=t1 - t0, segment=t2 - t1, map=t3 - t2, plan=t4 - t3)
+                sec.update(scan=t1 - t0, segment=t2 - t1, map=t3 - t2, prior=t3p - t3, plan=t4 - t3p)
                 expanded = planned.expanded_nodes
                 if not planned:
                     sec["trajectory"] = 0.0

@@ -47,7 +47,7 @@ from .grid import Grid
 STACK_CELLS = 200_000_000
 
 __all__ = ["layer_ground", "max_height_surface", "viewshed", "viewsheds", "VisibilityPrior", "visibility_prior",
-           "draw_observers", "THREATS"]
+           "prior_probability", "draw_observers", "THREATS"]
 
 
 
@@ -107,25 +107,31 @@ def visibility_prior(layer, surface: np.ndarray, config: ExposureConfig, seed: i
         raise TerrainError("the visibility prior needs valid cells to stand observers on; the layer has none")
     pick = valid_rc[rng.choice(len(valid_rc), size=config.prior_candidates, replace=len(valid_rc) < config.prior_candidates)]
     cell = layer.grid.cell_m
-    ground = layer_ground(layer)
-    if config.threat == "uniform":
-        acc, _ = viewsheds(surface, ground, cell, pick[:, 0], pick[:, 1], config.eye_height_m,
-                           config.target_height_m, config.range_m)
-        prob, passes = acc / len(pick), 1
-    elif len(pick) * surface.size <= STACK_CELLS:  # keep every viewshed: one sweep, then the weights
-        vs = viewshed_stack(surface, ground, cell, pick[:, 0], pick[:, 1], config.eye_height_m,
-                            config.target_height_m, config.range_m)
-        w = threat_weights(vs.reshape(len(pick), -1).sum(axis=1), config.threat)
-        prob, passes = np.tensordot(w, vs, axes=1), 1
-    else:  # too many to keep: sizes first, then the weighted sum on a second sweep
-        _, sizes = viewsheds(surface, ground, cell, pick[:, 0], pick[:, 1], config.eye_height_m,
-                             config.target_height_m, config.range_m)
-        prob, _ = viewsheds(surface, ground, cell, pick[:, 0], pick[:, 1], config.eye_height_m,
-                            config.target_height_m, config.range_m, threat_weights(sizes, config.threat))
-        passes = 2
+    prob, passes = prior_probability(surface, layer_ground(layer), cell, pick[:, 0], pick[:, 1], config)
     seconds = time.perf_counter() - t0
     from .._viewshed_kernels import RAYS_PER_CELL
 
     n_rays = max(8, int(math.ceil(RAYS_PER_CELL * 2.0 * math.pi * config.range_m / cell)))
-    return VisibilityPrior(np.clip(prob, 0.0, 1.0), config.threat, config.observers, len(pick), seed,
+    return VisibilityPrior(prob, config.threat, config.observers, len(pick), seed,
                            config.range_m, seconds, passes * n_rays * len(pick) / max(seconds, 1e-9))
+
+
+def prior_probability(surface: np.ndarray, ground: np.ndarray, cell_m: float, rows: np.ndarray, cols: np.ndarray,
+                      config: ExposureConfig) -> tuple[np.ndarray, int]:
+    """(per cell, the probability that one observer of ``config``'s threat model, standing at one
+    of the candidate cells (``rows``, ``cols``) with the model's weights, sees a target there;
+    the number of sweeps it took): the core of :func:`visibility_prior`, on any grid."""
+    args = (config.eye_height_m, config.target_height_m, config.range_m)
+    n = len(rows)
+    if config.threat == "uniform":
+        acc, _ = viewsheds(surface, ground, cell_m, rows, cols, *args)
+        prob, passes = acc / n, 1
+    elif n * surface.size <= STACK_CELLS:  # keep every viewshed: one sweep, then the weights
+        vs = viewshed_stack(surface, ground, cell_m, rows, cols, *args)
+        w = threat_weights(vs.reshape(n, -1).sum(axis=1), config.threat)
+        prob, passes = np.tensordot(w, vs, axes=1), 1
+    else:  # too many to keep: sizes first, then the weighted sum on a second sweep
+        _, sizes = viewsheds(surface, ground, cell_m, rows, cols, *args)
+        prob, _ = viewsheds(surface, ground, cell_m, rows, cols, *args, threat_weights(sizes, config.threat))
+        passes = 2
+    return np.clip(prob, 0.0, 1.0), passes

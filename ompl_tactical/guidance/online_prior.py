@@ -1,0 +1,76 @@
+r"""The visibility prior on the growing online map, for a mission with ``mu4`` > 0 (issue 16).
+
+Offline, the prior (:mod:`ompl_tactical.terrain.visibility`) is swept once over the whole map.
+Online the map changes every scan, and a scan changes lines of sight far outside the window it
+touched (a new wall hides everything behind it from every observer in front), so the prior is
+not patched in a window: it is **swept again over the whole map every ``prior_every`` cycles**, on
+a coarse grid (``prior_cell_m``, 2 m: a quarter of the cells and half the steps per ray of the
+1 m map) from ``prior_candidates`` hypothetical observers (48), so that one sweep costs about
+what a cycle does (0.1-0.2 s on the 500 m world). On a fixed schedule, so the drive is
+deterministic. The candidates are drawn once, with the threat model's ``prior_seed``, among all
+the coarse cells (unexplored space is open ground under the paper's rule); a candidate whose
+block holds no valid cell of the map (a roof, a wall seen since) stands out of that sweep.
+
+The surface is the map's 2.5-D maximum height: the fused ground, raised to the highest obstacle
+return of each cell; the coarse surface takes the highest of its block (a wall hides what is behind
+it however thin), the coarse ground the mean. The coarse probabilities are read back on the map's
+cells (each cell takes its block's). The planner never sees the evaluation's observers.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..config import ExposureConfig, GuidanceConfig
+
+__all__ = ["OnlinePrior"]
+
+
+def _blocks(a: np.ndarray, k: int, fill: float) -> np.ndarray:
+    """(ceil(ny / k), ceil(nx / k), k * k) blocks of an (ny, nx) grid, padded with ``fill``."""
+    ny, nx = a.shape
+    py, px = -ny % k, -nx % k
+    p = np.pad(a, ((0, py), (0, px)), constant_values=fill)
+    return p.reshape(p.shape[0] // k, k, p.shape[1] // k, k).transpose(0, 2, 1, 3).reshape(
+        p.shape[0] // k, p.shape[1] // k, k * k)
+
+
+class OnlinePrior:
+    """The threat model's visibility prior on an online map of ``shape`` cells of ``cell_m``."""
+
+    def __init__(self, shape: tuple[int, int], cell_m: float, exposure: ExposureConfig, guidance: GuidanceConfig):
+        self.shape = tuple(shape)
+        self.exposure = exposure
+        self.every = guidance.prior_every
+        self.k = max(1, int(round(guidance.prior_cell_m / cell_m)))
+        self.cell_m = self.k * float(cell_m)
+        cy, cx = -(-self.shape[0] // self.k), -(-self.shape[1] // self.k)
+        rng = np.random.default_rng([exposure.prior_seed, 0x7157B1])
+        n = min(guidance.prior_candidates, cy * cx)
+        flat = rng.choice(cy * cx, size=n, replace=False)
+        self.rows, self.cols = np.divmod(flat, cx)
+        self.sweeps = 0
+        self.seconds = 0.0
+
+    def due(self, cycle: int) -> bool:
+        """The prior is swept again on this cycle."""
+        return cycle % self.every == 0
+
+    def compute(self, ground: np.ndarray, surface: np.ndarray, valid: np.ndarray) -> np.ndarray:
+        """(ny, nx) per map cell, the probability that one observer of the threat model sees the
+        vehicle there, over the map as it is now."""
+        import time
+
+        from ..terrain.visibility import prior_probability
+
+        t0 = time.perf_counter()
+        g = _blocks(ground, self.k, np.nan)
+        cg = np.nanmean(g, axis=2) if np.isnan(g).any() else g.mean(axis=2)
+        cs = np.maximum(_blocks(surface, self.k, -np.inf).max(axis=2), cg)
+        standing = _blocks(valid, self.k, False).any(axis=2)[self.rows, self.cols]
+        rows, cols = (self.rows[standing], self.cols[standing]) if standing.any() else (self.rows, self.cols)
+        coarse, _ = prior_probability(cs, cg, self.cell_m, rows, cols, self.exposure)
+        fine = np.repeat(np.repeat(coarse, self.k, axis=0), self.k, axis=1)[:self.shape[0], :self.shape[1]]
+        self.sweeps += 1
+        self.seconds += time.perf_counter() - t0
+        return np.ascontiguousarray(fine)
