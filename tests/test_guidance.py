@@ -299,3 +299,24 @@ def test_a_covert_drive_sweeps_the_prior_on_schedule(world):
     m = loop.map
     assert m.visibility is not None and m.visibility.max() > 0
     np.testing.assert_allclose(m.kfield, m.cost.kappa(m.distance) + cfg.planner.mu4 * m.visibility)
+
+
+def test_driven_cells_stay_a_way_back_when_their_walls_are_mapped_later():
+    """A corridor the vehicle drove through, whose walls are then both mapped (too narrow for the
+    clearance rule): the driven cells stay valid, so the way back is not cut off."""
+    m = OnlineMap(60.0, TacticalConfig(), distance_cap_m=10.0)
+    rng = np.random.default_rng(0)
+    ground = _field(rng, 0, 60, 0, 60, 20000)
+    m.add_scan(ground, np.zeros(len(ground), np.int8))
+    track = np.column_stack([np.full(30, 30.5), np.linspace(15, 45, 30)])
+    assert m.mark_driven(track) == 30 and m.mark_driven(track) == 0
+    walls = np.vstack([np.column_stack([rng.uniform(28.6, 29.0, 600), rng.uniform(15, 45, 600),
+                                        rng.uniform(0.5, 1.5, 600)]),
+                       np.column_stack([rng.uniform(32.0, 32.4, 600), rng.uniform(15, 45, 600),
+                                        rng.uniform(0.5, 1.5, 600)])])
+    m.add_scan(walls, np.ones(len(walls), np.int8))
+    assert not m.valid[20:40, 31].any()  # beside the track: closed by the clearance rule
+    assert m.valid[15:45, 30].all()  # the driven cells: still a way through
+    n = m.shape[0]
+    finite = np.isfinite(m.costs.reshape(n, n, 8))
+    assert finite[20:40, 30].any(axis=1).all()  # and their edges carry a cost

@@ -124,6 +124,7 @@ class GuidanceLoop:
         self.is_goal_xy = self.goal.contains(self.map.centres.reshape(-1, 2))
         self._ones = np.ones(self.map.grid.size)  # edge costs carry kappa; nodes weigh 1
         self.segmenter = make_segmenter(config.segmentation, self.g.segmentation)
+        self.driven_map_xy = np.zeros((0, 2))  # the last cycle's driven positions in the map's frame
         self.prior = None  # the visibility prior, swept again every few cycles (mu4 > 0: a covert mission)
         if self.cost.mu4 > 0:
             from .online_prior import OnlinePrior
@@ -298,6 +299,7 @@ class GuidanceLoop:
         sel[0] = True
         rows = traj.table()[sel]
         rows[:, 0] += self.t
+        self.driven_map_xy = rows[:, 1:3].copy()  # where the map (the estimate's frame) saw it go
         # The reference is planned from the pose estimate; the vehicle executes its motion,
         # so in the true frame the driven rows are the reference shifted by the estimate's
         # error. Odometry measures that motion, with a random-walk error if asked.
@@ -359,7 +361,9 @@ class GuidanceLoop:
                     t3p = time.perf_counter()
                 planned = self.plan()
                 t4 = time.perf_counter()
-                sec.update(scan=t1 - t0, segment=t2 - t1, map=t3 - t2, prior=t3p - t3, plan=t4 - t3p)
+                sec.update(scan=t1 - t0, segment=t2 - t1, map=t3 - t2, plan=t4 - t3p)
+                if self.prior is not None:  # a covert mission's stage (0 on the cycles that do not sweep)
+                    sec["prior"] = t3p - t3
                 expanded = planned.expanded_nodes
                 if not planned:
                     sec["trajectory"] = 0.0
@@ -373,6 +377,8 @@ class GuidanceLoop:
                 t5 = time.perf_counter()
                 sec["trajectory"] = t5 - t4
                 rows, hit = self.drive(traj)
+                if not hit:
+                    self.map.mark_driven(self.driven_map_xy)
                 length = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
                 win = (upd.rows.stop - upd.rows.start) * (upd.cols.stop - upd.cols.start)
                 result.cycles.append(Cycle(i, sec, True, expanded, length, win, tuple(self.state[:2])))

@@ -97,6 +97,7 @@ class OnlineMap:
         self.o_lo = np.full(self.shape, np.inf)
         self.o_hi = np.full(self.shape, -np.inf)
         self.occupied = np.zeros(self.shape, bool)
+        self.driven = np.zeros(self.shape, bool)  # cells the vehicle has driven through (mark_driven)
         self.layer = TraversabilityMap.open_field(self.grid, np.full(self.shape, float(start_height_m)),
                                                   v.max_slope_deg, self.distance_cap_m, bins=1)
         self.points_total = 0
@@ -199,6 +200,22 @@ class OnlineMap:
         return MapUpdate(rows, cols, int(len(pts)), int((self._seen(rows, cols) & ~seen_before).sum()),
                          int((self.occupied[rows, cols] & ~occ_before).sum()))
 
+    def mark_driven(self, xy: np.ndarray) -> int:
+        """The cells under (N, 2) driven positions stay valid from now on (the vehicle has been
+        there without touching anything): a passage whose walls are mapped only after the vehicle
+        came through it, and that the clearance rule then closes, stays a way back. Returns how
+        many cells were new."""
+        r, c, inside = self.grid.index(np.asarray(xy, float).reshape(-1, 2))
+        r, c = r[inside], c[inside]
+        new = ~self.driven[r, c]
+        if not new.any():
+            return 0
+        r, c = r[new], c[new]
+        self.driven[r, c] = True
+        rows, cols = self.grid.window(slice(int(r.min()), int(r.max()) + 1), slice(int(c.min()), int(c.max()) + 1), 0)
+        self._derive(rows, cols)
+        return int(len(np.unique(r * self.shape[1] + c)))
+
     def _refresh(self, rows: slice, cols: slice) -> None:
         """Re-fuse the ground in a window, then re-derive everything that follows from it."""
         tn = self.t_n[rows, cols]
@@ -227,9 +244,10 @@ class OnlineMap:
         clear = self.layer.d2[R, C].copy()  # d2 changes in the window only; the ring keeps its value
         clear[rows.start - R.start: rows.stop - R.start, cols.start - C.start: cols.stop - C.start] = \
             self._distance(rows, cols)
+        driven = self.driven[R, C]
         self.layer.set_window(R, C, ground=ground[R, C], known=self.t_n[R, C] > 0,
-                              cell_ok=~self.occupied[R, C] & ok, clearance=clear,
-                              footprint=(clear >= 0.5 * v.width_m + self.margin_m)[:, :, None], d2=clear)
+                              cell_ok=(~self.occupied[R, C] & ok) | driven, clearance=clear,
+                              footprint=((clear >= 0.5 * v.width_m + self.margin_m) | driven)[:, :, None], d2=clear)
         self.kfield[R, C] = self.cost.kappa(clear)
         if self.visibility is not None:
             self.kfield[R, C] += self.cost.mu4 * self.visibility[R, C]

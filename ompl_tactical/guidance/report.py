@@ -13,12 +13,14 @@ __all__ = ["drive_summary", "stage_percentiles"]
 
 
 def stage_percentiles(result: DriveResult) -> dict:
-    """p50, p95 and max seconds per stage and for the whole cycle."""
+    """p50, p95 and max seconds per stage and for the whole cycle (the stages the drive had: the
+    prior's only for a covert mission)."""
     if not result.cycles:
         return {}
-    sec = np.array([[c.seconds.get(k, 0.0) for k in STAGES] for c in result.cycles])
+    stages = [k for k in STAGES if any(k in c.seconds for c in result.cycles)]
+    sec = np.array([[c.seconds.get(k, 0.0) for k in stages] for c in result.cycles])
     out = {}
-    for name, col in [*zip(STAGES, sec.T), ("cycle", sec.sum(axis=1))]:
+    for name, col in [*zip(stages, sec.T), ("cycle", sec.sum(axis=1))]:
         out[name] = {"p50": round(float(np.percentile(col, 50)), 4), "p95": round(float(np.percentile(col, 95)), 4),
                      "max": round(float(col.max()), 4)}
     return out
