@@ -232,3 +232,26 @@ def test_obstacle_distance_refuses_nan():
     with pytest.raises(TerrainError, match=r"`query` must be numbers"):
         d([["a", "b", "c"]])
     assert d(np.array([0.0, 2.0, 0.0]))[0] == pytest.approx(2.0)  # one point, (3,)
+
+
+@pytest.mark.parametrize("extent", ["covering", "given"])
+@pytest.mark.parametrize("unseen", ["traversable", "airborne"])
+def test_voxel_map_kernels_give_the_numpy_map(monkeypatch, extent, unseen):
+    """From KERNEL_MIN_POINTS points on, the voxel map's sums and occupancy are numba passes:
+    every array the same as numpy's bincounts give (a grid smaller than the cloud too)."""
+    from ompl_tactical.terrain import segment_cloud
+    from ompl_tactical.terrain import voxel_map as V
+    from ompl_tactical.world.airborne import airborne_scene
+
+    cloud = airborne_scene("city", seed=3, size_m=110.0, density_per_m2=3.0)
+    labels = segment_cloud(cloud, seed=0)
+    kw = {} if extent == "covering" else {"origin": np.array([10.0, 20.0]), "shape": (60, 70)}
+    maps = []
+    for threshold in (10 ** 12, 1):
+        monkeypatch.setattr(V, "KERNEL_MIN_POINTS", threshold)
+        maps.append(V.VoxelMap.build(cloud.points, labels, 1.0, VEHICLE, unseen=unseen, **kw))
+    a, b = maps
+    assert a.occupied.any() and a.void.any() == b.void.any()
+    for name in ("height", "ground", "occupied", "unexplored", "void", "terrain_count", "terrain_xy"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), name

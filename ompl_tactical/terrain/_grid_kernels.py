@@ -101,3 +101,48 @@ def masked_cell_max(out, flat, values, mask):  # pragma: no cover (JIT)
     for i in range(flat.shape[0]):
         if mask[i] and values[i] > out[flat[i]]:
             out[flat[i]] = values[i]
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def voxel_sums(points, labels, terrain, ox, oy, cell, ny, nx):  # pragma: no cover (JIT)
+    """Per cell of the (ny, nx) grid: returns of any label, terrain returns (``labels == terrain``)
+    and the sums of their z, x and y, over the points on the grid (:func:`_cell_of`): the
+    ``np.bincount`` sums of the voxel map (eq. 1), in the points' order."""
+    size = ny * nx
+    any_count = np.zeros(size, np.int64)
+    t_count = np.zeros(size, np.int64)
+    sz = np.zeros(size)
+    sx = np.zeros(size)
+    sy = np.zeros(size)
+    for i in range(points.shape[0]):
+        r, c, inside = _cell_of(points[i, 0], points[i, 1], ox, oy, cell, ny, nx)
+        if not inside:
+            continue
+        k = r * nx + c
+        any_count[k] += 1
+        if labels[i] == terrain:
+            t_count[k] += 1
+            sz[k] += points[i, 2]
+            sx[k] += points[i, 0]
+            sy[k] += points[i, 1]
+    return any_count, t_count, sz, sx, sy
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def voxel_occupancy(points, labels, obstacle, ground, t_count, ox, oy, cell, ny, nx, clearance_m,
+                    height_m):  # pragma: no cover (JIT)
+    """(ny * nx) bool: a cell holds an obstacle return (``labels == obstacle``) more than
+    ``clearance_m`` above its ground and at most ``height_m`` above it, or anywhere above an
+    unseen ground (no terrain return in the cell)."""
+    occupied = np.zeros(ny * nx, np.bool_)
+    for i in range(points.shape[0]):
+        if labels[i] != obstacle:
+            continue
+        r, c, inside = _cell_of(points[i, 0], points[i, 1], ox, oy, cell, ny, nx)
+        if not inside:
+            continue
+        k = r * nx + c
+        h = points[i, 2] - ground[k]
+        if h > clearance_m and (h <= height_m or t_count[k] == 0):
+            occupied[k] = True
+    return occupied

@@ -49,7 +49,7 @@ import numpy as np
 from ..config import VehicleConfig
 from ..errors import TerrainError
 from ..pointcloud.cloud import OBSTACLE, TERRAIN
-from .grid import Grid
+from .grid import KERNEL_MIN_POINTS, Grid
 from .ground_surface import GroundSurface
 
 __all__ = ["VoxelMap"]
@@ -122,6 +122,7 @@ class VoxelMap:
         is_t = labels == TERRAIN
         if not is_t.any():
             raise TerrainError("no terrain points: the segmentation labelled every point an obstacle")
+        given_extent = origin is not None or shape is not None
         grid = Grid.covering(points[:, :2], cell_m, origin)
         if shape is not None:
             grid = Grid(grid.origin, cell_m, shape)
@@ -129,29 +130,48 @@ class VoxelMap:
         ny, nx = grid.shape
         if ny * nx > 50_000_000:
             raise TerrainError(f"a {nx} x {ny} map at {cell_m:g} m cells is too large; raise `cell_size_m`")
-        rows, cols, inside = grid.index(points[:, :2])
-        flat = rows * nx + cols
         size = nx * ny
-        any_count = np.bincount(flat[inside], minlength=size)
-        t_sel = inside & is_t
-        tf = flat[t_sel]
-        t_count = np.bincount(tf, minlength=size)
+        kernels = len(points) >= KERNEL_MIN_POINTS  # one pass each, no (N,) masks and copies
+        if kernels:
+            from ._grid_kernels import voxel_sums
+
+            pts = np.ascontiguousarray(points)
+            lab = np.ascontiguousarray(labels)
+            any_count, t_count, sz, sx, sy = voxel_sums(pts, lab, TERRAIN, origin[0], origin[1], float(cell_m), ny, nx)
+            inside = None
+        else:
+            rows, cols, inside = grid.index(points[:, :2])
+            flat = rows * nx + cols
+            any_count = np.bincount(flat[inside], minlength=size)
+            t_sel = inside & is_t
+            tf = flat[t_sel]
+            t_count = np.bincount(tf, minlength=size)
+            sz = np.bincount(tf, points[t_sel, 2], size)
+            sx = np.bincount(tf, points[t_sel, 0], size)
+            sy = np.bincount(tf, points[t_sel, 1], size)
         with np.errstate(invalid="ignore", divide="ignore"):
             denom = np.maximum(t_count, 1)
-            mean_z = np.where(t_count > 0, np.bincount(tf, points[t_sel, 2], size) / denom, np.nan)
-            mx = np.bincount(tf, points[t_sel, 0], size) / denom
-            my = np.bincount(tf, points[t_sel, 1], size) / denom
+            mean_z = np.where(t_count > 0, sz / denom, np.nan)
+            mx = sx / denom
+            my = sy / denom
         height = mean_z.reshape(ny, nx)
         surface = GroundSurface(origin, float(cell_m), height.copy())
         surface.fill_holes()
         ground = surface.z
         # occupancy: obstacle points in the band the vehicle sweeps (or over unseen ground)
-        o_sel = inside & (labels == OBSTACLE)
-        of = flat[o_sel]
-        h_above = points[o_sel, 2] - ground.reshape(-1)[of]
-        no_ground = t_count[of] == 0
-        hit = (h_above > vehicle.ground_clearance_m) & ((h_above <= vehicle.height_m) | no_ground)
-        occupied = (np.bincount(of[hit], minlength=size) > 0).reshape(ny, nx)
+        if kernels:
+            from ._grid_kernels import voxel_occupancy
+
+            occupied = voxel_occupancy(pts, lab, OBSTACLE, np.ascontiguousarray(ground.reshape(-1)), t_count,
+                                       origin[0], origin[1], float(cell_m), ny, nx, vehicle.ground_clearance_m,
+                                       vehicle.height_m).reshape(ny, nx)
+        else:
+            o_sel = inside & (labels == OBSTACLE)
+            of = flat[o_sel]
+            h_above = points[o_sel, 2] - ground.reshape(-1)[of]
+            no_ground = t_count[of] == 0
+            hit = (h_above > vehicle.ground_clearance_m) & ((h_above <= vehicle.height_m) | no_ground)
+            occupied = (np.bincount(of[hit], minlength=size) > 0).reshape(ny, nx)
         centres = grid.centres()
         txy = np.where((t_count > 0).reshape(ny, nx, 1),
                        np.stack([mx, my], -1).reshape(ny, nx, 2), centres)
@@ -160,6 +180,8 @@ class VoxelMap:
         if unseen == "airborne":
             from scipy import ndimage
 
+            if inside is None:  # the kernel path: the points on the grid (all of them on a grid that covers them)
+                inside = slice(None) if given_extent is False else grid.index(points[:, :2])[2]
             seen = _inside_hull(points[inside, :2], centres)
             far = no_return & (_distance_to(t_count.reshape(ny, nx) > 0, cell_m) > gap_fill_m)
             # a hole with a far cell is no sampling gap: void out to its rim (a glass roof)
