@@ -255,3 +255,28 @@ def test_voxel_map_kernels_give_the_numpy_map(monkeypatch, extent, unseen):
     for name in ("height", "ground", "occupied", "unexplored", "void", "terrain_count", "terrain_xy"):
         x, y = getattr(a, name), getattr(b, name)
         assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), name
+
+
+@pytest.mark.parametrize("shape", ["disc", "square grid", "line"])
+def test_the_hull_filter_keeps_the_hull(monkeypatch, shape):
+    """The Akl-Toussaint filter of large clouds (points strictly inside the extreme points'
+    octagon dropped) leaves the convex hull and the cells inside it unchanged, degenerate
+    octagons (a square grid's coinciding extremes, a line) included."""
+    from ompl_tactical.terrain import voxel_map as V
+    from ompl_tactical.terrain.grid import Grid
+
+    rng = np.random.default_rng(1)
+    if shape == "disc":
+        a, r = rng.uniform(0, 2 * np.pi, 20000), 40 * np.sqrt(rng.random(20000))
+        xy = np.column_stack([r * np.cos(a), r * np.sin(a)]) + 50
+    elif shape == "square grid":
+        xy = np.stack(np.meshgrid(np.arange(0, 100.0), np.arange(0, 100.0)), -1).reshape(-1, 2)
+    else:
+        xy = np.column_stack([np.linspace(0, 100, 5000), np.linspace(0, 30, 5000)])
+    q = Grid.covering(xy, 1.0).centres()
+    monkeypatch.setattr(V, "KERNEL_MIN_POINTS", 10 ** 12)
+    whole = V._inside_hull(xy, q)
+    monkeypatch.setattr(V, "KERNEL_MIN_POINTS", 1)
+    assert np.array_equal(V._inside_hull(xy, q), whole)
+    kept = V._hull_candidates(xy)
+    assert len(kept) < 0.2 * len(xy) if shape == "disc" else len(kept) <= len(xy)

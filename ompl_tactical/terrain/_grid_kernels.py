@@ -146,3 +146,23 @@ def voxel_occupancy(points, labels, obstacle, ground, t_count, ox, oy, cell, ny,
         if h > clearance_m and (h <= height_m or t_count[k] == 0):
             occupied[k] = True
     return occupied
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def not_strictly_inside(xy, poly):  # pragma: no cover (JIT)
+    """(N,) bool: the points not strictly inside the convex polygon ``poly`` (K, 2), counter-clockwise
+    (the points a convex hull of ``xy`` can have as vertices when ``poly``'s corners are points of
+    ``xy``: the Akl-Toussaint filter)."""
+    k = poly.shape[0]
+    out = np.empty(xy.shape[0], np.bool_)
+    for i in range(xy.shape[0]):
+        x, y = xy[i, 0], xy[i, 1]
+        inside = True
+        for j in range(k):
+            ax, ay = poly[j, 0], poly[j, 1]
+            bx, by = poly[(j + 1) % k, 0], poly[(j + 1) % k, 1]
+            if (bx - ax) * (y - ay) - (by - ay) * (x - ax) <= 0.0:
+                inside = False
+                break
+        out[i] = not inside
+    return out

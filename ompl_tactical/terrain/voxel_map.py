@@ -199,12 +199,35 @@ def _inside_hull(xy: np.ndarray, query: np.ndarray) -> np.ndarray:
     from matplotlib.path import Path
     from scipy.spatial import ConvexHull, QhullError
 
+    if len(xy) >= KERNEL_MIN_POINTS:
+        xy = _hull_candidates(xy)
     try:
         hull = ConvexHull(xy)
     except (QhullError, ValueError):  # collinear or too few points: no area
         return np.zeros(query.shape[:2], bool)
     path = Path(xy[hull.vertices])
     return path.contains_points(query.reshape(-1, 2)).reshape(query.shape[:2])
+
+
+def _hull_candidates(xy: np.ndarray) -> np.ndarray:
+    """The points of (N, 2) ``xy`` that can be corners of its convex hull: all but those strictly
+    inside the polygon of its extreme points in eight directions (Akl-Toussaint), which are inside
+    the hull; the hull is the same, from a few thousand points instead of millions."""
+    from ._grid_kernels import not_strictly_inside
+
+    x, y = xy[:, 0], xy[:, 1]
+    extremes = [int(np.argmin(x)), int(np.argmax(x)), int(np.argmin(y)), int(np.argmax(y))]
+    for d in (x + y, x - y):
+        extremes += [int(np.argmin(d)), int(np.argmax(d))]
+    corners = xy[np.unique(extremes)]
+    centre = corners.mean(axis=0)
+    corners = corners[np.argsort(np.arctan2(corners[:, 1] - centre[1], corners[:, 0] - centre[0]))]
+    if len(corners) < 3:
+        return xy
+    e = np.roll(corners, -1, axis=0) - corners
+    if (e[:, 0] * np.roll(e[:, 1], -1) - e[:, 1] * np.roll(e[:, 0], -1) <= 0).any():  # not strictly convex
+        return xy
+    return xy[not_strictly_inside(np.ascontiguousarray(xy), np.ascontiguousarray(corners))]
 
 
 def _distance_to(mask: np.ndarray, cell_m: float) -> np.ndarray:
