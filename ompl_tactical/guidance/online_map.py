@@ -46,7 +46,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import TacticalConfig
-from ..errors import TerrainError
 from ..planning.astar import csr_lengths
 from ..planning.cost import TacticalCost
 from ..pointcloud.cloud import OBSTACLE, TERRAIN
@@ -110,7 +109,6 @@ class OnlineMap:
         self.indices = self.indices.reshape(-1)
         self.costs = np.full((n, n, 8), np.inf, dtype=np.float32)  # the A* kernel's layout (csr_lengths)
         self.kfield = np.empty(self.shape)  # kappa (eq. 5) of d2 per cell (+ mu4 x prior), for the cost kernel
-        self.visibility: np.ndarray | None = None  # the visibility prior, with mu4 > 0 (set_visibility)
         self._refresh(slice(0, n), slice(0, n))
 
     # -- queries ---------------------------------------------------------------------
@@ -147,6 +145,11 @@ class OnlineMap:
         p = np.asarray(points, float)
         return self.distance.reshape(-1)[self.cell_of(p[..., :2].reshape(-1, 2))].reshape(p.shape[:-1])
 
+    @property
+    def visibility(self) -> np.ndarray | None:
+        """(n, n) the visibility prior the edges carry (:meth:`set_visibility`), or None."""
+        return self.layer.visibility
+
     def surface(self) -> np.ndarray:
         """(n, n) metres: the 2.5-D maximum height, the fused ground raised to each cell's highest
         obstacle return (what lines of sight pass over)."""
@@ -155,13 +158,8 @@ class OnlineMap:
     def set_visibility(self, probability: np.ndarray) -> None:
         """Weigh the edges by ``cost.mu4`` x this visibility prior (per cell, in [0, 1]) from now
         on, as the offline cost field does (eq. 3 with the exposure term); every edge is re-costed."""
-        p = np.asarray(probability, np.float64)
-        if p.shape != self.shape or not np.isfinite(p).all() or p.min() < 0 or p.max() > 1:
-            raise TerrainError(f"the visibility prior must be a {self.shape} grid of probabilities in [0, 1], "
-                               f"got shape {p.shape}")
-        self.visibility = p
-        self.layer.set_visibility(p)
-        self.kfield[:, :] = self.cost.kappa(self.layer.d2) + self.cost.mu4 * p
+        self.layer.set_visibility(probability)  # checked there: a grid of probabilities in [0, 1]
+        self.kfield[:, :] = self.cost.kappa(self.layer.d2) + self.cost.mu4 * self.visibility
         n = self.shape[0]
         self._edges(slice(0, n), slice(0, self.shape[1]))
 
