@@ -400,3 +400,15 @@ def test_mu4_zero_is_the_papers_cost_and_mu4_needs_a_prior(rng):
     before = g.edge_costs(covert).copy()
     g.layer.set_visibility(np.ones(g.layer.grid.shape))
     assert (g.edge_costs(covert) > before).all()  # recomputed, not the cached costs
+
+
+def test_a_mesh_of_2_31_nodes_or_more_is_refused_before_its_edges():
+    """The search graph's node indices are int32: a larger mesh is a clear error, not an overflow."""
+    import types
+
+    from ompl_tactical.errors import PlanningError
+    from ompl_tactical.planning.graph import _mesh_edges
+
+    huge = types.SimpleNamespace(mesh=types.SimpleNamespace(vertices=range(2 ** 31 - 5), triangles=range(5)))
+    with pytest.raises(PlanningError, match=r"below 2\*\*31 nodes, got 2147483648"):
+        _mesh_edges(huge)
