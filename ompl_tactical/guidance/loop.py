@@ -154,12 +154,11 @@ class GuidanceLoop:
 
         compile_astar()
         if self.prior is not None:
-            from .._viewshed import viewshed, viewshed_stack, viewsheds
+            from .._viewshed import viewshed_stack, viewsheds
 
             z = np.zeros((8, 8))
             rc = np.array([2])
-            viewshed(z, z, 1.0, (2, 2), 1.0, 1.0, 5.0)
-            viewsheds(z, z, 1.0, rc, rc, 1.0, 1.0, 5.0)
+            viewsheds(z, z, 1.0, rc, rc, 1.0, 1.0, 5.0)  # the prior's two sweeps (uniform, vantage)
             viewshed_stack(z, z, 1.0, rc, rc, 1.0, 1.0, 5.0)
         ray = o3d.core.Tensor(np.array([[0, 0, 100, 0, 0, -1]], np.float32))
         self._scene.cast_rays(ray)  # builds the BVHs, lazily built on the first query

@@ -50,7 +50,6 @@ class OnlinePrior:
         flat = rng.choice(cy * cx, size=n, replace=False)
         self.rows, self.cols = np.divmod(flat, cx)
         self.sweeps = 0
-        self.seconds = 0.0
 
     def due(self, cycle: int) -> bool:
         """The prior is swept again on this cycle."""
@@ -59,11 +58,8 @@ class OnlinePrior:
     def compute(self, ground: np.ndarray, surface: np.ndarray, valid: np.ndarray) -> np.ndarray:
         """(ny, nx) per map cell, the probability that one observer of the threat model sees the
         vehicle there, over the map as it is now."""
-        import time
-
         from ..terrain.visibility import prior_probability
 
-        t0 = time.perf_counter()
         g = _blocks(ground, self.k, np.nan)
         cg = np.nanmean(g, axis=2) if np.isnan(g).any() else g.mean(axis=2)
         cs = np.maximum(_blocks(surface, self.k, -np.inf).max(axis=2), cg)
@@ -72,5 +68,4 @@ class OnlinePrior:
         coarse, _ = prior_probability(cs, cg, self.cell_m, rows, cols, self.exposure)
         fine = np.repeat(np.repeat(coarse, self.k, axis=0), self.k, axis=1)[:self.shape[0], :self.shape[1]]
         self.sweeps += 1
-        self.seconds += time.perf_counter() - t0
         return np.ascontiguousarray(fine)

@@ -181,7 +181,7 @@ class VoxelMap:
             from scipy import ndimage
 
             if inside is None:  # the kernel path: the points on the grid (all of them on a grid that covers them)
-                inside = slice(None) if given_extent is False else grid.index(points[:, :2])[2]
+                inside = slice(None) if not given_extent else grid.index(points[:, :2])[2]
             seen = _inside_hull(points[inside, :2], centres)
             far = no_return & (_distance_to(t_count.reshape(ny, nx) > 0, cell_m) > gap_fill_m)
             # a hole with a far cell is no sampling gap: void out to its rim (a glass roof)
