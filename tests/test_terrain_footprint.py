@@ -43,6 +43,73 @@ def test_fcl_box_depends_on_heading_near_a_wall(wall_map):
     assert small.valid[r[0], c[0], 0]
 
 
+def _rough_map(seed: int):
+    """Tilted, bumpy ground with walls, poles and boulders of random sizes and places."""
+    rng = np.random.default_rng(seed)
+    g = rng.uniform([0, 0], [40, 40], (25000, 2))
+    tilt = rng.uniform(-0.3, 0.3, 2)
+    z = g @ tilt + 0.3 * np.sin(g[:, 0] / 3.0) * np.cos(g[:, 1] / 4.0)
+    ground = np.column_stack([g, z])
+    parts = []
+    for _ in range(12):
+        c = rng.uniform(5, 35, 2)
+        ext = rng.uniform([0.1, 0.1], [4.0, 1.0]) if rng.random() < 0.5 else rng.uniform(0.1, 0.6, 2)
+        xy = rng.uniform(c - ext, c + ext, (1500, 2))
+        parts.append(np.column_stack([xy, xy @ tilt + rng.uniform(0.3, rng.uniform(0.5, 3.0), len(xy))]))
+    obs = np.vstack(parts)
+    labels = np.r_[np.zeros(len(ground)), np.ones(len(obs))].astype(np.int8)
+    return build_terrain_map(prepare_cloud(np.vstack([ground, obs]), labels), labels)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_voxel_bounds_give_the_table_fcl_gives(seed):
+    """The numba bounds (face axes, inscribed ball) decide most band poses without FCL and
+    never differently: the table equals FCL asked about every pose, on tilted, bumpy ground
+    with walls, poles and boulders, for two vehicles and a margin."""
+    tmap = _rough_map(seed)
+    for vehicle, margin in ((VehicleConfig(), 0.0), (VehicleConfig(length_m=4.5, width_m=2.4, height_m=2.2), 0.3)):
+        fast = FootprintGrid.build(tmap, vehicle, margin)
+        every = FootprintGrid.build(tmap, vehicle, margin, bounds=False)
+        assert every.fcl_checks == fast.fcl_checks + fast.bound_decided > 0
+        assert fast.bound_decided > 0.8 * every.fcl_checks  # the bounds do most of the work
+        assert np.array_equal(fast.valid, every.valid)
+        assert 0 < every.valid.sum() < every.valid.size
+
+
+def test_box_verdicts_agree_with_fcl_pair_by_pair():
+    """Each decided (pose, voxel) verdict of the kernel is FCL's own answer for that pair."""
+    import fcl
+
+    from ompl_tactical.terrain._footprint_kernels import (
+        COLLIDES,
+        FREE,
+        box_verdicts,
+        voxel_buckets,
+    )
+    from ompl_tactical.terrain.footprint import _box_poses
+
+    rng = np.random.default_rng(3)
+    half, side = np.array([1.5, 1.0, 0.775]), 0.25
+    n = rng.normal([0, 0, 1], 0.2, (1, 3))
+    n /= np.linalg.norm(n)
+    rots, centre, _ = _box_poses(np.zeros((1, 2)), np.zeros(1), n, np.array([rng.uniform(0, np.pi)]), 0.0)
+    box = fcl.CollisionObject(fcl.Box(*(2 * half)), fcl.Transform(rots[0, 0], centre[0]))
+    seen = {FREE: 0, COLLIDES: 0}
+    for p in rng.uniform(-2.2, 2.2, (3000, 3)):
+        pts = p[None, :]
+        order, starts = voxel_buckets(pts, -3.0, -3.0, 6.0, 1, 1)
+        out = np.full((1, 1), -1, np.int8)
+        box_verdicts(np.zeros(1, np.int64), rots, centre, half, pts, order, starts, -3.0, -3.0, 6.0, 1, 1, side,
+                     1e-6, out)
+        if out[0, 0] in seen:
+            cube = fcl.CollisionObject(fcl.Box(side, side, side), fcl.Transform(p))
+            result = fcl.CollisionResult()
+            hit = fcl.collide(box, cube, fcl.CollisionRequest(), result) > 0
+            assert hit == (out[0, 0] == COLLIDES), p
+            seen[out[0, 0]] += 1
+    assert seen[FREE] > 100 and seen[COLLIDES] > 100
+
+
 def test_canopy_above_the_box_does_not_block():
     rng = np.random.default_rng(1)
     g = rng.uniform([0, 0], [30, 30], (20000, 2))
@@ -78,11 +145,11 @@ def test_ctrl_c_inside_an_fcl_callback_is_an_interrupt(wall_map, monkeypatch, ca
         return real(*args)
 
     monkeypatch.setattr(fcl, "defaultCollisionCallback", interrupted)
-    with pytest.raises(KeyboardInterrupt):
-        FootprintGrid.build(wall_map, VehicleConfig(length_m=3.0, width_m=2.0))
+    with pytest.raises(KeyboardInterrupt):  # every pose to FCL: the bounds leave it too few to stop in
+        FootprintGrid.build(wall_map, VehicleConfig(length_m=3.0, width_m=2.0), bounds=False)
     stopped_at = calls[0]
     calls[0] = 10**9  # past the trigger: a whole build, counted from 10**9
-    FootprintGrid.build(wall_map, VehicleConfig(length_m=3.0, width_m=2.0))
+    FootprintGrid.build(wall_map, VehicleConfig(length_m=3.0, width_m=2.0), bounds=False)
     whole = calls[0] - 10**9
     assert 5 <= stopped_at < whole / 2, (stopped_at, whole)  # stopped soon after the signal
     assert "Traceback" not in capfd.readouterr().err

@@ -12,8 +12,11 @@ FCL is only asked where the answer is not already known from the Euclidean dista
 transform of the occupied cells: a cell closer than half the width to an occupied cell
 collides at every heading (the box contains that disc), and a cell farther than half
 the box's diagonal is clear at every heading (the disc contains the box). Everything
-between — a ring about a metre wide around each obstacle — is checked with FCL, once,
-when the map is built. The traversability layer (:mod:`ompl_tactical.terrain.traversability`) holds the
+between — a ring about a metre wide around each obstacle — is checked once, when the map is
+built: first by two exact bounds per pose and voxel in numba (:mod:`._footprint_kernels`: a face
+axis of the box or the cube separating them, or the cube's inscribed ball meeting the box), and by
+FCL on the poses those leave undecided (the same table as FCL on every pose, tested; on a 1 km
+airborne tile FCL is asked about a small share of the poses). The traversability layer (:mod:`ompl_tactical.terrain.traversability`) holds the
 table; A*, the OMPL checkers and the online map read it through the same kernels.
 """
 
@@ -49,6 +52,7 @@ class FootprintGrid:
     fcl_checks: int
     band_cells: int
     clearance: np.ndarray  # (ny, nx) metres to the nearest occupied cell (distance transform)
+    bound_decided: int = 0  # band poses the voxel bounds decided without FCL
 
     @property
     def any_heading(self) -> np.ndarray:
@@ -57,8 +61,10 @@ class FootprintGrid:
 
     @classmethod
     def build(cls, tmap, vehicle: VehicleConfig, margin_m: float = 0.0, obstacle_points: np.ndarray | None = None,
-              bins: int = HEADING_BINS) -> FootprintGrid:
-        """FCL checks in the band between the inscribed and the circumscribed radius."""
+              bins: int = HEADING_BINS, bounds: bool = True) -> FootprintGrid:
+        """The table: FCL checks in the band between the inscribed and the circumscribed radius,
+        on the poses the voxel bounds leave undecided (``bounds=False``: FCL on every pose;
+        the same table, tested)."""
         v = tmap.voxels
         clear = clearance_grid(v.blocked, v.cell_m)
         inner = 0.5 * vehicle.width_m + margin_m
@@ -69,38 +75,54 @@ class FootprintGrid:
         pts = tmap.distance.points if obstacle_points is None else np.asarray(obstacle_points, float)
         if n_band == 0 or len(pts) == 0:
             return cls(valid, 0, n_band, clear)
-        import fcl
-
         rows, cols = np.nonzero(band)
         centres = v.grid.centres()[rows, cols]
         normals = tmap.mesh.normal_at(centres)
         ground = v.ground[rows, cols]
-        # only obstacle voxels near the band can touch a box there
-        near = _near_band(pts, centres, outer + 1.0)
+        h = vehicle.height_m - vehicle.ground_clearance_m
+        angles = (np.arange(bins) + 0.0) * np.pi / bins
+        rots, poses, ok = _box_poses(centres, ground, normals, angles, vehicle.ground_clearance_m + 0.5 * h)
+        valid[rows[~ok], cols[~ok], :] = False  # no terrain normal there: no pose to check
         voxel = tmap.obstacle_voxel_m
+        ask = np.zeros((len(rows), bins), bool)
+        ask[ok] = True
+        decided = 0
+        if bounds:  # what the face axes and the inscribed ball decide (_footprint_kernels)
+            from ._footprint_kernels import COLLIDES, UNDECIDED
+
+            half = np.array([0.5 * vehicle.length_m, 0.5 * vehicle.width_m, 0.5 * h])
+            verdict = _bound_verdicts(rots, poses, np.flatnonzero(ok), half, pts, voxel)
+            known = ask & (verdict != UNDECIDED)
+            k, b = np.nonzero(known)
+            valid[rows[k], cols[k], b] = verdict[k, b] != COLLIDES
+            ask &= ~known
+            decided = len(k)
+        ask_cells = np.flatnonzero(ask.any(axis=1))
+        if len(ask_cells) == 0:
+            return cls(valid, 0, n_band, clear, decided)
+        import fcl
+
+        # only obstacle voxels near the cells FCL is asked about can touch a box there
+        near = _near_band(pts, centres[ask_cells], outer + 1.0)
         objs = [fcl.CollisionObject(fcl.Box(voxel, voxel, voxel), fcl.Transform(p)) for p in pts[near]]
         manager = fcl.DynamicAABBTreeCollisionManager()
         manager.registerObjects(objs)
         manager.setup()
-        h = vehicle.height_m - vehicle.ground_clearance_m
         box = fcl.CollisionObject(fcl.Box(vehicle.length_m, vehicle.width_m, h), fcl.Transform())
         request = fcl.CollisionRequest()
-        angles = (np.arange(bins) + 0.0) * np.pi / bins
-        rots, poses, ok = _box_poses(centres, ground, normals, angles, vehicle.ground_clearance_m + 0.5 * h)
-        valid[rows[~ok], cols[~ok], :] = False  # no terrain normal there: no pose to check
         checks = 0
         with DeferredSignals() as deferred:  # FCL's Cython callback swallows a KeyboardInterrupt
-            for i in np.flatnonzero(ok):
+            for i in ask_cells:
                 deferred.raise_if_any()
                 r, c = rows[i], cols[i]
-                for b in range(bins):
+                for b in np.flatnonzero(ask[i]):
                     box.setTransform(fcl.Transform(rots[i, b], poses[i]))
                     data = fcl.CollisionData(request=request)
                     manager.collide(box, data, fcl.defaultCollisionCallback)
                     valid[r, c, b] = not data.result.is_collision
-                checks += bins
+                    checks += 1
         deferred.raise_if_any()
-        return cls(valid, checks, n_band, clear)
+        return cls(valid, checks, n_band, clear, decided)
 
 
 def _box_poses(centres_xy: np.ndarray, ground: np.ndarray, normals: np.ndarray, angles: np.ndarray,
@@ -118,6 +140,27 @@ def _box_poses(centres_xy: np.ndarray, ground: np.ndarray, normals: np.ndarray, 
     y = np.cross(n[:, None, :], x)
     rots = np.ascontiguousarray(np.stack([x, y, np.broadcast_to(n[:, None, :], x.shape)], axis=3))
     return rots, centre, ok
+
+
+def _bound_verdicts(rots: np.ndarray, poses: np.ndarray, cells: np.ndarray, half: np.ndarray, points: np.ndarray,
+                    side: float) -> np.ndarray:
+    """(K, B) verdicts of :func:`~ompl_tactical.terrain._footprint_kernels.box_verdicts` for the
+    poses of ``cells``, the cells split over the cores."""
+    from .._parallel import over_cores
+    from ._footprint_kernels import UNDECIDED, box_verdicts, voxel_buckets
+
+    pts = np.ascontiguousarray(points, np.float64)
+    verdict = np.full(rots.shape[:2], UNDECIDED, np.int8)
+    if len(cells) == 0:
+        return verdict
+    size = float(np.linalg.norm(half)) + side  # at least the reach of box_verdicts
+    lo = pts[:, :2].min(axis=0)
+    nb = np.maximum(np.ceil((pts[:, :2].max(axis=0) - lo) / size).astype(np.int64), 1)
+    order, starts = voxel_buckets(pts, lo[0], lo[1], size, nb[0], nb[1])
+    rots, poses = np.ascontiguousarray(rots), np.ascontiguousarray(poses)
+    over_cores(len(cells), lambda idx: box_verdicts(cells[idx], rots, poses, half, pts, order, starts, lo[0], lo[1],
+                                                     size, nb[0], nb[1], side, 1e-6, verdict))
+    return verdict
 
 
 def _near_band(points: np.ndarray, centres: np.ndarray, radius: float) -> np.ndarray:
