@@ -26,17 +26,23 @@ class GroundSurface:
         """The surface's grid (its cells are ``z``'s)."""
         return Grid(tuple(self.origin), self.cell_m, self.z.shape)
 
-    def reject_plateaus(self, step_m: float, max_side_m: float, max_gap_m: float) -> None:
+    def reject_plateaus(self, step_m: float, max_side_m: float, max_gap_m: float,
+                        gradient: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         """Clear raised plateaus of cells (see :func:`raised_components`): roofs, low boxes.
 
         Each cell is paired with the next known cell along its row and its column, up
         to ``max_gap_m`` away (a roof is often ringed by cells with no ground at all);
-        a pair is continuous when the two differ by at most ``step_m`` (the caller
-        allows for the steepest admissible slope over one cell), so a wall of any
-        height breaks continuity. Cleared cells are filled from their rims later.
+        a pair is continuous when the two differ by at most ``step_m``, so a wall of any
+        height breaks continuity. With ``gradient`` ((ny, nx) dz/dx and dz/dy of the local
+        ground, e.g. the RANSAC tiles' planes), the step is measured from the plane: the
+        rise the slope itself makes between the two cells (their mean gradient times their
+        offset) is taken off first, so a hillside seen through gaps of several cells is one
+        component however steep, while a wall on it still breaks. Cleared cells are filled
+        from their rims later.
         """
         ny, nx = self.z.shape
         max_gap = max(1, int(np.ceil(max_gap_m / self.cell_m)))
+        flat_z = self.z.reshape(-1)
         pairs, steps = [], []
         for grid, to_flat in ((self.z, lambda r, c: r * nx + c), (self.z.T, lambda r, c: c * nx + r)):
             rows, cols = np.nonzero(np.isfinite(grid))  # row-major: cols ascend within a row
@@ -44,9 +50,16 @@ class GroundSurface:
             i = np.flatnonzero(nxt)
             a, b = to_flat(rows[i], cols[i]), to_flat(rows[i + 1], cols[i + 1])
             pairs.append(np.column_stack([a, b]))
-            steps.append(self.z.reshape(-1)[a] - self.z.reshape(-1)[b])
-        raised = raised_components(np.vstack(pairs), np.concatenate(steps), step_m, ny * nx,
-                                   int(max_side_m ** 2 / self.cell_m ** 2))
+            steps.append(flat_z[a] - flat_z[b])
+        pairs_all, steps_all = np.vstack(pairs), np.concatenate(steps)
+        if gradient is not None:
+            gx, gy = (np.nan_to_num(np.asarray(g, np.float64).reshape(-1)) for g in gradient)
+            a, b = pairs_all[:, 0], pairs_all[:, 1]
+            dx = (a % nx - b % nx) * self.cell_m
+            dy = (a // nx - b // nx) * self.cell_m
+            steps_all = steps_all - 0.5 * ((gx[a] + gx[b]) * dx + (gy[a] + gy[b]) * dy)
+        raised = raised_components(pairs_all, steps_all, step_m, ny * nx, int(max_side_m ** 2 / self.cell_m ** 2),
+                                   shape=(ny, nx))
         self.z[raised.reshape(ny, nx)] = np.nan
 
     def fill_holes(self) -> None:
@@ -98,7 +111,7 @@ class GroundSurface:
 
 
 def raised_components(pairs: np.ndarray, steps: np.ndarray, max_step: float, n_nodes: int,
-                      max_nodes: int) -> np.ndarray:
+                      max_nodes: int, shape=None) -> np.ndarray:
     """Nodes of raised plateaus, from the height steps between neighbouring nodes.
 
     ``pairs`` (E, 2) are neighbouring nodes (tiles or cells) and ``steps`` (E,) the
@@ -107,9 +120,12 @@ def raised_components(pairs: np.ndarray, steps: np.ndarray, max_step: float, n_n
     counting only breaks to components not yet raised, it stands above along more of
     its rim than it lies below, and along at least sqrt(S) breaks (a quarter of a
     compact rim: the wide ground, which stands above a stray low cell here and there,
-    is not a plateau), and has fewer than ``max_nodes`` nodes; repeated until nothing
-    changes, so a lower roof leaning on a higher one is judged against the ground.
-    Returns an (n_nodes,) bool mask.
+    is not a plateau), and has fewer than ``max_nodes`` nodes (given the grid's ``shape``,
+    nodes being its flat cell indices: spans a bounding box of fewer than ``max_nodes``
+    cells, known or not, so a sparse survey's ground, which knows only a few of its cells,
+    is as wide as a dense one's); repeated until nothing changes, so a lower roof leaning on
+    a higher one is judged against the ground. Breaks between two nodes of the same
+    component are not counted. Returns an (n_nodes,) bool mask.
     """
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
@@ -122,10 +138,25 @@ def raised_components(pairs: np.ndarray, steps: np.ndarray, max_step: float, n_n
     up = steps[brk] > 0
     high = np.where(up, comp[pairs[brk, 0]], comp[pairs[brk, 1]])
     low = np.where(up, comp[pairs[brk, 1]], comp[pairs[brk, 0]])
+    # a break inside one component (its two cells joined some other way round) says nothing
+    # about it standing above another: counted, it could tip the wide ground into a plateau
+    between = high != low
+    high, low = high[between], low[between]
     in_pairs = np.zeros(n_nodes, bool)
     in_pairs[pairs.reshape(-1)] = True
     size = np.bincount(comp[in_pairs], minlength=n_comp)
-    small = size < max_nodes
+    if shape is None:
+        small = size < max_nodes
+    else:  # by the area a component spans, not its known nodes (a sparse survey knows few)
+        nodes = np.flatnonzero(in_pairs)
+        rows, cols, k = nodes // shape[1], nodes % shape[1], comp[nodes]
+        lo_r, lo_c = np.full(n_comp, n_nodes), np.full(n_comp, n_nodes)
+        hi_r, hi_c = np.full(n_comp, -1), np.full(n_comp, -1)
+        np.minimum.at(lo_r, k, rows)
+        np.maximum.at(hi_r, k, rows)
+        np.minimum.at(lo_c, k, cols)
+        np.maximum.at(hi_c, k, cols)
+        small = (hi_r < 0) | ((hi_r - lo_r + 1) * (hi_c - lo_c + 1) < max_nodes)
     raised = np.zeros(n_comp, bool)
     for _ in range(n_comp):
         live = ~raised[high] & ~raised[low]

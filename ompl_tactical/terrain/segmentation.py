@@ -197,11 +197,14 @@ class WholeMapSegmenter:
         if c.low_outlier_m > 0:
             usable &= ~low_outliers(pts, z_centred, cell_of_point, grid, spacing, c.low_outlier_m)
         zmin = cell_minimum(z_centred, cell_of_point, grid.size, usable).reshape(grid.shape)
-        dem = self._ground_surface(zmin, lo, spacing)
+        # the tiles' ground slope at every cell: steps between cells are measured from it (stage 3)
+        gradient = _cell_gradient(planes, tiles, grid)
+        dem = self._ground_surface(zmin, lo, spacing, gradient)
         terrain = self._classify(pts, dem, lo, grid, cell_of_point, usable, spacing)
         return _labels_from_mask(terrain)
 
-    def _ground_surface(self, zmin: np.ndarray, lo: np.ndarray, spacing: float) -> np.ndarray:
+    def _ground_surface(self, zmin: np.ndarray, lo: np.ndarray, spacing: float,
+                        gradient: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
         """Stages 2-3: the filled ground surface from the cell minima, by a progressive opening
         at ``opening_slope`` and again at the slope raised by ``slope_gain`` x that surface's
         grade (over ``slope_smooth_m``)."""
@@ -211,15 +214,15 @@ class WholeMapSegmenter:
         known = np.isfinite(zmin)
         filled = fill_push_pull(zmin)
         roof_floor = self._building_floor(filled, c.cell_m)
-        dem = self._ground_pass(zmin, known, filled, roof_floor, lo, spacing, c.opening_slope)
+        dem = self._ground_pass(zmin, known, filled, roof_floor, lo, spacing, c.opening_slope, gradient)
         if c.slope_gain > 0:
             smooth = ndimage.uniform_filter(dem, size=max(1, int(round(self.slope_smooth_m / c.cell_m))) | 1,
                                             mode="nearest")
             slope = c.opening_slope + c.slope_gain * grade(smooth, c.cell_m)
-            dem = self._ground_pass(zmin, known, filled, roof_floor, lo, spacing, slope)
+            dem = self._ground_pass(zmin, known, filled, roof_floor, lo, spacing, slope, gradient)
         return dem
 
-    def _ground_pass(self, zmin, known, filled, roof_floor, lo, spacing, slope) -> np.ndarray:
+    def _ground_pass(self, zmin, known, filled, roof_floor, lo, spacing, slope, gradient=None) -> np.ndarray:
         """One pass: openings flag objects, the plateau rule (gated by the building-wide floor)
         finds roofs wider than the windows, decks come back with ``bridges: ground``; the
         remaining cells filled."""
@@ -227,7 +230,8 @@ class WholeMapSegmenter:
         objects = progressive_opening(filled, c.cell_m, slope, c.max_window_m)
         ground_cells = np.where(known & ~objects, zmin, np.nan)
         surface = GroundSurface(lo, c.cell_m, ground_cells.copy())
-        surface.reject_plateaus(c.max_step_m, c.max_building_m, max_gap_m=max(3 * c.cell_m, 5 * spacing))
+        surface.reject_plateaus(c.max_step_m, c.max_building_m, max_gap_m=max(3 * c.cell_m, 5 * spacing),
+                                gradient=gradient)
         roof = np.isfinite(ground_cells) & ~np.isfinite(surface.z) & (zmin - roof_floor > self.roof_height_m)
         if roof.any():  # terrace risers and bumps are raised plateaus too, but lower than a storey
             reach = max(3, int(np.ceil(3 * spacing / c.cell_m)))
@@ -349,6 +353,27 @@ class WholeMapSegmenter:
             z0 = -(n_b[:, 0] * cx + n_b[:, 1] * cy + d_b) / nz
             out[chunk[ok]] = np.column_stack([a, b, z0, s_b])[ok]
         return out, float(np.rad2deg(np.arccos(np.clip(flattest, -1.0, 1.0))))
+
+
+def _cell_gradient(planes: np.ndarray, tiles: Grid, grid: Grid) -> tuple[np.ndarray, np.ndarray]:
+    """(dz/dx, dz/dy) of the local ground at every cell of ``grid``: per tile, the median of
+    the RANSAC planes' slopes over the 3 x 3 tiles around it (a tile across a roof's edge or a
+    crown fits a plane between the two; its neighbours outvote it), 0 where none is known."""
+    from scipy import ndimage
+
+    at_cell = tiles.flat_index(grid.flat_centres())
+    known = np.isfinite(planes[:, 0]).reshape(tiles.shape)
+    if not known.any():
+        return np.zeros(grid.shape), np.zeros(grid.shape)
+    # a tile with no admissible plane (too few returns, or steeper than the cone) takes its
+    # nearest tile's
+    nearest = ndimage.distance_transform_edt(~known, return_distances=False, return_indices=True)
+    out = []
+    for k in (0, 1):
+        g = planes[:, k].reshape(tiles.shape)[nearest[0], nearest[1]]
+        med = ndimage.median_filter(g, size=3, mode="nearest")
+        out.append(med.reshape(-1)[at_cell].reshape(grid.shape))
+    return out[0], out[1]
 
 
 def _point_spacing(xy: np.ndarray, lo: np.ndarray) -> float:

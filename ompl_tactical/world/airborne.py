@@ -25,7 +25,10 @@ Kinds (relief, then obstacle mix):
 ``outliers`` the city mix with isolated low returns (multipath, 2-20 m below ground);
 ``sparse``   the city mix at 0.3 points/m^2 (a 1.8 m point spacing);
 ``mall``     one flat roof over 54 % of the tile (115 m x 120 m, far wider than any opening
-             window), reaching two of its edges, streets and a few trees around it.
+             window), reaching two of its edges, streets and a few trees around it;
+``hillside`` a town on a 27 deg slope surveyed at 0.3 points/m^2: houses of 8-28 m, flat and
+             gabled, trees (through the gaps of a sparse survey a slope steps
+             more than a wall's height from one known cell to the next).
 """
 
 from __future__ import annotations
@@ -40,7 +43,7 @@ from ..pointcloud.cloud import OBSTACLE, TERRAIN, PointCloud
 __all__ = ["AIRBORNE_KINDS", "airborne_scene"]
 
 AIRBORNE_KINDS = ("flat", "ridge", "bowl", "hills", "city", "park", "bridge", "patchy", "terraces", "steep",
-                  "outliers", "sparse", "mall")
+                  "outliers", "sparse", "mall", "hillside")
 
 HeightField = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -64,6 +67,8 @@ def _relief(kind: str, size: float) -> HeightField:
         return lambda x, y: 1.5 * np.sin(x / 25) + 1.0 * np.cos(y / 19)
     if kind == "bridge":
         return lambda x, y: -5.0 * np.exp(-(((x - c) / 6.0) ** 2)) + 0.01 * y
+    if kind == "hillside":
+        return lambda x, y: 0.5 * x + 3.0 * np.sin(y / 21) * np.cos(x / 17)
     return lambda x, y: np.zeros_like(x)
 
 
@@ -148,7 +153,7 @@ def airborne_scene(kind: str = "city", seed: int = 0, size_m: float = 160.0,
         raise ConfigError(f"`kind` must be one of {AIRBORNE_KINDS}, got {kind!r}")
     rng = np.random.default_rng(seed)
     ground = _relief(kind, size_m)
-    if kind == "sparse":
+    if kind in ("sparse", "hillside"):
         density_per_m2 *= 0.075
     n = int(density_per_m2 * size_m * size_m)
     xy = rng.uniform(0, size_m, (n, 2))
@@ -209,6 +214,12 @@ def airborne_scene(kind: str = "city", seed: int = 0, size_m: float = 160.0,
             scene.add(idx, np.full(len(idx), scene.ground_at(c - 18.0, y0) + 1.0))
         _trees(scene, lambda: (c + rng.choice([-1, 1]) * rng.uniform(18, c - 4), rng.uniform(4, size_m - 4)),
                count(40), (2, 5), (2, 5), 0.3)
+    elif kind == "hillside":
+        for i in range(count(9)):
+            hx, hy = rng.uniform(4, 14), rng.uniform(4, 10)
+            cx, cy = spot(max(hx, hy) + 2)
+            walls.append(_box(scene, cx, cy, hx, hy, rng.uniform(0, np.pi), rng.uniform(3, 10), gabled=i % 2 == 1))
+        _trees(scene, lambda: spot(3), count(25), (2, 5), (2, 5), 0.3)
     pts = np.column_stack([scene.xy, scene.z])
     labels = scene.label
     if walls:
