@@ -107,7 +107,7 @@ def test_a_break_inside_one_component_does_not_make_it_a_plateau():
 
 
 # total error % per ISPRS sample (Sithole & Vosselman 2004), with a margin over what the
-# defaults reach (README: 2.91 / 1.30 / 2.54 / 2.43 / 4.28 / 2.90, mean 2.73)
+# defaults reach (README: 2.91 / 1.30 / 2.54 / 2.43 / 4.23 / 2.68, mean 2.68)
 ISPRS_BOUNDS = {"samp12": 3.4, "samp21": 1.8, "samp31": 3.0, "samp42": 2.9, "samp53": 5.0, "samp61": 3.4}
 
 
