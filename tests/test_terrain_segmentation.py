@@ -107,7 +107,7 @@ def test_a_break_inside_one_component_does_not_make_it_a_plateau():
 
 
 # total error % per ISPRS sample (Sithole & Vosselman 2004), with a margin over what the
-# defaults reach (README: 2.91 / 1.30 / 2.54 / 2.43 / 4.23 / 2.68, mean 2.68)
+# defaults reach (README: 2.91 / 1.30 / 2.54 / 2.50 / 4.23 / 2.68, mean 2.69)
 ISPRS_BOUNDS = {"samp12": 3.4, "samp21": 1.8, "samp31": 3.0, "samp42": 2.9, "samp53": 5.0, "samp61": 3.4}
 
 
@@ -284,3 +284,26 @@ def test_the_bilinear_ground_kernel_extrapolates_like_map_coordinates(monkeypatc
     reference = surface.height_at(xy)
     monkeypatch.setattr(ground_surface, "KERNEL_MIN_POINTS", 1)
     np.testing.assert_allclose(surface.height_at(xy), reference, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+@pytest.mark.parametrize("density", [0.3, 1.0])
+def test_a_survey_with_many_multipath_returns_keeps_its_ground(seed, density):
+    """Regression: with 4 % of the returns 2-20 m below the ground (multipath, scattered), the
+    low returns vouched for each other in the outlier test's 2 % rule, none was dropped, and
+    the lowest surface followed them: 17-99 % of the ground rejected. Lone returns now vouch
+    only within the depth of each other's height, and the test runs again on what a round
+    left (three lows in one 5 x 5 cells hid each other)."""
+    from ompl_tactical.pointcloud import PointCloud
+    from ompl_tactical.terrain import filter_test_errors
+
+    cloud = airborne_scene("city", seed=seed, density_per_m2=density)
+    rng = np.random.default_rng(seed + 100)
+    k = int(0.04 * len(cloud.points))
+    low = cloud.points[rng.choice(len(cloud.points), k, replace=False)].copy()
+    low[:, :2] += rng.normal(0, 0.3, (k, 2))
+    low[:, 2] = 0.03 * low[:, 0] + 0.01 * low[:, 1] - rng.uniform(2, 20, k)  # the city's ground, minus
+    labels = np.r_[cloud.labels, np.ones(k, np.int8)]
+    predicted = segment_cloud(PointCloud(points=np.vstack([cloud.points, low]), labels=labels, source="multipath"))
+    e = filter_test_errors(predicted, labels)
+    assert e["type_i"] <= 3.0 and e["type_ii"] <= 6.0, e

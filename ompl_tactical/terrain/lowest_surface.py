@@ -105,7 +105,7 @@ def shifted(arr: np.ndarray, dy: int, dx: int, fill: float) -> np.ndarray:
 
 
 def low_outliers(pts: np.ndarray, z_centred: np.ndarray, flat: np.ndarray, grid: Grid, spacing_m: float,
-                 depth_m: float) -> np.ndarray:
+                 depth_m: float, usable: np.ndarray | None = None) -> np.ndarray:
     """(N,) bool: returns far below their surroundings and alone there.
 
     Three tests, cheapest first, each on what the last kept:
@@ -116,13 +116,20 @@ def low_outliers(pts: np.ndarray, z_centred: np.ndarray, flat: np.ndarray, grid:
     2. within five point spacings (at least 5 m) there are fewer than two other returns
        near its height (an ellipsoid whose vertical axis is a quarter of its horizontal);
     3. within 15 m, fewer than 2 % of the returns are as low (``depth_m`` above it at
-       most): ground seen through a gap in a wide roof has ground around the roof.
+       most), a return that passed tests 1-2 counting only within ``depth_m`` of its height
+       (lone returns at all depths do not vouch for each other, so a survey with 4 %
+       multipath returns is cleaned like one with 0.3 %): ground seen through a gap in a
+       wide roof has ground around the roof.
+
+    Only the ``usable`` returns (all by default) are looked at, so the caller can run it
+    again on what one round left: three lows in one 5 x 5 cells hide each other from test 1
+    until one of them is gone.
     """
     from scipy import ndimage
     from scipy.spatial import cKDTree
 
     out = np.zeros(len(pts), bool)
-    zmin = cell_minimum(z_centred, flat, grid.size)
+    zmin = cell_minimum(z_centred, flat, grid.size, usable)
     zm = zmin.reshape(grid.shape)
     ground_like = np.where(np.isfinite(zm), zm, np.inf)
     near = np.zeros(zm.shape, np.int16)
@@ -134,10 +141,13 @@ def low_outliers(pts: np.ndarray, z_centred: np.ndarray, flat: np.ndarray, grid:
     cells = np.isfinite(zm) & (near <= 1)
     if not cells.any():
         return out
-    cand = np.flatnonzero(cells.reshape(-1)[flat] & (z_centred <= zmin[flat]))
+    cand = cells.reshape(-1)[flat] & (z_centred <= zmin[flat])
+    cand = np.flatnonzero(cand if usable is None else cand & usable)
     reach = int(np.ceil(15.0 / grid.cell_m))
     around = ndimage.maximum_filter(cells, size=2 * reach + 1, mode="constant", cval=False)
-    local = pts[around.reshape(-1)[flat]]
+    in_reach = around.reshape(-1)[flat]
+    local_index = np.flatnonzero(in_reach if usable is None else in_reach & usable)  # ascending
+    local = pts[local_index]
     squash = 4.0
     scaled = np.column_stack([local[:, :2], local[:, 2] * squash])
     query = np.column_stack([pts[cand, :2], pts[cand, 2] * squash])
@@ -145,7 +155,17 @@ def low_outliers(pts: np.ndarray, z_centred: np.ndarray, flat: np.ndarray, grid:
     cand = cand[count < 3]
     if len(cand) == 0:
         return out
+    # a return that passed tests 1-2 vouches for another only within ``depth_m`` of its height:
+    # scattered multipath returns, however many, lie at all depths and make no lower surface
+    lone = np.zeros(len(local), bool)
+    lone[np.searchsorted(local_index, cand)] = True
     neighbours = cKDTree(local[:, :2]).query_ball_point(pts[cand, :2], r=15.0)
-    share = np.array([np.mean(local[nb, 2] <= pts[i, 2] + depth_m) for i, nb in zip(cand, neighbours)])
+    z = local[:, 2]
+
+    def share(i, nb):
+        low = z[nb] <= pts[i, 2] + depth_m
+        return np.mean(low & (~lone[nb] | (z[nb] >= pts[i, 2] - depth_m)))
+
+    share = np.array([share(i, nb) for i, nb in zip(cand, map(np.asarray, neighbours))])
     out[cand[share < 0.02]] = True
     return out

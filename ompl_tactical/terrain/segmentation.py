@@ -160,6 +160,7 @@ class WholeMapSegmenter:
     score_points: int = 64
     tile_points: int = 48        # returns per RANSAC tile aimed at in sparse surveys
     refits: int = 2              # refits of the ground surface from the band's returns
+    outlier_rounds: int = 3      # rounds of the low-outlier test, each on what the last left
     slope_smooth_m: float = 5.0  # the first pass's ground slope is taken over this window
     roof_height_m: float = 2.0   # a roof stands this high above the building-wide lowest surface
     #                              and above the ground within ~3 point spacings, where there is some
@@ -195,7 +196,11 @@ class WholeMapSegmenter:
             z_centred = pts[:, 2] - slope_x * (pts[:, 0] - centre[:, 0]) - slope_y * (pts[:, 1] - centre[:, 1])
         usable = np.ones(len(pts), bool)
         if c.low_outlier_m > 0:
-            usable &= ~low_outliers(pts, z_centred, cell_of_point, grid, spacing, c.low_outlier_m)
+            for _ in range(self.outlier_rounds):  # a round can uncover lows its neighbours hid
+                found = low_outliers(pts, z_centred, cell_of_point, grid, spacing, c.low_outlier_m, usable)
+                if not found.any():
+                    break
+                usable &= ~found
         zmin = cell_minimum(z_centred, cell_of_point, grid.size, usable).reshape(grid.shape)
         # the tiles' ground slope at every cell: steps between cells are measured from it (stage 3)
         gradient = _cell_gradient(planes, tiles, grid)
