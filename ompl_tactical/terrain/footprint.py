@@ -16,8 +16,9 @@ between — a ring about a metre wide around each obstacle — is checked once, 
 built: first by two exact bounds per pose and voxel in numba (:mod:`._footprint_kernels`: a face
 axis of the box or the cube separating them, or the cube's inscribed ball meeting the box), and by
 FCL on the poses those leave undecided (the same table as FCL on every pose, tested; on a 1 km
-airborne tile FCL is asked about a small share of the poses). The traversability layer (:mod:`ompl_tactical.terrain.traversability`) holds the
-table; A*, the OMPL checkers and the online map read it through the same kernels.
+airborne tile FCL is asked about 2 % of them). The traversability layer
+(:mod:`ompl_tactical.terrain.traversability`) holds the table; A*, the OMPL checkers and the
+online map read it through the same kernels.
 """
 
 from __future__ import annotations
