@@ -67,7 +67,7 @@ def test_a_sparse_hillside_keeps_its_ground(seed, steeper):
     0.3 points/m^2. Through the gaps of a sparse survey the slope alone steps more than
     ``max_step_m`` between known cells, so the plateau rule broke the hillside into pieces and
     took half of it for roofs (Type I 40-65 %). Steps measured from the tiles' planes, a
-    component's size by the area it spans and no breaks counted inside a component keep it
+    component's size by the survey's density and no breaks counted inside a component keep it
     whole. Low returns by walls and under crowns on the slope are ambiguous at this density
     (obstacle F1 ~0.94 at 27 deg, ~0.8 at 45 deg)."""
     from ompl_tactical.pointcloud import PointCloud

@@ -27,7 +27,7 @@ class GroundSurface:
         return Grid(tuple(self.origin), self.cell_m, self.z.shape)
 
     def reject_plateaus(self, step_m: float, max_side_m: float, max_gap_m: float,
-                        gradient: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+                        gradient: tuple[np.ndarray, np.ndarray] | None = None, known_share: float = 1.0) -> None:
         """Clear raised plateaus of cells (see :func:`raised_components`): roofs, low boxes.
 
         Each cell is paired with the next known cell along its row and its column, up
@@ -37,8 +37,9 @@ class GroundSurface:
         ground, e.g. the RANSAC tiles' planes), the step is measured from the plane: the
         rise the slope itself makes between the two cells (their mean gradient times their
         offset) is taken off first, so a hillside seen through gaps of several cells is one
-        component however steep, while a wall on it still breaks. Cleared cells are filled
-        from their rims later.
+        component however steep, while a wall on it still breaks. ``known_share``: the share
+        of cells a survey this dense has returns in (a component's area is its known cells over
+        it). Cleared cells are filled from their rims later.
         """
         ny, nx = self.z.shape
         max_gap = max(1, int(np.ceil(max_gap_m / self.cell_m)))
@@ -59,7 +60,7 @@ class GroundSurface:
             dy = (a // nx - b // nx) * self.cell_m
             steps_all = steps_all - 0.5 * ((gx[a] + gx[b]) * dx + (gy[a] + gy[b]) * dy)
         raised = raised_components(pairs_all, steps_all, step_m, ny * nx, int(max_side_m ** 2 / self.cell_m ** 2),
-                                   shape=(ny, nx))
+                                   known_share=known_share)
         self.z[raised.reshape(ny, nx)] = np.nan
 
     def fill_holes(self) -> None:
@@ -111,7 +112,7 @@ class GroundSurface:
 
 
 def raised_components(pairs: np.ndarray, steps: np.ndarray, max_step: float, n_nodes: int,
-                      max_nodes: int, shape=None) -> np.ndarray:
+                      max_nodes: int, known_share: float = 1.0) -> np.ndarray:
     """Nodes of raised plateaus, from the height steps between neighbouring nodes.
 
     ``pairs`` (E, 2) are neighbouring nodes (tiles or cells) and ``steps`` (E,) the
@@ -120,12 +121,11 @@ def raised_components(pairs: np.ndarray, steps: np.ndarray, max_step: float, n_n
     counting only breaks to components not yet raised, it stands above along more of
     its rim than it lies below, and along at least sqrt(S) breaks (a quarter of a
     compact rim: the wide ground, which stands above a stray low cell here and there,
-    is not a plateau), and has fewer than ``max_nodes`` nodes (given the grid's ``shape``,
-    nodes being its flat cell indices: spans a bounding box of fewer than ``max_nodes``
-    cells, known or not, so a sparse survey's ground, which knows only a few of its cells,
-    is as wide as a dense one's); repeated until nothing changes, so a lower roof leaning on
-    a higher one is judged against the ground. Breaks between two nodes of the same
-    component are not counted. Returns an (n_nodes,) bool mask.
+    is not a plateau), and is smaller than ``max_nodes`` nodes, its size its known nodes over
+    ``known_share`` (the share of nodes the survey knows: a sparse survey's wide ground, which
+    knows a quarter of its cells, is not taken for a roof); repeated until nothing changes, so
+    a lower roof leaning on a higher one is judged against the ground. Breaks between two nodes
+    of the same component are not counted. Returns an (n_nodes,) bool mask.
     """
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
@@ -145,18 +145,8 @@ def raised_components(pairs: np.ndarray, steps: np.ndarray, max_step: float, n_n
     in_pairs = np.zeros(n_nodes, bool)
     in_pairs[pairs.reshape(-1)] = True
     size = np.bincount(comp[in_pairs], minlength=n_comp)
-    if shape is None:
-        small = size < max_nodes
-    else:  # by the area a component spans, not its known nodes (a sparse survey knows few)
-        nodes = np.flatnonzero(in_pairs)
-        rows, cols, k = nodes // shape[1], nodes % shape[1], comp[nodes]
-        lo_r, lo_c = np.full(n_comp, n_nodes), np.full(n_comp, n_nodes)
-        hi_r, hi_c = np.full(n_comp, -1), np.full(n_comp, -1)
-        np.minimum.at(lo_r, k, rows)
-        np.maximum.at(hi_r, k, rows)
-        np.minimum.at(lo_c, k, cols)
-        np.maximum.at(hi_c, k, cols)
-        small = (hi_r < 0) | ((hi_r - lo_r + 1) * (hi_c - lo_c + 1) < max_nodes)
+    # a component's area: its known nodes over the share of nodes a survey this dense knows
+    small = size / max(known_share, 1e-9) < max_nodes
     raised = np.zeros(n_comp, bool)
     for _ in range(n_comp):
         live = ~raised[high] & ~raised[low]

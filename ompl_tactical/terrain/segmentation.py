@@ -235,8 +235,10 @@ class WholeMapSegmenter:
         objects = progressive_opening(filled, c.cell_m, slope, c.max_window_m)
         ground_cells = np.where(known & ~objects, zmin, np.nan)
         surface = GroundSurface(lo, c.cell_m, ground_cells.copy())
+        # the share of cells with a return when returns fall one per spacing^2 (Poisson)
+        known_share = 1.0 - float(np.exp(-((c.cell_m / spacing) ** 2)))
         surface.reject_plateaus(c.max_step_m, c.max_building_m, max_gap_m=max(3 * c.cell_m, 5 * spacing),
-                                gradient=gradient)
+                                gradient=gradient, known_share=known_share)
         roof = np.isfinite(ground_cells) & ~np.isfinite(surface.z) & (zmin - roof_floor > self.roof_height_m)
         if roof.any():  # terrace risers and bumps are raised plateaus too, but lower than a storey
             reach = max(3, int(np.ceil(3 * spacing / c.cell_m)))
