@@ -673,13 +673,15 @@ def load_config(path: str | Path | None = None, base: TacticalConfig | None = No
         return base if base is not None else TacticalConfig()
     import yaml
 
+    from ._yaml import load_yaml
+
     if not isinstance(path, (str, Path)):
         raise ConfigError(f"`path` must be a file path, got {path!r}")
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"{path}: configuration file not found")
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        data = load_yaml(path.read_text(encoding="utf-8"))
     except UnicodeDecodeError as exc:
         raise ConfigError(f"{path}: not a text (UTF-8) YAML file (byte {exc.start})") from None
     except OSError as exc:

@@ -116,3 +116,27 @@ def test_obstacle_distance_choice_is_validated():
     assert config_from_dict({"terrain": {"obstacle_distance": "cells"}}).terrain.obstacle_distance == "cells"
     with pytest.raises(ConfigError, match=r"`terrain.obstacle_distance` must be one of \('points', 'cells'\)"):
         config_from_dict({"terrain": {"obstacle_distance": "voxels"}})
+
+
+def test_a_key_given_twice_is_refused_with_both_lines(tmp_path):
+    """YAML lets a repeated key silently override the first (the packaged default file held
+    ``face_grade`` twice); configurations, mission files and sweep specs refuse it, naming the
+    key and both lines. Nested mappings and the same key in different sections are fine."""
+    from ompl_tactical.planning.missions import mission_config
+    from ompl_tactical.sweep import load_spec
+
+    cfg = tmp_path / "twice.yaml"
+    cfg.write_text("segmentation:\n  face_grade: 2.0\n  cell_m: 1.0\n  face_grade: 3.0\n")
+    with pytest.raises(ConfigError, match=r"twice\.yaml: .*key 'face_grade' given twice, lines 2 and 4"):
+        load_config(cfg)
+    mission = tmp_path / "m.yaml"
+    mission.write_text("planner:\n  mu1: 2.0\n  mu2: 0.5\n  mu3: 2.0\n  mu2: 0.9\n")
+    with pytest.raises(ConfigError, match="key 'mu2' given twice, lines 3 and 5"):
+        mission_config(mission)
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("worlds: [builtin]\nmissions: [mission1]\nplanners: [astar]\nruns: 2\nruns: 3\n")
+    with pytest.raises(ConfigError, match="key 'runs' given twice, lines 4 and 5"):
+        load_spec(spec)
+    fine = tmp_path / "fine.yaml"
+    fine.write_text("vehicle:\n  length_m: 3.0\nplanner:\n  goal_radius_m: 5.0\n")
+    assert load_config(fine).vehicle.length_m == 3.0

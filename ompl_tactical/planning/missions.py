@@ -65,9 +65,9 @@ def mission_config(mission: str | Path, base: TacticalConfig | None = None) -> T
 
 def _require_mu(path: Path) -> None:
     """A mission file must set kappa's three parameters itself, not inherit defaults."""
-    import yaml
+    from .._yaml import load_yaml
 
-    data = yaml.safe_load(path.read_text()) or {}
+    data = load_yaml(path.read_text()) or {}  # read (and checked) once already by load_config
     planner = data.get("planner") if isinstance(data, dict) else None
     missing = [k for k in ("mu1", "mu2", "mu3") if not isinstance(planner, dict) or k not in planner]
     if missing:

@@ -178,10 +178,12 @@ def load_spec(path: str | Path) -> SweepSpec:
     """Read and validate ``SPEC.yaml``; :class:`~ompl_tactical.errors.ConfigError` names the field."""
     import yaml
 
+    from .._yaml import load_yaml
+
     path = Path(path)
     source = str(path)
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = load_yaml(path.read_text())
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such sweep spec") from None
     except (OSError, yaml.YAMLError) as exc:
