@@ -304,7 +304,8 @@ def test_start_and_goal_in_trees_on_autzen_snap():
     v = tmap.voxels
     centres = v.grid.centres()
     park = (centres[..., 1] < -20) & (centres[..., 0] > -60)  # the park, south of the trees
-    usable = planner.graph.positions[planner._usable, :2]
+    usable_nodes = np.flatnonzero(planner._usable)
+    usable = planner.graph.positions[usable_nodes, :2]
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree
@@ -314,7 +315,7 @@ def test_start_and_goal_in_trees_on_autzen_snap():
     _, comp = connected_components(csr_matrix((np.ones(len(g.indices)), g.indices, g.indptr), shape=(n, n)))
     main = np.bincount(comp[planner._usable]).argmax()  # the park's component
     near, which = cKDTree(usable).query(centres[v.occupied & park])
-    ok = (near > 1.5) & (near < 3.0) & (comp[planner._usable[which]] == main)
+    ok = (near > 1.5) & (near < 3.0) & (comp[usable_nodes[which]] == main)
     trees = centres[v.occupied & park][ok]
     assert len(trees) >= 2
     start, goal = trees[0], trees[-1]
@@ -325,6 +326,27 @@ def test_start_and_goal_in_trees_on_autzen_snap():
     with pytest.raises(PlanningError, match=r"in a seen area without returns \(water, a roof\), and no valid node "
                                             r"lies within snap_radius_m = 5 m"):
         planner.plan(river, goal, 1.0).raise_for_status()
+
+
+def test_nearest_usable_node_is_the_kd_trees(small_map):
+    """Snapping scans the nodes in doubling windows instead of building a KD-tree over every
+    node (4 s on a 2 km map for the two queries of a plan): the same nearest node and
+    distance as a KD-tree over the usable nodes, inside, at the edges of and far outside the map."""
+    from scipy.spatial import cKDTree
+
+    planner = TacticalPlanner(small_map, VehicleConfig())
+    nodes = np.flatnonzero(planner._usable)
+    assert 0 < len(nodes) < planner.graph.n_nodes
+    tree = cKDTree(planner.graph.positions[nodes, :2])
+    x0, x1, y0, y1 = small_map.voxels.grid.extent
+    rng = np.random.default_rng(4)
+    queries = np.vstack([rng.uniform([x0, y0], [x1, y1], (300, 2)), rng.uniform([x0 - 500, y0 - 500], [x1 + 500, y1 + 500], (50, 2)),
+                         [[x0, y0], [x1, y1], [x0 - 1e4, y1 + 1e4]]])
+    for q in queries:
+        d, node = planner._nearest_usable(q)
+        dt, it = tree.query(q)
+        assert np.isclose(d, dt, rtol=0, atol=1e-9) and (node == nodes[it] or np.isclose(
+            np.hypot(*(planner.graph.positions[node, :2] - q)), dt)), (q, d, dt)
 
 
 def test_simplify_keeps_shape_and_spacing():

@@ -104,11 +104,7 @@ class TacticalPlanner:
         self.graph = graph
         self.layer = graph.layer
         self.graph_time_s = time.perf_counter() - t0
-        degree = np.diff(self.graph.indptr)
-        self._usable = np.flatnonzero(self.graph.node_valid & (degree > 0))
-        from scipy.spatial import cKDTree
-
-        self._tree = cKDTree(self.graph.positions[self._usable, :2])
+        self._usable = self.graph.node_valid & (np.diff(self.graph.indptr) > 0)
         self._ones = np.ones(self.graph.n_nodes)
         self._kinematic = None
 
@@ -122,6 +118,28 @@ class TacticalPlanner:
             self._kinematic = KinematicPlanner(self.layer, planning_radius(self.vehicle, self.planner_config),
                                                self.planner_config)
         return self._kinematic
+
+    def _nearest_usable(self, xy) -> tuple[float, int]:
+        """(distance, node) of the usable node (valid, with edges) nearest to ``xy`` in XY; (inf, -1)
+        when there is none. Exact: the nodes inside a square window are compared, the window
+        doubled until the nearest lies within its inscribed circle. Two queries a plan make no
+        case for a KD-tree over millions of nodes (4 s to build on a 2 km map)."""
+        pos = self.graph.positions
+        x, y = pos[:, 0], pos[:, 1]
+        qx, qy = float(xy[0]), float(xy[1])
+        x0, x1, y0, y1 = self.tmap.voxels.grid.extent
+        reach = float(np.hypot(max(abs(qx - x0), abs(qx - x1)), max(abs(qy - y0), abs(qy - y1)))) + 1.0
+        r = max(self.planner_config.snap_radius_m, self.tmap.voxels.cell_m, 1.0)
+        while True:
+            near = np.flatnonzero((np.abs(x - qx) <= r) & (np.abs(y - qy) <= r) & self._usable)
+            if len(near):
+                d = np.hypot(x[near] - qx, y[near] - qy)
+                k = int(np.argmin(d))
+                if d[k] <= r or r >= reach:
+                    return float(d[k]), int(near[k])
+            elif r >= reach:
+                return float("inf"), -1
+            r *= 2.0
 
     def _inside(self, xy) -> bool:
         return bool(self.tmap.voxels.grid.contains(np.asarray(xy, float)[None, :2])[0])
@@ -139,7 +157,7 @@ class TacticalPlanner:
             x0, x1, y0, y1 = self.tmap.voxels.grid.extent
             raise PlanningError(f"start ({start_xy[0]:.2f}, {start_xy[1]:.2f}) m is outside the map "
                                 f"[{x0:.1f}, {x1:.1f}] x [{y0:.1f}, {y1:.1f}] m", PlanStatus.INVALID_START)
-        d, i = self._tree.query(start_xy)
+        d, node = self._nearest_usable(start_xy)
         radius = self.planner_config.snap_radius_m
         if not np.isfinite(d) or d > max(radius, 0.75 * self.tmap.voxels.cell_m):
             r, c, _ = self.tmap.voxels.grid.index(start_xy[None])
@@ -150,7 +168,7 @@ class TacticalPlanner:
             raise PlanningError(f"start ({start_xy[0]:.2f}, {start_xy[1]:.2f}) m is {why}, and no valid node "
                                 f"lies within snap_radius_m = {radius:g} m (nearest: {d:.1f} m)",
                                 PlanStatus.INVALID_START)
-        return int(self._usable[i]), float(d)
+        return node, float(d)
 
     def plan(self, start_xy, goal_xy, goal_radius_m: float | None = None,
              cost: TacticalCost | None = None, kinematics: str | None = None,
@@ -180,9 +198,9 @@ class TacticalPlanner:
         is_goal = in_disk & g.node_valid & (np.diff(g.indptr) > 0)
         goal_snap = 0.0
         if not is_goal.any():  # a goal on a roof or in a tree: recentre on the nearest usable node
-            d, i = self._tree.query(goal.centre_xy)
+            d, node = self._nearest_usable(goal.centre_xy)
             if np.isfinite(d) and d <= goal.radius_m + self.planner_config.snap_radius_m:
-                goal = GoalDisk(tuple(float(v) for v in g.positions[self._usable[i], :2]), goal.radius_m)
+                goal = GoalDisk(tuple(float(v) for v in g.positions[node, :2]), goal.radius_m)
                 goal_snap = float(d)
                 is_goal = goal.contains(g.positions) & g.node_valid & (np.diff(g.indptr) > 0)
                 log.info("goal recentred by %.2f m onto the nearest valid node", d)
