@@ -162,10 +162,10 @@ def low_outliers(pts: np.ndarray, z_centred: np.ndarray, flat: np.ndarray, grid:
     neighbours = cKDTree(local[:, :2]).query_ball_point(pts[cand, :2], r=15.0)
     z = local[:, 2]
 
-    def share(i, nb):
+    def vouching(i: int, nb: np.ndarray) -> float:
         low = z[nb] <= pts[i, 2] + depth_m
-        return np.mean(low & (~lone[nb] | (z[nb] >= pts[i, 2] - depth_m)))
+        return float(np.mean(low & (~lone[nb] | (z[nb] >= pts[i, 2] - depth_m))))
 
-    share = np.array([share(i, nb) for i, nb in zip(cand, map(np.asarray, neighbours))])
+    share = np.array([vouching(i, nb) for i, nb in zip(cand, map(np.asarray, neighbours))])
     out[cand[share < 0.02]] = True
     return out

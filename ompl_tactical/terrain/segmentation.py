@@ -365,15 +365,15 @@ class WholeMapSegmenter:
 def _cell_gradient(planes: np.ndarray, tiles: Grid, grid: Grid) -> tuple[np.ndarray, np.ndarray]:
     """(dz/dx, dz/dy) of the local ground at every cell of ``grid``: per tile, the median of
     the RANSAC planes' slopes over the 3 x 3 tiles around it (a tile across a roof's edge or a
-    crown fits a plane between the two; its neighbours outvote it), 0 where none is known."""
+    crown fits a plane between the two; its neighbours outvote it); a tile with no admissible
+    plane (too few returns, or steeper than the cone) takes its nearest tile's; 0 when no tile
+    has one."""
     from scipy import ndimage
 
     at_cell = tiles.flat_index(grid.flat_centres())
     known = np.isfinite(planes[:, 0]).reshape(tiles.shape)
     if not known.any():
         return np.zeros(grid.shape), np.zeros(grid.shape)
-    # a tile with no admissible plane (too few returns, or steeper than the cone) takes its
-    # nearest tile's
     nearest = ndimage.distance_transform_edt(~known, return_distances=False, return_indices=True)
     out = []
     for k in (0, 1):
