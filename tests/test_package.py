@@ -18,7 +18,7 @@ PKG = Path(ompl_tactical.__file__).resolve().parent
 
 #: Layers, lowest first: a module may import its own subpackage and lower layers only.
 LAYERS = [
-    {"errors", "status", "_version", "_viewshed_kernels", "_arrays", "_memory"},
+    {"errors", "status", "_version", "_viewshed_kernels", "_arrays", "_memory", "_yaml"},
     {"_parallel"},
     {"_atomic", "_quiet", "_progress", "_polyline", "_signals", "_viewshed"},
     {"config"},
