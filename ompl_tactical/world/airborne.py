@@ -27,8 +27,8 @@ Kinds (relief, then obstacle mix):
 ``mall``     one flat roof over 54 % of the tile (115 m x 120 m, far wider than any opening
              window), reaching two of its edges, streets and a few trees around it;
 ``hillside`` a town on a 27 deg slope surveyed at 0.3 points/m^2: houses of 8-28 m, flat and
-             gabled, trees (through the gaps of a sparse survey a slope steps
-             more than a wall's height from one known cell to the next).
+             gabled, and trees (across the gaps of a survey this sparse the slope alone rises
+             up to 4.5 m from one known cell to the next, as much as a wall).
 """
 
 from __future__ import annotations
