@@ -16,7 +16,9 @@ position):
 - a triangle of the strip's triangulation is one of the whole set's when its circumcircle holds
   none of the nodes outside the widened strip: certain when the circle lies inside the widened
   strip's x range, otherwise checked by the nearest outside node to its circumcentre (a k-d tree
-  query; a few hundred triangles per strip, along the map's edges and around large voids).
+  query; a few hundred triangles per strip, along the map's edges and around large voids; the
+  tree holds only the outside nodes in the box around those circles, ~1 s a strip saved at 4 M
+  nodes).
 
 Co-circular nodes (a Delaunay triangulation that is not unique) can be split differently on the two
 sides of a cut; the terrain mesh jitters the nodes that sit at cell centres for Qhull's sake anyway.
@@ -107,7 +109,10 @@ def _in_strips(xy: np.ndarray, max_edge_m: float, strips: int) -> np.ndarray:
         certain = (centre[:, 0] - radius > lo[j] - w) & (centre[:, 0] + radius < hi[j] + w)
         doubt = np.flatnonzero(~certain)
         if len(doubt):
-            outside = np.flatnonzero(~inside)
+            # a node inside a doubtful circle lies in the box around them all: only those are looked at
+            c, r = centre[doubt], radius[doubt][:, None]
+            (x0, y0), (x1, y1) = (c - r).min(axis=0), (c + r).max(axis=0)
+            outside = np.flatnonzero(~inside & (x >= x0) & (x <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1))
             keep = np.ones(len(doubt), bool)
             if len(outside):
                 near, _ = cKDTree(xy[outside]).query(centre[doubt], k=1)
