@@ -147,6 +147,7 @@ def _bound_verdicts(rots: np.ndarray, poses: np.ndarray, cells: np.ndarray, half
                     side: float) -> np.ndarray:
     """(K, B) verdicts of :func:`~ompl_tactical.terrain._footprint_kernels.box_verdicts` for the
     poses of ``cells``, the cells split over the cores."""
+    from .._arrays import column_max, column_min
     from .._parallel import over_cores
     from ._footprint_kernels import UNDECIDED, box_verdicts, voxel_buckets
 
@@ -155,8 +156,8 @@ def _bound_verdicts(rots: np.ndarray, poses: np.ndarray, cells: np.ndarray, half
     if len(cells) == 0:
         return verdict
     size = float(np.linalg.norm(half)) + side  # at least the reach of box_verdicts
-    lo = pts[:, :2].min(axis=0)
-    nb = np.maximum(np.ceil((pts[:, :2].max(axis=0) - lo) / size).astype(np.int64), 1)
+    lo = column_min(pts[:, :2])
+    nb = np.maximum(np.ceil((column_max(pts[:, :2]) - lo) / size).astype(np.int64), 1)
     order, starts = voxel_buckets(pts, lo[0], lo[1], size, nb[0], nb[1])
     rots, poses = np.ascontiguousarray(rots), np.ascontiguousarray(poses)
     over_cores(len(cells), lambda idx: box_verdicts(cells[idx], rots, poses, half, pts, order, starts, lo[0], lo[1],
