@@ -121,6 +121,30 @@ def test_obstacle_distance_matches_brute_force():
     assert (ObstacleDistance.from_points(np.zeros((0, 3)), cap_m=7.0)(q) == 7.0).all()
 
 
+def test_obstacle_distance_equals_scipy_kd_tree_bit_for_bit():
+    """The Open3D index gives scipy's cKDTree distances exactly (both sqrt of the same float64
+    sum), on clumped obstacles (trees, walls) with queries on and far from them, float32 input,
+    an empty batch, and queries from several threads at once."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(11)
+    clumps = rng.uniform(0, 200, (40, 3))
+    obs = (clumps[rng.integers(0, 40, 20000)] + rng.normal(0, 2.0, (20000, 3))).astype(np.float32)
+    q = np.vstack([rng.uniform(-50, 250, (5000, 3)), obs[:500].astype(np.float64) + 1e-3])
+    dist = ObstacleDistance.from_points(obs, voxel_m=0.0, cap_m=30.0)
+    ref, _ = cKDTree(obs.astype(np.float64)).query(q, k=1)
+    expected = np.minimum(ref, 30.0)
+    assert np.array_equal(dist(q), expected)
+    assert np.array_equal(dist(q.astype(np.float32)), np.minimum(cKDTree(obs.astype(np.float64)).query(
+        q.astype(np.float32).astype(np.float64), k=1)[0], 30.0))
+    assert dist(np.zeros((0, 3))).shape == (0,)
+    with ThreadPoolExecutor(4) as pool:
+        parts = list(pool.map(dist, np.array_split(q, 16)))
+    assert np.array_equal(np.concatenate(parts), expected)
+
+
 def test_build_terrain_map_nodes():
     pts, labels = _scene()
     cloud = prepare_cloud(pts, labels)
