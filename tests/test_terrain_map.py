@@ -109,6 +109,48 @@ def test_triangulation_is_delaunay_and_queries_are_exact():
     assert np.isnan(mesh.height_at(np.array([[100.0, 100.0]]))).all()
 
 
+def _contains(mesh, tri, xy, tol=1e-9):
+    a, b, c = (mesh.vertices[mesh.triangles[tri, k], :2] for k in range(3))
+
+    def side(p, q):
+        return (q[:, 0] - p[:, 0]) * (xy[:, 1] - p[:, 1]) - (q[:, 1] - p[:, 1]) * (xy[:, 0] - p[:, 0])
+    return (side(a, b) >= -tol) & (side(b, c) >= -tol) & (side(c, a) >= -tol)
+
+
+@pytest.mark.parametrize("lattice", [False, True])
+def test_locate_cells_finds_every_centre_in_its_triangle(lattice):
+    """Cell centres located by scanning each triangle's box: the triangle holds the centre, the
+    centres inside the mesh are all found (none falls between two triangles, also when every
+    centre is a vertex or on an edge: a lattice mesh), none outside, the height is the
+    triangle's plane and agrees with Open3D's ray casting (found wherever a ray hits); kept for the next call."""
+    from scipy.spatial import ConvexHull, Delaunay
+
+    from ompl_tactical.terrain.grid import Grid
+
+    rng = np.random.default_rng(5)
+    grid = Grid(origin=np.array([10.0, -4.0]), cell_m=0.5, shape=(40, 50))
+    if lattice:  # vertices on the centres of a coarser lattice: centres on vertices and edges
+        gx, gy = np.meshgrid(np.arange(3, 47, 2), np.arange(3, 37, 2))
+        xy = grid.origin + (np.column_stack([gx.ravel(), gy.ravel()]) + 0.5) * grid.cell_m
+    else:
+        xy = rng.uniform([12.0, -2.0], [33.0, 14.0], (300, 2))
+    verts = np.column_stack([xy, 0.3 * xy[:, 0] - 0.1 * xy[:, 1] + rng.normal(0, 0.2, len(xy))])
+    mesh = TerrainMesh.triangulate(verts)
+    prim, z = mesh.locate_cells(grid)
+    centres = grid.flat_centres()
+    found = prim >= 0
+    assert _contains(mesh, prim[found], centres[found]).all()
+    in_hull = Delaunay(xy).find_simplex(centres) >= 0
+    eq = ConvexHull(xy).equations
+    strictly = (centres @ eq[:, :2].T + eq[:, 2] < -1e-9).all(axis=1)  # not on the hull's boundary
+    assert found[strictly].all() and not found[~in_hull].any()
+    o3d_prim, o3d_z = mesh.locate(centres)
+    both = found & (o3d_prim >= 0)
+    assert not (o3d_prim >= 0)[~found].any()  # a ray can miss on an edge or vertex; this cannot
+    np.testing.assert_allclose(z[both], o3d_z[both], atol=1e-5)
+    assert mesh.locate_cells(grid)[0] is prim
+
+
 def test_obstacle_distance_matches_brute_force():
     rng = np.random.default_rng(3)
     obs = rng.uniform(0, 50, (2000, 3))

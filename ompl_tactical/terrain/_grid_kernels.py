@@ -166,3 +166,57 @@ def not_strictly_inside(xy, poly):  # pragma: no cover (JIT)
                 break
         out[i] = not inside
     return out
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _orient(xy, a, b, px, py):  # pragma: no cover (JIT)
+    """Twice the signed area of (xy[a], xy[b], p): > 0 when p lies left of a -> b."""
+    return (xy[b, 0] - xy[a, 0]) * (py - xy[a, 1]) - (xy[b, 1] - xy[a, 1]) * (px - xy[a, 0])
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def triangles_at_centres(xy, triangles, ox, oy, cell, ny, nx):  # pragma: no cover (JIT)
+    """(ny * nx,) int64: the triangle (row of ``triangles``, indices into the (V, 2) ``xy``)
+    holding each cell centre, -1 where none does; a centre on an edge or vertex shared by
+    several goes to the lowest-numbered of them.
+
+    Each triangle scans the centres in its bounding box. Every edge's side test is evaluated
+    with its vertices in index order and its sign flipped per triangle, so the two triangles
+    sharing an edge see exactly opposite values: no centre falls between them.
+    """
+    out = np.full(ny * nx, -1, np.int64)
+    for t in range(len(triangles)):
+        v0, v1, v2 = triangles[t, 0], triangles[t, 1], triangles[t, 2]
+        area = _orient(xy, v0, v1, xy[v2, 0], xy[v2, 1])
+        if area == 0.0:
+            continue
+        turn = 1.0 if area > 0.0 else -1.0
+        x_lo = min(xy[v0, 0], xy[v1, 0], xy[v2, 0])
+        x_hi = max(xy[v0, 0], xy[v1, 0], xy[v2, 0])
+        y_lo = min(xy[v0, 1], xy[v1, 1], xy[v2, 1])
+        y_hi = max(xy[v0, 1], xy[v1, 1], xy[v2, 1])
+        c0 = max(int(math.floor((x_lo - ox) / cell - 0.5)), 0)  # one cell of slack either side:
+        c1 = min(int(math.ceil((x_hi - ox) / cell - 0.5)), nx - 1)  # the side tests decide
+        r0 = max(int(math.floor((y_lo - oy) / cell - 0.5)), 0)
+        r1 = min(int(math.ceil((y_hi - oy) / cell - 0.5)), ny - 1)
+        for r in range(r0, r1 + 1):
+            py = oy + (r + 0.5) * cell
+            for c in range(c0, c1 + 1):
+                k = r * nx + c
+                if out[k] >= 0:
+                    continue
+                px = ox + (c + 0.5) * cell
+                inside = True
+                for e in range(3):
+                    a = triangles[t, e]
+                    b = triangles[t, (e + 1) % 3]
+                    if a < b:
+                        s = _orient(xy, a, b, px, py)
+                    else:
+                        s = -_orient(xy, b, a, px, py)
+                    if turn * s < 0.0:
+                        inside = False
+                        break
+                if inside:
+                    out[k] = t
+    return out

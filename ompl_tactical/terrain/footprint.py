@@ -78,7 +78,8 @@ class FootprintGrid:
             return cls(valid, 0, n_band, clear)
         rows, cols = np.nonzero(band)
         centres = v.grid.centres()[rows, cols]
-        normals = tmap.mesh.normal_at(centres)
+        prim = tmap.mesh.locate_cells(v.grid)[0].reshape(v.shape)[rows, cols]  # the layer's triangles too
+        normals = np.where((prim >= 0)[:, None], tmap.mesh.normals[np.maximum(prim, 0)], np.nan)
         ground = v.ground[rows, cols]
         h = vehicle.height_m - vehicle.ground_clearance_m
         angles = (np.arange(bins) + 0.0) * np.pi / bins

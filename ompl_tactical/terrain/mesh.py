@@ -25,11 +25,14 @@ algorithm for convex hulls", ACM TOMS 22(4), 1996.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..errors import TerrainError
+
+if TYPE_CHECKING:
+    from .grid import Grid
 
 __all__ = ["TerrainMesh", "incenters"]
 
@@ -63,6 +66,7 @@ class TerrainMesh:
     incenters: np.ndarray
     _scene: Any = field(default=None, repr=False)
     _top: float = 0.0
+    _cells: dict = field(default_factory=dict, repr=False)
 
     @classmethod
     def triangulate(cls, vertices: np.ndarray, max_edge_m: float | None = None) -> TerrainMesh:
@@ -116,14 +120,38 @@ class TerrainMesh:
         prim = ans["primitive_ids"].numpy().astype(np.int64)
         hit = np.isfinite(t)
         prim[~hit] = -1
+        return prim, self._plane_height(xy, prim)  # the exact plane height, in float64
+
+    def _plane_height(self, xy: np.ndarray, prim: np.ndarray) -> np.ndarray:
+        """(N,) the height of triangle ``prim`` (-1: NaN) at ``xy``, from its plane in float64."""
         z = np.full(len(xy), np.nan)
-        if hit.any():  # exact plane height of the hit triangle, in float64
+        hit = prim >= 0
+        if hit.any():
             tri = prim[hit]
             v0 = self.vertices[self.triangles[tri, 0]]
             nrm = self.normals[tri]
             z[hit] = v0[:, 2] - (nrm[:, 0] * (xy[hit, 0] - v0[:, 0]) + nrm[:, 1] * (xy[hit, 1] - v0[:, 1])) \
                 / nrm[:, 2]
-        return prim, z
+        return z
+
+    def locate_cells(self, grid: Grid) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`locate` at every cell centre of ``grid`` (row-major), kept for the next call.
+
+        The centres are a lattice, so each triangle looks only at the centres in its bounding
+        box (one numba pass, float64, exact side tests), instead of casting a ray per centre
+        through Open3D's scene (float32; ~2.5 s to build and cast on a 1 M cell map, ~8 s at 4 M).
+        Where a centre lies on an edge the two triangles share, either answer is the mesh's
+        height; the lowest-numbered triangle is taken.
+        """
+        key = (float(grid.origin[0]), float(grid.origin[1]), float(grid.cell_m), *map(int, grid.shape))
+        if key not in self._cells:
+            from ._grid_kernels import triangles_at_centres
+
+            prim = triangles_at_centres(np.ascontiguousarray(self.vertices[:, :2]),
+                                        np.ascontiguousarray(self.triangles, dtype=np.int64),
+                                        key[0], key[1], key[2], key[3], key[4])
+            self._cells = {key: (prim, self._plane_height(grid.flat_centres(), prim))}
+        return self._cells[key]
 
     def height_at(self, xy: np.ndarray) -> np.ndarray:
         """(N,) terrain height (m) at (N, 2) points; NaN off the mesh."""

@@ -136,7 +136,7 @@ class TraversabilityMap:
         if footprint is None:
             footprint = FootprintGrid.build(tmap, vehicle, margin_m)
         centres = grid.flat_centres()
-        prim, z = tmap.mesh.locate(centres)
+        prim, z = tmap.mesh.locate_cells(grid)
         on_mesh = (prim >= 0).reshape(grid.shape)
         ground = np.where(np.isfinite(z), z, v.ground.reshape(-1)).reshape(grid.shape)
         known = np.ones(grid.shape, bool)
