@@ -291,6 +291,19 @@ def test_kernel_lengths_round_up(values):
     assert np.isinf(y[-1])
 
 
+@settings(max_examples=100, deadline=None)
+@given(st.integers(1, 60), st.lists(st.tuples(st.integers(0, 59), st.integers(0, 59)), min_size=1, max_size=300))
+def test_edge_key_order_is_the_stable_argsort(n_v, pairs):
+    """The graph's counting sort of edge keys gives numpy's stable argsort exactly (repeated
+    keys, as every edge shared by two triangles has, keep their order)."""
+    from ompl_tactical.planning._graph_kernels import stable_key_order
+
+    lo = np.array([min(a, b) % n_v for a, b in pairs], np.int64)
+    hi = np.array([max(a, b) % n_v for a, b in pairs], np.int64)
+    keys = np.minimum(lo, hi) * (n_v + 1) + np.maximum(lo, hi)
+    assert np.array_equal(stable_key_order(keys, n_v), np.argsort(keys, kind="stable"))
+
+
 @pytest.mark.slow
 def test_start_and_goal_in_trees_on_autzen_snap():
     """A start in a tree crown and a goal disk inside another crown move to the nearest

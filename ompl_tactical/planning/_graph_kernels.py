@@ -130,11 +130,39 @@ def kept_rows(edges, keep):  # pragma: no cover
 
 
 @njit(cache=True, nogil=True)
+def stable_key_order(keys, n_v):  # pragma: no cover
+    """``np.argsort(keys, kind="stable")`` for edge keys lo * (n_v + 1) + hi: a counting sort
+    by ``lo`` (stable), then an insertion sort by ``hi`` inside each ``lo`` (a vertex has a
+    handful of edges): linear, where a merge sort of 6 M keys took ~1 s."""
+    m = keys.shape[0]
+    start = np.zeros(n_v + 1, np.int64)
+    for j in range(m):
+        start[keys[j] // (n_v + 1) + 1] += 1
+    for v in range(n_v):
+        start[v + 1] += start[v]
+    fill = start[:-1].copy()
+    order = np.empty(m, np.int64)
+    for j in range(m):
+        lo = keys[j] // (n_v + 1)
+        order[fill[lo]] = j
+        fill[lo] += 1
+    for v in range(n_v):
+        for a in range(start[v] + 1, start[v + 1]):
+            j = order[a]
+            b = a
+            while b > start[v] and keys[order[b - 1]] > keys[j]:  # strict: equal keys keep their order
+                order[b] = order[b - 1]
+                b -= 1
+            order[b] = j
+    return order
+
+
+@njit(cache=True, nogil=True)
 def candidate_edges(tri, n_v):  # pragma: no cover
     """:func:`mesh_edges` of a triangle array (keys and their stable sort included): one
     compiled entry point, so a fresh process loads one cached kernel, not three."""
     keys = edge_keys(tri, n_v)
-    return mesh_edges(tri, n_v, keys, np.argsort(keys, kind="mergesort"))
+    return mesh_edges(tri, n_v, keys, stable_key_order(keys, n_v))
 
 
 @njit(cache=True, nogil=True)
