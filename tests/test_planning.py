@@ -232,6 +232,8 @@ def test_planner_goes_round_the_wall(small_map, kinematics):
         assert tac.metrics.path_length_m >= res.metrics.path_length_m - 1e-6
     else:  # the 4.6 m radius leaves one way through the gap: never farther from the wall
         assert tac.metrics.mean_obstacle_distance_m <= res.metrics.mean_obstacle_distance_m + 1e-9
+    # the kinematic planner reads the kappa field only; the graph's edge costs wait for the graph A*
+    assert (len(planner.graph._costs) == 0) == (kinematics != "none")
 
 
 def test_planner_errors(small_map):

@@ -50,7 +50,8 @@ class SearchGraph:
     layer: TraversabilityMap | None = None
     pairs: np.ndarray | None = None  # (M, 2) the undirected edges
     pair_of_edge: np.ndarray | None = None  # (E,) int32: the undirected edge of each directed one
-    _costs: dict = field(default_factory=dict, repr=False)  # (mu1..mu4, prior) -> (kappa field, edge costs)
+    _fields: dict = field(default_factory=dict, repr=False)  # (mu1..mu4, prior) -> kappa field
+    _costs: dict = field(default_factory=dict, repr=False)  # (mu1..mu4, prior) -> edge costs
     _pair_dz: np.ndarray | None = field(default=None, repr=False)  # height change of each pair
 
     @property
@@ -85,26 +86,31 @@ class SearchGraph:
         both ways) with the kernel the OMPL objective uses, and kept; rounding up keeps
         the eq. (4) heuristic consistent (see ``csr_lengths``).
         """
-        return self._mission(cost)[1]
-
-    def kappa_field(self, cost: TacticalCost) -> np.ndarray:
-        """(ny, nx) kappa of the layer's d2 for ``cost`` (what :meth:`edge_costs` integrated), kept."""
-        return self._mission(cost)[0]
-
-    def _mission(self, cost: TacticalCost) -> tuple[np.ndarray, np.ndarray]:
-        if self.layer is None:
-            raise PlanningError("edge costs need the traversability layer; build the graph with build_search_graph")
-        version = getattr(self.layer, "visibility_version", 0) if cost.mu4 > 0 else None
-        key = (cost.mu1, cost.mu2, cost.mu3, cost.mu4, version)
+        key = self._key(cost)
         if key not in self._costs:
             from ._cost_kernels import graph_edge_costs, pair_dz
 
-            kf, ground, known, ox, oy, cell = self.layer.cost_args(cost.field(self.layer))
+            kf, ground, known, ox, oy, cell = self.layer.cost_args(self.kappa_field(cost))
             if self._pair_dz is None:  # mission-independent: the edges' height changes
                 self._pair_dz = pair_dz(ground, known, ox, oy, cell, self.positions, self.pairs)
-            self._costs[key] = (kf, graph_edge_costs(kf, ox, oy, cell, self.positions, self.pairs, self._pair_dz,
-                                                     self.pair_of_edge))
+            self._costs[key] = graph_edge_costs(kf, ox, oy, cell, self.positions, self.pairs, self._pair_dz,
+                                                self.pair_of_edge)
         return self._costs[key]
+
+    def kappa_field(self, cost: TacticalCost) -> np.ndarray:
+        """(ny, nx) kappa of the layer's d2 for ``cost`` (what :meth:`edge_costs` integrates), kept.
+        The kinematic planner needs only this: the graph's edge costs (87 M edges, ~8 s on a
+        2 km map) are computed when the graph A* asks for them."""
+        key = self._key(cost)
+        if key not in self._fields:
+            self._fields[key] = cost.field(self.layer)
+        return self._fields[key]
+
+    def _key(self, cost: TacticalCost) -> tuple:
+        if self.layer is None:
+            raise PlanningError("edge costs need the traversability layer; build the graph with build_search_graph")
+        version = getattr(self.layer, "visibility_version", 0) if cost.mu4 > 0 else None
+        return (cost.mu1, cost.mu2, cost.mu3, cost.mu4, version)
 
     def to_scipy(self, weights: np.ndarray):
         """The graph as a scipy CSR matrix with the given per-edge weights."""
