@@ -17,6 +17,9 @@ __all__ = ["plot_paths_top", "plot_paths_3d", "MISSION_COLOURS"]
 #: Mission 1 red (most reckless) ... mission 5 white (most tactical), as in the paper's Fig. 1.
 MISSION_COLOURS = ["#e41a1c", "#ff7f00", "#4daf4a", "#377eb8", "#ffffff"]
 
+#: The 3-D view's surface has at most this many facets across (every 5 m up to a 750 m map).
+MAX_FACETS = 150
+
 
 def _colour(i: int) -> str:
     return MISSION_COLOURS[i % len(MISSION_COLOURS)]
@@ -73,7 +76,7 @@ def plot_paths_3d(tmap: TerrainMap, paths: list[tuple[str, np.ndarray]], path: s
     import matplotlib.pyplot as plt
 
     v = tmap.voxels
-    k = max(1, int(round(step_m / v.cell_m)))
+    k = max(1, int(round(step_m / v.cell_m)), -(-max(v.shape) // MAX_FACETS))  # mplot3d slows with facets
     c = v.grid.centres()[::k, ::k]
     z = v.ground[::k, ::k]
     fig = plt.figure(figsize=(12, 9), dpi=110)

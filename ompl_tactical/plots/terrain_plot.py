@@ -15,6 +15,26 @@ from .native_axes import label_native_axes
 __all__ = ["plot_terrain_map", "draw_map", "save_figure"]
 
 
+#: A map larger than this many cells across is drawn in blocks of cells (a figure is ~1000 pixels wide).
+MAX_PIXELS = 1000
+
+
+def _block_first(values: np.ndarray, step: int) -> np.ndarray:
+    """Every ``step``-th cell of ``values`` in both axes: the height shading of a large map."""
+    return values[::step, ::step]
+
+
+def _block_any(mask: np.ndarray, step: int) -> np.ndarray:
+    """(ceil(ny / step), ceil(nx / step)) bool: whether any cell of each step x step block is set, so
+    an obstacle of one cell still shows on a map drawn in blocks."""
+    if step == 1:
+        return mask
+    ny, nx = mask.shape
+    padded = np.zeros((-(-ny // step) * step, -(-nx // step) * step), bool)
+    padded[:ny, :nx] = mask
+    return padded.reshape(padded.shape[0] // step, step, padded.shape[1] // step, step).any(axis=(1, 3))
+
+
 def draw_map(ax, tmap: TerrainMap, unexplored: bool = True):
     """Hill-shaded ground height, unexplored (grey), occupied (red) and void (dark blue) cells.
 
@@ -26,20 +46,23 @@ def draw_map(ax, tmap: TerrainMap, unexplored: bool = True):
 
     v = tmap.voxels
     ext = v.grid.extent
-    z = v.ground
+    step = max(1, -(-max(v.shape) // MAX_PIXELS))  # a figure shows ~1000 pixels across: no more cells
+    z = v.ground if step == 1 else _block_first(v.ground, step)
+    # the blocks of the last row and column reach past the map when its size is not a multiple of step
+    shown = (ext[0], ext[0] + z.shape[1] * step * v.cell_m, ext[2], ext[2] + z.shape[0] * step * v.cell_m)
     ls = LightSource(azdeg=315, altdeg=45)
     rgb = ls.shade(z, cmap=plt.get_cmap("terrain"), vert_exag=2.0, blend_mode="soft",
-                   dx=v.cell_m, dy=v.cell_m, vmin=np.nanmin(z) - 0.3 * np.ptp(z), vmax=np.nanmax(z))
-    ax.imshow(rgb, origin="lower", extent=ext, interpolation="nearest")
+                   dx=v.cell_m * step, dy=v.cell_m * step, vmin=np.nanmin(z) - 0.3 * np.ptp(z), vmax=np.nanmax(z))
+    ax.imshow(rgb, origin="lower", extent=shown, interpolation="nearest")
     handles = [Patch(color="#c0392b", label="occupied (obstacle)")]
     if unexplored:
-        ax.imshow(np.where(v.unexplored, 1.0, np.nan), origin="lower", extent=ext, alpha=0.45,
+        ax.imshow(np.where(_block_any(v.unexplored, step), 1.0, np.nan), origin="lower", extent=shown, alpha=0.45,
                   cmap=ListedColormap(["#7f7f7f"]), interpolation="nearest")
         handles.append(Patch(color="#7f7f7f", alpha=0.45, label="unexplored (traversable)"))
-    ax.imshow(np.where(v.occupied, 1.0, np.nan), origin="lower", extent=ext,
+    ax.imshow(np.where(_block_any(v.occupied, step), 1.0, np.nan), origin="lower", extent=shown,
               cmap=ListedColormap(["#c0392b"]), interpolation="nearest")
     if v.void.any():
-        ax.imshow(np.where(v.void, 1.0, np.nan), origin="lower", extent=ext,
+        ax.imshow(np.where(_block_any(v.void, step), 1.0, np.nan), origin="lower", extent=shown,
                   cmap=ListedColormap(["#1f4e79"]), interpolation="nearest")
         handles.append(Patch(color="#1f4e79", label="no return, seen (blocked)"))
     ax.set_xlim(ext[0], ext[1])
@@ -103,7 +126,11 @@ def plot_terrain_map(tmap: TerrainMap, path: str | Path, title: str = "Terrain m
     for t in m.triangles[sel]:
         p = m.vertices[np.r_[t, t[0]]]
         ins.plot(p[:, 0], p[:, 1], "-", color="#34495e", lw=0.5)
-    ins.imshow(np.where(v.occupied, 1.0, np.nan), origin="lower", extent=ext,
+    r0, c0 = (max(int((q - o) / v.cell_m - h / v.cell_m) - 1, 0) for q, o in ((cy, ext[2]), (cx, ext[0])))
+    r1, c1 = (min(int((q - o) / v.cell_m + h / v.cell_m) + 2, n) for q, o, n in ((cy, ext[2], v.shape[0]),
+                                                                           (cx, ext[0], v.shape[1])))
+    window = (ext[0] + c0 * v.cell_m, ext[0] + c1 * v.cell_m, ext[2] + r0 * v.cell_m, ext[2] + r1 * v.cell_m)
+    ins.imshow(np.where(v.occupied[r0:r1, c0:c1], 1.0, np.nan), origin="lower", extent=window,
                cmap=ListedColormap(["#c0392b"]), alpha=0.6, interpolation="nearest")
     vert = m.vertices
     vs = (np.abs(vert[:, 0] - cx) < h) & (np.abs(vert[:, 1] - cy) < h)
