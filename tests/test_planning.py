@@ -306,6 +306,31 @@ def test_edge_key_order_is_the_stable_argsort(n_v, pairs):
     assert np.array_equal(stable_key_order(keys, n_v), np.argsort(keys, kind="stable"))
 
 
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 40), st.integers(0, 200), st.integers(0, 2 ** 31))
+def test_csr_filled_on_every_core_is_the_serial_csr(n, m, seed):
+    """The CSR slots written by one chunk of sources per core are the serial counting sort's,
+    array for array (sources with no edge, a chunk with none, and repeated pairs included)."""
+    from ompl_tactical.planning._graph_kernels import csr_from_pairs, csr_of_kept, kept_rows
+
+    rng = np.random.default_rng(seed)
+    edges = rng.integers(0, n, (m, 2)).astype(np.int32)
+    keep = rng.random(m) < 0.8
+    pos = rng.normal(0, 10, (n, 3))
+    got = csr_of_kept(edges, keep, n, pos)
+    pairs = kept_rows(edges, keep)
+    for a, b in zip(got, (pairs, *csr_from_pairs(pairs, n, pos))):
+        assert a.dtype == b.dtype and np.array_equal(a, b)
+    # numpy's answer: both directions, a stable sort by source (first-node pairs, then second-node)
+    src = np.concatenate([pairs[:, 0], pairs[:, 1]])
+    dst = np.concatenate([pairs[:, 1], pairs[:, 0]])
+    order = np.argsort(src, kind="stable")
+    assert np.array_equal(got[1], np.searchsorted(src[order], np.arange(n + 1)))
+    assert np.array_equal(got[2], dst[order])
+    assert np.array_equal(got[4], np.tile(np.arange(len(pairs)), 2)[order])
+    assert (got[3].astype(np.float64) >= np.linalg.norm(pos[src[order]] - pos[dst[order]], axis=1)).all()
+
+
 @pytest.mark.slow
 def test_start_and_goal_in_trees_on_autzen_snap():
     """A start in a tree crown and a goal disk inside another crown move to the nearest

@@ -78,31 +78,35 @@ def valid_edges(edges, lo, hi, node_valid, px, py, valid, valid3, ground, known,
 
 
 @njit(cache=True, nogil=True)
-def csr_from_pairs(pairs, n, positions):  # pragma: no cover
-    """(indptr int32, indices int32, lengths float32, pair_of_edge int32): both directions of each
-    undirected edge, grouped by source; within a source, first the edges where it is the pair's
-    first node, then where it is the second, each in pair order (a stable sort by source). Lengths
-    are rounded up to float32, as :func:`~ompl_tactical.planning.astar.csr_lengths` does."""
-    m = pairs.shape[0]
+def csr_indptr(pairs, n):  # pragma: no cover
+    """(n + 1,) int64: where each source's directed edges start (both directions of each pair)."""
     count = np.zeros(n + 1, np.int64)
-    for k in range(m):
+    for k in range(pairs.shape[0]):
         count[pairs[k, 0] + 1] += 1
         count[pairs[k, 1] + 1] += 1
     for i in range(n):
         count[i + 1] += count[i]
-    indptr = count.astype(np.int32)
-    fill = count[:-1].copy()
-    indices = np.empty(2 * m, np.int32)
-    lengths = np.empty(2 * m, np.float32)
-    pair_of = np.empty(2 * m, np.int32)
+    return count
+
+
+@njit(cache=True, nogil=True)
+def csr_fill(pairs, indptr, positions, s_lo, s_hi, indices, lengths, pair_of):  # pragma: no cover
+    """Write the directed edges whose source lies in ``s_lo <= s < s_hi`` into their CSR slots:
+    within a source, first the pairs where it is the first node, then where it is the second,
+    each in pair order. Chunks of sources write disjoint slots, so they can run side by side."""
+    m = pairs.shape[0]
+    fill = indptr[s_lo:s_hi].copy()
     for side in range(2):
         for k in range(m):
-            s, d = pairs[k, side], pairs[k, 1 - side]
+            s = pairs[k, side]
+            if s < s_lo or s >= s_hi:
+                continue
+            d = pairs[k, 1 - side]
             dx = positions[s, 0] - positions[d, 0]
             dy = positions[s, 1] - positions[d, 1]
             dz = positions[s, 2] - positions[d, 2]
-            slot = fill[s]
-            fill[s] += 1
+            slot = fill[s - s_lo]
+            fill[s - s_lo] += 1
             indices[slot] = d
             v = math.sqrt(dx * dx + dy * dy + dz * dz)
             y = np.float32(v)
@@ -110,7 +114,21 @@ def csr_from_pairs(pairs, n, positions):  # pragma: no cover
                 y = np.nextafter(y, np.float32(np.inf))
             lengths[slot] = y
             pair_of[slot] = k
-    return indptr, indices, lengths, pair_of
+
+
+@njit(cache=True, nogil=True)
+def csr_from_pairs(pairs, n, positions):  # pragma: no cover
+    """(indptr int32, indices int32, lengths float32, pair_of_edge int32): both directions of each
+    undirected edge, grouped by source; within a source, first the edges where it is the pair's
+    first node, then where it is the second, each in pair order (a stable sort by source). Lengths
+    are rounded up to float32, as :func:`~ompl_tactical.planning.astar.csr_lengths` does."""
+    count = csr_indptr(pairs, n)
+    m = pairs.shape[0]
+    indices = np.empty(2 * m, np.int32)
+    lengths = np.empty(2 * m, np.float32)
+    pair_of = np.empty(2 * m, np.int32)
+    csr_fill(pairs, count, positions, 0, n, indices, lengths, pair_of)
+    return count.astype(np.int32), indices, lengths, pair_of
 
 
 @njit(cache=True, nogil=True)
@@ -165,10 +183,22 @@ def candidate_edges(tri, n_v):  # pragma: no cover
     return mesh_edges(tri, n_v, keys, stable_key_order(keys, n_v))
 
 
-@njit(cache=True, nogil=True)
-def csr_of_kept(edges, keep, n, positions):  # pragma: no cover
+def csr_of_kept(edges, keep, n, positions):
     """(pairs, indptr, indices, lengths, pair_of_edge) of the kept edges (:func:`kept_rows`,
-    :func:`csr_from_pairs`)."""
+    :func:`csr_from_pairs`'s arrays), the slots filled on every core: each core takes the sources
+    holding its share of the edges (the writes scatter over memory, so one core waited on them:
+    6.4 s for a 2 km map's 87 M directed edges). Not JIT-compiled itself: it calls the kernels."""
+    from .._parallel import core_count, over_cores
+
     pairs = kept_rows(edges, keep)
-    indptr, indices, lengths, pair_of = csr_from_pairs(pairs, n, positions)
-    return pairs, indptr, indices, lengths, pair_of
+    indptr = csr_indptr(pairs, n)
+    m = pairs.shape[0]
+    indices = np.empty(2 * m, np.int32)
+    lengths = np.empty(2 * m, np.float32)
+    pair_of = np.empty(2 * m, np.int32)
+    parts = max(1, min(core_count(), n))
+    bounds = [min(int(b), n) for b in np.searchsorted(indptr, np.linspace(0, 2 * m, parts + 1)[1:-1])]
+    cuts = [0, *bounds, n]
+    over_cores(len(cuts) - 1, lambda chunk: [csr_fill(pairs, indptr, positions, cuts[i], cuts[i + 1], indices,
+                                                      lengths, pair_of) for i in chunk])
+    return pairs, indptr.astype(np.int32), indices, lengths, pair_of
