@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ompl_tactical.terrain.grid import Grid
@@ -124,3 +124,18 @@ def test_ground_seen_through_a_roof_is_not_an_outlier():
     line = np.column_stack([np.full(8, 50.0), np.linspace(35, 65, 8), np.full(8, 2.5)])
     found = _outliers(np.vstack([pts, line]))
     assert not found.any()
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.integers(1, 60), st.integers(1, 60), st.integers(0, 12), st.integers(0, 2 ** 31))
+def test_square_filter_in_bands_is_scipys_opening(ny, nx, r, seed):
+    """The opening by row and column passes cut into one band per core gives ndimage's
+    ``grey_opening`` exactly (thin grids, windows wider than the grid, ties included)."""
+    from scipy import ndimage
+
+    from ompl_tactical.terrain.lowest_surface import square_filter
+
+    z = np.round(np.random.default_rng(seed).normal(size=(ny, nx)), 1)  # rounded: many ties
+    size = 2 * r + 1
+    opened = square_filter(square_filter(z, size, ndimage.minimum_filter1d), size, ndimage.maximum_filter1d)
+    assert np.array_equal(opened, ndimage.grey_opening(z, size=(size, size), mode="nearest"))

@@ -89,10 +89,36 @@ def progressive_opening(z: np.ndarray, cell_m: float, slope: float | np.ndarray,
     thr = np.pad(np.broadcast_to(np.asarray(slope, np.float64), z.shape), pad, mode="edge") * cell_m
     flagged = np.zeros(surf.shape, bool)
     for r in range(1, radius + 1):
-        opened = ndimage.grey_opening(surf, size=(2 * r + 1, 2 * r + 1), mode="nearest")
+        size = 2 * r + 1
+        opened = square_filter(square_filter(surf, size, ndimage.minimum_filter1d), size, ndimage.maximum_filter1d)
         flagged |= (surf - opened) > thr * r
         surf = opened
     return flagged[pad:-pad, pad:-pad]
+
+
+def square_filter(z: np.ndarray, size: int, filter1d) -> np.ndarray:
+    """``filter1d`` (scipy's ``minimum_filter1d`` or ``maximum_filter1d``) over ``size`` x ``size``
+    windows, ``mode="nearest"``: along the rows, then along the columns, each pass cut into one
+    band per core (a line lies wholly in one band, so the bands are independent; ndimage releases
+    the GIL). The same values as ``ndimage.minimum_filter(z, size)`` / ``grey_opening``'s halves:
+    a minimum over a square is the minimum over its columns of the row minima, exactly."""
+    from .._parallel import over_cores
+
+    rows = np.empty_like(z)
+    out = np.empty_like(z)
+    ny, nx = z.shape
+
+    def along_rows(chunk):
+        band = slice(int(chunk[0]), int(chunk[-1]) + 1)
+        filter1d(z[band], size, axis=1, mode="nearest", output=rows[band])
+
+    def along_columns(chunk):
+        band = slice(int(chunk[0]), int(chunk[-1]) + 1)
+        filter1d(rows[:, band], size, axis=0, mode="nearest", output=out[:, band])
+
+    over_cores(ny, along_rows)
+    over_cores(nx, along_columns)
+    return out
 
 
 def shifted(arr: np.ndarray, dy: int, dx: int, fill: float) -> np.ndarray:
