@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import os
 
-import numpy as np
-
 __all__ = ["core_count", "over_cores"]
 
 
@@ -19,10 +17,14 @@ def core_count() -> int:
 
 def over_cores(n: int, work) -> list:
     """``work(indices)`` on one chunk of ``range(n)`` per core, in threads (the kernels release
-    the GIL); the results in chunk order."""
+    the GIL); the results in chunk order. A chunk is a ``range`` (indexable, iterable, and an
+    index array to numpy), so no index array of ``n`` entries is made: 87 M edges would be 0.7 GB."""
     from concurrent.futures import ThreadPoolExecutor
 
-    chunks = [c for c in np.array_split(np.arange(n), max(1, min(core_count(), n))) if len(c)]
+    parts = max(1, min(core_count(), n))
+    size, extra = divmod(n, parts)  # np.array_split's chunks: the first `extra` one longer
+    cuts = [k * size + min(k, extra) for k in range(parts + 1)]
+    chunks = [range(a, b) for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
     if not chunks:
         return []
     if len(chunks) == 1:

@@ -40,11 +40,19 @@ def bilinear(grid, ox, oy, cell, x, y):  # pragma: no cover (JIT)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def bilinear_many(grid, ox, oy, cell, xs, ys):  # pragma: no cover (JIT)
-    """:func:`bilinear` at (N,) points."""
-    out = np.empty(xs.shape[0])
-    for i in range(xs.shape[0]):
+def bilinear_range(grid, ox, oy, cell, xs, ys, out, lo, hi):  # pragma: no cover (JIT)
+    """``out[i]`` = :func:`bilinear` at point i, for ``lo <= i < hi``."""
+    for i in range(lo, hi):
         out[i] = bilinear(grid, ox, oy, cell, xs[i], ys[i])
+
+
+def bilinear_many(grid, ox, oy, cell, xs, ys):
+    """:func:`bilinear` at (N,) points, one chunk of them per core (10 M points: ~0.17 -> 0.09 s)."""
+    from .._parallel import over_cores
+
+    out = np.empty(xs.shape[0])
+    over_cores(xs.shape[0], lambda chunk: bilinear_range(grid, float(ox), float(oy), float(cell), xs, ys, out,
+                                                         int(chunk[0]), int(chunk[-1]) + 1))
     return out
 
 
