@@ -38,7 +38,10 @@ __all__ = ["SavedMap", "save_map", "load_saved_map", "is_saved_map", "map_key", 
            "StaleMapError"]
 
 FORMAT = "ompl_tactical terrain map"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+#: Version 1 also held every node's obstacle distance (``nodes.obstacle_distance``), which no
+#: planner reads; a version 1 map loads with it, a version 2 map computes it if asked.
+READS_VERSIONS = (1, 2)
 MANIFEST = "manifest.json"
 
 
@@ -108,8 +111,8 @@ def _parts(tmap, planner) -> dict[str, dict]:
                    "unexplored": v.unexplored, "terrain_count": v.terrain_count, "terrain_xy": v.terrain_xy,
                    "void": v.void},
         "mesh": {"vertices": m.vertices, "triangles": m.triangles, "normals": m.normals, "incenters": m.incenters},
-        "nodes": {"positions": tmap.nodes, "kind": tmap.node_kind, "obstacle_distance": tmap.obstacle_distance,
-                  "obstacle_points": tmap.distance.points, "offset": tmap.offset},
+        "nodes": {"positions": tmap.nodes, "kind": tmap.node_kind, "obstacle_points": tmap.distance.points,
+                  "offset": tmap.offset},
         "layer": {"ground": layer.ground, "known": layer.known, "cell_ok": layer.cell_ok,
                   "clearance": layer.clearance, "footprint": layer.footprint, "d2": layer.d2},
         "graph": {"indptr": g.indptr, "indices": g.indices, "lengths": g.lengths, "node_valid": g.node_valid,
@@ -162,9 +165,9 @@ def _read_manifest(directory: Path) -> dict:
     if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
         raise TacticalError(f"{path}: not a saved terrain map's manifest (format {manifest.get('format')!r})"
                             if isinstance(manifest, dict) else f"{path}: not a saved terrain map's manifest")
-    if manifest.get("version") != FORMAT_VERSION:
-        raise TacticalError(f"{path}: format version {manifest.get('version')!r}; this ompl_tactical reads version "
-                            f"{FORMAT_VERSION}: rebuild the map with `ompl-tactical terrain`")
+    if manifest.get("version") not in READS_VERSIONS:
+        raise TacticalError(f"{path}: format version {manifest.get('version')!r}; this ompl_tactical reads versions "
+                            f"{', '.join(map(str, READS_VERSIONS))}: rebuild the map with `ompl-tactical terrain`")
     return manifest
 
 
@@ -242,7 +245,7 @@ def load_saved_map(directory: str | Path, config: TacticalConfig | None = None, 
                           occupied=v["occupied"], unexplored=v["unexplored"], terrain_count=v["terrain_count"],
                           terrain_xy=v["terrain_xy"], void=v["void"])
         tmap = TerrainMap(voxels=voxels, mesh=TerrainMesh(m["vertices"], m["triangles"], m["normals"], m["incenters"]),
-                          nodes=n["positions"], node_kind=n["kind"], obstacle_distance=n["obstacle_distance"],
+                          nodes=n["positions"], node_kind=n["kind"], node_distance=n.get("obstacle_distance"),
                           distance=ObstacleDistance(n["obstacle_points"], float(s["cap_m"])), offset=n["offset"],
                           unit_scale=float(s["unit_scale"]), obstacle_voxel_m=float(s["obstacle_voxel_m"]),
                           unseen_rule=s["unseen_rule"], obstacle_distance_mode=s["obstacle_distance_mode"])

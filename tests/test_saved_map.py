@@ -133,13 +133,37 @@ def test_another_version_and_a_foreign_manifest_are_refused(saved, tmp_path):
     m = json.loads((c / "manifest.json").read_text())
     m["version"] = 99
     (c / "manifest.json").write_text(json.dumps(m))
-    with pytest.raises(TacticalError, match=r"format version 99; this ompl_tactical reads version 1"):
+    with pytest.raises(TacticalError, match=r"format version 99; this ompl_tactical reads versions 1, 2"):
         load_saved_map(c)
     (c / "manifest.json").write_text(json.dumps({"format": "something else"}))
     with pytest.raises(TacticalError, match=r"not a saved terrain map's manifest \(format 'something else'\)"):
         load_saved_map(c)
     with pytest.raises(TacticalError, match=r"not a saved terrain map \(no manifest.json\)"):
         load_saved_map(tmp_path)
+
+
+def test_a_version_1_map_loads_with_its_node_distances(saved, tmp_path):
+    """Version 1 also kept every node's obstacle distance; such a map still loads and gives them
+    back, and a version 2 map (none kept) computes the same ones when they are asked for."""
+    import hashlib
+
+    _, _, d = saved
+    fresh = load_saved_map(d).tmap
+    assert fresh.node_distance is None and "nodes.obstacle_distance" not in json.loads(
+        (d / "manifest.json").read_text())["arrays"]
+    dist = fresh.obstacle_distance  # computed now
+    assert dist.shape == (len(fresh.nodes),) and fresh.node_distance is dist
+    c = _copy(d, tmp_path)
+    m = json.loads((c / "manifest.json").read_text())
+    stored = np.round(dist, 3)  # not what a query gives, to see which one is used
+    np.save(c / "arrays/nodes.obstacle_distance.npy", stored, allow_pickle=False)
+    m["version"] = 1
+    m["arrays"]["nodes.obstacle_distance"] = {
+        "file": "arrays/nodes.obstacle_distance.npy", "dtype": stored.dtype.str, "shape": list(stored.shape),
+        "sha256": hashlib.sha256((c / "arrays/nodes.obstacle_distance.npy").read_bytes()).hexdigest()}
+    (c / "manifest.json").write_text(json.dumps(m))
+    old = load_saved_map(c).tmap
+    assert np.array_equal(old.obstacle_distance, stored)
 
 
 def test_a_changed_source_cloud_makes_the_map_stale(saved, tmp_path):

@@ -193,7 +193,9 @@ def test_build_terrain_map_nodes():
     tmap = build_terrain_map(cloud, labels, TacticalConfig())
     kinds = set(np.unique(tmap.node_kind).tolist())
     assert kinds == {NODE_TERRAIN, NODE_UNEXPLORED, NODE_INCENTER}
+    assert tmap.node_distance is None  # not queried while building: nothing downstream reads it
     assert len(tmap.nodes) == len(tmap.obstacle_distance)
+    assert np.array_equal(tmap.obstacle_distance, tmap.distance(tmap.nodes))
     assert (tmap.obstacle_distance >= 0).all()
     # no node stands on an occupied cell
     r, c, _ = tmap.voxels.grid.index(tmap.nodes[tmap.node_kind != NODE_INCENTER, :2])

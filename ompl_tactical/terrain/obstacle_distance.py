@@ -61,9 +61,22 @@ class ObstacleDistance:
         import open3d as o3d
 
         with self._lock:  # one index, built once; queries from several threads take turns
-            if self._index is None:
-                index = o3d.core.nns.NearestNeighborSearch(o3d.core.Tensor(np.ascontiguousarray(self.points, dtype=np.float64)))
-                index.knn_index()
-                self._index = index
-            _, d2 = self._index.knn_search(o3d.core.Tensor(np.ascontiguousarray(query, dtype=np.float64)), 1)
+            _, d2 = self._built().knn_search(o3d.core.Tensor(np.ascontiguousarray(query, dtype=np.float64)), 1)
         return np.minimum(np.sqrt(d2.numpy().reshape(-1)), self.cap_m)
+
+    def prepare(self) -> ObstacleDistance:
+        """Build the index now (else the first query does); returns self."""
+        if len(self.points):
+            with self._lock:
+                self._built()
+        return self
+
+    def _built(self):
+        if self._index is None:
+            import open3d as o3d
+
+            index = o3d.core.nns.NearestNeighborSearch(o3d.core.Tensor(np.ascontiguousarray(self.points,
+                                                                                              dtype=np.float64)))
+            index.knn_index()
+            self._index = index
+        return self._index

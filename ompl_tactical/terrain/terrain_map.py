@@ -44,7 +44,9 @@ class TerrainMap:
     mesh : TerrainMesh
     nodes : (K, 3) float64, metres — terrain cells, unexplored cells, then incenters
     node_kind : (K,) int8 — NODE_TERRAIN, NODE_UNEXPLORED or NODE_INCENTER
-    obstacle_distance : (K,) float64, metres — :math:`d_2(node, \\mathcal{O})`, capped
+    obstacle_distance : (K,) float64, metres — :math:`d_2(node, \\mathcal{O})`, capped; computed
+        when first read and kept (``node_distance``): the planners read the layer's d2 per cell,
+        not this, so building a map does not query its millions of nodes (11 s on a 2 km map)
     distance : ObstacleDistance — for queries anywhere
     offset, unit_scale — to go back to the input's frame (see :class:`PointCloud`)
     timings_s : dict — seconds per build stage
@@ -56,7 +58,6 @@ class TerrainMap:
     mesh: TerrainMesh
     nodes: np.ndarray
     node_kind: np.ndarray
-    obstacle_distance: np.ndarray
     distance: ObstacleDistance
     offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
     unit_scale: float = 1.0
@@ -65,6 +66,14 @@ class TerrainMap:
     obstacle_voxel_m: float = 0.25
     unseen_rule: str = "traversable"
     obstacle_distance_mode: str = "points"
+    node_distance: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def obstacle_distance(self) -> np.ndarray:
+        """(K,) d2(node, O) of every node, capped (computed on first use, then kept)."""
+        if self.node_distance is None:
+            self.node_distance = self.distance(self.nodes)
+        return self.node_distance
 
     def surface_points(self) -> np.ndarray:
         """(K + M, 3) the map's nodes and its obstacle points: what a visibility surface is built
@@ -181,14 +190,14 @@ def build_terrain_map(cloud: PointCloud, labels: np.ndarray, config: TacticalCon
     distance = ObstacleDistance.from_points(cloud.points[labels == OBSTACLE],
                                             voxel_m=config.terrain.obstacle_voxel_m,
                                             cap_m=config.terrain.obstacle_distance_cap_m)
+    distance.prepare()  # the thinned points' index, which the layer's d2 queries first
     nodes = np.concatenate([cell_nodes, mesh.incenters])
-    node_dist = distance(nodes)
     timings["obstacle_distance"] = time.perf_counter() - t0
     n_tri = len(mesh.incenters)
     return TerrainMap(
         voxels=vox, mesh=mesh, nodes=nodes,
         node_kind=np.concatenate([cell_kind, np.full(n_tri, NODE_INCENTER, np.int8)]),
-        obstacle_distance=node_dist, distance=distance, offset=cloud.offset,
+        distance=distance, offset=cloud.offset,
         unit_scale=cloud.unit_scale, timings_s=timings, obstacle_voxel_m=config.terrain.obstacle_voxel_m,
         unseen_rule=unseen_rule(cloud, config.terrain.unseen), obstacle_distance_mode=config.terrain.obstacle_distance,
     )
