@@ -311,7 +311,11 @@ def test_edge_key_order_is_the_stable_argsort(n_v, pairs):
 def test_csr_filled_on_every_core_is_the_serial_csr(n, m, seed):
     """The CSR slots written by one chunk of sources per core are the serial counting sort's,
     array for array (sources with no edge, a chunk with none, and repeated pairs included)."""
-    from ompl_tactical.planning._graph_kernels import csr_from_pairs, csr_of_kept, kept_rows
+    from ompl_tactical.planning._graph_kernels import (
+        csr_from_pairs,
+        csr_of_kept,
+        kept_rows,
+    )
 
     rng = np.random.default_rng(seed)
     edges = rng.integers(0, n, (m, 2)).astype(np.int32)

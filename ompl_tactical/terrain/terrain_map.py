@@ -2,9 +2,10 @@ r"""The terrain map :math:`\mathcal{M}_\mathcal{T}`: voxel map, Delaunay mesh, i
 obstacle distances, built from a segmented cloud in one call.
 
 Nodes of the map, in this order: terrain cells (kind 0), unexplored cells (kind 1),
-triangle incenters (kind 2). Every node has a 3-D position on the terrain and its
-distance to the obstacle set, :math:`d_2(\cdot, \mathcal{O})`, which the planner's
-kappa (eq. 5) weighs.
+triangle incenters (kind 2). Every node has a 3-D position on the terrain; its distance to
+the obstacle set, :math:`d_2(\cdot, \mathcal{O})`, is computed when first asked for
+(``TerrainMap.obstacle_distance``): the planners' kappa (eq. 5) weighs the traversability
+layer's d2 per cell, which :class:`ObstacleDistance` gives anywhere.
 """
 
 from __future__ import annotations
