@@ -132,8 +132,9 @@ def save_map(directory: str | Path, tmap, planner, config: TacticalConfig, frame
             rel = f"arrays/{part}.{name}.npy"
             with atomic_path(directory / rel) as tmp:
                 np.save(tmp, a, allow_pickle=False)
-            arrays[f"{part}.{name}"] = {"file": rel, "dtype": a.dtype.str, "shape": list(a.shape),
-                                        "sha256": _file_sha256(directory / rel)}
+            arrays[f"{part}.{name}"] = {"file": rel, "dtype": a.dtype.str, "shape": list(a.shape)}
+    for meta, digest in zip(arrays.values(), _file_digests([directory / m["file"] for m in arrays.values()])):
+        meta["sha256"] = digest
     key = map_key(config, world=source.startswith("builtin world"))
     manifest = {
         "format": FORMAT, "version": FORMAT_VERSION,
@@ -196,13 +197,26 @@ def _check_fresh(manifest: dict, config: TacticalConfig | None, directory: Path,
                                 "rebuild it with `ompl-tactical terrain`")
 
 
+def _file_digests(paths: list[Path]) -> list[str]:
+    """SHA-256 of each file, one thread per core (hashlib releases the GIL): most of loading a
+    large map is its checksums (3 GB for a 2 km map)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from ._parallel import core_count
+
+    with ThreadPoolExecutor(max_workers=max(1, min(core_count(), len(paths)))) as pool:
+        return list(pool.map(_file_sha256, paths))
+
+
 def _load_arrays(directory: Path, manifest: dict) -> dict[str, dict[str, np.ndarray]]:
     out: dict[str, dict[str, np.ndarray]] = {}
-    for key, meta in manifest["arrays"].items():
-        path = directory / meta["file"]
+    paths = [directory / meta["file"] for meta in manifest["arrays"].values()]
+    for path in paths:
         if not path.is_file():
             raise TacticalError(f"{path}: missing from the saved map")
-        if _file_sha256(path) != meta["sha256"]:
+    digests = _file_digests(paths) if paths else []
+    for (key, meta), path, digest in zip(manifest["arrays"].items(), paths, digests):
+        if digest != meta["sha256"]:
             raise TacticalError(f"{path}: checksum mismatch (the file was changed or truncated since the map was "
                                 "saved): rebuild the map")
         try:
