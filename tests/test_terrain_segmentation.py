@@ -49,6 +49,27 @@ def test_segmentation_is_deterministic(builtin):
     np.testing.assert_array_equal(a, b)
 
 
+@pytest.mark.parametrize("cores", [2, 3, 5])
+def test_tile_planes_on_several_cores_are_the_one_core_planes(monkeypatch, cores):
+    """The RANSAC draws are made in order before the tiles are fitted on every core: the planes
+    and the flattest tilt are those of one core, bit for bit."""
+    from ompl_tactical import _parallel
+    from ompl_tactical.config import SegmentationConfig
+    from ompl_tactical.terrain.grid import Grid
+    from ompl_tactical.terrain.segmentation import WholeMapSegmenter
+
+    pts = airborne_scene("hills", seed=4).points
+    seg = WholeMapSegmenter(SegmentationConfig(), hypotheses_chunk=16)  # many chunks on a small tile
+    tiles = Grid.covering(pts[:, :2], 8.0)
+    tid = tiles.flat_index(pts[:, :2])
+    monkeypatch.setattr(_parallel, "core_count", lambda: 1)
+    one = seg._tile_planes(pts, tiles, tid, np.random.default_rng(9))
+    monkeypatch.setattr(_parallel, "core_count", lambda: cores)
+    many = seg._tile_planes(pts, tiles, tid, np.random.default_rng(9))
+    assert np.array_equal(one[0], many[0], equal_nan=True) and one[1] == many[1]
+    assert np.isfinite(one[0][:, 2]).sum() > 100
+
+
 @pytest.mark.parametrize("seed", [1, 2, 3])
 @pytest.mark.parametrize("kind", [k for k in AIRBORNE_KINDS if k != "hillside"])
 def test_defaults_hold_on_other_reliefs(kind, seed):

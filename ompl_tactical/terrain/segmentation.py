@@ -324,12 +324,17 @@ class WholeMapSegmenter:
         cos_cone = np.cos(np.deg2rad(c.cone_angle_deg))
         centres = tiles.flat_centres()
         h, m = c.iterations, self.score_points
-        flattest = -1.0  # largest n_z of any hypothesis: the best tilt, for the error message
-        for chunk in np.array_split(good, max(1, int(np.ceil(len(good) / self.hypotheses_chunk)))):
-            if len(chunk) == 0:
-                continue
+        chunks = [ch for ch in np.array_split(good, max(1, int(np.ceil(len(good) / self.hypotheses_chunk))))
+                  if len(ch)]
+        # the random draws first, in order (the same stream as one chunk after the other), then the
+        # chunks on every core: numpy's gathers and the score kernel release the GIL
+        draws = [(rng.random((len(ch), h, 3)), rng.random((len(ch), m))) for ch in chunks]
+
+        def fit(k: int) -> float:
+            """Fit chunk ``k``'s tiles into ``out``; its largest n_z of any shaped hypothesis."""
+            chunk, (u_pick, u_score) = chunks[k], draws[k]
             st, ct = starts[chunk], counts[chunk]
-            pick = st[:, None, None] + (rng.random((len(chunk), h, 3)) * ct[:, None, None]).astype(np.int64)
+            pick = st[:, None, None] + (u_pick * ct[:, None, None]).astype(np.int64)
             tri = pts[order[pick]]  # (T, H, 3, 3)
             nrm = np.cross(tri[:, :, 1] - tri[:, :, 0], tri[:, :, 2] - tri[:, :, 0])
             ln = np.linalg.norm(nrm, axis=-1)
@@ -338,7 +343,7 @@ class WholeMapSegmenter:
             nrm *= np.where(nrm[..., 2] < 0, -1.0, 1.0)[..., None]
             admissible = shaped & (nrm[..., 2] >= cos_cone)
             off = -np.einsum("thk,thk->th", nrm, tri[:, :, 0])
-            sp = st[:, None] + (rng.random((len(chunk), m)) * ct[:, None]).astype(np.int64)
+            sp = st[:, None] + (u_score * ct[:, None]).astype(np.int64)
             q = pts[order[sp]]  # (T, M, 3)
             eps = c.distance_threshold_m
             if kernels:
@@ -351,14 +356,20 @@ class WholeMapSegmenter:
             ar = np.arange(len(chunk))
             n_b, d_b, s_b = nrm[ar, best], off[ar, best], score[ar, best]
             ok = np.isfinite(s_b)
-            flattest = max(flattest, float(np.where(shaped, nrm[..., 2], -1.0).max()))
             cx, cy = centres[chunk, 0], centres[chunk, 1]
             nz = np.where(ok, n_b[:, 2], 1.0)  # inadmissible rows are dropped below
             # z = -(n_x x + n_y y + d) / n_z
             a = -n_b[:, 0] / nz
             b = -n_b[:, 1] / nz
             z0 = -(n_b[:, 0] * cx + n_b[:, 1] * cy + d_b) / nz
-            out[chunk[ok]] = np.column_stack([a, b, z0, s_b])[ok]
+            out[chunk[ok]] = np.column_stack([a, b, z0, s_b])[ok]  # chunks hold disjoint tiles
+            return float(np.where(shaped, nrm[..., 2], -1.0).max())
+
+        from .._parallel import over_cores
+
+        # the largest n_z of any hypothesis: the best tilt, for the error message
+        flattest = max([-1.0, *(f for part in over_cores(len(chunks), lambda ks: [fit(k) for k in ks])
+                                for f in part)])
         return out, float(np.rad2deg(np.arccos(np.clip(flattest, -1.0, 1.0))))
 
 
