@@ -163,10 +163,11 @@ def test_obstacle_distance_matches_brute_force():
     assert (ObstacleDistance.from_points(np.zeros((0, 3)), cap_m=7.0)(q) == 7.0).all()
 
 
-def test_obstacle_distance_equals_scipy_kd_tree_bit_for_bit():
-    """The Open3D index gives scipy's cKDTree distances exactly (both sqrt of the same float64
-    sum), on clumped obstacles (trees, walls) with queries on and far from them, float32 input,
-    an empty batch, and queries from several threads at once."""
+def test_obstacle_distance_equals_the_balanced_kd_tree_bit_for_bit():
+    """The unbalanced k-d tree (capped search, one worker for small batches) gives the balanced
+    cKDTree's uncapped distances exactly below the cap, on clumped obstacles (trees, walls) with
+    queries on and far from them, float32 input, an empty batch, and queries from several threads
+    at once (the index built by the first)."""
     from concurrent.futures import ThreadPoolExecutor
 
     from scipy.spatial import cKDTree

@@ -1,14 +1,16 @@
 r"""The distance to the obstacle set, :math:`d_2(r, \mathcal{O})`, for batches of points.
 
-A k-d tree over the obstacle points (Open3D's ``NearestNeighborSearch``, float64), thinned
-first on a voxel grid (Open3D's ``voxel_down_sample``, ``obstacle_voxel_m``). Why a k-d
-tree: the queries are 3-D points anywhere (terrain nodes, incenters, spline samples), so an
-exact Euclidean distance to the points is wanted rather than a grid approximation; each
-query is O(log n) and batches run on all cores. Open3D's rather than scipy's ``cKDTree``:
-the same distances, bit for bit (a test), 1.5-2x faster on the 3 M nodes of a 10 M point
-tile and 5-20x on the small batches of trajectory checks (no thread start per call).
-Distances are capped at ``cap_m``: kappa (eq. 5) is flat far from obstacles, so the cap
-changes nothing the planner sees.
+A k-d tree over the obstacle points (scipy's ``cKDTree``, sliding-midpoint splits:
+``balanced_tree=False, compact_nodes=False``), thinned first on a voxel grid (Open3D's
+``voxel_down_sample``, ``obstacle_voxel_m``). Why a k-d tree: the queries are 3-D points
+anywhere (cell centres, spline samples, path metrics), so an exact Euclidean distance to the
+points is wanted rather than a grid approximation; each query is O(log n), large batches run on
+all cores, small ones on one (no thread start per call). Why unbalanced: it builds in ~40 % of
+the balanced tree's time and of Open3D's (0.85 s against 2.0 s for a 2 km map's 2.5 M points,
+which every ``plan`` on a saved map pays once) and answers the cells' 4 M queries as fast
+(2.7 s against 2.9 s for Open3D's): the same distances either way (a test). Distances are
+capped at ``cap_m``: kappa (eq. 5) is flat far from obstacles, so the cap both bounds the
+search and changes nothing the planner sees.
 """
 
 from __future__ import annotations
@@ -22,6 +24,9 @@ import numpy as np
 from ..errors import TerrainError
 
 __all__ = ["ObstacleDistance"]
+
+#: Batches at least this large are queried on every core; smaller ones on one.
+PARALLEL_QUERIES = 20_000
 
 
 @dataclass(eq=False)
@@ -58,25 +63,21 @@ class ObstacleDistance:
                                "with NaN or inf")
         if len(self.points) == 0:
             return np.full(len(query), self.cap_m)
-        import open3d as o3d
-
-        with self._lock:  # one index, built once; queries from several threads take turns
-            _, d2 = self._built().knn_search(o3d.core.Tensor(np.ascontiguousarray(query, dtype=np.float64)), 1)
-        return np.minimum(np.sqrt(d2.numpy().reshape(-1)), self.cap_m)
+        workers = -1 if len(query) >= PARALLEL_QUERIES else 1
+        d, _ = self._built().query(query, k=1, distance_upper_bound=self.cap_m, workers=workers)
+        return np.minimum(d, self.cap_m)
 
     def prepare(self) -> ObstacleDistance:
         """Build the index now (else the first query does); returns self."""
         if len(self.points):
-            with self._lock:
-                self._built()
+            self._built()
         return self
 
     def _built(self):
-        if self._index is None:
-            import open3d as o3d
+        with self._lock:  # built once, by whichever thread asks first; queries need no lock
+            if self._index is None:
+                from scipy.spatial import cKDTree
 
-            index = o3d.core.nns.NearestNeighborSearch(o3d.core.Tensor(np.ascontiguousarray(self.points,
-                                                                                              dtype=np.float64)))
-            index.knn_index()
-            self._index = index
+                self._index = cKDTree(np.ascontiguousarray(self.points, dtype=np.float64), balanced_tree=False,
+                                      compact_nodes=False)
         return self._index
