@@ -307,24 +307,28 @@ def test_edge_key_order_is_the_stable_argsort(n_v, pairs):
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.integers(1, 40), st.integers(0, 200), st.integers(0, 2 ** 31))
-def test_csr_filled_on_every_core_is_the_serial_csr(n, m, seed):
-    """The CSR slots written by one chunk of sources per core are the serial counting sort's,
-    array for array (sources with no edge, a chunk with none, and repeated pairs included)."""
-    from ompl_tactical.planning._graph_kernels import (
-        csr_from_pairs,
-        csr_of_kept,
-        kept_rows,
-    )
+@given(st.integers(1, 40), st.integers(0, 200), st.integers(0, 2 ** 31), st.integers(2, 5))
+def test_csr_filled_on_every_core_is_the_serial_csr(n, m, seed, cores):
+    """The CSR slots written by one chunk of sources per core are those one core writes, array
+    for array (sources with no edge, a chunk with none, and repeated pairs included), and
+    numpy's stable sort by source."""
+    from unittest import mock
+
+    from ompl_tactical import _parallel
+    from ompl_tactical.planning._graph_kernels import csr_of_kept
 
     rng = np.random.default_rng(seed)
     edges = rng.integers(0, n, (m, 2)).astype(np.int32)
     keep = rng.random(m) < 0.8
     pos = rng.normal(0, 10, (n, 3))
-    got = csr_of_kept(edges, keep, n, pos)
-    pairs = kept_rows(edges, keep)
-    for a, b in zip(got, (pairs, *csr_from_pairs(pairs, n, pos))):
+    with mock.patch.object(_parallel, "core_count", lambda: 1):
+        serial = csr_of_kept(edges, keep, n, pos)
+    with mock.patch.object(_parallel, "core_count", lambda: cores):
+        got = csr_of_kept(edges, keep, n, pos)
+    for a, b in zip(got, serial):
         assert a.dtype == b.dtype and np.array_equal(a, b)
+    pairs = got[0]
+    assert np.array_equal(pairs, edges[keep])
     # numpy's answer: both directions, a stable sort by source (first-node pairs, then second-node)
     src = np.concatenate([pairs[:, 0], pairs[:, 1]])
     dst = np.concatenate([pairs[:, 1], pairs[:, 0]])

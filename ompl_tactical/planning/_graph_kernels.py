@@ -116,19 +116,28 @@ def csr_fill(pairs, indptr, positions, s_lo, s_hi, indices, lengths, pair_of):  
             pair_of[slot] = k
 
 
-@njit(cache=True, nogil=True)
-def csr_from_pairs(pairs, n, positions):  # pragma: no cover
+def csr_from_pairs(pairs, n, positions):
     """(indptr int32, indices int32, lengths float32, pair_of_edge int32): both directions of each
     undirected edge, grouped by source; within a source, first the edges where it is the pair's
     first node, then where it is the second, each in pair order (a stable sort by source). Lengths
-    are rounded up to float32, as :func:`~ompl_tactical.planning.astar.csr_lengths` does."""
-    count = csr_indptr(pairs, n)
+    are rounded up to float32, as :func:`~ompl_tactical.planning.astar.csr_lengths` does.
+
+    The slots are filled on every core (:func:`csr_fill`), each core taking the sources that hold
+    its share of the edges: the writes scatter over memory, so one core waited on them (6.4 s for a
+    2 km map's 87 M directed edges). Not JIT-compiled itself: it calls the kernels."""
+    from .._parallel import core_count, over_cores
+
+    indptr = csr_indptr(pairs, n)
     m = pairs.shape[0]
     indices = np.empty(2 * m, np.int32)
     lengths = np.empty(2 * m, np.float32)
     pair_of = np.empty(2 * m, np.int32)
-    csr_fill(pairs, count, positions, 0, n, indices, lengths, pair_of)
-    return count.astype(np.int32), indices, lengths, pair_of
+    parts = max(1, min(core_count(), n))
+    bounds = [min(int(b), n) for b in np.searchsorted(indptr, np.linspace(0, 2 * m, parts + 1)[1:-1])]
+    cuts = [0, *bounds, n]
+    over_cores(len(cuts) - 1, lambda chunk: [csr_fill(pairs, indptr, positions, cuts[i], cuts[i + 1], indices,
+                                                      lengths, pair_of) for i in chunk])
+    return indptr.astype(np.int32), indices, lengths, pair_of
 
 
 @njit(cache=True, nogil=True)
@@ -184,21 +193,7 @@ def candidate_edges(tri, n_v):  # pragma: no cover
 
 
 def csr_of_kept(edges, keep, n, positions):
-    """(pairs, indptr, indices, lengths, pair_of_edge) of the kept edges (:func:`kept_rows`,
-    :func:`csr_from_pairs`'s arrays), the slots filled on every core: each core takes the sources
-    holding its share of the edges (the writes scatter over memory, so one core waited on them:
-    6.4 s for a 2 km map's 87 M directed edges). Not JIT-compiled itself: it calls the kernels."""
-    from .._parallel import core_count, over_cores
-
+    """(pairs, indptr, indices, lengths, pair_of_edge) of the kept edges (:func:`kept_rows`, then
+    :func:`csr_from_pairs`)."""
     pairs = kept_rows(edges, keep)
-    indptr = csr_indptr(pairs, n)
-    m = pairs.shape[0]
-    indices = np.empty(2 * m, np.int32)
-    lengths = np.empty(2 * m, np.float32)
-    pair_of = np.empty(2 * m, np.int32)
-    parts = max(1, min(core_count(), n))
-    bounds = [min(int(b), n) for b in np.searchsorted(indptr, np.linspace(0, 2 * m, parts + 1)[1:-1])]
-    cuts = [0, *bounds, n]
-    over_cores(len(cuts) - 1, lambda chunk: [csr_fill(pairs, indptr, positions, cuts[i], cuts[i + 1], indices,
-                                                      lengths, pair_of) for i in chunk])
-    return pairs, indptr.astype(np.int32), indices, lengths, pair_of
+    return (pairs, *csr_from_pairs(pairs, n, positions))

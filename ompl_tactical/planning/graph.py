@@ -151,7 +151,7 @@ def build_search_graph(tmap: TerrainMap, vehicle: VehicleConfig, planner: Planne
     keep = np.empty(len(edges), np.bool_)
     px, py = np.ascontiguousarray(pos[:, 0]), np.ascontiguousarray(pos[:, 1])
     args = layer.kernel_args
-    over_cores(len(edges), lambda chunk: valid_edges(edges, int(chunk[0]), int(chunk[-1]) + 1, valid, px, py,
+    over_cores(len(edges), lambda chunk: valid_edges(edges, chunk.start, chunk.stop, valid, px, py,
                                                      *args, keep))
     if len(edges) >= 2 ** 30:
         raise PlanningError(f"A* takes graphs below 2**31 edges, got {2 * len(edges)} candidates")

@@ -19,11 +19,6 @@ __all__ = ["plot_terrain_map", "draw_map", "save_figure"]
 MAX_PIXELS = 1000
 
 
-def _block_first(values: np.ndarray, step: int) -> np.ndarray:
-    """Every ``step``-th cell of ``values`` in both axes: the height shading of a large map."""
-    return values[::step, ::step]
-
-
 def _block_any(mask: np.ndarray, step: int) -> np.ndarray:
     """(ceil(ny / step), ceil(nx / step)) bool: whether any cell of each step x step block is set, so
     an obstacle of one cell still shows on a map drawn in blocks."""
@@ -47,7 +42,7 @@ def draw_map(ax, tmap: TerrainMap, unexplored: bool = True):
     v = tmap.voxels
     ext = v.grid.extent
     step = max(1, -(-max(v.shape) // MAX_PIXELS))  # a figure shows ~1000 pixels across: no more cells
-    z = v.ground if step == 1 else _block_first(v.ground, step)
+    z = v.ground[::step, ::step]  # the height shading: every step-th cell
     # the blocks of the last row and column reach past the map when its size is not a multiple of step
     shown = (ext[0], ext[0] + z.shape[1] * step * v.cell_m, ext[2], ext[2] + z.shape[0] * step * v.cell_m)
     ls = LightSource(azdeg=315, altdeg=45)

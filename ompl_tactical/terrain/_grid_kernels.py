@@ -52,7 +52,7 @@ def bilinear_many(grid, ox, oy, cell, xs, ys):
 
     out = np.empty(xs.shape[0])
     over_cores(xs.shape[0], lambda chunk: bilinear_range(grid, float(ox), float(oy), float(cell), xs, ys, out,
-                                                         int(chunk[0]), int(chunk[-1]) + 1))
+                                                         chunk.start, chunk.stop))
     return out
 
 

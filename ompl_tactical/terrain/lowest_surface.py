@@ -109,11 +109,11 @@ def square_filter(z: np.ndarray, size: int, filter1d) -> np.ndarray:
     ny, nx = z.shape
 
     def along_rows(chunk):
-        band = slice(int(chunk[0]), int(chunk[-1]) + 1)
+        band = slice(chunk.start, chunk.stop)
         filter1d(z[band], size, axis=1, mode="nearest", output=rows[band])
 
     def along_columns(chunk):
-        band = slice(int(chunk[0]), int(chunk[-1]) + 1)
+        band = slice(chunk.start, chunk.stop)
         filter1d(rows[:, band], size, axis=0, mode="nearest", output=out[:, band])
 
     over_cores(ny, along_rows)
