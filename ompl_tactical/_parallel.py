@@ -1,10 +1,13 @@
-"""One chunk of work per core, in threads, for numba kernels that release the GIL."""
+"""One chunk of work per core, in threads, for kernels that release the GIL (numba's, scipy's
+k-d tree queries)."""
 
 from __future__ import annotations
 
 import os
 
-__all__ = ["core_count", "over_cores"]
+import numpy as np
+
+__all__ = ["core_count", "over_cores", "tree_query"]
 
 
 def core_count() -> int:
@@ -31,3 +34,18 @@ def over_cores(n: int, work) -> list:
         return [work(chunks[0])]
     with ThreadPoolExecutor(max_workers=len(chunks)) as pool:
         return list(pool.map(work, chunks))
+
+
+def tree_query(tree, points, parallel_from: int = 20_000, **kwargs):
+    """``tree.query(points, **kwargs)`` (scipy's ``cKDTree``), on every core for batches of at
+    least ``parallel_from`` points: one chunk per core, each queried with ``workers=1`` in the
+    threads of :func:`over_cores`, which are joined before a Ctrl-C leaves the call.
+
+    Why not scipy's own ``workers=-1``: a KeyboardInterrupt landing while it waits for its
+    threads leaves them running (scipy 1.17) while the caller unwinds, and the process then
+    crashes (SIGSEGV in ``query_single_point``, seen in the CLI's Ctrl-C test; a regression test
+    reproduces it). The results are the same: every query is independent of the others."""
+    if len(points) < parallel_from:
+        return tree.query(points, workers=1, **kwargs)
+    parts = over_cores(len(points), lambda r: tree.query(points[r.start:r.stop], workers=1, **kwargs))
+    return tuple(np.concatenate(found) for found in zip(*parts))

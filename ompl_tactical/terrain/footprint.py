@@ -169,6 +169,8 @@ def _bound_verdicts(rots: np.ndarray, poses: np.ndarray, cells: np.ndarray, half
 def _near_band(points: np.ndarray, centres: np.ndarray, radius: float) -> np.ndarray:
     from scipy.spatial import cKDTree
 
-    d, _ = cKDTree(centres).query(points[:, :2], k=1, distance_upper_bound=radius, workers=-1)
+    from .._parallel import tree_query
+
+    d, _ = tree_query(cKDTree(centres), np.ascontiguousarray(points[:, :2]), k=1, distance_upper_bound=radius)
     return np.isfinite(d)
 

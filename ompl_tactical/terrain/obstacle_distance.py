@@ -10,7 +10,9 @@ the balanced tree's time and of Open3D's (0.85 s against 2.0 s for a 2 km map's 
 which every ``plan`` on a saved map pays once) and answers the cells' 4 M queries as fast
 (2.7 s against 2.9 s for Open3D's): the same distances either way (a test). Distances are
 capped at ``cap_m``: kappa (eq. 5) is flat far from obstacles, so the cap both bounds the
-search and changes nothing the planner sees.
+search and changes nothing the planner sees. Large batches are split over the cores by
+:func:`~ompl_tactical._parallel.tree_query`, not scipy's ``workers=-1`` (whose threads outlive a
+Ctrl-C and crash the process).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from .._parallel import tree_query
 from ..errors import TerrainError
 
 __all__ = ["ObstacleDistance"]
@@ -63,8 +66,7 @@ class ObstacleDistance:
                                "with NaN or inf")
         if len(self.points) == 0:
             return np.full(len(query), self.cap_m)
-        workers = -1 if len(query) >= PARALLEL_QUERIES else 1
-        d, _ = self._built().query(query, k=1, distance_upper_bound=self.cap_m, workers=workers)
+        d, _ = tree_query(self._built(), query, PARALLEL_QUERIES, k=1, distance_upper_bound=self.cap_m)
         return np.minimum(d, self.cap_m)
 
     def prepare(self) -> ObstacleDistance:
