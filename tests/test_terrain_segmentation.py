@@ -1,6 +1,8 @@
 import numpy as np
 import pytest
 from conftest import shared_file
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ompl_tactical.config import SegmentationConfig
 from ompl_tactical.errors import SegmentationError
@@ -146,6 +148,28 @@ def test_isprs_filter_test_samples():
         # Type II reaches 13.9 % on samp53: the vegetation on its quarry faces is taken with them
         assert e["type_i"] <= 5.0 and e["type_ii"] <= 15.0, (name, e)
     assert np.mean(list(totals.values())) <= 3.0, totals
+
+
+@pytest.mark.slow
+def test_isprs_bridge_deck_is_ground_on_request():
+    """samp21's footbridge (1-1.5 m spacing; one end on the ground, the other off the map's edge,
+    trees beside it): ``bridges: ground`` takes its deck, a strip ~85 m long; on the other five
+    samples the option changes nothing (samp42's trains and platform roofs run off the map too,
+    but no end of theirs meets the ground at large)."""
+    for name in ISPRS_BOUNDS:
+        cloud = read_cloud(shared_file(f"isprs/{name}.las"))
+        by_default = segment_cloud(cloud)
+        drivable = segment_cloud(cloud, SegmentationConfig(bridges="ground"))
+        changed = by_default != drivable
+        if name != "samp21":
+            assert not changed.any(), (name, int(changed.sum()))
+            continue
+        deck = changed & (drivable == 0)
+        assert deck.sum() >= 450 and (cloud.labels[deck] == 1).mean() > 0.98
+        assert (changed & (drivable == 1)).sum() <= 20  # the ground around it barely moves
+        xy = cloud.points[deck, :2] - cloud.points[deck, :2].mean(axis=0)
+        spread, axes = np.linalg.eigh(np.cov(xy.T))
+        assert np.ptp(xy @ axes[:, 1]) > 70 and np.sqrt(spread[0]) < 5, np.sqrt(spread)  # long and narrow
 
 
 def test_a_roof_reaching_the_tile_edges_is_not_ground():
@@ -328,3 +352,45 @@ def test_a_survey_with_many_multipath_returns_keeps_its_ground(seed, density):
     predicted = segment_cloud(PointCloud(points=np.vstack([cloud.points, low]), labels=labels, source="multipath"))
     e = filter_test_errors(predicted, labels)
     assert e["type_i"] <= 3.0 and e["type_ii"] <= 6.0, e
+
+
+
+def _step_components_by_search(cells, z, step):
+    """A breadth-first search from each unlabelled cell in row-major order (the reference)."""
+    ny, nx = cells.shape
+    out = np.zeros((ny, nx), np.int64)
+    n = 0
+    for r0 in range(ny):
+        for c0 in range(nx):
+            if not cells[r0, c0] or out[r0, c0]:
+                continue
+            n += 1
+            out[r0, c0] = n
+            todo = [(r0, c0)]
+            while todo:
+                r, c = todo.pop()
+                for dr in (-1, 0, 1):
+                    for dc in (-1, 0, 1):
+                        r2, c2 = r + dr, c + dc
+                        if (0 <= r2 < ny and 0 <= c2 < nx and cells[r2, c2] and not out[r2, c2]
+                                and abs(z[r, c] - z[r2, c2]) <= step):
+                            out[r2, c2] = n
+                            todo.append((r2, c2))
+    return out
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 12), st.integers(1, 12), st.floats(0.0, 2.0))
+def test_step_components(seed, ny, nx, step):
+    """Cells 8-connected through steps <= max_step, numbered by their first cell in row-major
+    order: a breadth-first search's answer, and with no limit ``ndimage.label``'s."""
+    from scipy import ndimage
+
+    from ompl_tactical.terrain.segmentation import _step_components
+
+    rng = np.random.default_rng(seed)
+    cells = rng.random((ny, nx)) < 0.6
+    z = rng.normal(0, 1, (ny, nx))
+    want, _ = ndimage.label(cells, structure=np.ones((3, 3), bool))
+    np.testing.assert_array_equal(_step_components(cells, z, np.inf), want)
+    np.testing.assert_array_equal(_step_components(cells, z, step), _step_components_by_search(cells, z, step))

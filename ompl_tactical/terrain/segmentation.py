@@ -245,7 +245,7 @@ class WholeMapSegmenter:
             roof &= ~_low_rimmed(roof, ground_cells, zmin, self.roof_height_m, reach)
         ground_cells = np.where(roof, np.nan, ground_cells)
         if c.bridges == "ground":
-            deck = _bridge_decks(filled, known, objects | roof, np.isfinite(ground_cells), c)
+            deck = _bridge_decks(filled, known, objects | roof, np.isfinite(ground_cells), c, spacing)
             ground_cells = np.where(deck & known, zmin, ground_cells)
         return fill_push_pull(ground_cells)
 
@@ -403,41 +403,69 @@ def _point_spacing(xy: np.ndarray, lo: np.ndarray) -> float:
     return float(np.sqrt(25.0 * occupied / max(len(xy), 1)))
 
 
+#: Bridge decks (``bridges: ground``): neighbouring deck cells differ by at most this much (a deck is
+#: one continuous surface; the trees or roofs beside it stand apart by more)...
+DECK_STEP_M = 0.5
+#: ... their known cells lie within this RMS of a quadratic surface (an arched or ramped deck, not
+#: a crown or a gabled roof) ...
+DECK_RMS_M = 0.3
+#: ... the deck is at least this long, and its two ends (lane-wide stretches) this far apart ...
+DECK_LENGTH_M = 10.0
+#: ... one end at least a stretch of rim this long (a lane) joined to the map's ground at large: a
+#: step-connected piece of ground of at least DECK_GROUND_M2 (not a patch of roof left as ground) ...
+LANE_M = 3.0
+DECK_GROUND_M2 = 500.0
+#: ... the other joined too, or where the deck crosses the map's edge, along at least this much.
+EDGE_END_M = 2.0
+
+
 def _bridge_decks(filled: np.ndarray, known: np.ndarray, raised: np.ndarray, ground: np.ndarray,
-                  c: SegmentationConfig) -> np.ndarray:
+                  c: SegmentationConfig, spacing: float) -> np.ndarray:
     """Raised cells that a vehicle can drive onto: bridge decks, ramps to them (the option
     ``bridges: ground``; the benchmarks count decks as objects).
 
-    A deck is an 8-connected component of raised cells (``raised``: flagged by the
-    openings or a roof) that is at least 10 m long, smooth (its known cells within 0.3 m
-    RMS of their least-squares plane, so no crown or gabled roof) and continuous with the
-    ground (a step of at most ``max_step_m`` from a neighbouring ground cell) along at
-    least two stretches of its rim, each 3 m long (a lane) and 10 m apart (its two ends),
-    while standing above the ground along at least a third of its rim (its sides). A roof
-    meets the ground through walls, nowhere along a lane's width within a step.
+    A deck is a component of raised cells (``raised``: flagged by the openings or a roof),
+    8-connected through steps of at most :data:`DECK_STEP_M` (so the trees along a deck, or
+    the vehicles on the road beneath, are not part of it), at least :data:`DECK_LENGTH_M` long,
+    smooth (its known cells within :data:`DECK_RMS_M` RMS of their least-squares quadratic
+    surface: an arched deck or a ramp, no crown or gabled roof), standing above the ground
+    along at least a third of its rim (its sides) and with two ends :data:`DECK_LENGTH_M`
+    apart. One end, at least, is a stretch of rim :data:`LANE_M` long continuous with the map's
+    ground at large (a step of at most ``max_step_m`` from a neighbouring ground cell of a
+    step-connected piece of ground of :data:`DECK_GROUND_M2` or more); the other is another such
+    stretch or where the deck crosses the map's edge (it goes on where the map stops: unexplored,
+    as the paper takes it) along at least :data:`EDGE_END_M`. Rim cells up to the point
+    ``spacing`` apart belong to one stretch (a sparse survey has a return in only some of them).
+    A roof meets the ground through walls, nowhere along a lane's width within a step; a train or
+    a platform roof running off the map has no joined end.
     """
     from scipy import ndimage
 
-    labels, n = ndimage.label(raised, structure=np.ones((3, 3), bool))
+    labels = _step_components(raised, filled, DECK_STEP_M)
     deck = np.zeros(raised.shape, bool)
-    if n == 0:
-        return deck
     ny, nx = raised.shape
     rows, cols = np.indices(raised.shape)
+    border = np.zeros(raised.shape, bool)
+    border[[0, -1], :] = border[:, [0, -1]] = True
+    reach = max(1, int(np.ceil(spacing / c.cell_m / 2)))  # cells `spacing` apart: their squares touch
+    square = np.ones((2 * reach + 1,) * 2, bool)
+    land = None
     for k, sl in enumerate(ndimage.find_objects(labels), start=1):
+        if sl is None or np.hypot(sl[0].stop - sl[0].start, sl[1].stop - sl[1].start) * c.cell_m < DECK_LENGTH_M:
+            continue
         r0, r1 = max(sl[0].start - 1, 0), min(sl[0].stop + 1, ny)
         c0, c1 = max(sl[1].start - 1, 0), min(sl[1].stop + 1, nx)
         win = (slice(r0, r1), slice(c0, c1))
         mine = labels[win] == k
-        if np.hypot(sl[0].stop - sl[0].start, sl[1].stop - sl[1].start) * c.cell_m < 10.0:
-            continue
         pts = mine & known[win]
         if pts.sum() < 6:
             continue
-        a = np.column_stack([rows[win][pts], cols[win][pts], np.ones(int(pts.sum()))]) * [c.cell_m, c.cell_m, 1]
+        y, x = rows[win][pts] * c.cell_m, cols[win][pts] * c.cell_m
+        y, x = y - y.mean(), x - x.mean()
+        a = np.column_stack([np.ones(len(x)), x, y, x * x, x * y, y * y])
         z = filled[win][pts]
         coef, *_ = np.linalg.lstsq(a, z, rcond=None)
-        if np.sqrt(np.mean((a @ coef - z) ** 2)) > 0.3:
+        if np.sqrt(np.mean((a @ coef - z) ** 2)) > DECK_RMS_M:
             continue
         # rim: ground cells 8-adjacent to the component, continuous or not with it
         ring = ndimage.binary_dilation(mine, structure=np.ones((3, 3), bool)) & ~mine & ground[win]
@@ -446,19 +474,74 @@ def _bridge_decks(filled: np.ndarray, known: np.ndarray, raised: np.ndarray, gro
         nearest = ndimage.distance_transform_edt(~mine, return_distances=False, return_indices=True)
         zr = filled[win][ring]
         zi = filled[win][nearest[0][ring], nearest[1][ring]]
-        joined = np.abs(zi - zr) <= c.max_step_m
-        if joined.sum() < 2 or (zi - zr > c.max_step_m).mean() < 1 / 3:
+        if (zi - zr > c.max_step_m).mean() < 1 / 3:
             continue
-        # the ends: stretches of joined rim at least 3 m long (a lane wide), two of them 10 m apart
-        ends = np.zeros(mine.shape, bool)
-        ends[ring] = joined
-        end_labels, n_ends = ndimage.label(ends, structure=np.ones((3, 3), bool))
-        centres = [np.mean(np.nonzero(end_labels == e), axis=1) * c.cell_m for e in range(1, n_ends + 1)
-                   if np.count_nonzero(end_labels == e) * c.cell_m >= 3.0]
-        if len(centres) < 2 or max(np.hypot(*(p - q)) for p in centres for q in centres) < 10.0:
+        if land is None:  # the map's ground at large: step-connected ground, DECK_GROUND_M2 or more
+            parts = _step_components(ground, filled, c.max_step_m)
+            land = (np.bincount(parts.ravel()) * c.cell_m ** 2 >= DECK_GROUND_M2)[parts] & ground
+        joined = _cells_where(ring, np.abs(zi - zr) <= c.max_step_m) & land[win]
+        joined_ends = _stretches(joined, square, LANE_M / c.cell_m)
+        if not joined_ends:
+            continue  # a deck is reached from the ground inside the map
+        edge_ends = _stretches(mine & border[win], square, EDGE_END_M / c.cell_m)
+        ends = np.array(joined_ends + edge_ends) * c.cell_m
+        if np.hypot(*(ends[:, None] - ends[None]).transpose(2, 0, 1)).max() < DECK_LENGTH_M:
             continue
         deck[win] |= mine
     return deck
+
+
+def _stretches(cells: np.ndarray, square: np.ndarray, min_cells: float) -> list[tuple[float, float]]:
+    """The (row, col) centres of the stretches of ``cells`` at least ``min_cells`` long (the
+    diagonal of their box), cells whose ``square``s touch belonging to one stretch."""
+    from scipy import ndimage
+
+    if not cells.any():
+        return []
+    stretch, n = ndimage.label(ndimage.binary_dilation(cells, structure=square), structure=np.ones((3, 3), bool))
+    out = []
+    for e in range(1, n + 1):
+        r, q = np.nonzero(cells & (stretch == e))
+        if np.hypot(np.ptp(r) + 1, np.ptp(q) + 1) >= min_cells:
+            out.append((float(r.mean()), float(q.mean())))
+    return out
+
+
+def _cells_where(mask: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """A mask of ``mask``'s shape: ``mask``'s cells (in row-major order) where ``values`` holds."""
+    out = np.zeros(mask.shape, bool)
+    out[mask] = values
+    return out
+
+
+def _step_components(cells: np.ndarray, z: np.ndarray, max_step: float) -> np.ndarray:
+    """(ny, nx) int labels (0 outside ``cells``, 1.. per component) of the cells 8-connected
+    through neighbours whose ``z`` differ by at most ``max_step``, numbered in row-major order of
+    their first cell (as ``ndimage.label`` numbers)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    ny, nx = cells.shape
+    index = np.arange(ny * nx).reshape(ny, nx)
+    a, b = [index[cells]], [index[cells]]  # each cell joined to itself: the singletons count
+    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        here = (slice(0, ny - dr), slice(max(0, -dc), nx - max(0, dc)))
+        there = (slice(dr, ny), slice(max(0, dc), nx - max(0, -dc)))
+        ok = cells[here] & cells[there] & (np.abs(z[here] - z[there]) <= max_step)
+        a.append(index[here][ok])
+        b.append(index[there][ok])
+    i, j = np.concatenate(a), np.concatenate(b)
+    graph = coo_matrix((np.ones(len(i), np.int8), (i, j)), shape=(ny * nx, ny * nx)).tocsr()
+    _, component = connected_components(graph, directed=False)
+    component = component.reshape(ny, nx)
+    # renumber the components that hold cells by their first cell in row-major order
+    out = np.zeros((ny, nx), np.int64)
+    flat = component[cells]
+    _, first_at, inverse = np.unique(flat, return_index=True, return_inverse=True)
+    rank = np.empty(len(first_at), np.int64)
+    rank[np.argsort(first_at, kind="stable")] = np.arange(1, len(first_at) + 1)
+    out[cells] = rank[inverse]
+    return out
 
 
 def _low_rimmed(roof: np.ndarray, ground: np.ndarray, zmin: np.ndarray, step_m: float, reach_cells: int) -> np.ndarray:
