@@ -130,8 +130,8 @@ def test_a_break_inside_one_component_does_not_make_it_a_plateau():
 
 
 # total error % per ISPRS sample (Sithole & Vosselman 2004), with a margin over what the
-# defaults reach (README: 2.91 / 1.30 / 2.54 / 2.50 / 4.23 / 2.68, mean 2.69)
-ISPRS_BOUNDS = {"samp12": 3.4, "samp21": 1.8, "samp31": 3.0, "samp42": 2.9, "samp53": 5.0, "samp61": 3.4}
+# defaults reach (README: 2.91 / 1.30 / 2.54 / 2.50 / 4.23 / 1.37, mean 2.47)
+ISPRS_BOUNDS = {"samp12": 3.4, "samp21": 1.8, "samp31": 3.0, "samp42": 2.9, "samp53": 5.0, "samp61": 1.8}
 
 
 @pytest.mark.slow
@@ -170,6 +170,44 @@ def test_isprs_bridge_deck_is_ground_on_request():
         xy = cloud.points[deck, :2] - cloud.points[deck, :2].mean(axis=0)
         spread, axes = np.linalg.eigh(np.cov(xy.T))
         assert np.ptp(xy @ axes[:, 1]) > 70 and np.sqrt(spread[0]) < 5, np.sqrt(spread)  # long and narrow
+
+
+def _dike_tile(seed: int, density: float, through: bool) -> tuple[PointCloud, np.ndarray]:
+    """200 m x 200 m of gently sloping ground with a dike across it (6 m high, a 6 m crest,
+    1:1.5 flanks; edge to edge, or 160 m long with ramps at its ends), a flat roof of 30 m x
+    40 m standing 8 m high, and trees; returns the cloud and which returns lie on the dike."""
+    rng = np.random.default_rng(seed)
+    n = int(density * 200 * 200)
+    xy = rng.uniform(0, 200, (n, 2))
+    a = np.pi / 6
+    across = np.abs((xy[:, 0] - 100) * np.sin(a) - (xy[:, 1] - 100) * np.cos(a))
+    along = (xy[:, 0] - 100) * np.cos(a) + (xy[:, 1] - 100) * np.sin(a)
+    dike = np.clip(6.0 - np.maximum(across - 3.0, 0) / 1.5, 0, None)
+    if not through:
+        dike *= np.clip((80 - np.abs(along)) / 9.0, 0, 1)
+    z = 0.02 * xy[:, 0] + dike + rng.normal(0, 0.03, n)
+    labels = np.zeros(n, np.int8)
+    roof = (np.abs(xy[:, 0] - 40) < 15) & (np.abs(xy[:, 1] - 160) < 20)
+    z[roof] = 0.8 + 8.0 + rng.normal(0, 0.03, int(roof.sum()))
+    labels[roof] = 1
+    for cx, cy in rng.uniform(20, 180, (12, 2)):
+        crown = (np.hypot(xy[:, 0] - cx, xy[:, 1] - cy) < 4) & ~roof & (rng.random(n) < 0.7)
+        z[crown] += rng.uniform(4, 12, int(crown.sum()))
+        labels[crown] = 1
+    return PointCloud(points=np.column_stack([xy, z]), labels=labels, source="dike"), (dike > 0.5) & (labels == 0)
+
+
+@pytest.mark.parametrize("through", [True, False])
+@pytest.mark.parametrize("density, share", [(1.0, 0.99), (0.2, 0.75)])
+def test_an_embankment_is_ground(through, density, share):
+    """A dike's crest is narrower than the openings' windows, so they remove it as they would a
+    row of houses (before the landform rule 51-75 % of its returns stayed ground): it meets the
+    ground in small steps along its flanks (and ramps), a roof through walls. At samp61's
+    density (0.2 points/m^2, 2.2 m apart) its flanks look steeper and part of it stays lost."""
+    cloud, on_dike = _dike_tile(1, density, through)
+    labels = segment_cloud(cloud)
+    assert (labels[on_dike] == 0).mean() >= share
+    assert (labels[cloud.labels == 1] == 1).mean() > 0.99  # the roof and the trees stay objects
 
 
 def test_a_roof_reaching_the_tile_edges_is_not_ground():

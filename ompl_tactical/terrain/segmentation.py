@@ -34,7 +34,12 @@ returns per-point labels (0 terrain, 1 obstacle).
        not) and 2 m (a storey) above the ground within about three point spacings where
        there is ground that near (so a terrace bench or a bump on an embankment is not).
        No rim of ground around the roof is needed: a roof reaching the map's edge is
-       judged on the rim it has.
+       judged on the rim it has. *Landforms* go back to the ground: a raised area of at
+       least 1000 m^2 (its cells joined through steps of at most 0.5 m), standing a storey
+       above the ground around it, that meets that ground in small steps along at least a
+       fifth of its rim, is an embankment, a dike or a mound, whose top the openings remove
+       as they would a roof: a building meets the ground through walls all round, a bridge
+       along its whole sides.
     4. *Classification*: every return within ``threshold_m`` plus ``threshold_slope_scalar``
        times the local slope of the ground surface is terrain (first with the wider
        ``provisional_threshold_m`` and ``provisional_slope_scalar`` band, from which the
@@ -244,8 +249,11 @@ class WholeMapSegmenter:
             reach = max(3, int(np.ceil(3 * spacing / c.cell_m)))
             roof &= ~_low_rimmed(roof, ground_cells, zmin, self.roof_height_m, reach)
         ground_cells = np.where(roof, np.nan, ground_cells)
+        raised = objects | roof
+        landform = _landforms(filled, known, raised, ground_cells, c, self.roof_height_m)
+        ground_cells = np.where(landform & known, zmin, ground_cells)
         if c.bridges == "ground":
-            deck = _bridge_decks(filled, known, objects | roof, np.isfinite(ground_cells), c, spacing)
+            deck = _bridge_decks(filled, known, raised & ~landform, np.isfinite(ground_cells), c, spacing)
             ground_cells = np.where(deck & known, zmin, ground_cells)
         return fill_push_pull(ground_cells)
 
@@ -401,6 +409,61 @@ def _point_spacing(xy: np.ndarray, lo: np.ndarray) -> float:
     cells = Grid.covering(xy, 5.0, origin=lo)
     occupied = np.count_nonzero(np.bincount(cells.flat_index(xy), minlength=cells.size))
     return float(np.sqrt(25.0 * occupied / max(len(xy), 1)))
+
+
+#: Landforms (stage 3): a raised area at least this large (its cells joined through steps of at most
+#: DECK_STEP_M) ...
+LANDFORM_M2 = 1000.0
+#: ... meeting the ground within a step along at least this share of its rim ...
+LANDFORM_JOINED = 0.2
+
+
+def _landforms(filled: np.ndarray, known: np.ndarray, raised: np.ndarray, ground_cells: np.ndarray,
+               c: SegmentationConfig, height_m: float) -> np.ndarray:
+    """(ny, nx) bool: raised cells that are terrain: embankments, dikes, mounds.
+
+    A component of ``raised`` cells 8-connected through steps of at most :data:`DECK_STEP_M`
+    (a landform's surface is continuous; the trees or roofs on and beside it stand apart), of
+    at least :data:`LANDFORM_M2`, whose known cells stand ``height_m`` (their 90th percentile)
+    above the ground surface filled in under it, and whose rim meets the known ground
+    (``ground_cells`` finite) within ``max_step_m`` of the component's nearest cell along at
+    least :data:`LANDFORM_JOINED` of it. A building meets the ground through walls all round
+    (none of the ISPRS samples' roofs reaches 0.2), a bridge along its whole sides (samp21's:
+    0.14, its two ends only), a landform through its slopes (samp61's embankments: 0.24-0.94).
+    """
+    from scipy import ndimage
+
+    out = np.zeros(raised.shape, bool)
+    # a landform lies inside an 8-connected component of raised cells at least as large
+    coarse, _ = ndimage.label(raised, structure=np.ones((3, 3), bool))
+    big = (np.bincount(coarse.ravel()) * c.cell_m ** 2 >= LANDFORM_M2)[coarse] & raised
+    if not big.any():
+        return out
+    labels = _step_components(big, filled, DECK_STEP_M)
+    ground = np.isfinite(ground_cells)
+    base = None
+    ny, nx = raised.shape
+    sizes = np.bincount(labels.ravel()) * c.cell_m ** 2
+    for k, sl in enumerate(ndimage.find_objects(labels), start=1):
+        if sl is None or sizes[k] < LANDFORM_M2:
+            continue
+        win = (slice(max(sl[0].start - 1, 0), min(sl[0].stop + 1, ny)),
+               slice(max(sl[1].start - 1, 0), min(sl[1].stop + 1, nx)))
+        mine = labels[win] == k
+        ring = ndimage.binary_dilation(mine, structure=np.ones((3, 3), bool)) & ~mine & ground[win]
+        inner = mine & known[win]
+        if not ring.any() or not inner.any():
+            continue
+        nearest = ndimage.distance_transform_edt(~mine, return_distances=False, return_indices=True)
+        step = filled[win][nearest[0][ring], nearest[1][ring]] - filled[win][ring]
+        if (np.abs(step) <= c.max_step_m).mean() < LANDFORM_JOINED:
+            continue
+        if base is None:  # the ground filled in under every raised area
+            base = fill_push_pull(ground_cells)
+        if np.percentile(filled[win][inner] - base[win][inner], 90) < height_m:
+            continue
+        out[win] |= mine
+    return out
 
 
 #: Bridge decks (``bridges: ground``): neighbouring deck cells differ by at most this much (a deck is
