@@ -165,8 +165,11 @@ def test_a_killed_worker_loses_nothing_and_counts_nothing_twice(tmp_path):
         while time.time() < deadline and not killed:
             if any((out / "tasks").glob("*/result.json")):  # the map is built and tasks are running
                 try:
+                    # a leaf Python process that is not multiprocessing's resource tracker: killing
+                    # that one instead (it is a leaf too) made this test fail on the tracker's warnings
                     workers = [p for p in psutil.Process(os.getpid()).children(recursive=True)
-                               if p.children() == [] and "python" in p.name().lower()]
+                               if p.children() == [] and "python" in p.name().lower()
+                               and not any("resource_tracker" in part for part in p.cmdline())]
                     if workers:
                         workers[-1].kill()
                         killed.append(workers[-1].pid)
