@@ -411,10 +411,13 @@ def _point_spacing(xy: np.ndarray, lo: np.ndarray) -> float:
     return float(np.sqrt(25.0 * occupied / max(len(xy), 1)))
 
 
+#: A continuous raised surface (a landform, a bridge deck): neighbouring cells differ by at most
+#: this much (the trees or roofs on and beside it stand apart by more).
+SURFACE_STEP_M = 0.5
 #: Landforms (stage 3): a raised area at least this large (its cells joined through steps of at most
-#: DECK_STEP_M) ...
+#: SURFACE_STEP_M) ...
 LANDFORM_M2 = 1000.0
-#: ... meeting the ground within a step along at least this share of its rim ...
+#: ... meeting the ground within a step along at least this share of its rim.
 LANDFORM_JOINED = 0.2
 
 
@@ -422,14 +425,15 @@ def _landforms(filled: np.ndarray, known: np.ndarray, raised: np.ndarray, ground
                c: SegmentationConfig, height_m: float) -> np.ndarray:
     """(ny, nx) bool: raised cells that are terrain: embankments, dikes, mounds.
 
-    A component of ``raised`` cells 8-connected through steps of at most :data:`DECK_STEP_M`
+    A component of ``raised`` cells 8-connected through steps of at most :data:`SURFACE_STEP_M`
     (a landform's surface is continuous; the trees or roofs on and beside it stand apart), of
     at least :data:`LANDFORM_M2`, whose known cells stand ``height_m`` (their 90th percentile)
     above the ground surface filled in under it, and whose rim meets the known ground
     (``ground_cells`` finite) within ``max_step_m`` of the component's nearest cell along at
     least :data:`LANDFORM_JOINED` of it. A building meets the ground through walls all round
-    (none of the ISPRS samples' roofs reaches 0.2), a bridge along its whole sides (samp21's:
-    0.14, its two ends only), a landform through its slopes (samp61's embankments: 0.24-0.94).
+    (the six ISPRS samples' roofs of 1000 m^2 or more: at most 0.11), a bridge along its whole
+    sides (samp21's: 0.14, its two ends only; and 446 m^2), a landform through its slopes (samp61's
+    embankments: 0.29-0.94).
     """
     from scipy import ndimage
 
@@ -439,7 +443,7 @@ def _landforms(filled: np.ndarray, known: np.ndarray, raised: np.ndarray, ground
     big = (np.bincount(coarse.ravel()) * c.cell_m ** 2 >= LANDFORM_M2)[coarse] & raised
     if not big.any():
         return out
-    labels = _step_components(big, filled, DECK_STEP_M)
+    labels = _step_components(big, filled, SURFACE_STEP_M)
     ground = np.isfinite(ground_cells)
     base = None
     ny, nx = raised.shape
@@ -466,11 +470,8 @@ def _landforms(filled: np.ndarray, known: np.ndarray, raised: np.ndarray, ground
     return out
 
 
-#: Bridge decks (``bridges: ground``): neighbouring deck cells differ by at most this much (a deck is
-#: one continuous surface; the trees or roofs beside it stand apart by more)...
-DECK_STEP_M = 0.5
-#: ... their known cells lie within this RMS of a quadratic surface (an arched or ramped deck, not
-#: a crown or a gabled roof) ...
+#: Bridge decks (``bridges: ground``), continuous surfaces (SURFACE_STEP_M) whose known cells lie
+#: within this RMS of a quadratic surface (an arched or ramped deck, not a crown or a gabled roof) ...
 DECK_RMS_M = 0.3
 #: ... the deck is at least this long, and its two ends (lane-wide stretches) this far apart ...
 DECK_LENGTH_M = 10.0
@@ -488,7 +489,7 @@ def _bridge_decks(filled: np.ndarray, known: np.ndarray, raised: np.ndarray, gro
     ``bridges: ground``; the benchmarks count decks as objects).
 
     A deck is a component of raised cells (``raised``: flagged by the openings or a roof),
-    8-connected through steps of at most :data:`DECK_STEP_M` (so the trees along a deck, or
+    8-connected through steps of at most :data:`SURFACE_STEP_M` (so the trees along a deck, or
     the vehicles on the road beneath, are not part of it), at least :data:`DECK_LENGTH_M` long,
     smooth (its known cells within :data:`DECK_RMS_M` RMS of their least-squares quadratic
     surface: an arched deck or a ramp, no crown or gabled roof), standing above the ground
@@ -504,7 +505,7 @@ def _bridge_decks(filled: np.ndarray, known: np.ndarray, raised: np.ndarray, gro
     """
     from scipy import ndimage
 
-    labels = _step_components(raised, filled, DECK_STEP_M)
+    labels = _step_components(raised, filled, SURFACE_STEP_M)
     deck = np.zeros(raised.shape, bool)
     ny, nx = raised.shape
     rows, cols = np.indices(raised.shape)
