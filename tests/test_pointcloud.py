@@ -490,3 +490,46 @@ def test_prepare_cloud_leaves_the_callers_array_unless_in_place():
     own = xyz.copy()
     d = prepare_cloud(own, unit_scale=0.3048, in_place=True)
     assert d.points is own and np.array_equal(d.points, c.points)  # the same numbers, no second array
+
+
+@pytest.mark.parametrize("offset", [0.0, 5e5])
+def test_one_pass_moments_agree_with_numpy(monkeypatch, offset):
+    """Large clouds get their bounds and second moments from one numba pass: the bounds exactly
+    numpy's, the covariance numpy's to rounding (also 5e5 m from the origin, as UTM puts it),
+    the same cloud out of ``prepare_cloud`` either way, non-finite rows dropped alike."""
+    from ompl_tactical.pointcloud import readers
+
+    rng = np.random.default_rng(3)
+    xyz = rng.uniform(0, 300, (250_000, 3)) * [1, 1, 0.1] + offset
+    xyz[rng.choice(len(xyz), 40, replace=False), rng.integers(0, 3, 40)] = np.nan
+    xyz[7, 2] = np.inf
+    labels = rng.integers(0, 2, len(xyz)).astype(np.int8)
+    kernel = readers.prepare_cloud(xyz, labels)
+    monkeypatch.setattr(readers, "MOMENTS_KERNEL_POINTS", 10**9)
+    plain = readers.prepare_cloud(xyz, labels)
+    np.testing.assert_array_equal(kernel.points, plain.points)
+    np.testing.assert_array_equal(kernel.labels, plain.labels)
+    assert kernel.notes == plain.notes and any("dropped 41 points" in n for n in kernel.notes)
+    finite = xyz[np.isfinite(xyz).all(axis=1)]
+    monkeypatch.setattr(readers, "MOMENTS_KERNEL_POINTS", 1)
+    bad, lo, hi, total, cross = readers._moments(finite)
+    monkeypatch.setattr(readers, "MOMENTS_KERNEL_POINTS", 10**9)
+    _, lo2, hi2, total2, cross2 = readers._moments(finite)
+    np.testing.assert_array_equal(lo, lo2)
+    np.testing.assert_array_equal(hi, hi2)
+    cov = cross / len(finite) - np.outer(total, total) / len(finite) ** 2
+    cov2 = cross2 / len(finite) - np.outer(total2, total2) / len(finite) ** 2
+    np.testing.assert_allclose(cov, cov2, rtol=1e-9)
+    np.testing.assert_allclose(cov, np.cov(finite.T, bias=True), rtol=1e-9)
+
+
+@pytest.mark.parametrize("shape, message", [("line", "collinear"), ("wall", "vertical plane"), ("far", "no position on Earth")])
+def test_degenerate_large_clouds_are_refused(shape, message):
+    """The one-pass moments (clouds of 200 k points or more) refuse what the numpy path does."""
+    rng = np.random.default_rng(0)
+    t = rng.uniform(0, 100, 300_000)
+    xyz = {"line": np.column_stack([t, 2 * t, 0.5 * t]),
+           "wall": np.column_stack([t, 3 * t, rng.uniform(0, 10, len(t))]),
+           "far": np.column_stack([t, t[::-1], np.where(np.arange(len(t)) == 5, 1e300, 0.0)])}[shape]
+    with pytest.raises(CloudContentError, match=message):
+        prepare_cloud(xyz + 4e6)

@@ -125,17 +125,19 @@ def prepare_cloud(
         raise CloudFormatError(f"{source}: expected (N, 3) coordinates, got shape {xyz.shape}")
     if xyz.shape[0] == 0:
         raise CloudContentError(f"{source}: the cloud is empty (0 points)")
-    finite = np.isfinite(xyz).all(axis=1)
-    n_bad = int((~finite).sum())
+    moments = _moments(xyz)
+    n_bad = moments[0]
     if n_bad:
         if n_bad == xyz.shape[0]:
             raise CloudContentError(f"{source}: all {n_bad} points have NaN or infinite coordinates")
+        finite = np.isfinite(xyz).all(axis=1)
         xyz = xyz[finite]
         labels = None if labels is None else labels[finite]
         notes.append(f"dropped {n_bad} points with NaN or infinite coordinates")
         log.warning("%s: dropped %d non-finite points", source, n_bad)
-    lo, hi = column_min(xyz), column_max(xyz)
-    _check_geometry(xyz, source, lo, hi)
+        moments = _moments(xyz)
+    _, lo, hi, total, cross = moments
+    _check_geometry(xyz.shape[0], source, lo, hi, total, cross)
     offset = np.zeros(3)
     if recentre and max(float(hi.max()), -float(lo.min())) > RECENTRE_THRESHOLD:
         offset = np.round((lo + hi) / 2.0)
@@ -144,10 +146,12 @@ def prepare_cloud(
         )
     if in_place and xyz.dtype == np.float64 and xyz.flags.writeable and xyz.flags.c_contiguous:
         points = xyz
-        points -= offset
+        if offset.any():
+            points -= offset
     else:
         points = xyz - offset  # one new array: the caller's is not changed
-    points *= unit_scale
+    if unit_scale != 1.0:
+        points *= unit_scale
     return PointCloud(points=points, labels=labels, offset=offset, unit_scale=float(unit_scale),
                       source=source, notes=tuple(notes), las_header=las_header)
 
@@ -157,31 +161,54 @@ def prepare_cloud(
 MAX_COORDINATE = 1e10
 
 
-def _check_geometry(xyz: np.ndarray, source: str, lo: np.ndarray | None = None, hi: np.ndarray | None = None) -> None:
+def _moments(xyz: np.ndarray):
+    """(rows with a NaN or inf, per-axis minimum, maximum, the sum and the sum of outer products
+    of the finite rows less some centre; None for all but the first when there are non-finite
+    rows): one numba pass for large clouds
+    (10 M points: 0.05 s against 0.9 s), else numpy, in chunks of a million rows about a first
+    estimate of the mean, with no temporary the size of the cloud."""
+    n = xyz.shape[0]
+    if n >= MOMENTS_KERNEL_POINTS:
+        from ._cloud_kernels import finite_moments
+
+        bad, lo, hi, _, total, cross = finite_moments(xyz)
+        return int(bad), lo, hi, total, cross
+    finite = np.isfinite(xyz).all(axis=1)
+    bad = int(n - np.count_nonzero(finite))
+    if bad:
+        return bad, None, None, None, None
+    lo, hi = column_min(xyz), column_max(xyz)
+    if max(float(hi.max()), -float(lo.min())) > MAX_COORDINATE:  # refused on its bounds: no sums to overflow
+        return 0, lo, hi, None, None
+    step = 1_000_000
+    centre = xyz[:: max(1, n // step)].mean(axis=0)
+    total = np.zeros(3)
+    cross = np.zeros((3, 3))
+    for i in range(0, n, step):
+        c = xyz[i:i + step] - centre
+        total += c.sum(axis=0)
+        cross += c.T @ c
+    return 0, lo, hi, total, cross
+
+
+#: Clouds at least this large get their bounds and moments from one numba pass.
+MOMENTS_KERNEL_POINTS = 200_000
+
+
+def _check_geometry(n: int, source: str, lo: np.ndarray, hi: np.ndarray, total: np.ndarray | None,
+                    cross: np.ndarray | None) -> None:
     """Reject clouds that cannot describe terrain: one point, a line, a vertical plane.
 
-    ``lo``, ``hi`` are the per-axis bounds when the caller has them. The covariance is summed
-    over chunks of a million points about a first estimate of the mean: no temporary the size
-    of the cloud, and no cancellation for coordinates far from the origin."""
-    n = xyz.shape[0]
+    ``lo``, ``hi``: the per-axis bounds; ``total`` and ``cross``: the sum and the sum of outer
+    products of the ``n`` points less some centre (:func:`_moments`; None past MAX_COORDINATE)."""
     if n < 3:
         raise CloudContentError(f"{source}: {n} point(s) is too few; at least 3 are needed for a surface")
-    lo = column_min(xyz) if lo is None else lo
-    hi = column_max(xyz) if hi is None else hi
     biggest = max(float(hi.max()), -float(lo.min()))
     if biggest > MAX_COORDINATE:
         raise CloudContentError(f"{source}: a coordinate of magnitude {biggest:.3g} is no position on Earth in "
                                 f"any unit (at most {MAX_COORDINATE:.0e}); is the file corrupt?")
-    step = 1_000_000
-    centre = xyz[:: max(1, n // step)].mean(axis=0)
-    total = np.zeros(3)
-    cov = np.zeros((3, 3))
-    for i in range(0, n, step):
-        c = xyz[i:i + step] - centre
-        total += c.sum(axis=0)
-        cov += c.T @ c
     mean = total / n
-    cov = cov / n - np.outer(mean, mean)
+    cov = cross / n - np.outer(mean, mean)
     evals, evecs = np.linalg.eigh(cov)  # ascending
     span = float(np.sqrt(max(evals[2], 0.0)))
     if span == 0.0:
