@@ -411,7 +411,7 @@ def _step_components_by_search(cells, z, step):
                     for dc in (-1, 0, 1):
                         r2, c2 = r + dr, c + dc
                         if (0 <= r2 < ny and 0 <= c2 < nx and cells[r2, c2] and not out[r2, c2]
-                                and abs(z[r, c] - z[r2, c2]) <= step):
+                                and abs(z[r, c] - z[r2, c2]) <= step):  # False for a NaN
                             out[r2, c2] = n
                             todo.append((r2, c2))
     return out
@@ -421,14 +421,23 @@ def _step_components_by_search(cells, z, step):
 @given(st.integers(0, 2**32 - 1), st.integers(1, 12), st.integers(1, 12), st.floats(0.0, 2.0))
 def test_step_components(seed, ny, nx, step):
     """Cells 8-connected through steps <= max_step, numbered by their first cell in row-major
-    order: a breadth-first search's answer, and with no limit ``ndimage.label``'s."""
+    order: a breadth-first search's answer, and with no limit ``ndimage.label``'s; scipy's
+    connected components (small grids) and the numba union-find (large ones) alike."""
     from scipy import ndimage
 
-    from ompl_tactical.terrain.segmentation import _step_components
+    from ompl_tactical.terrain import segmentation
 
     rng = np.random.default_rng(seed)
     cells = rng.random((ny, nx)) < 0.6
     z = rng.normal(0, 1, (ny, nx))
+    z[rng.random((ny, nx)) < 0.05] = np.nan  # a NaN step joins nothing, on both routes
     want, _ = ndimage.label(cells, structure=np.ones((3, 3), bool))
-    np.testing.assert_array_equal(_step_components(cells, z, np.inf), want)
-    np.testing.assert_array_equal(_step_components(cells, z, step), _step_components_by_search(cells, z, step))
+    by_search = _step_components_by_search(cells, z, step)
+    original = segmentation.STEP_KERNEL_CELLS
+    for kernel_from in (10**9, 0):
+        segmentation.STEP_KERNEL_CELLS = kernel_from
+        try:
+            np.testing.assert_array_equal(segmentation._step_components(cells, np.nan_to_num(z), np.inf), want)
+            np.testing.assert_array_equal(segmentation._step_components(cells, z, step), by_search)
+        finally:
+            segmentation.STEP_KERNEL_CELLS = original

@@ -94,3 +94,46 @@ def masked_cell_sums(cell_of_point, values, mask, size):  # pragma: no cover (JI
             count[k] += 1
             total[k] += values[i]
     return count, total
+
+
+@njit(cache=True, nogil=True)
+def _root(parent, i):  # pragma: no cover (JIT)
+    while parent[i] != i:
+        parent[i] = parent[parent[i]]  # path halving
+        i = parent[i]
+    return i
+
+
+@njit(cache=True, nogil=True)
+def step_components(cells, z, max_step):  # pragma: no cover (JIT)
+    """(ny, nx) int64 labels of the ``cells`` (bool grid) 8-connected through neighbours whose
+    ``z`` differ by at most ``max_step`` (0 elsewhere), numbered 1.. by their first cell in
+    row-major order: a union-find over the grid, one int64 per cell (no edge lists)."""
+    ny, nx = cells.shape
+    parent = np.arange(ny * nx)
+    for r in range(ny):
+        for c in range(nx):
+            if not cells[r, c]:
+                continue
+            i = r * nx + c
+            for dr, dc in ((0, 1), (1, -1), (1, 0), (1, 1)):
+                r2, c2 = r + dr, c + dc
+                if r2 < ny and 0 <= c2 < nx and cells[r2, c2] and abs(z[r, c] - z[r2, c2]) <= max_step:
+                    a, b = _root(parent, i), _root(parent, r2 * nx + c2)
+                    if a != b:
+                        if a < b:
+                            parent[b] = a
+                        else:
+                            parent[a] = b
+    out = np.zeros((ny, nx), np.int64)
+    label = np.zeros(ny * nx, np.int64)  # a root's label, 0 until its first cell is met
+    n = 0
+    for r in range(ny):
+        for c in range(nx):
+            if cells[r, c]:
+                root = _root(parent, r * nx + c)
+                if label[root] == 0:
+                    n += 1
+                    label[root] = n
+                out[r, c] = label[root]
+    return out

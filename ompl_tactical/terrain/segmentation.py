@@ -578,10 +578,22 @@ def _cells_where(mask: np.ndarray, values: np.ndarray) -> np.ndarray:
     return out
 
 
+#: Grids at least this large get their step components from a numba union-find (three ints a
+#: cell), smaller ones from scipy's connected components (no numba import for small clouds). The
+#: graph route's edge lists, held for a 1 km map's grid in the middle of the segmentation, left
+#: the heap fragmented: the 10 M point tile's layer and graph then took 0.2 GB and 2 s more.
+STEP_KERNEL_CELLS = 250_000
+
+
 def _step_components(cells: np.ndarray, z: np.ndarray, max_step: float) -> np.ndarray:
     """(ny, nx) int labels (0 outside ``cells``, 1.. per component) of the cells 8-connected
     through neighbours whose ``z`` differ by at most ``max_step``, numbered in row-major order of
     their first cell (as ``ndimage.label`` numbers)."""
+    if cells.size >= STEP_KERNEL_CELLS:
+        from ._segmentation_kernels import step_components
+
+        return step_components(np.ascontiguousarray(cells), np.ascontiguousarray(z, dtype=np.float64),
+                               float(max_step))
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
