@@ -504,6 +504,7 @@ def test_one_pass_moments_agree_with_numpy(monkeypatch, offset):
     xyz[rng.choice(len(xyz), 40, replace=False), rng.integers(0, 3, 40)] = np.nan
     xyz[7, 2] = np.inf
     labels = rng.integers(0, 2, len(xyz)).astype(np.int8)
+    monkeypatch.setattr(readers, "MOMENTS_KERNEL_POINTS", 200_000)
     kernel = readers.prepare_cloud(xyz, labels)
     monkeypatch.setattr(readers, "MOMENTS_KERNEL_POINTS", 10**9)
     plain = readers.prepare_cloud(xyz, labels)
@@ -524,8 +525,11 @@ def test_one_pass_moments_agree_with_numpy(monkeypatch, offset):
 
 
 @pytest.mark.parametrize("shape, message", [("line", "collinear"), ("wall", "vertical plane"), ("far", "no position on Earth")])
-def test_degenerate_large_clouds_are_refused(shape, message):
-    """The one-pass moments (clouds of 200 k points or more) refuse what the numpy path does."""
+def test_degenerate_large_clouds_are_refused(monkeypatch, shape, message):
+    """The one-pass moments (large clouds) refuse what the numpy path does."""
+    from ompl_tactical.pointcloud import readers
+
+    monkeypatch.setattr(readers, "MOMENTS_KERNEL_POINTS", 200_000)
     rng = np.random.default_rng(0)
     t = rng.uniform(0, 100, 300_000)
     xyz = {"line": np.column_stack([t, 2 * t, 0.5 * t]),

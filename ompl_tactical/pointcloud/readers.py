@@ -165,7 +165,7 @@ def _moments(xyz: np.ndarray):
     """(rows with a NaN or inf, per-axis minimum, maximum, the sum and the sum of outer products
     of the finite rows less some centre; None for all but the first when there are non-finite
     rows): one numba pass for large clouds
-    (10 M points: 0.05 s against 0.9 s), else numpy, in chunks of a million rows about a first
+    (10 M points: 0.1 s against 0.8 s), else numpy, in chunks of a million rows about a first
     estimate of the mean, with no temporary the size of the cloud."""
     n = xyz.shape[0]
     if n >= MOMENTS_KERNEL_POINTS:
@@ -191,8 +191,10 @@ def _moments(xyz: np.ndarray):
     return 0, lo, hi, total, cross
 
 
-#: Clouds at least this large get their bounds and moments from one numba pass.
-MOMENTS_KERNEL_POINTS = 200_000
+#: Clouds at least this large get their bounds and moments from one numba pass (numpy takes
+#: 0.09 s a million points, the pass 0.01 s, but the first numba function a process loads costs
+#: ~0.3 s, which a command that segments pays anyway).
+MOMENTS_KERNEL_POINTS = 1_000_000
 
 
 def _check_geometry(n: int, source: str, lo: np.ndarray, hi: np.ndarray, total: np.ndarray | None,
