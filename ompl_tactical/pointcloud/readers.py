@@ -164,9 +164,9 @@ MAX_COORDINATE = 1e10
 def _moments(xyz: np.ndarray):
     """(rows with a NaN or inf, per-axis minimum, maximum, the sum and the sum of outer products
     of the finite rows less some centre; None for all but the first when there are non-finite
-    rows): one numba pass for large clouds
-    (10 M points: 0.1 s against 0.8 s), else numpy, in chunks of a million rows about a first
-    estimate of the mean, with no temporary the size of the cloud."""
+    rows): one numba pass for large clouds (10 M points: 0.1 s against 0.8 s), else numpy, in
+    chunks of a million rows about a first estimate of the mean, with no temporary the size of
+    the cloud."""
     n = xyz.shape[0]
     if n >= MOMENTS_KERNEL_POINTS:
         from ._cloud_kernels import finite_moments
