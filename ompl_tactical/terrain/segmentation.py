@@ -446,21 +446,17 @@ def _landforms(filled: np.ndarray, known: np.ndarray, raised: np.ndarray, ground
     labels = _step_components(big, filled, SURFACE_STEP_M)
     ground = np.isfinite(ground_cells)
     base = None
-    ny, nx = raised.shape
     sizes = np.bincount(labels.ravel()) * c.cell_m ** 2
     for k, sl in enumerate(ndimage.find_objects(labels), start=1):
         if sl is None or sizes[k] < LANDFORM_M2:
             continue
-        win = (slice(max(sl[0].start - 1, 0), min(sl[0].stop + 1, ny)),
-               slice(max(sl[1].start - 1, 0), min(sl[1].stop + 1, nx)))
+        win = _with_rim(sl, raised.shape)
         mine = labels[win] == k
-        ring = ndimage.binary_dilation(mine, structure=np.ones((3, 3), bool)) & ~mine & ground[win]
         inner = mine & known[win]
-        if not ring.any() or not inner.any():
+        if not inner.any():
             continue
-        nearest = ndimage.distance_transform_edt(~mine, return_distances=False, return_indices=True)
-        step = filled[win][nearest[0][ring], nearest[1][ring]] - filled[win][ring]
-        if (np.abs(step) <= c.max_step_m).mean() < LANDFORM_JOINED:
+        ring, step = _rim_steps(mine, ground[win], filled[win])
+        if not ring.any() or (np.abs(step) <= c.max_step_m).mean() < LANDFORM_JOINED:
             continue
         if base is None:  # the ground filled in under every raised area
             base = fill_push_pull(ground_cells)
@@ -507,7 +503,6 @@ def _bridge_decks(filled: np.ndarray, known: np.ndarray, raised: np.ndarray, gro
 
     labels = _step_components(raised, filled, SURFACE_STEP_M)
     deck = np.zeros(raised.shape, bool)
-    ny, nx = raised.shape
     rows, cols = np.indices(raised.shape)
     border = np.zeros(raised.shape, bool)
     border[[0, -1], :] = border[:, [0, -1]] = True
@@ -517,9 +512,7 @@ def _bridge_decks(filled: np.ndarray, known: np.ndarray, raised: np.ndarray, gro
     for k, sl in enumerate(ndimage.find_objects(labels), start=1):
         if sl is None or np.hypot(sl[0].stop - sl[0].start, sl[1].stop - sl[1].start) * c.cell_m < DECK_LENGTH_M:
             continue
-        r0, r1 = max(sl[0].start - 1, 0), min(sl[0].stop + 1, ny)
-        c0, c1 = max(sl[1].start - 1, 0), min(sl[1].stop + 1, nx)
-        win = (slice(r0, r1), slice(c0, c1))
+        win = _with_rim(sl, raised.shape)
         mine = labels[win] == k
         pts = mine & known[win]
         if pts.sum() < 6:
@@ -531,19 +524,13 @@ def _bridge_decks(filled: np.ndarray, known: np.ndarray, raised: np.ndarray, gro
         coef, *_ = np.linalg.lstsq(a, z, rcond=None)
         if np.sqrt(np.mean((a @ coef - z) ** 2)) > DECK_RMS_M:
             continue
-        # rim: ground cells 8-adjacent to the component, continuous or not with it
-        ring = ndimage.binary_dilation(mine, structure=np.ones((3, 3), bool)) & ~mine & ground[win]
-        if not ring.any():
-            continue
-        nearest = ndimage.distance_transform_edt(~mine, return_distances=False, return_indices=True)
-        zr = filled[win][ring]
-        zi = filled[win][nearest[0][ring], nearest[1][ring]]
-        if (zi - zr > c.max_step_m).mean() < 1 / 3:
+        ring, step = _rim_steps(mine, ground[win], filled[win])
+        if not ring.any() or (step > c.max_step_m).mean() < 1 / 3:
             continue
         if land is None:  # the map's ground at large: step-connected ground, DECK_GROUND_M2 or more
             parts = _step_components(ground, filled, c.max_step_m)
             land = (np.bincount(parts.ravel()) * c.cell_m ** 2 >= DECK_GROUND_M2)[parts] & ground
-        joined = _cells_where(ring, np.abs(zi - zr) <= c.max_step_m) & land[win]
+        joined = _cells_where(ring, np.abs(step) <= c.max_step_m) & land[win]
         joined_ends = _stretches(joined, square, LANE_M / c.cell_m)
         if not joined_ends:
             continue  # a deck is reached from the ground inside the map
@@ -553,6 +540,25 @@ def _bridge_decks(filled: np.ndarray, known: np.ndarray, raised: np.ndarray, gro
             continue
         deck[win] |= mine
     return deck
+
+
+def _with_rim(sl: tuple[slice, slice], shape: tuple[int, int]) -> tuple[slice, slice]:
+    """A component's box (``ndimage.find_objects``) widened by one cell, inside the grid: the
+    component and its rim."""
+    return tuple(slice(max(s.start - 1, 0), min(s.stop + 1, n)) for s, n in zip(sl, shape))
+
+
+def _rim_steps(mine: np.ndarray, ground: np.ndarray, filled: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(ring, step) in a component's window: ``ring``, the ``ground`` cells 8-adjacent to the
+    component ``mine``; ``step``, at each of them (row-major), the height of the component's
+    nearest cell less its own (``filled``): above 0 where the component stands over it."""
+    from scipy import ndimage
+
+    ring = ndimage.binary_dilation(mine, structure=np.ones((3, 3), bool)) & ~mine & ground
+    if not ring.any():
+        return ring, np.zeros(0)
+    nearest = ndimage.distance_transform_edt(~mine, return_distances=False, return_indices=True)
+    return ring, filled[nearest[0][ring], nearest[1][ring]] - filled[ring]
 
 
 def _stretches(cells: np.ndarray, square: np.ndarray, min_cells: float) -> list[tuple[float, float]]:
