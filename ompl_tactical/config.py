@@ -211,7 +211,7 @@ class SegmentationConfig:
     foot_cell_m: float = 0.5
     foot_height_m: float = 1.2
     foot_min_points: int = 2
-    face_grade: float = 2.0
+    face_grade: float = 1.4
     csf: CSFConfig = field(default_factory=CSFConfig)
     patchwork: PatchworkConfig = field(default_factory=PatchworkConfig)
     smrf: SMRFConfig = field(default_factory=SMRFConfig)

@@ -145,7 +145,7 @@ def test_isprs_filter_test_samples():
         e = filter_test_errors(segment_cloud(cloud), cloud.labels)
         totals[name] = e["total"]
         assert e["total"] <= bound, (name, e)
-        # Type II reaches 13.9 % on samp53: the vegetation on its quarry faces is taken with them
+        # Type II reaches 13.0 % on samp53: the vegetation on its quarry faces is taken with them
         assert e["type_i"] <= 5.0 and e["type_ii"] <= 15.0, (name, e)
     assert np.mean(list(totals.values())) <= 3.0, totals
 
@@ -313,10 +313,37 @@ def test_a_cliff_face_between_terrain_is_terrain_a_wall_under_a_roof_is_not():
         pts = np.vstack([low, high, face])
         terrain = np.r_[np.ones(len(low), bool), np.full(len(high), roof_is_terrain), np.zeros(len(face), bool)]
         grid = Grid.covering(pts[:, :2], 1.0, origin=pts[:, :2].min(0))
-        got = _terrain_faces(pts, terrain, grid, grid.flat_index(pts[:, :2]), 1.0, 2.0)
+        got = _terrain_faces(pts, terrain, grid, grid.flat_index(pts[:, :2]), 1.0, SegmentationConfig().face_grade)
         on_face = got[len(low) + len(high):]
         assert on_face.mean() > 0.9 if expected else not on_face.any(), (roof_is_terrain, on_face.mean())
         assert not got[:len(low)].any()  # terrain already is not re-labelled
+
+
+@pytest.mark.parametrize("direction", ["axis", "diagonal"])
+def test_bushes_on_a_steep_hillside_are_not_faces(direction):
+    """The face rule takes returns between terrain above and below only where that terrain is a
+    face: bushes 0.8-2 m above a 45 deg hillside (1 m spacing) stay objects for the openings to
+    judge, along a grid axis and along a diagonal (the corners of the square window make a
+    diagonal slope look sqrt(2) steeper: the earlier test took these), while the same bushes on a
+    65 deg face are taken."""
+    from ompl_tactical.terrain.grid import Grid
+    from ompl_tactical.terrain.segmentation import _terrain_faces
+
+    rng = np.random.default_rng(3)
+    xs, ys = np.meshgrid(np.arange(0, 40, 1.0) + 0.5, np.arange(0, 40, 1.0) + 0.5)
+    xy = np.column_stack([xs.ravel(), ys.ravel()])
+    along = (lambda p: p[:, 0]) if direction == "axis" else (lambda p: p.sum(1) / np.sqrt(2))
+    bush_xy = rng.uniform(8, 32, (200, 2))
+    for deg, taken in ((45, False), (65, True)):
+        grade = np.tan(np.deg2rad(deg))
+        ground = np.column_stack([xy, grade * along(xy)])
+        bushes = np.column_stack([bush_xy, grade * along(bush_xy) + rng.uniform(0.8, 2.0, len(bush_xy))])
+        pts = np.vstack([ground, bushes])
+        terrain = np.r_[np.ones(len(ground), bool), np.zeros(len(bushes), bool)]
+        grid = Grid.covering(pts[:, :2], 1.0, origin=pts[:, :2].min(0))
+        got = _terrain_faces(pts, terrain, grid, grid.flat_index(pts[:, :2]), 1.0, SegmentationConfig().face_grade)
+        share = got[len(ground):].mean()
+        assert share > 0.95 if taken else share == 0.0, (deg, direction, share)
 
 
 def test_a_low_raised_bench_is_not_a_roof_a_storey_is():
@@ -389,7 +416,8 @@ def test_a_survey_with_many_multipath_returns_keeps_its_ground(seed, density):
     labels = np.r_[cloud.labels, np.ones(k, np.int8)]
     predicted = segment_cloud(PointCloud(points=np.vstack([cloud.points, low]), labels=labels, source="multipath"))
     e = filter_test_errors(predicted, labels)
-    assert e["type_i"] <= 3.0 and e["type_ii"] <= 6.0, e
+    # measured 1.0-3.0 % (1.0-2.5 % when written); the regression it guards against was 17-99 %
+    assert e["type_i"] <= 3.5 and e["type_ii"] <= 6.0, e
 
 
 

@@ -32,7 +32,7 @@ segmentation:
   foot_cell_m: 0.5          # columns holding points 0.3..foot_height_m above ground are obstacle feet
   foot_height_m: 1.2
   foot_min_points: 2
-  face_grade: 2.0           # returns between terrain above and below, where it rises >= this (rise/run), are terrain (0: off)
+  face_grade: 1.4           # returns between terrain above and below, where it rises >= this (rise/run), are terrain (0: off)
   csf:                      # mode csf (extra `csf`: cloth-simulation-filter)
     cloth_resolution_m: 1.0
     rigidness: 3            # 1 steep .. 3 flat terrain

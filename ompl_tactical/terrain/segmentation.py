@@ -46,7 +46,8 @@ returns per-point labels (0 terrain, 1 obstacle).
        surface is refit twice), except near-ground returns in a fine column that also
        rises 0.3-1.2 m above it (the foot of a trunk, a wall or a rock). Then *faces*:
        a return with terrain both above and below it within about two point spacings,
-       where that terrain rises at least ``face_grade`` (rise over run), is terrain too:
+       where that terrain rises at least ``face_grade`` (its height range over the window's
+       width), is terrain too:
        cliffs, quarry walls and terrace risers, which every opening rejects with the rim
        above them (a building's wall has a roof above it, not terrain).
 
@@ -649,7 +650,11 @@ def _terrain_faces(pts: np.ndarray, terrain: np.ndarray, grid: Grid, cell_of_poi
 
     A return is on a face when, within about two point spacings (at least 1.5 m), terrain
     lies both above it and below it (by ``margin_m``) and that terrain rises at least
-    ``face_grade`` (rise over run; 2 is 63 deg) across the neighbourhood. A building wall has
+    ``face_grade`` across the neighbourhood: the highest minus the lowest terrain in the square
+    window over the window's width (a diagonal slope counts up to sqrt(2) steeper, the window's
+    corners being farther apart). With the default 1.4 faces of about 60 deg along a grid axis
+    and 50 deg along a diagonal are found, and bushes on a 45 deg hillside are left to the
+    openings (measured at 1 m spacing; a test). A building wall has
     ground below but a roof, not terrain, above; a tree on a slope stands far above the slope's
     terrain. Grown ``rounds`` times (each round's faces are terrain for the next), cell by cell
     on the segmenter's grid, so it stays O(N).
@@ -677,7 +682,7 @@ def _terrain_faces(pts: np.ndarray, terrain: np.ndarray, grid: Grid, cell_of_poi
                                     cval=-np.inf).reshape(-1)[cell_of_point]
         lo = ndimage.minimum_filter(bottom.reshape(grid.shape), size=2 * half + 1, mode="constant",
                                     cval=np.inf).reshape(-1)[cell_of_point]
-        new = ~on & (hi > z + margin_m) & (lo < z - margin_m) & (hi - lo >= face_grade * run_m)
+        new = ~on & (hi > z + margin_m) & (lo < z - margin_m) & (hi - lo >= face_grade * 2 * run_m)
         if not new.any():
             break
         face |= new
