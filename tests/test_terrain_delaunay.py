@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ompl_tactical.terrain import delaunay as D
 
@@ -77,3 +79,92 @@ def test_one_core_or_no_edge_limit_is_one_qhull(monkeypatch):
 
     assert np.array_equal(unlimited, Delaunay(xy, qhull_options=D.QHULL_OPTIONS).simplices)
     assert _as_set(one) <= _as_set(unlimited)
+
+
+LATTICE = (np.array([-60.0, -20.0]), 1.0)  # _nodes' 1 m cells, recentred
+
+
+def _lattice_route(monkeypatch, cores: int, strips_from: int | None = None) -> list:
+    """Force the lattice route on small inputs with ``cores`` threads; record Qhull's inputs."""
+    import ompl_tactical._parallel as P
+
+    monkeypatch.setattr(D, "LATTICE_MIN_VERTICES", 1)
+    monkeypatch.setattr(D, "LATTICE_BLOCK_ROWS", 16)  # several tasks per core
+    monkeypatch.setattr(D, "core_count", lambda: cores)
+    monkeypatch.setattr(P, "core_count", lambda: cores)
+    if strips_from is not None:
+        monkeypatch.setattr(D, "PARALLEL_MIN_VERTICES", strips_from)
+    calls: list = []
+    real = D._qhull
+    monkeypatch.setattr(D, "_qhull", lambda p: calls.append(len(p)) or real(p))
+    return calls
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("max_edge", [1.5, 2.5])
+@pytest.mark.parametrize("cores", [1, 2, 3])
+def test_lattice_gives_qhulls_triangles(monkeypatch, seed, max_edge, cores):
+    """Certified block triangles plus Qhull on the open-fan nodes: the same set as one Qhull on
+    all the nodes (voids, a ragged edge, a sparse corner), Qhull seeing a minority of them."""
+    xy = _nodes(seed)
+    serial = D.delaunay_triangles(xy, max_edge)
+    calls = _lattice_route(monkeypatch, cores)
+    got = D.delaunay_triangles(xy, max_edge, lattice=LATTICE)
+    assert len(calls) == 1 and calls[0] < 0.35 * len(xy), (calls, len(xy))
+    assert len(got) == len(serial) and _as_set(got) == _as_set(serial)
+
+
+def test_lattice_order_does_not_depend_on_the_cores(monkeypatch):
+    xy = _nodes(seed=4)
+    runs = []
+    for cores in (1, 2, 3):
+        _lattice_route(monkeypatch, cores, strips_from=10**9)
+        runs.append(D.delaunay_triangles(xy, 2.5, lattice=LATTICE))
+    assert all(np.array_equal(runs[0], r) for r in runs[1:])
+
+
+def test_lattice_remainder_in_strips(monkeypatch):
+    """Many open-fan nodes (a sparse survey) go to Qhull in strips: still Qhull's set."""
+    xy = _nodes(seed=5)
+    serial = D.delaunay_triangles(xy, 2.5)
+    strips = []
+    real = D._in_strips
+    _lattice_route(monkeypatch, 2, strips_from=1)
+    monkeypatch.setattr(D, "_in_strips", lambda p, m, k: strips.append(len(p)) or real(p, m, k))
+    got = D.delaunay_triangles(xy, 2.5, lattice=LATTICE)
+    assert strips and strips[0] < len(xy)
+    assert _as_set(got) == _as_set(serial)
+
+
+def test_a_lattice_the_nodes_do_not_fit_is_ignored(monkeypatch):
+    """Two nodes in one cell (a lattice coarser than the nodes' spacing) or nodes below the
+    origin: the general route, the same triangles."""
+    xy = _nodes(seed=6)
+    serial = D.delaunay_triangles(xy, 2.5)
+    calls = _lattice_route(monkeypatch, 2, strips_from=10**9)
+    for lattice in ((LATTICE[0], 2.0), (LATTICE[0] + 5.0, 1.0)):
+        calls.clear()
+        got = D.delaunay_triangles(xy, 2.5, lattice=lattice)
+        assert calls == [len(xy)] and np.array_equal(got, serial)
+
+
+@settings(max_examples=60, deadline=None)
+@given(ny=st.integers(2, 24), nx=st.integers(2, 24), share=st.floats(0.3, 1.0), seed=st.integers(0, 2**31 - 1),
+       max_edge=st.sampled_from([1.5, 2.5, 4.0]))
+def test_lattice_equals_qhull_on_random_lattices(ny, nx, share, seed, max_edge):
+    """Nodes anywhere inside their cells, cells missing at random: Qhull's short triangles."""
+    rng = np.random.default_rng(seed)
+    cells = np.argwhere(rng.random((ny, nx)) < share)
+    if len(cells) < 4:
+        return
+    xy = cells[:, ::-1] + rng.uniform(0.02, 0.98, (len(cells), 2)) + [1000.0, -500.0]
+    if np.linalg.matrix_rank(xy[1:] - xy[0]) < 2:
+        return
+    serial = D.delaunay_triangles(xy, max_edge)
+    old = D.LATTICE_MIN_VERTICES
+    D.LATTICE_MIN_VERTICES = 1
+    try:
+        got = D.delaunay_triangles(xy, max_edge, lattice=(np.array([1000.0, -500.0]), 1.0))
+    finally:
+        D.LATTICE_MIN_VERTICES = old
+    assert _as_set(got) == _as_set(serial)

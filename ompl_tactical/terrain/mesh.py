@@ -69,15 +69,17 @@ class TerrainMesh:
     _cells: dict = field(default_factory=dict, repr=False)
 
     @classmethod
-    def triangulate(cls, vertices: np.ndarray, max_edge_m: float | None = None) -> TerrainMesh:
+    def triangulate(cls, vertices: np.ndarray, max_edge_m: float | None = None,
+                    lattice: tuple[np.ndarray, float] | None = None) -> TerrainMesh:
         """Delaunay-triangulate (V, 3) vertices in XY (:func:`~ompl_tactical.terrain.delaunay.delaunay_triangles`,
-        on all cores for large maps); drop triangles with longer edges."""
+        on all cores for large maps; ``lattice`` = (origin, cell size) of a grid holding at most
+        one vertex per cell, which spares Qhull most of the work); drop triangles with longer edges."""
         from .delaunay import delaunay_triangles
 
         vertices = np.asarray(vertices, dtype=np.float64)
         if len(vertices) < 3:
             raise TerrainError(f"the terrain map has {len(vertices)} nodes; at least 3 are needed")
-        simplices = delaunay_triangles(vertices[:, :2], max_edge_m)
+        simplices = delaunay_triangles(vertices[:, :2], max_edge_m, lattice)
         if len(simplices) == 0:
             raise TerrainError("the terrain mesh has no triangles (the terrain nodes are too sparse)")
         # counter-clockwise in XY so that normals point up

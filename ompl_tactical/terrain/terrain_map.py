@@ -184,7 +184,9 @@ def build_terrain_map(cloud: PointCloud, labels: np.ndarray, config: TacticalCon
     ])
     cell_kind = np.concatenate([np.full(int(terrain_cells.sum()), NODE_TERRAIN, np.int8),
                                 np.full(int(unexplored.sum()), NODE_UNEXPLORED, np.int8)])
-    mesh = TerrainMesh.triangulate(cell_nodes, max_edge_m=MAX_EDGE_CELLS * vox.cell_m)
+    # one node per cell: the lattice route certifies most triangles without Qhull
+    mesh = TerrainMesh.triangulate(cell_nodes, max_edge_m=MAX_EDGE_CELLS * vox.cell_m,
+                                   lattice=(vox.origin, vox.cell_m))
     timings["delaunay_incenters"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
