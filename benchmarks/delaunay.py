@@ -1,8 +1,10 @@
-"""Benchmark: the terrain mesh's Delaunay in strips on all cores against one Qhull (scipy).
+"""Benchmark: the terrain mesh's Delaunay (on the lattice, and in strips on all cores) against one
+Qhull (scipy).
 
-Terrain-like nodes (a jittered 1 m grid with voids, as the terrain map's cell nodes), ``--nodes``
-of them (1 M by default); both keep the triangles with no edge over 2.5 m (the mesh's rule). Prints
-each one's seconds (median of ``--repeat``), the ratio, and whether the triangle sets are equal.
+Terrain-like nodes (a jittered 1 m grid with voids, as the terrain map's cell nodes: one per
+cell), ``--nodes`` of them (1 M by default); all keep the triangles with no edge over 2.5 m (the
+mesh's rule). Prints each one's seconds (median of ``--repeat``), the ratios, and whether the
+triangle sets are equal to Qhull's.
 
     python benchmarks/delaunay.py [--nodes 1000000] [--repeat 3]
 """
@@ -16,7 +18,8 @@ import time
 import numpy as np
 
 
-def terrain_nodes(n: int, seed: int = 0) -> np.ndarray:
+def terrain_nodes(n: int, seed: int = 0) -> tuple[np.ndarray, tuple[np.ndarray, float]]:
+    """(n, 2) nodes and their lattice (origin, cell size): at most one node per 1 m cell."""
     rng = np.random.default_rng(seed)
     side = int(np.ceil(np.sqrt(n / 0.95)))
     gx, gy = np.meshgrid(np.arange(side) + 0.5, np.arange(side) + 0.5)
@@ -27,7 +30,8 @@ def terrain_nodes(n: int, seed: int = 0) -> np.ndarray:
         half = rng.uniform(2.5, 15, 2)
         keep &= ~((np.abs(xy[:, 0] - c[0]) < half[0]) & (np.abs(xy[:, 1] - c[1]) < half[1]))
     xy = xy[keep]
-    return xy[:n] - side / 2  # recentred, as the readers recentre map coordinates
+    # recentred, as the readers recentre map coordinates
+    return xy[:n] - side / 2, (np.full(2, -side / 2), 1.0)
 
 
 def main() -> None:
@@ -40,7 +44,7 @@ def main() -> None:
     from ompl_tactical._parallel import core_count
     from ompl_tactical.terrain import delaunay as D
 
-    xy = terrain_nodes(args.nodes)
+    xy, lattice = terrain_nodes(args.nodes)
     max_edge = 2.5
 
     def anchor():
@@ -50,12 +54,16 @@ def main() -> None:
                             np.linalg.norm(p[:, 0] - p[:, 2], axis=1)], 1).max(axis=1)
         return s[longest <= max_edge]
 
-    def ours():
+    def strips():
         return D.delaunay_triangles(xy, max_edge)
+
+    def on_lattice():
+        return D.delaunay_triangles(xy, max_edge, lattice)
 
     times = {}
     results = {}
-    for name, fn in (("scipy Qhull, one pass", anchor), (f"strips on {core_count()} cores", ours)):
+    for name, fn in (("scipy Qhull, one pass", anchor), (f"strips on {core_count()} cores", strips),
+                     (f"lattice on {core_count()} cores", on_lattice)):
         runs = []
         for _ in range(args.repeat):
             t0 = time.perf_counter()
@@ -63,11 +71,15 @@ def main() -> None:
             runs.append(time.perf_counter() - t0)
         times[name] = statistics.median(runs)
         print(f"{name:24s} {times[name]:7.2f} s  ({len(results[name]):,} triangles)", flush=True)
-    a, b = results.values()
-    same = len(a) == len(b) and set(map(tuple, np.sort(a, 1).tolist())) == set(map(tuple, np.sort(b, 1).tolist()))
-    t_anchor, t_ours = times.values()
-    print(f"{len(xy):,} nodes: ours {t_ours:.2f} s vs Qhull {t_anchor:.2f} s -> {t_anchor / t_ours:.2f}x faster; "
-          f"the same triangles: {same}")
+    def as_set(t):
+        return set(map(tuple, np.sort(t, 1).tolist()))
+
+    reference = as_set(results["scipy Qhull, one pass"])
+    t_anchor = times["scipy Qhull, one pass"]
+    for name in list(times)[1:]:
+        same = len(results[name]) == len(reference) and as_set(results[name]) == reference
+        print(f"{len(xy):,} nodes: {name} {times[name]:.2f} s vs Qhull {t_anchor:.2f} s -> "
+              f"{t_anchor / times[name]:.2f}x faster; the same triangles: {same}")
 
 
 if __name__ == "__main__":

@@ -15,7 +15,6 @@ Imported lazily: numba's import takes most of a second.
 
 import math
 
-import numpy as np
 from numba import njit
 
 
