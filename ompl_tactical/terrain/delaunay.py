@@ -53,7 +53,7 @@ from ..errors import TerrainError
 __all__ = ["LATTICE_MIN_VERTICES", "PARALLEL_MIN_VERTICES", "delaunay_triangles"]
 
 PARALLEL_MIN_VERTICES = 500_000
-LATTICE_MIN_VERTICES = 500_000  # smaller maps: one Qhull, in Qhull's order, as before the lattice route
+LATTICE_MIN_VERTICES = 50_000  # smaller maps: one Qhull, in Qhull's order, as before the lattice route
 LATTICE_BLOCK_ROWS = 256        # rows of blocks per task of the lattice kernels
 STRIPS_PER_CORE = 2  # run a core's strips one after the other: Qhull's memory (~0.7 kB a node) per strip
 MARGIN_EDGES = 4.0  # the strips' margin w, in longest kept edges (at least 1): wider, fewer circles to check
