@@ -108,6 +108,7 @@ def test_layer_rasters_georeferenced_north_up(tmp_path):
     assert set(out) == {"ground", "traversable", "d2", "kappa_mission5"}
     with rasterio.open(out["ground"]) as ds:
         assert ds.crs.to_epsg() == 32610 and ds.tags(ns="IMAGE_STRUCTURE")["LAYOUT"] == "COG"
+        assert ds.tags(ns="IMAGE_STRUCTURE")["PREDICTOR"] == "3"  # floating-point predictor, lossless
         assert ds.res == pytest.approx((2.0 / FT, 2.0 / FT))
         a = ds.read(1)
         # a cell centre, read through the raster's own transform, gives the layer's value there
@@ -118,6 +119,7 @@ def test_layer_rasters_georeferenced_north_up(tmp_path):
         col, row = int((x - t.c) // t.a), int((y - t.f) // t.e)
         assert a[row, col] == pytest.approx(layer.ground[r, c] / FT + 100.0, rel=1e-6)
     with rasterio.open(out["traversable"]) as ds:
+        assert ds.tags(ns="IMAGE_STRUCTURE")["PREDICTOR"] == "2"
         t = ds.read(1)[::-1]
         assert set(np.unique(t[:, :20])) == {1} and set(np.unique(t[:, 20:])) == {2}  # seen / unexplored
     with rasterio.open(out["kappa_mission5"]) as ds:

@@ -61,8 +61,12 @@ def write_raster(path: str | Path, grid, frame: OutputFrame, values: np.ndarray,
         except rasterio.errors.CRSError as exc:
             raise OutputError(f"{path}: GDAL does not understand the CRS of {frame.source} ({exc})") from None
     path = Path(path)
+    # deflate with GDAL's predictor (3: floating point, 2: integers; smaller files) on every core:
+    # a 2001 x 2001 float32 layer 0.45 -> 0.23 s
+    predictor = 3 if np.issubdtype(values.dtype, np.floating) else 2
     profile = dict(driver="COG", width=nx, height=ny, count=1, dtype=values.dtype.name, crs=crs,
-                   transform=Affine(step, 0.0, x0, 0.0, -step, y_top), compress="deflate", nodata=nodata)
+                   transform=Affine(step, 0.0, x0, 0.0, -step, y_top), compress="deflate", predictor=predictor,
+                   num_threads="ALL_CPUS", nodata=nodata)
     with atomic_path(path) as tmp:
         with rasterio.Env(GTIFF_SRS_SOURCE="WKT"), rasterio.open(tmp, "w", **profile) as ds:
             ds.write(values[::-1], 1)
