@@ -118,9 +118,11 @@ def plot_terrain_map(tmap: TerrainMap, path: str | Path, title: str = "Terrain m
     m = tmap.mesh
     tri_c = m.incenters  # inside each triangle (no (T, 3, 3) gather of a large mesh)
     sel = (np.abs(tri_c[:, 0] - cx) < h) & (np.abs(tri_c[:, 1] - cy) < h)
-    for t in m.triangles[sel]:
-        p = m.vertices[np.r_[t, t[0]]]
-        ins.plot(p[:, 0], p[:, 1], "-", color="#34495e", lw=0.5)
+    tri = m.triangles[sel]
+    if len(tri):  # every triangle's outline in one line, NaN between them (one artist, not one each)
+        ring = m.vertices[tri[:, [0, 1, 2, 0]], :2]  # (T, 4, 2)
+        ring = np.concatenate([ring, np.full((len(tri), 1, 2), np.nan)], axis=1).reshape(-1, 2)
+        ins.plot(ring[:, 0], ring[:, 1], "-", color="#34495e", lw=0.5)
     r0, c0 = (max(int((q - o) / v.cell_m - h / v.cell_m) - 1, 0) for q, o in ((cy, ext[2]), (cx, ext[0])))
     r1, c1 = (min(int((q - o) / v.cell_m + h / v.cell_m) + 2, n) for q, o, n in ((cy, ext[2], v.shape[0]),
                                                                            (cx, ext[0], v.shape[1])))
