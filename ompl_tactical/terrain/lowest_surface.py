@@ -25,7 +25,7 @@ import numpy as np
 
 from .grid import KERNEL_MIN_POINTS, Grid
 
-__all__ = ["cell_minimum", "fill_push_pull", "progressive_opening", "low_outliers", "shifted"]
+__all__ = ["cell_minimum", "fill_push_pull", "progressive_opening", "opening_grade", "low_outliers", "shifted"]
 
 
 def cell_minimum(z: np.ndarray, flat: np.ndarray, size: int, mask: np.ndarray | None = None) -> np.ndarray:
@@ -79,21 +79,31 @@ def progressive_opening(z: np.ndarray, cell_m: float, slope: float | np.ndarray,
 
     ``z`` must be filled (no NaN). The openings are applied in turn (r = 1, 2, ... cells),
     each to the previous one's result, on the grid padded by replicating its border, so
-    that the map's edge does not look like a peak to the windows that overhang it.
+    that the map's edge does not look like a peak to the windows that overhang it. The
+    same as ``opening_grade(z, cell_m, max_window_m) > slope``, which lets several slopes
+    share one sequence of openings.
     """
+    return opening_grade(z, cell_m, max_window_m) > np.asarray(slope, np.float64)
+
+
+def opening_grade(z: np.ndarray, cell_m: float, max_window_m: float) -> np.ndarray:
+    """(ny, nx) the largest ``drop_r / (r cell_m)`` over the progressive openings of
+    :func:`progressive_opening` (``drop_r``: how much the opening of half-width r cells lowers
+    a cell below the previous one's result): a cell is an object at ``slope`` when this
+    exceeds it. The openings do not depend on the slope, so the segmenter's two passes (two
+    slopes) run them once."""
     from scipy import ndimage
 
     radius = max(1, int(np.ceil(max_window_m / cell_m)))
     pad = 2 * radius
     surf = np.pad(z, pad, mode="edge")
-    thr = np.pad(np.broadcast_to(np.asarray(slope, np.float64), z.shape), pad, mode="edge") * cell_m
-    flagged = np.zeros(surf.shape, bool)
+    steepest = np.zeros(surf.shape)
     for r in range(1, radius + 1):
         size = 2 * r + 1
         opened = square_filter(square_filter(surf, size, ndimage.minimum_filter1d), size, ndimage.maximum_filter1d)
-        flagged |= (surf - opened) > thr * r
+        np.maximum(steepest, (surf - opened) / (r * cell_m), out=steepest)
         surf = opened
-    return flagged[pad:-pad, pad:-pad]
+    return steepest[pad:-pad, pad:-pad]
 
 
 def square_filter(z: np.ndarray, size: int, filter1d) -> np.ndarray:

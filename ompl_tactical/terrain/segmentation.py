@@ -80,7 +80,7 @@ from .lowest_surface import (
     cell_minimum,
     fill_push_pull,
     low_outliers,
-    progressive_opening,
+    opening_grade,
 )
 from .ransac import fit_plane_ransac, well_shaped
 
@@ -225,20 +225,21 @@ class WholeMapSegmenter:
         known = np.isfinite(zmin)
         filled = fill_push_pull(zmin)
         roof_floor = self._building_floor(filled, c.cell_m)
-        dem = self._ground_pass(zmin, known, filled, roof_floor, lo, spacing, c.opening_slope, gradient)
+        removed = opening_grade(filled, c.cell_m, c.max_window_m)  # both passes' openings (one slope each)
+        dem = self._ground_pass(zmin, known, filled, roof_floor, removed, lo, spacing, c.opening_slope, gradient)
         if c.slope_gain > 0:
             smooth = ndimage.uniform_filter(dem, size=max(1, int(round(self.slope_smooth_m / c.cell_m))) | 1,
                                             mode="nearest")
             slope = c.opening_slope + c.slope_gain * grade(smooth, c.cell_m)
-            dem = self._ground_pass(zmin, known, filled, roof_floor, lo, spacing, slope, gradient)
+            dem = self._ground_pass(zmin, known, filled, roof_floor, removed, lo, spacing, slope, gradient)
         return dem
 
-    def _ground_pass(self, zmin, known, filled, roof_floor, lo, spacing, slope, gradient=None) -> np.ndarray:
-        """One pass: openings flag objects, the plateau rule (gated by the building-wide floor)
-        finds roofs wider than the windows, decks come back with ``bridges: ground``; the
-        remaining cells filled."""
+    def _ground_pass(self, zmin, known, filled, roof_floor, removed, lo, spacing, slope, gradient=None) -> np.ndarray:
+        """One pass: the openings flag objects (``removed``: :func:`opening_grade` of ``filled``,
+        above ``slope``), the plateau rule (gated by the building-wide floor) finds roofs wider
+        than the windows, decks come back with ``bridges: ground``; the remaining cells filled."""
         c = self.config
-        objects = progressive_opening(filled, c.cell_m, slope, c.max_window_m)
+        objects = removed > slope
         ground_cells = np.where(known & ~objects, zmin, np.nan)
         surface = GroundSurface(lo, c.cell_m, ground_cells.copy())
         # the share of cells with a return when returns fall one per spacing^2 (Poisson)
