@@ -80,17 +80,17 @@ def _cell_of(x, y, ox, oy, cell, ny, nx):  # pragma: no cover (JIT)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def cell_indices(xy, ox, oy, cell, ny, nx, row, col, inside):  # pragma: no cover (JIT)
-    """:meth:`Grid.index` in one pass (:func:`_cell_of` per point)."""
-    for i in range(xy.shape[0]):
+def cell_indices(xy, ox, oy, cell, ny, nx, row, col, inside, lo, hi):  # pragma: no cover (JIT)
+    """:meth:`Grid.index` in one pass (:func:`_cell_of` per point), points ``lo <= i < hi``."""
+    for i in range(lo, hi):
         row[i], col[i], inside[i] = _cell_of(xy[i, 0], xy[i, 1], ox, oy, cell, ny, nx)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def flat_cell_indices(xy, ox, oy, cell, ny, nx, flat):  # pragma: no cover (JIT)
+def flat_cell_indices(xy, ox, oy, cell, ny, nx, flat, lo, hi):  # pragma: no cover (JIT)
     """:meth:`Grid.flat_index` in one pass: row * nx + col of :func:`_cell_of`, with no row and
-    column arrays."""
-    for i in range(xy.shape[0]):
+    column arrays, points ``lo <= i < hi``."""
+    for i in range(lo, hi):
         r, c, _ = _cell_of(xy[i, 0], xy[i, 1], ox, oy, cell, ny, nx)
         flat[i] = r * nx + c
 

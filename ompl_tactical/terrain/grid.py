@@ -97,12 +97,14 @@ class Grid:
         pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
         ny, nx = self.shape
         if len(pts) >= KERNEL_MIN_POINTS:
+            from .._parallel import over_cores
             from ._grid_kernels import cell_indices
 
             row = np.empty(len(pts), np.int64)
             col = np.empty(len(pts), np.int64)
             inside = np.empty(len(pts), np.bool_)
-            cell_indices(pts, self.origin[0], self.origin[1], self.cell_m, ny, nx, row, col, inside)
+            over_cores(len(pts), lambda r: cell_indices(pts, self.origin[0], self.origin[1], self.cell_m, ny, nx,
+                                                        row, col, inside, r.start, r.stop))
             return row, col, inside
         f = pts - self.origin_xy
         f /= self.cell_m
@@ -115,13 +117,17 @@ class Grid:
 
     def flat_index(self, xy: np.ndarray) -> np.ndarray:
         """(N,) row-major cell index of (N, 2) points, clipped to the grid (from
-        :data:`KERNEL_MIN_POINTS` points on, one numba pass with no row and column arrays)."""
+        :data:`KERNEL_MIN_POINTS` points on, one numba pass with no row and column arrays, a
+        chunk of the points per core)."""
         pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
         if len(pts) >= KERNEL_MIN_POINTS:
+            from .._parallel import over_cores
             from ._grid_kernels import flat_cell_indices
 
             flat = np.empty(len(pts), np.int64)
-            flat_cell_indices(pts, self.origin[0], self.origin[1], self.cell_m, self.shape[0], self.shape[1], flat)
+            ny, nx = self.shape
+            over_cores(len(pts), lambda r: flat_cell_indices(pts, self.origin[0], self.origin[1], self.cell_m, ny, nx,
+                                                             flat, r.start, r.stop))
             return flat
         r, c, _ = self.index(pts)
         return r * self.shape[1] + c
