@@ -175,6 +175,24 @@ def test_segment_cost_against_fine_sampling(seed, mu, span, angle):
     assert split == pytest.approx(whole, rel=1e-9)
 
 
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), r=st.floats(0.01, 50.0), cx=st.floats(-1e6, 1e6), cy=st.floats(-1e6, 1e6))
+def test_goal_disk_contains_is_the_norm_rule(seed, r, cx, cy):
+    """GoalDisk.contains (distances only inside the bounding square) is |p - c| <= r exactly,
+    for points on and around the rim, far ones and non-finite ones."""
+    from ompl_tactical.planning.cost import GoalDisk
+
+    rng = np.random.default_rng(seed)
+    angle = rng.uniform(0, 2 * np.pi, 400)
+    rim = r * rng.choice([1.0, np.nextafter(1.0, 2.0), np.nextafter(1.0, 0.0), 0.5, 1.5], 400)
+    xy = np.column_stack([cx + rim * np.cos(angle), cy + rim * np.sin(angle)])
+    xy = np.vstack([xy, rng.uniform(-3 * r, 3 * r, (200, 2)) + (cx, cy), [[np.nan, cy], [cx, np.inf], [cx, cy]]])
+    goal = GoalDisk((cx, cy), r)
+    with np.errstate(invalid="ignore"):
+        expected = np.linalg.norm(xy - (cx, cy), axis=1) <= r
+    assert np.array_equal(goal.contains(xy), expected)
+
+
 def test_mission_files_match_table_i():
     for name, mu in {**TABLE_I, **PRESETS}.items():
         cfg = mission_config(ROOT / "configs" / "missions" / f"{name}.yaml")
