@@ -168,3 +168,12 @@ def test_lattice_equals_qhull_on_random_lattices(ny, nx, share, seed, max_edge):
     finally:
         D.LATTICE_MIN_VERTICES = old
     assert _as_set(got) == _as_set(serial)
+
+
+def test_a_lattice_of_mostly_empty_cells_is_ignored(monkeypatch):
+    """A node far from the others would make the lattice's grid huge: the general route."""
+    xy = np.vstack([_nodes(seed=7), [[5000.0, 5000.0]]])
+    serial = D.delaunay_triangles(xy, 2.5)
+    calls = _lattice_route(monkeypatch, 2, strips_from=10**9)
+    got = D.delaunay_triangles(xy, 2.5, lattice=LATTICE)
+    assert calls == [len(xy)] and np.array_equal(got, serial)

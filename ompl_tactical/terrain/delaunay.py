@@ -38,7 +38,7 @@ its triangles those whose circle holds no node of the whole set clearly inside a
 certified ones skipped. Every Delaunay triangle of the whole set is found once: either certified,
 or all its nodes have open fans, and then, its circle being empty of all nodes, it is a triangle
 of theirs. On the 10 M point tile 98 % of the triangles are certified and 5 % of the nodes go to
-Qhull: 5.3 s -> 1.1 s for the same 1,974,755 triangles (a test compares the sets with Qhull's on
+Qhull: 4.1-5.3 s -> 1.0 s for the same 1,974,755 triangles (a test compares the sets with Qhull's on
 lattices with voids, ragged edges and sparse corners). The triangles come block by block in
 row-major order, then Qhull's, whatever the cores.
 """
@@ -164,7 +164,7 @@ def _on_lattice(xy: np.ndarray, max_edge_m: float, origin: np.ndarray, cell_m: f
     if len(xy) < 3 or cols.min() < 0 or rows.min() < 0:
         return None
     ny, nx = int(rows.max()) + 1, int(cols.max()) + 1
-    if ny < 2 or nx < 2:
+    if ny < 2 or nx < 2 or ny * nx > 16 * len(xy) + 4096:  # mostly empty cells: no gain, and no huge grid
         return None
     node_of_cell = np.full(ny * nx, -1, np.int64)
     node_of_cell[rows * nx + cols] = np.arange(len(xy))
@@ -200,10 +200,10 @@ def _on_lattice(xy: np.ndarray, max_edge_m: float, origin: np.ndarray, cell_m: f
         except TerrainError:  # the open nodes alone are degenerate (collinear): ask Qhull for all
             return None
         rest = open_nodes[local]
+        rest = rest[_longest_edge(xy[rest]) <= max_edge_m]  # long ones are dropped anyway: no circle check
         keep = np.zeros(len(rest), np.bool_)
         over_cores(len(rest), lambda r: K.keep_remaining(xy, rest, node_of_cell, ox, oy, cell_m, -1e-9, code,
                                                          r.start, r.stop, keep))
         rest = rest[keep]
-    out = np.concatenate([blocks, rest])
-    return out[_longest_edge(xy[out]) <= max_edge_m]
+    return np.concatenate([blocks[_longest_edge(xy[blocks]) <= max_edge_m], rest])
 
