@@ -129,6 +129,35 @@ def test_a_break_inside_one_component_does_not_make_it_a_plateau():
     assert raised[:n].all() and not raised[n:].any()
 
 
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), ny=st.integers(2, 40), nx=st.integers(2, 40), empty=st.floats(0.0, 0.8),
+       gap_m=st.sampled_from([1.0, 3.0, 7.5]), sloped=st.booleans())
+def test_plateau_kernel_equals_the_numpy_pairs(seed, ny, nx, empty, gap_m, sloped):
+    """reject_plateaus on large grids (one numba pass: pairs along rows and columns, union-find)
+    clears the same cells as the NumPy pairs and scipy's components: boxes of 1-5 m on a
+    rough, sloped, gappy surface, with and without the tiles' gradient."""
+    import ompl_tactical.terrain.ground_surface as GS
+
+    rng = np.random.default_rng(seed)
+    z = np.cumsum(rng.normal(0, 0.2, (ny, nx)), axis=1) + (0.3 * np.arange(ny)[:, None] if sloped else 0.0)
+    for _ in range(rng.integers(0, 6)):
+        r, c = rng.integers(0, ny), rng.integers(0, nx)
+        z[r:r + rng.integers(1, 8), c:c + rng.integers(1, 8)] += rng.uniform(1, 5)
+    z[rng.random((ny, nx)) < empty] = np.nan
+    gradient = (rng.normal(0, 0.1, (ny, nx)), np.full((ny, nx), 0.3)) if sloped else None
+    out = []
+    default = GS.PLATEAU_KERNEL_CELLS
+    try:
+        for cells in (10**12, 1):
+            GS.PLATEAU_KERNEL_CELLS = cells
+            s = GS.GroundSurface(np.zeros(2), 1.0, z.copy())
+            s.reject_plateaus(0.5, 12.0, gap_m, gradient=gradient, known_share=0.9)
+            out.append(np.isnan(s.z))
+    finally:
+        GS.PLATEAU_KERNEL_CELLS = default
+    assert np.array_equal(out[0], out[1])
+
+
 # total error % per ISPRS sample (Sithole & Vosselman 2004), with a margin over what the
 # defaults reach (README: 2.91 / 1.30 / 2.54 / 2.50 / 4.23 / 1.37, mean 2.47)
 ISPRS_BOUNDS = {"samp12": 3.4, "samp21": 1.8, "samp31": 3.0, "samp42": 2.9, "samp53": 5.0, "samp61": 1.8}

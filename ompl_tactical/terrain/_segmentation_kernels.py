@@ -137,3 +137,74 @@ def step_components(cells, z, max_step):  # pragma: no cover (JIT)
                     label[root] = n
                 out[r, c] = label[root]
     return out
+
+
+@njit(cache=True, nogil=True)
+def plateau_steps(z, gx, gy, cell_m, max_gap, max_step, use_gradient):  # pragma: no cover (JIT)
+    """The pairs of :meth:`GroundSurface.reject_plateaus` without their edge lists: each known
+    cell of ``z`` (finite) with the next known cell along its row, then its column, up to
+    ``max_gap`` cells on; a pair within ``max_step`` (after the slope's own rise, with
+    ``use_gradient``: the same expression as the NumPy path, so the same floats) joins the two
+    cells (union-find). Returns (comp (ny * nx,) int64 labels numbered 0.. by first cell in
+    row-major order, in_pairs (ny * nx,) bool, breaks (B, 2) int64 (high cell, low cell) of the
+    pairs that are not continuous). Labels of cells in no pair are their own."""
+    ny, nx = z.shape
+    n = ny * nx
+    parent = np.arange(n)
+    in_pairs = np.zeros(n, np.bool_)
+    cap = 1024
+    breaks = np.empty((cap, 2), np.int64)
+    nb = 0
+    for axis in range(2):
+        lines = ny if axis == 0 else nx
+        length = nx if axis == 0 else ny
+        for line in range(lines):
+            prev = -1
+            prev_k = -1
+            for k in range(length):
+                r, c = (line, k) if axis == 0 else (k, line)
+                if not math.isfinite(z[r, c]):
+                    continue
+                i = r * nx + c
+                if prev >= 0 and k - prev_k <= max_gap:
+                    a, b = prev, i  # a before b along the line, as np.nonzero orders them
+                    step = z[a // nx, a % nx] - z[r, c]
+                    if use_gradient:
+                        dx = ((a % nx) - c) * cell_m
+                        dy = ((a // nx) - r) * cell_m
+                        step = step - 0.5 * ((gx[a // nx, a % nx] + gx[r, c]) * dx
+                                             + (gy[a // nx, a % nx] + gy[r, c]) * dy)
+                    in_pairs[a] = True
+                    in_pairs[b] = True
+                    if abs(step) <= max_step:
+                        ra, rb = _root(parent, a), _root(parent, b)
+                        if ra != rb:
+                            if ra < rb:
+                                parent[rb] = ra
+                            else:
+                                parent[ra] = rb
+                    else:
+                        if nb == cap:
+                            grown = np.empty((2 * cap, 2), np.int64)
+                            grown[:cap] = breaks
+                            breaks = grown
+                            cap *= 2
+                        if step > 0:
+                            breaks[nb, 0] = a
+                            breaks[nb, 1] = b
+                        else:
+                            breaks[nb, 0] = b
+                            breaks[nb, 1] = a
+                        nb += 1
+                prev = i
+                prev_k = k
+    comp = np.empty(n, np.int64)
+    label = np.full(n, -1, np.int64)
+    m = 0
+    for i in range(n):
+        root = _root(parent, i)
+        if label[root] < 0:
+            label[root] = m
+            m += 1
+        comp[i] = label[root]
+    return comp, in_pairs, breaks[:nb].copy()

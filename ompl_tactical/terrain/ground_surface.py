@@ -12,6 +12,10 @@ from .grid import KERNEL_MIN_POINTS, Grid
 
 __all__ = ["GroundSurface", "raised_components"]
 
+#: From this many cells on, :meth:`GroundSurface.reject_plateaus` pairs and joins the cells in one
+#: numba pass (no edge lists: 4 M cells ~2.5 -> ~0.5 s); below, NumPy and scipy's components.
+PLATEAU_KERNEL_CELLS = 250_000
+
 
 @dataclass
 class GroundSurface:
@@ -43,6 +47,18 @@ class GroundSurface:
         """
         ny, nx = self.z.shape
         max_gap = max(1, int(np.ceil(max_gap_m / self.cell_m)))
+        max_nodes = int(max_side_m ** 2 / self.cell_m ** 2)
+        if ny * nx >= PLATEAU_KERNEL_CELLS:  # the same pairs and components, without edge lists
+            from ._segmentation_kernels import plateau_steps
+
+            gx, gy = ((np.zeros((ny, nx)), np.zeros((ny, nx))) if gradient is None else
+                      (np.nan_to_num(np.asarray(g, np.float64).reshape(ny, nx)) for g in gradient))
+            comp, in_pairs, breaks = plateau_steps(np.ascontiguousarray(self.z, np.float64), gx, gy, self.cell_m,
+                                                   max_gap, float(step_m), gradient is not None)
+            raised = _raised(comp, int(comp.max()) + 1, in_pairs, comp[breaks[:, 0]], comp[breaks[:, 1]],
+                             max_nodes, known_share)
+            self.z[raised.reshape(ny, nx)] = np.nan
+            return
         flat_z = self.z.reshape(-1)
         pairs, steps = [], []
         for grid, to_flat in ((self.z, lambda r, c: r * nx + c), (self.z.T, lambda r, c: c * nx + r)):
@@ -59,8 +75,7 @@ class GroundSurface:
             dx = (a % nx - b % nx) * self.cell_m
             dy = (a // nx - b // nx) * self.cell_m
             steps_all = steps_all - 0.5 * ((gx[a] + gx[b]) * dx + (gy[a] + gy[b]) * dy)
-        raised = raised_components(pairs_all, steps_all, step_m, ny * nx, int(max_side_m ** 2 / self.cell_m ** 2),
-                                   known_share=known_share)
+        raised = raised_components(pairs_all, steps_all, step_m, ny * nx, max_nodes, known_share=known_share)
         self.z[raised.reshape(ny, nx)] = np.nan
 
     def fill_holes(self) -> None:
@@ -138,12 +153,19 @@ def raised_components(pairs: np.ndarray, steps: np.ndarray, max_step: float, n_n
     up = steps[brk] > 0
     high = np.where(up, comp[pairs[brk, 0]], comp[pairs[brk, 1]])
     low = np.where(up, comp[pairs[brk, 1]], comp[pairs[brk, 0]])
+    in_pairs = np.zeros(n_nodes, bool)
+    in_pairs[pairs.reshape(-1)] = True
+    return _raised(comp, n_comp, in_pairs, high, low, max_nodes, known_share)
+
+
+def _raised(comp: np.ndarray, n_comp: int, in_pairs: np.ndarray, high: np.ndarray, low: np.ndarray,
+            max_nodes: int, known_share: float) -> np.ndarray:
+    """:func:`raised_components` from the components (``comp`` per node, ``n_comp`` of them),
+    the nodes in some pair, and each break's higher and lower component."""
     # a break inside one component (its two cells joined some other way round) says nothing
     # about it standing above another: counted, it could tip the wide ground into a plateau
     between = high != low
     high, low = high[between], low[between]
-    in_pairs = np.zeros(n_nodes, bool)
-    in_pairs[pairs.reshape(-1)] = True
     size = np.bincount(comp[in_pairs], minlength=n_comp)
     # a component's area: its known nodes over the share of nodes a survey this dense knows
     small = size / max(known_share, 1e-9) < max_nodes
