@@ -667,27 +667,38 @@ def _terrain_faces(pts: np.ndarray, terrain: np.ndarray, grid: Grid, cell_of_poi
     run_m = (half + 0.5) * grid.cell_m
     z = pts[:, 2]
     face = np.zeros(len(pts), bool)
-    on = terrain.copy()
-    for _ in range(rounds):
-        top = np.full(grid.size, -np.inf)
-        bottom = np.full(grid.size, np.inf)
-        if len(z) >= KERNEL_MIN_POINTS:
-            from ._grid_kernels import masked_cell_max, masked_cell_min
+    top = np.full(grid.size, -np.inf)  # per cell the highest and lowest terrain, grown each round
+    bottom = np.full(grid.size, np.inf)
+    kernels = len(z) >= KERNEL_MIN_POINTS
+    if kernels:
+        from ._grid_kernels import masked_cell_max, masked_cell_min
 
-            masked_cell_max(top, cell_of_point, z, on)
-            masked_cell_min(bottom, cell_of_point, z, on)
-        else:
-            np.maximum.at(top, cell_of_point[on], z[on])
-            np.minimum.at(bottom, cell_of_point[on], z[on])
+    def add(mask: np.ndarray, idx: np.ndarray | None = None) -> None:
+        """Fold the terrain returns ``mask`` (or the indices ``idx``) into ``top`` / ``bottom``."""
+        if idx is None:
+            if kernels:
+                masked_cell_max(top, cell_of_point, z, mask)
+                masked_cell_min(bottom, cell_of_point, z, mask)
+                return
+            idx = np.flatnonzero(mask)
+        np.maximum.at(top, cell_of_point[idx], z[idx])
+        np.minimum.at(bottom, cell_of_point[idx], z[idx])
+
+    add(terrain)
+    cand = np.flatnonzero(~terrain)  # only these can become faces: the rounds look at them alone
+    for _ in range(rounds):
         hi = ndimage.maximum_filter(top.reshape(grid.shape), size=2 * half + 1, mode="constant",
-                                    cval=-np.inf).reshape(-1)[cell_of_point]
+                                    cval=-np.inf).reshape(-1)[cell_of_point[cand]]
         lo = ndimage.minimum_filter(bottom.reshape(grid.shape), size=2 * half + 1, mode="constant",
-                                    cval=np.inf).reshape(-1)[cell_of_point]
-        new = ~on & (hi > z + margin_m) & (lo < z - margin_m) & (hi - lo >= face_grade * 2 * run_m)
+                                    cval=np.inf).reshape(-1)[cell_of_point[cand]]
+        zc = z[cand]
+        new = (hi > zc + margin_m) & (lo < zc - margin_m) & (hi - lo >= face_grade * 2 * run_m)
         if not new.any():
             break
-        face |= new
-        on |= new
+        found = cand[new]
+        face[found] = True
+        add(None, found)
+        cand = cand[~new]
     return face
 
 
