@@ -158,6 +158,29 @@ def test_plateau_kernel_equals_the_numpy_pairs(seed, ny, nx, empty, gap_m, slope
     assert np.array_equal(out[0], out[1])
 
 
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(1, 3000), cell=st.sampled_from([0.25, 0.5, 1.0]),
+       min_points=st.integers(1, 3))
+def test_feet_kernel_equals_the_numpy_rule(seed, n, cell, min_points):
+    """The feet-of-obstacles rule in two numba passes (large clouds) marks the same returns as
+    the bincount rule, heights on and around the band's limits included."""
+    import ompl_tactical.terrain.segmentation as S
+
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(0, 20, (n, 2)) + [300.0, -40.0]
+    height = rng.choice([-0.5, 0.0, 0.3, 0.31, 0.8, 1.2, 1.21, 3.0], n) + rng.choice([0.0, 0.01], n)
+    origin = xy.min(axis=0) - 0.2
+    default = S.KERNEL_MIN_POINTS
+    try:
+        got = []
+        for k in (10**12, 1):
+            S.KERNEL_MIN_POINTS = k
+            got.append(S._feet_of_obstacles(xy, height, origin, cell, 0.3, 1.2, min_points))
+    finally:
+        S.KERNEL_MIN_POINTS = default
+    assert np.array_equal(got[0], got[1]) and got[0].dtype == bool
+
+
 # total error % per ISPRS sample (Sithole & Vosselman 2004), with a margin over what the
 # defaults reach (README: 2.91 / 1.30 / 2.54 / 2.50 / 4.23 / 1.37, mean 2.47)
 ISPRS_BOUNDS = {"samp12": 3.4, "samp21": 1.8, "samp31": 3.0, "samp42": 2.9, "samp53": 5.0, "samp61": 1.8}

@@ -11,6 +11,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ._grid_kernels import _cell_of
+
 
 @njit(cache=True, nogil=True)
 def order_by_bucket(keys, starts):  # pragma: no cover (JIT)
@@ -208,3 +210,24 @@ def plateau_steps(z, gx, gy, cell_m, max_gap, max_step, use_gradient):  # pragma
             m += 1
         comp[i] = label[root]
     return comp, in_pairs, breaks[:nb].copy()
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def rising_counts(xy, height, ox, oy, cell, ny, nx, low, high):  # pragma: no cover (JIT)
+    """(ny * nx,) int32: per cell of the grid (clipped as :meth:`Grid.flat_index`), the returns
+    ``low < height <= high`` above the ground: the first pass of the feet-of-obstacles rule."""
+    counts = np.zeros(ny * nx, np.int32)
+    for i in range(xy.shape[0]):
+        h = height[i]
+        if h > low and h <= high:
+            r, c, _ = _cell_of(xy[i, 0], xy[i, 1], ox, oy, cell, ny, nx)
+            counts[r * nx + c] += 1
+    return counts
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def in_counted_cells(xy, counts, ox, oy, cell, ny, nx, min_count, out, lo, hi):  # pragma: no cover (JIT)
+    """``out[i] = counts[cell of i] >= min_count`` for ``lo <= i < hi``."""
+    for i in range(lo, hi):
+        r, c, _ = _cell_of(xy[i, 0], xy[i, 1], ox, oy, cell, ny, nx)
+        out[i] = counts[r * nx + c] >= min_count

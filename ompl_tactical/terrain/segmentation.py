@@ -711,6 +711,16 @@ def _feet_of_obstacles(xy: np.ndarray, height: np.ndarray, origin: np.ndarray, c
     A canopy (higher than ``high_m``) does not mark the ground beneath it.
     """
     grid = Grid.covering(xy, cell_m, origin)
+    if len(xy) >= KERNEL_MIN_POINTS:  # two passes, no (N,) cell indices
+        from .._parallel import over_cores
+        from ._segmentation_kernels import in_counted_cells, rising_counts
+
+        (ox, oy), (ny, nx) = grid.origin, grid.shape
+        counts = rising_counts(xy, height, ox, oy, cell_m, ny, nx, low_m, high_m)
+        out = np.empty(len(xy), np.bool_)
+        over_cores(len(xy), lambda r: in_counted_cells(xy, counts, ox, oy, cell_m, ny, nx, min_points, out,
+                                                       r.start, r.stop))
+        return out
     flat = grid.flat_index(xy)
     rising = (height > low_m) & (height <= high_m)
     counts = np.bincount(flat[rising], minlength=grid.size)
