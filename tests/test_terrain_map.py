@@ -349,3 +349,20 @@ def test_the_hull_filter_keeps_the_hull(monkeypatch, shape):
     assert np.array_equal(V._inside_hull(xy, q), whole)
     kept = V._hull_candidates(xy)
     assert len(kept) < 0.2 * len(xy) if shape == "disc" else len(kept) <= len(xy)
+
+
+@settings(max_examples=50, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(1, 400), ties=st.booleans())
+def test_extreme_rows_are_numpys_argmin_argmax(seed, n, ties):
+    """The hull filter's eight extremes in one pass: the first rows np.argmin / np.argmax pick
+    for x, y, x + y and x - y, ties included (points on a coarse lattice repeat values)."""
+    from ompl_tactical.terrain._grid_kernels import extreme_rows
+
+    rng = np.random.default_rng(seed)
+    xy = rng.integers(0, 4, (n, 2)).astype(float) if ties else rng.normal(0, 100, (n, 2))
+    x, y = xy[:, 0], xy[:, 1]
+    expected = []
+    for d in (x, y, x + y, x - y):
+        expected += [int(np.argmin(d)), int(np.argmax(d))]
+    assert extreme_rows(xy).tolist() == expected
+    assert extreme_rows(np.column_stack([xy, -xy[:, :1]])[:, :2]).tolist() == expected  # a strided view

@@ -157,13 +157,12 @@ def voxel_occupancy(points, labels, obstacle, ground, t_count, ox, oy, cell, ny,
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def not_strictly_inside(xy, poly):  # pragma: no cover (JIT)
-    """(N,) bool: the points not strictly inside the convex polygon ``poly`` (K, 2), counter-clockwise
-    (the points a convex hull of ``xy`` can have as vertices when ``poly``'s corners are points of
-    ``xy``: the Akl-Toussaint filter)."""
+def not_strictly_inside(xy, poly, out, lo, hi):  # pragma: no cover (JIT)
+    """``out[lo:hi]``: the points not strictly inside the convex polygon ``poly`` (K, 2),
+    counter-clockwise (the points a convex hull of ``xy`` can have as vertices when ``poly``'s
+    corners are points of ``xy``: the Akl-Toussaint filter)."""
     k = poly.shape[0]
-    out = np.empty(xy.shape[0], np.bool_)
-    for i in range(xy.shape[0]):
+    for i in range(lo, hi):
         x, y = xy[i, 0], xy[i, 1]
         inside = True
         for j in range(k):
@@ -173,6 +172,29 @@ def not_strictly_inside(xy, poly):  # pragma: no cover (JIT)
                 inside = False
                 break
         out[i] = not inside
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def extreme_rows(xy):  # pragma: no cover (JIT)
+    """(8,) int64: the rows of (N, 2) ``xy`` where x, y, x + y and x - y take their minimum and
+    maximum (each the first such row, as ``np.argmin`` / ``np.argmax``), in one pass."""
+    out = np.zeros(8, np.int64)
+    best = np.empty(8)
+    x, y = xy[0, 0], xy[0, 1]
+    for m in range(4):
+        v = x if m == 0 else (y if m == 1 else (x + y if m == 2 else x - y))
+        best[2 * m] = v
+        best[2 * m + 1] = v
+    for i in range(1, xy.shape[0]):
+        x, y = xy[i, 0], xy[i, 1]
+        for m in range(4):
+            v = x if m == 0 else (y if m == 1 else (x + y if m == 2 else x - y))
+            if v < best[2 * m]:
+                best[2 * m] = v
+                out[2 * m] = i
+            if v > best[2 * m + 1]:
+                best[2 * m + 1] = v
+                out[2 * m + 1] = i
     return out
 
 

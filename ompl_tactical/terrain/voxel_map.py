@@ -213,13 +213,10 @@ def _hull_candidates(xy: np.ndarray) -> np.ndarray:
     """The points of (N, 2) ``xy`` that can be corners of its convex hull: all but those strictly
     inside the polygon of its extreme points in eight directions (Akl-Toussaint), which are inside
     the hull; the hull is the same, from a few thousand points instead of millions."""
-    from ._grid_kernels import not_strictly_inside
+    from .._parallel import over_cores
+    from ._grid_kernels import extreme_rows, not_strictly_inside
 
-    x, y = xy[:, 0], xy[:, 1]
-    extremes = [int(np.argmin(x)), int(np.argmax(x)), int(np.argmin(y)), int(np.argmax(y))]
-    for d in (x + y, x - y):
-        extremes += [int(np.argmin(d)), int(np.argmax(d))]
-    corners = xy[np.unique(extremes)]
+    corners = xy[np.unique(extreme_rows(xy))]  # argmin / argmax of x, y, x + y, x - y, one pass
     centre = corners.mean(axis=0)
     corners = corners[np.argsort(np.arctan2(corners[:, 1] - centre[1], corners[:, 0] - centre[0]))]
     if len(corners) < 3:
@@ -227,7 +224,10 @@ def _hull_candidates(xy: np.ndarray) -> np.ndarray:
     e = np.roll(corners, -1, axis=0) - corners
     if (e[:, 0] * np.roll(e[:, 1], -1) - e[:, 1] * np.roll(e[:, 0], -1) <= 0).any():  # not strictly convex
         return xy
-    return xy[not_strictly_inside(np.ascontiguousarray(xy), np.ascontiguousarray(corners))]
+    poly = np.ascontiguousarray(corners)
+    keep = np.empty(len(xy), np.bool_)
+    over_cores(len(xy), lambda r: not_strictly_inside(xy, poly, keep, r.start, r.stop))
+    return xy[keep]
 
 
 def _distance_to(mask: np.ndarray, cell_m: float) -> np.ndarray:
