@@ -184,19 +184,36 @@ def keep_remaining(xy, tri, node_of_cell, ox, oy, h, tol, code, t0, t1, keep):  
 
 
 @njit(cache=True, nogil=True)
-def count_block_triangles(code, row0, row1):  # pragma: no cover (JIT)
-    """The certified triangles in rows ``row0:row1`` of blocks."""
+def _short(xy, p, q, s, max_edge):  # pragma: no cover (JIT)
+    """No edge of triangle (p, q, s) longer than ``max_edge`` (``sqrt(dx^2 + dy^2)`` per edge, the
+    same floats as the NumPy filter of the other routes)."""
+    for a, b in ((p, q), (q, s), (s, p)):
+        dx = xy[b, 0] - xy[a, 0]
+        dy = xy[b, 1] - xy[a, 1]
+        if math.sqrt(dx * dx + dy * dy) > max_edge:
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def count_block_triangles(xy, node_of_cell, code, max_edge, row0, row1):  # pragma: no cover (JIT)
+    """The certified triangles in rows ``row0:row1`` of blocks with no edge over ``max_edge``."""
     n = 0
     for i in range(row0, row1):
         for j in range(code.shape[1]):
-            n += (code[i, j] & 1) + ((code[i, j] >> 1) & 1)
+            cd = code[i, j]
+            for m in range(2):
+                if (cd >> m) & 1:
+                    p, q, s = block_triangle(node_of_cell, cd, i, j, m)
+                    n += _short(xy, p, q, s, max_edge)
     return n
 
 
 @njit(cache=True, nogil=True)
-def write_block_triangles(node_of_cell, code, row0, row1, out, start):  # pragma: no cover (JIT)
-    """The certified triangles of rows ``row0:row1`` into ``out[start:]``, block by block in
-    row-major order, a block's first triangle before its second."""
+def write_block_triangles(xy, node_of_cell, code, max_edge, row0, row1, out, start):  # pragma: no cover (JIT)
+    """The certified triangles of rows ``row0:row1`` with no edge over ``max_edge`` into
+    ``out[start:]``, block by block in row-major order, a block's first triangle before its
+    second."""
     n = start
     for i in range(row0, row1):
         for j in range(code.shape[1]):
@@ -204,8 +221,9 @@ def write_block_triangles(node_of_cell, code, row0, row1, out, start):  # pragma
             for m in range(2):
                 if (cd >> m) & 1:
                     p, q, s = block_triangle(node_of_cell, cd, i, j, m)
-                    out[n, 0] = p
-                    out[n, 1] = q
-                    out[n, 2] = s
-                    n += 1
+                    if _short(xy, p, q, s, max_edge):
+                        out[n, 0] = p
+                        out[n, 1] = q
+                        out[n, 2] = s
+                        n += 1
     return n

@@ -181,10 +181,11 @@ def _on_lattice(xy: np.ndarray, max_edge_m: float, origin: np.ndarray, cell_m: f
 
     max_r2 = (3.0 * cell_m) ** 2
     on_tasks(lambda k, r0, r1: K.block_codes(xy, node_of_cell, ox, oy, cell_m, 1e-9, max_r2, r0, r1, code))
-    counts = on_tasks(lambda k, r0, r1: K.count_block_triangles(code, r0, r1))
+    # the short ones only: the long ones' fans count above, but the mesh drops them
+    counts = on_tasks(lambda k, r0, r1: K.count_block_triangles(xy, node_of_cell, code, max_edge_m, r0, r1))
     starts = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
     blocks = np.empty((int(starts[-1]), 3), np.int64)
-    on_tasks(lambda k, r0, r1: K.write_block_triangles(node_of_cell, code, r0, r1, blocks, starts[k]))
+    on_tasks(lambda k, r0, r1: K.write_block_triangles(xy, node_of_cell, code, max_edge_m, r0, r1, blocks, starts[k]))
     is_open = np.zeros(len(xy), np.bool_)
     row_tasks = [(r, min(r + LATTICE_BLOCK_ROWS, ny)) for r in range(0, ny, LATTICE_BLOCK_ROWS)]
     over_cores(len(row_tasks), lambda ks: [K.open_fans(xy, node_of_cell, code, *row_tasks[k], is_open) for k in ks])
@@ -205,5 +206,5 @@ def _on_lattice(xy: np.ndarray, max_edge_m: float, origin: np.ndarray, cell_m: f
         over_cores(len(rest), lambda r: K.keep_remaining(xy, rest, node_of_cell, ox, oy, cell_m, -1e-9, code,
                                                          r.start, r.stop, keep))
         rest = rest[keep]
-    return np.concatenate([blocks[_longest_edge(xy[blocks]) <= max_edge_m], rest])
+    return np.concatenate([blocks, rest])
 
