@@ -38,7 +38,7 @@ its triangles those whose circle holds no node of the whole set clearly inside a
 certified ones skipped. Every Delaunay triangle of the whole set is found once: either certified,
 or all its nodes have open fans, and then, its circle being empty of all nodes, it is a triangle
 of theirs. On the 10 M point tile 98 % of the triangles are certified and 5 % of the nodes go to
-Qhull: 4.1-5.3 s -> 1.0 s for the same 1,974,755 triangles (a test compares the sets with Qhull's on
+Qhull: 4.1-5.3 s -> 0.5 s for the same 1,974,755 triangles (a test compares the sets with Qhull's on
 lattices with voids, ragged edges and sparse corners). The triangles come block by block in
 row-major order, then Qhull's, whatever the cores.
 """
