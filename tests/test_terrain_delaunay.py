@@ -177,3 +177,23 @@ def test_a_lattice_of_mostly_empty_cells_is_ignored(monkeypatch):
     calls = _lattice_route(monkeypatch, 2, strips_from=10**9)
     got = D.delaunay_triangles(xy, 2.5, lattice=LATTICE)
     assert calls == [len(xy)] and np.array_equal(got, serial)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_mesh_kernel_gives_numpys_orientation_normals_and_incenters(monkeypatch, seed):
+    """TerrainMesh.triangulate on large meshes (one numba pass per core) gives the NumPy path's
+    triangles, normals and incenters bit for bit, on rough terrain with steep faces."""
+    from ompl_tactical.terrain import mesh as M
+
+    xy = _nodes(seed)
+    rng = np.random.default_rng(seed)
+    z = 3 * np.sin(xy[:, 0] / 7) + rng.normal(0, 0.2, len(xy)) + 5 * (xy[:, 1] > 40)  # a 5 m step
+    vertices = np.column_stack([xy, z])
+    out = []
+    for k in (10**12, 1):
+        monkeypatch.setattr(M, "KERNEL_MIN_TRIANGLES", k)
+        out.append(M.TerrainMesh.triangulate(vertices, 2.5))
+    numpy_mesh, kernel_mesh = out
+    for name in ("triangles", "normals", "incenters"):
+        assert np.array_equal(getattr(numpy_mesh, name), getattr(kernel_mesh, name)), name
+    assert (kernel_mesh.normals[:, 2] > 0).all()

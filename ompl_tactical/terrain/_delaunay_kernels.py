@@ -227,3 +227,48 @@ def write_block_triangles(xy, node_of_cell, code, max_edge, row0, row1, out, sta
                         out[n, 2] = s
                         n += 1
     return n
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _side(vertices, p, q):  # pragma: no cover (JIT)
+    """|vertices[p] - vertices[q]| in 3-D (``np.linalg.norm``'s sum of squares in order)."""
+    dx = vertices[p, 0] - vertices[q, 0]
+    dy = vertices[p, 1] - vertices[q, 1]
+    dz = vertices[p, 2] - vertices[q, 2]
+    return math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@njit(cache=True, nogil=True)
+def orient_normals_incenters(vertices, tri, normals, centres, t0, t1):  # pragma: no cover (JIT)
+    """For triangles ``t0:t1``: turn each counter-clockwise in XY (two vertices swapped in place
+    where it was not), its unit upward normal into ``normals`` and its 3-D incenter (the sides'
+    lengths weighting the opposite vertices) into ``centres``: the NumPy expressions of
+    :meth:`TerrainMesh.triangulate` and :func:`~ompl_tactical.terrain.mesh.incenters`, operation
+    by operation (the same floats), without their (T, 3, 3) gathers."""
+    for t in range(t0, t1):
+        i0, i1, i2 = tri[t, 0], tri[t, 1], tri[t, 2]
+        ux = vertices[i1, 0] - vertices[i0, 0]
+        uy = vertices[i1, 1] - vertices[i0, 1]
+        uz = vertices[i1, 2] - vertices[i0, 2]
+        vx = vertices[i2, 0] - vertices[i0, 0]
+        vy = vertices[i2, 1] - vertices[i0, 1]
+        vz = vertices[i2, 2] - vertices[i0, 2]
+        nx = uy * vz - uz * vy
+        ny = uz * vx - ux * vz
+        nz = ux * vy - uy * vx
+        if nz < 0:
+            tri[t, 1], tri[t, 2] = i2, i1
+            i1, i2 = i2, i1
+            nx, ny, nz = -nx, -ny, -nz
+        ln = math.sqrt(nx * nx + ny * ny + nz * nz)
+        normals[t, 0] = nx / ln
+        normals[t, 1] = ny / ln
+        normals[t, 2] = nz / ln
+        a = _side(vertices, i1, i2)  # the sides opposite each vertex
+        b = _side(vertices, i2, i0)
+        c = _side(vertices, i0, i1)
+        per = a + b + c
+        if not per > 0:
+            per = 1.0
+        for d in range(3):
+            centres[t, d] = (a * vertices[i0, d] + b * vertices[i1, d] + c * vertices[i2, d]) / per

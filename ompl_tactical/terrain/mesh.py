@@ -36,6 +36,10 @@ if TYPE_CHECKING:
 
 __all__ = ["TerrainMesh", "incenters"]
 
+#: From this many triangles :meth:`TerrainMesh.triangulate` orients them and computes their
+#: normals and incenters in a numba pass per core (10 M point tile: 1.5 -> 0.1 s), below in NumPy.
+KERNEL_MIN_TRIANGLES = 100_000
+
 
 def incenters(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     """Incenters (T, 3) of triangles (T, 3 indices) over 3-D vertices (V, 3)."""
@@ -82,6 +86,16 @@ class TerrainMesh:
         simplices = delaunay_triangles(vertices[:, :2], max_edge_m, lattice)
         if len(simplices) == 0:
             raise TerrainError("the terrain mesh has no triangles (the terrain nodes are too sparse)")
+        if len(simplices) >= KERNEL_MIN_TRIANGLES:  # the same floats, one pass per core, no (T, 3, 3) gathers
+            from .._parallel import over_cores
+            from ._delaunay_kernels import orient_normals_incenters
+
+            simplices = np.ascontiguousarray(simplices, np.int64)
+            n = np.empty((len(simplices), 3))
+            centres = np.empty((len(simplices), 3))
+            over_cores(len(simplices), lambda r: orient_normals_incenters(vertices, simplices, n, centres,
+                                                                          r.start, r.stop))
+            return cls(vertices, simplices, n, centres)
         # counter-clockwise in XY so that normals point up
         p = vertices[simplices]
         n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
