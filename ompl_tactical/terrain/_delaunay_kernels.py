@@ -196,8 +196,10 @@ def _short(xy, p, q, s, max_edge):  # pragma: no cover (JIT)
 
 
 @njit(cache=True, nogil=True)
-def count_block_triangles(xy, node_of_cell, code, max_edge, row0, row1):  # pragma: no cover (JIT)
-    """The certified triangles in rows ``row0:row1`` of blocks with no edge over ``max_edge``."""
+def block_triangles(xy, node_of_cell, code, max_edge, row0, row1, out, start, write):  # pragma: no cover (JIT)
+    """The certified triangles of rows ``row0:row1`` of blocks with no edge over ``max_edge``:
+    how many (``write`` False: a counting pass), or written into ``out[start:]`` block by block
+    in row-major order, a block's first triangle before its second; returns the count."""
     n = 0
     for i in range(row0, row1):
         for j in range(code.shape[1]):
@@ -205,26 +207,11 @@ def count_block_triangles(xy, node_of_cell, code, max_edge, row0, row1):  # prag
             for m in range(2):
                 if (cd >> m) & 1:
                     p, q, s = block_triangle(node_of_cell, cd, i, j, m)
-                    n += _short(xy, p, q, s, max_edge)
-    return n
-
-
-@njit(cache=True, nogil=True)
-def write_block_triangles(xy, node_of_cell, code, max_edge, row0, row1, out, start):  # pragma: no cover (JIT)
-    """The certified triangles of rows ``row0:row1`` with no edge over ``max_edge`` into
-    ``out[start:]``, block by block in row-major order, a block's first triangle before its
-    second."""
-    n = start
-    for i in range(row0, row1):
-        for j in range(code.shape[1]):
-            cd = code[i, j]
-            for m in range(2):
-                if (cd >> m) & 1:
-                    p, q, s = block_triangle(node_of_cell, cd, i, j, m)
                     if _short(xy, p, q, s, max_edge):
-                        out[n, 0] = p
-                        out[n, 1] = q
-                        out[n, 2] = s
+                        if write:
+                            out[start + n, 0] = p
+                            out[start + n, 1] = q
+                            out[start + n, 2] = s
                         n += 1
     return n
 

@@ -182,10 +182,12 @@ def _on_lattice(xy: np.ndarray, max_edge_m: float, origin: np.ndarray, cell_m: f
     max_r2 = (3.0 * cell_m) ** 2
     on_tasks(lambda k, r0, r1: K.block_codes(xy, node_of_cell, ox, oy, cell_m, 1e-9, max_r2, r0, r1, code))
     # the short ones only: the long ones' fans count above, but the mesh drops them
-    counts = on_tasks(lambda k, r0, r1: K.count_block_triangles(xy, node_of_cell, code, max_edge_m, r0, r1))
+    blocks = np.empty((0, 3), np.int64)
+    counts = on_tasks(lambda k, r0, r1: K.block_triangles(xy, node_of_cell, code, max_edge_m, r0, r1, blocks, 0,
+                                                          False))
     starts = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
     blocks = np.empty((int(starts[-1]), 3), np.int64)
-    on_tasks(lambda k, r0, r1: K.write_block_triangles(xy, node_of_cell, code, max_edge_m, r0, r1, blocks, starts[k]))
+    on_tasks(lambda k, r0, r1: K.block_triangles(xy, node_of_cell, code, max_edge_m, r0, r1, blocks, starts[k], True))
     is_open = np.zeros(len(xy), np.bool_)
     row_tasks = [(r, min(r + LATTICE_BLOCK_ROWS, ny)) for r in range(0, ny, LATTICE_BLOCK_ROWS)]
     over_cores(len(row_tasks), lambda ks: [K.open_fans(xy, node_of_cell, code, *row_tasks[k], is_open) for k in ks])
