@@ -182,7 +182,7 @@ def test_feet_kernel_equals_the_numpy_rule(seed, n, cell, min_points):
 
 
 # total error % per ISPRS sample (Sithole & Vosselman 2004), with a margin over what the
-# defaults reach (README: 2.91 / 1.30 / 2.54 / 2.50 / 4.23 / 1.37, mean 2.47)
+# defaults reach (README: 2.89 / 1.30 / 2.54 / 2.43 / 4.40 / 1.36, mean 2.49)
 ISPRS_BOUNDS = {"samp12": 3.4, "samp21": 1.8, "samp31": 3.0, "samp42": 2.9, "samp53": 5.0, "samp61": 1.8}
 
 
