@@ -669,22 +669,14 @@ def _terrain_faces(pts: np.ndarray, terrain: np.ndarray, grid: Grid, cell_of_poi
     face = np.zeros(len(pts), bool)
     top = np.full(grid.size, -np.inf)  # per cell the highest and lowest terrain, grown each round
     bottom = np.full(grid.size, np.inf)
-    kernels = len(z) >= KERNEL_MIN_POINTS
-    if kernels:
+    if len(z) >= KERNEL_MIN_POINTS:
         from ._grid_kernels import masked_cell_max, masked_cell_min
 
-    def add(mask: np.ndarray, idx: np.ndarray | None = None) -> None:
-        """Fold the terrain returns ``mask`` (or the indices ``idx``) into ``top`` / ``bottom``."""
-        if idx is None:
-            if kernels:
-                masked_cell_max(top, cell_of_point, z, mask)
-                masked_cell_min(bottom, cell_of_point, z, mask)
-                return
-            idx = np.flatnonzero(mask)
-        np.maximum.at(top, cell_of_point[idx], z[idx])
-        np.minimum.at(bottom, cell_of_point[idx], z[idx])
-
-    add(terrain)
+        masked_cell_max(top, cell_of_point, z, terrain)
+        masked_cell_min(bottom, cell_of_point, z, terrain)
+    else:
+        np.maximum.at(top, cell_of_point[terrain], z[terrain])
+        np.minimum.at(bottom, cell_of_point[terrain], z[terrain])
     cand = np.flatnonzero(~terrain)  # only these can become faces: the rounds look at them alone
     for _ in range(rounds):
         hi = ndimage.maximum_filter(top.reshape(grid.shape), size=2 * half + 1, mode="constant",
@@ -695,9 +687,10 @@ def _terrain_faces(pts: np.ndarray, terrain: np.ndarray, grid: Grid, cell_of_poi
         new = (hi > zc + margin_m) & (lo < zc - margin_m) & (hi - lo >= face_grade * 2 * run_m)
         if not new.any():
             break
-        found = cand[new]
+        found = cand[new]  # terrain for the next round: folded into the cells' extremes
         face[found] = True
-        add(None, found)
+        np.maximum.at(top, cell_of_point[found], z[found])
+        np.minimum.at(bottom, cell_of_point[found], z[found])
         cand = cand[~new]
     return face
 
