@@ -22,15 +22,63 @@ __all__ = ["open3d_quiet", "silence_fds", "silence_stderr_fd", "quiet_ompl", "si
 
 @contextlib.contextmanager
 def open3d_quiet(verbose: bool = False) -> Iterator[None]:
-    """Raise Open3D's verbosity threshold to Error for the duration (unless ``verbose``)."""
-    import open3d as o3d
+    """Raise Open3D's verbosity threshold to Error for the duration (unless ``verbose``).
 
+    Open3D is not imported for this (the import takes ~1 s, and ``plan`` on a saved map, for
+    one, never needs it): when it is not yet imported, the threshold is raised the moment it is
+    imported inside the block (:class:`_QuietWhenImported`), and put back when the block ends.
+    """
     if verbose:
         yield
         return
-    level = o3d.utility.VerbosityLevel
-    with o3d.utility.VerbosityContextManager(level.Error):
+    o3d = sys.modules.get("open3d")
+    if o3d is not None:
+        with o3d.utility.VerbosityContextManager(o3d.utility.VerbosityLevel.Error):
+            yield
+        return
+    hook = _QuietWhenImported()
+    sys.meta_path.insert(0, hook)
+    try:
         yield
+    finally:
+        with contextlib.suppress(ValueError):
+            sys.meta_path.remove(hook)
+        hook.restore()
+
+
+class _QuietWhenImported:
+    """A meta-path finder that sets Open3D's verbosity to Error as soon as ``open3d`` has been
+    imported (it finds nothing itself: the other finders locate the package, and its loader's
+    ``exec_module`` is wrapped to set the level once the package has initialised)."""
+
+    def __init__(self) -> None:
+        self.previous = None  # the level Open3D started with, once it is imported
+
+    def find_spec(self, fullname, path=None, target=None):
+        if fullname != "open3d":
+            return None
+        import importlib.util
+
+        sys.meta_path.remove(self)  # one package, once; the other finders locate it
+        spec = importlib.util.find_spec(fullname)
+        if spec is None or spec.loader is None or not hasattr(spec.loader, "exec_module"):
+            return spec
+        run = spec.loader.exec_module
+
+        def exec_then_quiet(module) -> None:
+            run(module)
+            utility = module.utility
+            self.previous = utility.get_verbosity_level()
+            utility.set_verbosity_level(utility.VerbosityLevel.Error)
+
+        spec.loader.exec_module = exec_then_quiet
+        return spec
+
+    def restore(self) -> None:
+        """Put back the level Open3D had when it was imported (nothing when it was not)."""
+        o3d = sys.modules.get("open3d")
+        if self.previous is not None and o3d is not None:
+            o3d.utility.set_verbosity_level(self.previous)
 
 
 @contextlib.contextmanager

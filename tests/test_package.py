@@ -226,3 +226,40 @@ def test_stage_bar_names_each_stage_on_a_terminal_and_is_silent_otherwise(monkey
             bar.stage("graph")
         text = stream.getvalue()
         assert ("terrain: segment" in text and "2/3" in text) is shown, text
+
+
+_OPEN3D_WARNS = "o3d.io.read_point_cloud('missing.xyzzy')"  # Open3D warns: unknown file extension
+
+
+@pytest.mark.parametrize("imported_before", [False, True])
+def test_open3d_quiet_silences_open3d_whenever_it_is_imported(imported_before):
+    """The CLI's Open3D quieting no longer imports Open3D (~1 s that ``plan`` on a saved map does
+    not need): imported inside the block, Open3D is quiet at once, and its level is put back after."""
+    code = (
+        "import sys\n"
+        f"{'import open3d' if imported_before else ''}\n"
+        "from ompl_tactical._quiet import open3d_quiet\n"
+        "with open3d_quiet():\n"
+        "    print('open3d' in sys.modules, flush=True)\n"
+        "    import open3d as o3d\n"
+        f"    {_OPEN3D_WARNS}\n"
+        "    inside = o3d.utility.get_verbosity_level()\n"
+        "print(inside == o3d.utility.VerbosityLevel.Error, "
+        "o3d.utility.get_verbosity_level() == o3d.utility.VerbosityLevel.Info)\n"
+        "print(sum(type(f).__name__ == '_QuietWhenImported' for f in sys.meta_path))\n"
+        f"{_OPEN3D_WARNS}\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split("\n")[:3] == [str(imported_before), "True True", "0"]
+    # quiet inside the block; the same call after it warns (the level was put back)
+    assert (out.stdout + out.stderr).count("unknown file extension") == 1, out  # Open3D prints on stdout
+
+
+def test_open3d_quiet_verbose_leaves_open3d_as_it_is():
+    code = ("from ompl_tactical._quiet import open3d_quiet\n"
+            "with open3d_quiet(verbose=True):\n"
+            "    import open3d as o3d\n"
+            f"    {_OPEN3D_WARNS}\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and "unknown file extension" in out.stdout + out.stderr, out

@@ -231,3 +231,17 @@ def test_the_visibility_prior_is_cached_beside_the_saved_map(saved, tmp_path, ca
     assert "from the saved map's cache" not in capsys.readouterr().out
     assert (tmp_path / "d" / "path.csv").read_bytes() == a
     assert np.load(npy, allow_pickle=False).ndim == 2  # rewritten
+
+
+def test_plan_on_a_saved_map_does_not_import_open3d(saved, tmp_path):
+    """``plan`` on a saved map needs no Open3D: the CLI's quieting no longer imports it (~1 s)."""
+    import subprocess
+    import sys
+
+    _, _, d = saved
+    code = ("import sys\nfrom ompl_tactical.cli.main import main\n"
+            f"code = main(['plan', {str(d)!r}, '--start', *map(str, {_native((5, 36))!r}), '--goal', "
+            f"*map(str, {_native((45, 30))!r}), '--mission', 'mission1', '--out', {str(tmp_path / 'p')!r}])\n"
+            "print(code, 'open3d' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.stdout.strip().splitlines()[-1] == "0 False", (out.stdout, out.stderr[-500:])
