@@ -188,6 +188,45 @@ def test_obstacle_distance_equals_the_balanced_kd_tree_bit_for_bit():
     assert np.array_equal(np.concatenate(parts), expected)
 
 
+def _by_rows(a):
+    return a[np.lexsort(a.T[::-1])]
+
+
+def _open3d_thinned(points, voxel_m):
+    import open3d as o3d
+
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    return np.asarray(pc.voxel_down_sample(voxel_m).points)
+
+
+@pytest.mark.parametrize("case", ["uniform", "clumped far from the origin", "on the voxel faces", "one voxel"])
+def test_voxel_down_sample_gives_open3ds_points_bit_for_bit(case, monkeypatch):
+    """The obstacle thinning's numba kernel (every size here: the threshold lowered) gives the
+    points of Open3D's voxel_down_sample exactly (only their order differs): uniform points with
+    duplicates, trees and walls at UTM-like offsets, points on the voxels' faces (exact multiples
+    of the voxel side, where the floor decides), and all the points in one voxel."""
+    import ompl_tactical.terrain.obstacle_distance as od
+
+    monkeypatch.setattr(od, "KERNEL_MIN_POINTS", 0)
+    rng = np.random.default_rng(7)
+    if case == "uniform":
+        pts = rng.uniform([-30, -40, -3], [70, 60, 9], (40_000, 3))
+        pts[:2000] = pts[2000:4000]
+    elif case == "clumped far from the origin":
+        centres = rng.uniform(0, 300, (50, 3)) + [512_345.0, 4_321_987.0, 120.0]
+        pts = centres[rng.integers(0, 50, 60_000)] + rng.normal(0, 1.5, (60_000, 3))
+    elif case == "on the voxel faces":
+        pts = rng.integers(-80, 80, (30_000, 3)) * 0.25 + rng.choice([0.0, 0.125], (30_000, 3))
+    else:
+        pts = 3.0 + rng.uniform(0, 0.2, (500, 3))
+    for voxel in (0.25, 0.4):
+        ours = od.voxel_down_sample(pts, voxel)
+        assert ours.shape[1] == 3 and np.array_equal(_by_rows(ours), _by_rows(_open3d_thinned(pts, voxel))), voxel
+    with pytest.raises(TerrainError, match="voxel_m"):
+        od.voxel_down_sample(pts, 0.0)
+    assert od.voxel_down_sample(np.zeros((0, 3)), 0.25).shape == (0, 3)
+
+
 def test_build_terrain_map_nodes():
     pts, labels = _scene()
     cloud = prepare_cloud(pts, labels)

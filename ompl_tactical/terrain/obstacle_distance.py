@@ -1,8 +1,8 @@
 r"""The distance to the obstacle set, :math:`d_2(r, \mathcal{O})`, for batches of points.
 
 A k-d tree over the obstacle points (scipy's ``cKDTree``, sliding-midpoint splits:
-``balanced_tree=False, compact_nodes=False``), thinned first on a voxel grid (Open3D's
-``voxel_down_sample``, ``obstacle_voxel_m``). Why a k-d tree: the queries are 3-D points
+``balanced_tree=False, compact_nodes=False``), thinned first on a voxel grid to the mean of each voxel's points (``obstacle_voxel_m``;
+:func:`voxel_down_sample`: Open3D's ``voxel_down_sample``'s points, ~10x faster). Why a k-d tree: the queries are 3-D points
 anywhere (cell centres, spline samples, path metrics), so an exact Euclidean distance to the
 points is wanted rather than a grid approximation; each query is O(log n), large batches run on
 all cores, small ones on one (no thread start per call). Why unbalanced: it builds in ~40 % of
@@ -26,7 +26,37 @@ import numpy as np
 from .._parallel import tree_query
 from ..errors import TerrainError
 
-__all__ = ["ObstacleDistance"]
+__all__ = ["ObstacleDistance", "voxel_down_sample"]
+
+#: Clouds at least this large are thinned by the numba kernel; smaller ones by Open3D (its
+#: hash map is as fast there, and no kernel has to be loaded).
+KERNEL_MIN_POINTS = 200_000
+
+
+def voxel_down_sample(points: np.ndarray, voxel_m: float) -> np.ndarray:
+    """(M, 3) the mean of the points in each voxel of side ``voxel_m``: the points of Open3D's
+    ``PointCloud.voxel_down_sample`` (its voxels: corner at the cloud's minimum less half a
+    voxel; its sums, in the points' order; bit for bit, a test), sorted by voxel rather than in
+    Open3D's hash order. Large clouds are thinned by a linear-time numba kernel
+    (:mod:`._thinning_kernels`), small ones, and grids too large to index, by Open3D."""
+    pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+    if not (voxel_m > 0):
+        raise TerrainError(f"`voxel_m` must be > 0 m, got {voxel_m!r}")
+    if len(pts) == 0:
+        return pts.copy()
+    lo = pts.min(axis=0) - voxel_m * 0.5  # Open3D's voxel_min_bound
+    n_vox = [int(np.floor((hi - l) / voxel_m)) + 1 for hi, l in zip(pts.max(axis=0), lo)]
+    if len(pts) >= KERNEL_MIN_POINTS and n_vox[0] * n_vox[1] * n_vox[2] < 2 ** 62:
+        from ._thinning_kernels import voxel_means
+
+        block = 1  # squares of block x block columns, about as many as points (a counting sort's bins)
+        while -(-n_vox[0] // block) * -(-n_vox[1] // block) > len(pts) + 1024:
+            block *= 2
+        return voxel_means(pts, float(lo[0]), float(lo[1]), float(lo[2]), float(voxel_m), *n_vox, block)
+    import open3d as o3d
+
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
+    return np.asarray(pc.voxel_down_sample(voxel_m).points)
 
 #: Batches at least this large are queried on every core; smaller ones on one.
 PARALLEL_QUERIES = 20_000
@@ -46,10 +76,7 @@ class ObstacleDistance:
                     ) -> ObstacleDistance:
         pts = np.asarray(obstacle_points, dtype=np.float64).reshape(-1, 3)
         if len(pts) and voxel_m > 0:
-            import open3d as o3d
-
-            pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
-            pts = np.asarray(pc.voxel_down_sample(voxel_m).points)
+            pts = voxel_down_sample(pts, voxel_m)
         return cls(pts, float(cap_m))
 
     def __call__(self, query: np.ndarray) -> np.ndarray:
