@@ -38,10 +38,12 @@ __all__ = ["SavedMap", "save_map", "load_saved_map", "is_saved_map", "map_key", 
            "StaleMapError"]
 
 FORMAT = "ompl_tactical terrain map"
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 #: Version 1 also held every node's obstacle distance (``nodes.obstacle_distance``), which no
-#: planner reads; a version 1 map loads with it, a version 2 map computes it if asked.
-READS_VERSIONS = (1, 2)
+#: planner reads; a version 1 map loads with it, a version 2 map computes it if asked. Versions
+#: 1 and 2 also held the mesh's vertices and incenters, which are the nodes' two parts (the
+#: vertices first): version 3 stores the nodes once and the number of vertices.
+READS_VERSIONS = (1, 2, 3)
 MANIFEST = "manifest.json"
 
 
@@ -104,13 +106,28 @@ def _source_record(source: str) -> dict:
     return {"path": str(p.resolve()), "size": st.st_size, "mtime_ns": st.st_mtime_ns, "sha256": _file_sha256(p)}
 
 
+def _nodes_are_mesh(tmap) -> bool:
+    """The nodes are the mesh's vertices, then its incenters (what :func:`build_terrain_map`
+    builds: views of them, so the check is a comparison of pointers)."""
+    m, nodes = tmap.mesh, tmap.nodes
+    nv = len(m.vertices)
+    if nodes.shape != (nv + len(m.incenters), 3) or m.vertices.shape[1:] != (3,):
+        return False
+    if all(np.shares_memory(a, b) and a.__array_interface__["data"] == b.__array_interface__["data"]
+           and a.strides == b.strides for a, b in ((m.vertices, nodes[:nv]), (m.incenters, nodes[nv:]))):
+        return True
+    return np.array_equal(m.vertices, nodes[:nv]) and np.array_equal(m.incenters, nodes[nv:])
+
+
 def _parts(tmap, planner) -> dict[str, dict]:
     v, m, layer, g = tmap.voxels, tmap.mesh, planner.layer, planner.graph
     return {
         "voxels": {"origin": v.origin, "height": v.height, "ground": v.ground, "occupied": v.occupied,
                    "unexplored": v.unexplored, "terrain_count": v.terrain_count, "terrain_xy": v.terrain_xy,
                    "void": v.void},
-        "mesh": {"vertices": m.vertices, "triangles": m.triangles, "normals": m.normals, "incenters": m.incenters},
+        # the vertices and incenters are the nodes' two parts, stored once (unless they are not)
+        "mesh": {"triangles": m.triangles, "normals": m.normals} if _nodes_are_mesh(tmap) else
+                {"vertices": m.vertices, "triangles": m.triangles, "normals": m.normals, "incenters": m.incenters},
         "nodes": {"positions": tmap.nodes, "kind": tmap.node_kind, "obstacle_points": tmap.distance.points,
                   "offset": tmap.offset},
         "layer": {"ground": layer.ground, "known": layer.known, "cell_ok": layer.cell_ok,
@@ -142,7 +159,7 @@ def save_map(directory: str | Path, tmap, planner, config: TacticalConfig, frame
         "config": key, "config_sha256": _hash(json.dumps(key, sort_keys=True)),
         "frame": {"offset": [float(x) for x in frame.offset], "unit_scale": frame.unit_scale, "crs": frame.crs,
                   "units": "local metres; native = local / unit_scale + offset"},
-        "scalars": {"cell_m": tmap.voxels.cell_m, "unit_scale": tmap.unit_scale, "cap_m": tmap.distance.cap_m,
+        "scalars": {"cell_m": tmap.voxels.cell_m, "mesh_vertices": len(tmap.mesh.vertices), "unit_scale": tmap.unit_scale, "cap_m": tmap.distance.cap_m,
                     "obstacle_voxel_m": tmap.obstacle_voxel_m, "unseen_rule": tmap.unseen_rule,
                     "obstacle_distance_mode": tmap.obstacle_distance_mode, "max_grade": planner.layer.max_grade},
         "arrays": arrays,
@@ -258,7 +275,15 @@ def load_saved_map(directory: str | Path, config: TacticalConfig | None = None, 
         voxels = VoxelMap(origin=v["origin"], cell_m=float(s["cell_m"]), height=v["height"], ground=v["ground"],
                           occupied=v["occupied"], unexplored=v["unexplored"], terrain_count=v["terrain_count"],
                           terrain_xy=v["terrain_xy"], void=v["void"])
-        tmap = TerrainMap(voxels=voxels, mesh=TerrainMesh(m["vertices"], m["triangles"], m["normals"], m["incenters"]),
+        if "vertices" in m:  # versions 1 and 2
+            vertices, incenters = m["vertices"], m["incenters"]
+        else:
+            nv = int(s["mesh_vertices"])
+            if not 0 <= nv <= len(n["positions"]) or len(n["positions"]) - nv != len(m["triangles"]):
+                raise TacticalError(f"{directory / MANIFEST}: {nv} mesh vertices and {len(m['triangles'])} "
+                                    f"triangles do not make its {len(n['positions'])} nodes")
+            vertices, incenters = n["positions"][:nv], n["positions"][nv:]
+        tmap = TerrainMap(voxels=voxels, mesh=TerrainMesh(vertices, m["triangles"], m["normals"], incenters),
                           nodes=n["positions"], node_kind=n["kind"], node_distance=n.get("obstacle_distance"),
                           distance=ObstacleDistance(n["obstacle_points"], float(s["cap_m"])), offset=n["offset"],
                           unit_scale=float(s["unit_scale"]), obstacle_voxel_m=float(s["obstacle_voxel_m"]),

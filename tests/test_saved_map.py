@@ -133,7 +133,7 @@ def test_another_version_and_a_foreign_manifest_are_refused(saved, tmp_path):
     m = json.loads((c / "manifest.json").read_text())
     m["version"] = 99
     (c / "manifest.json").write_text(json.dumps(m))
-    with pytest.raises(TacticalError, match=r"format version 99; this ompl_tactical reads versions 1, 2"):
+    with pytest.raises(TacticalError, match=r"format version 99; this ompl_tactical reads versions 1, 2, 3"):
         load_saved_map(c)
     (c / "manifest.json").write_text(json.dumps({"format": "something else"}))
     with pytest.raises(TacticalError, match=r"not a saved terrain map's manifest \(format 'something else'\)"):
@@ -164,6 +164,46 @@ def test_a_version_1_map_loads_with_its_node_distances(saved, tmp_path):
     (c / "manifest.json").write_text(json.dumps(m))
     old = load_saved_map(c).tmap
     assert np.array_equal(old.obstacle_distance, stored)
+
+
+def _add_array(c, m, key, a):
+    import hashlib
+
+    rel = f"arrays/{key}.npy"
+    np.save(c / rel, a, allow_pickle=False)
+    m["arrays"][key] = {"file": rel, "dtype": a.dtype.str, "shape": list(a.shape),
+                        "sha256": hashlib.sha256((c / rel).read_bytes()).hexdigest()}
+
+
+def test_version_3_stores_the_nodes_once_and_version_2_maps_still_load(saved, tmp_path):
+    """Version 3 keeps the nodes, not also the mesh's vertices and incenters (their two parts:
+    285 MB of a 2 km map); loaded, the mesh's arrays are views of the nodes. A version 2 map,
+    which held them too, loads as before; a vertex count that does not fit the nodes is refused."""
+    _, _, d = saved
+    manifest = json.loads((d / "manifest.json").read_text())
+    assert "mesh.vertices" not in manifest["arrays"] and "mesh.incenters" not in manifest["arrays"]
+    tmap = load_saved_map(d).tmap
+    nv = manifest["scalars"]["mesh_vertices"]
+    assert np.shares_memory(tmap.mesh.vertices, tmap.nodes) and np.shares_memory(tmap.mesh.incenters, tmap.nodes)
+    assert np.array_equal(np.vstack([tmap.mesh.vertices, tmap.mesh.incenters]), tmap.nodes)
+    assert len(tmap.mesh.vertices) == nv and len(tmap.mesh.incenters) == len(tmap.mesh.triangles)
+    c = _copy(d, tmp_path / "v2")
+    m = json.loads((c / "manifest.json").read_text())
+    v2_vertices = np.array(tmap.mesh.vertices) + 0.0
+    _add_array(c, m, "mesh.vertices", v2_vertices)
+    _add_array(c, m, "mesh.incenters", np.array(tmap.mesh.incenters))
+    m["version"] = 2
+    del m["scalars"]["mesh_vertices"]
+    (c / "manifest.json").write_text(json.dumps(m))
+    old = load_saved_map(c).tmap
+    assert np.array_equal(old.mesh.vertices, v2_vertices) and not np.shares_memory(old.mesh.vertices, old.nodes)
+    c = _copy(d, tmp_path / "bad")
+    m = json.loads((c / "manifest.json").read_text())
+    m["scalars"]["mesh_vertices"] = nv + 1
+    (c / "manifest.json").write_text(json.dumps(m))
+    with pytest.raises(TacticalError, match=rf"{nv + 1} mesh vertices and {len(tmap.mesh.triangles)} triangles do "
+                                            rf"not make its {len(tmap.nodes)} nodes"):
+        load_saved_map(c)
 
 
 def test_a_changed_source_cloud_makes_the_map_stale(saved, tmp_path):

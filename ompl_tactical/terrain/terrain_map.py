@@ -195,6 +195,9 @@ def build_terrain_map(cloud: PointCloud, labels: np.ndarray, config: TacticalCon
                                             cap_m=config.terrain.obstacle_distance_cap_m)
     distance.prepare()  # the thinned points' index, which the layer's d2 queries first
     nodes = np.concatenate([cell_nodes, mesh.incenters])
+    # the mesh's vertices and incenters are the nodes' two parts: views, not a second copy
+    mesh.vertices, mesh.incenters = nodes[:len(cell_nodes)], nodes[len(cell_nodes):]
+    del cell_nodes
     timings["obstacle_distance"] = time.perf_counter() - t0
     n_tri = len(mesh.incenters)
     return TerrainMap(
