@@ -494,6 +494,7 @@ SMALL_WORLD = ("world:\n  size_m: 150\n  start_xy_m: [20, 20]\n  goal_offset_m: 
     ("benchmark", ["--mission", "mission1", "--planners", "astar,RRTstar", "--time", "0.3", "--runs", "3",
                    "--kinematics", "none"], 8.0, "benchmark.db"),
     ("demo", [], 12.0, "summary.json"),
+    ("terrain", ["builtin"], 6.0, "terrain.json"),  # the mesh file written in a thread meanwhile
 ])
 def test_ctrl_c_at_random_moments(tmp_path, command, extra, latest, complete):
     """Ctrl-C at 10 seeded random moments of each long command (a small world): exit 130 with no
@@ -505,7 +506,7 @@ def test_ctrl_c_at_random_moments(tmp_path, command, extra, latest, complete):
 
     cfg = tmp_path / "small.yaml"
     cfg.write_text(SMALL_WORLD)
-    rng = np.random.default_rng({"simulate": 1, "benchmark": 2, "demo": 3}[command])
+    rng = np.random.default_rng({"simulate": 1, "benchmark": 2, "demo": 3, "terrain": 4}[command])
     delays = np.sort(rng.uniform(0.5, latest, 10))
     codes = []
     for first in range(0, len(delays), 2):

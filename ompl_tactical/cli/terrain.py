@@ -4,6 +4,7 @@ traversability layer and the search graph) and save it for ``plan`` and ``benchm
 from __future__ import annotations
 
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from ._common import load, read, say, say_notes, writes_directory
@@ -19,6 +20,7 @@ def _work(args, out: Path) -> int:
     from ..planning import TacticalPlanner
     from ..plots import plot_terrain_map
     from ..saved_map import save_map
+    from ..terrain.terrain_map import MESH_FILE
 
     config = load(args)
     with StageBar("terrain", ["read", "segment", "terrain map", "layer and graph", "save"]) as bar:
@@ -38,20 +40,25 @@ def _work(args, out: Path) -> int:
         bar.stage("save")
         t1 = time.perf_counter()
         source = args.cloud if world is None else f"builtin world seed {config.world.seed}"
-        save_map(out, tmap, planner, config, frame, source,
-                 {"units": args.units, "drop_outliers": bool(args.drop_outliers), "mode": args.mode or
-                  config.segmentation.mode, "ground_truth": bool(args.ground_truth), "seed": args.seed})
-        t_save = time.perf_counter() - t1
-        tmap.timings_s["save_map"] = t_save  # in terrain.json with the other stages' seconds
-    graph_size = planner.graph.n_nodes, planner.graph.n_edges
-    del planner  # saved: free the graph before the mesh file and the figure
+        # the mesh file is written in a thread beside the arrays and the figure (Open3D's writer
+        # releases the GIL); leaving the block, by an error or a Ctrl-C too, waits for it
+        with ThreadPoolExecutor(max_workers=1) as pool:
+            mesh_file = pool.submit(tmap.save_mesh, out / MESH_FILE)
+            save_map(out, tmap, planner, config, frame, source,
+                     {"units": args.units, "drop_outliers": bool(args.drop_outliers), "mode": args.mode or
+                      config.segmentation.mode, "ground_truth": bool(args.ground_truth), "seed": args.seed})
+            t_save = time.perf_counter() - t1
+            tmap.timings_s["save_map"] = t_save  # in terrain.json with the other stages' seconds
+            graph_size = planner.graph.n_nodes, planner.graph.n_edges
+            del planner  # saved: free the graph before the figure
+            kw = {}
+            if world is not None:
+                kw = dict(start_xy=world.config.start_xy_m, goal_xy=world.config.goal_xy_m,
+                          goal_radius_m=world.config.goal_radius_m)
+            plot_terrain_map(tmap, out / "terrain.png", title=f"Terrain map of {cloud_source}", **kw)
+            mesh_file.result()
     tmap.peak_rss_gb = dict(bar.peak_rss_gb)  # and the peak memory by the end of each stage
-    tmap.save(out, npz=False)
-    kw = {}
-    if world is not None:
-        kw = dict(start_xy=world.config.start_xy_m, goal_xy=world.config.goal_xy_m,
-                  goal_radius_m=world.config.goal_radius_m)
-    plot_terrain_map(tmap, out / "terrain.png", title=f"Terrain map of {cloud_source}", **kw)
+    tmap.save(out, npz=False, mesh=False)
     s = tmap.summary()
     say(f"terrain map: {s['grid'][0]} x {s['grid'][1]} cells of {s['cell_size_m']:g} m, "
          f"{s['terrain_cells']:,} terrain, {s['occupied_cells']:,} occupied, {s['unexplored_cells']:,} "

@@ -33,6 +33,8 @@ NODE_INCENTER = 2
 
 #: Triangles with an edge longer than this many cells bridge a hole and are dropped.
 MAX_EDGE_CELLS = 2.5
+#: The mesh file :meth:`TerrainMap.save` writes beside the map.
+MESH_FILE = "terrain_mesh.ply"
 
 
 @dataclass(eq=False)
@@ -102,18 +104,17 @@ class TerrainMap:
             **({"peak_rss_gb": {k: round(g, 3) for k, g in self.peak_rss_gb.items()}} if self.peak_rss_gb else {}),
         }
 
-    def save(self, directory: str | Path, npz: bool = True) -> dict[str, Path]:
+    def save(self, directory: str | Path, npz: bool = True, mesh: bool = True) -> dict[str, Path]:
         """Write ``terrain_map.npz`` (grid and nodes; not with ``npz=False``, when a saved map
-        (:mod:`ompl_tactical.saved_map`) holds them), ``terrain_mesh.ply`` and ``terrain.json``.
+        (:mod:`ompl_tactical.saved_map`) holds them), ``terrain_mesh.ply`` (not with
+        ``mesh=False``, when :meth:`save_mesh` wrote it) and ``terrain.json``.
 
         Coordinates are in the local metric frame; ``offset`` and ``unit_scale`` in the
         files give the input frame back: native = local / unit_scale + offset.
         """
-        import open3d as o3d
-
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
-        out = {"map": directory / "terrain_map.npz", "mesh": directory / "terrain_mesh.ply",
+        out = {"map": directory / "terrain_map.npz", "mesh": directory / MESH_FILE,
                "summary": directory / "terrain.json"}
         v = self.voxels
         if not npz:
@@ -125,17 +126,27 @@ class TerrainMap:
                     occupied=v.occupied, unexplored=v.unexplored, void=v.void, terrain_count=v.terrain_count,
                     nodes=self.nodes, node_kind=self.node_kind, obstacle_distance=self.obstacle_distance,
                     triangles=self.mesh.triangles, offset=self.offset, unit_scale=self.unit_scale)
-        m = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(self.mesh.vertices),
-                                      o3d.utility.Vector3iVector(self.mesh.triangles.astype(np.int32)))
-        m.compute_vertex_normals()
-        with atomic_path(out["mesh"]) as tmp:
-            if not o3d.io.write_triangle_mesh(str(tmp), m):
-                raise OSError(f"Open3D failed to write {out['mesh']}")
+        if mesh:
+            self.save_mesh(out["mesh"])
         meta = dict(self.summary(), offset_native=self.offset.tolist(), unit_scale=self.unit_scale,
                     frame="local metres; native = local / unit_scale + offset_native")
         with atomic_path(out["summary"]) as tmp:
             tmp.write_text(json.dumps(meta, indent=2))
         return out
+
+    def save_mesh(self, path: str | Path) -> Path:
+        """Write the mesh with vertex normals as PLY (Open3D's writer; it releases the GIL, so
+        ``terrain`` writes it beside the map's arrays and figure), atomically."""
+        import open3d as o3d
+
+        path = Path(path)
+        m = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(self.mesh.vertices),
+                                      o3d.utility.Vector3iVector(self.mesh.triangles.astype(np.int32)))
+        m.compute_vertex_normals()
+        with atomic_path(path) as tmp:
+            if not o3d.io.write_triangle_mesh(str(tmp), m):
+                raise OSError(f"Open3D failed to write {path}")
+        return path
 
 
 def unseen_rule(cloud: PointCloud, rule: str) -> str:
