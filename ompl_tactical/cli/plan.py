@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -68,7 +69,11 @@ def _work(args, out: Path) -> int:
         say(f"visibility prior ({prior.threat}, {prior.candidates} spots, {prior.range_m:g} m): " +
             (f"from the saved map's cache ({cache})" if prior.cached else
              f"{prior.seconds:.2f} s, {prior.rays_per_s:.3g} rays/s"))
-    result = planner.plan(start, goal, radius, cost).raise_for_status()
+    # the obstacle index (0.8 s on a 2 km map; the trajectory and the path's metrics query it) is
+    # built in a thread while A* searches: both release the GIL; the block waits for it
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        pool.submit(tmap.distance.prepare)
+        result = planner.plan(start, goal, radius, cost).raise_for_status()
     if len(result.waypoints) < 2:
         d = float(np.hypot(*(np.asarray(start, float)[:2] - np.asarray(result.goal_xy or goal, float)[:2])))
         raise TacticalError(f"the start is already inside the goal disk ({d / frame.unit_scale:g} units from its "
