@@ -74,3 +74,15 @@ def test_index_kernel_equals_the_numpy_rule(monkeypatch):
         assert a.dtype == b.dtype and np.array_equal(a, b)
     kernel_flat = g.flat_index(xy)
     assert kernel_flat.dtype == numpy_flat.dtype and np.array_equal(kernel_flat, numpy_flat)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(-1e6, 1e6), st.floats(-1e7, 1e7), st.floats(0.05, 10.0), st.integers(1, 40), st.integers(1, 40))
+def test_centres_are_origin_plus_half_cells_bit_for_bit(ox, oy, cell, ny, nx):
+    """The broadcast fill gives origin + (index + 0.5) x cell exactly as the (ny, nx, 2) index
+    grid did (the same float operations in the same order), far from the origin too."""
+    g = Grid(np.array([ox, oy]), cell, (ny, nx))
+    ix, iy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="xy")
+    expected = g.origin_xy + (np.stack([ix, iy], -1) + 0.5) * g.cell_m
+    assert np.array_equal(g.centres(), expected)
+    assert np.array_equal(g.flat_centres(), expected.reshape(-1, 2))

@@ -135,8 +135,10 @@ class Grid:
     def centres(self) -> np.ndarray:
         """(ny, nx, 2) float64: cell centre coordinates."""
         ny, nx = self.shape
-        ix, iy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="xy")
-        return self.origin_xy + (np.stack([ix, iy], -1) + 0.5) * self.cell_m
+        out = np.empty((ny, nx, 2))  # one array, filled by broadcasting a row and a column
+        out[:, :, 0] = self.origin_xy[0] + (np.arange(nx) + 0.5) * self.cell_m
+        out[:, :, 1] = (self.origin_xy[1] + (np.arange(ny) + 0.5) * self.cell_m)[:, None]
+        return out
 
     def flat_centres(self) -> np.ndarray:
         """(ny * nx, 2) float64: cell centres in row-major order."""
