@@ -200,6 +200,8 @@ class WholeMapSegmenter:
             slope_y = np.nan_to_num(planes[tile_of_point, 1])
             centre = grid.flat_centres()[cell_of_point]
             z_centred = pts[:, 2] - slope_x * (pts[:, 0] - centre[:, 0]) - slope_y * (pts[:, 1] - centre[:, 1])
+            del slope_x, slope_y, centre
+        del tile_of_point  # (N,) arrays are freed once used: 8 bytes a point each (0.8 GB at 100 M)
         usable = np.ones(len(pts), bool)
         if c.low_outlier_m > 0:
             for _ in range(self.outlier_rounds):  # a round can uncover lows its neighbours hid
@@ -208,6 +210,7 @@ class WholeMapSegmenter:
                     break
                 usable &= ~found
         zmin = cell_minimum(z_centred, cell_of_point, grid.size, usable).reshape(grid.shape)
+        del z_centred
         # the tiles' ground slope at every cell: steps between cells are measured from it (stage 3)
         gradient = _cell_gradient(planes, tiles, grid)
         dem = self._ground_surface(zmin, lo, spacing, gradient)
@@ -285,6 +288,7 @@ class WholeMapSegmenter:
             else:
                 cnt = np.bincount(cell_of_point[terrain], minlength=grid.size)
                 tot = np.bincount(cell_of_point[terrain], weights=height[terrain], minlength=grid.size)
+            del height, terrain  # before the next band's: one (N,) pair alive at a time
             dem = dem + fill_push_pull(np.where(cnt > 0, tot / np.maximum(cnt, 1), np.nan).reshape(grid.shape))
             height, terrain = band(dem, c.threshold_m, c.threshold_slope_scalar)
         if c.foot_cell_m > 0:
