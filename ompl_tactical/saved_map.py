@@ -42,7 +42,9 @@ FORMAT_VERSION = 3
 #: Version 1 also held every node's obstacle distance (``nodes.obstacle_distance``), which no
 #: planner reads; a version 1 map loads with it, a version 2 map computes it if asked. Versions
 #: 1 and 2 also held the mesh's vertices and incenters, which are the nodes' two parts (the
-#: vertices first): version 3 stores the nodes once and the number of vertices.
+#: vertices first): version 3 stores the nodes once and the number of vertices; and the graph's
+#: undirected edges and the one of each directed edge, which version 3 numbers from the CSR and
+#: ``graph.first`` when the edge costs are first asked for (0.7 GB less on a 2 km map).
 READS_VERSIONS = (1, 2, 3)
 MANIFEST = "manifest.json"
 
@@ -133,7 +135,7 @@ def _parts(tmap, planner) -> dict[str, dict]:
         "layer": {"ground": layer.ground, "known": layer.known, "cell_ok": layer.cell_ok,
                   "clearance": layer.clearance, "footprint": layer.footprint, "d2": layer.d2},
         "graph": {"indptr": g.indptr, "indices": g.indices, "lengths": g.lengths, "node_valid": g.node_valid,
-                  "pairs": g.pairs, "pair_of_edge": g.pair_of_edge},
+                  "first": g.first_counts()},  # the pairs are numbered from these when needed
     }
 
 
@@ -290,8 +292,9 @@ def load_saved_map(directory: str | Path, config: TacticalConfig | None = None, 
                           unseen_rule=s["unseen_rule"], obstacle_distance_mode=s["obstacle_distance_mode"])
         layer = TraversabilityMap(voxels.grid, lay["ground"], lay["known"], lay["cell_ok"], lay["clearance"],
                                   lay["footprint"], lay["d2"], float(s["max_grade"]))
+        edges = {"first": g["first"]} if "first" in g else {"pairs": g["pairs"], "pair_of_edge": g["pair_of_edge"]}
         graph = SearchGraph(positions=tmap.nodes, indptr=g["indptr"], indices=g["indices"], lengths=g["lengths"],
-                            node_valid=g["node_valid"], layer=layer, pairs=g["pairs"], pair_of_edge=g["pair_of_edge"])
+                            node_valid=g["node_valid"], layer=layer, **edges)
     except KeyError as exc:
         raise TacticalError(f"{directory / MANIFEST}: the saved map lacks {exc}") from None
     cfg = config or TacticalConfig()

@@ -333,7 +333,11 @@ def test_csr_filled_on_every_core_is_the_serial_csr(n, m, seed, cores):
     from unittest import mock
 
     from ompl_tactical import _parallel
-    from ompl_tactical.planning._graph_kernels import csr_of_kept
+    from ompl_tactical.planning._graph_kernels import csr_from_pairs, kept_rows
+
+    def csr_of_kept(edges, keep, n, pos):
+        pairs = kept_rows(edges, keep)
+        return (pairs, *csr_from_pairs(pairs, n, pos))
 
     rng = np.random.default_rng(seed)
     edges = rng.integers(0, n, (m, 2)).astype(np.int32)
@@ -355,6 +359,8 @@ def test_csr_filled_on_every_core_is_the_serial_csr(n, m, seed, cores):
     assert np.array_equal(got[2], dst[order])
     assert np.array_equal(got[4], np.tile(np.arange(len(pairs)), 2)[order])
     assert (got[3].astype(np.float64) >= np.linalg.norm(pos[src[order]] - pos[dst[order]], axis=1)).all()
+    lean = csr_from_pairs(pairs, n, pos, pair_of_edge=False)  # the same CSR, without the pair of each edge
+    assert all(np.array_equal(a, b) for a, b in zip(lean[:3], got[1:4])) and lean[3] is None
 
 
 @pytest.mark.slow
@@ -500,3 +506,41 @@ def test_a_mesh_of_2_31_nodes_or_more_is_refused_before_its_edges():
     huge = types.SimpleNamespace(mesh=types.SimpleNamespace(vertices=range(2 ** 31 - 5), triangles=range(5)))
     with pytest.raises(PlanningError, match=r"below 2\*\*31 nodes, got 2147483648"):
         _mesh_edges(huge)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(3, 200), mu4=st.sampled_from([0.0, 3.0]))
+def test_pairs_numbered_from_the_csr_give_the_same_edge_costs(seed, n, mu4):
+    """A graph kept without its undirected edges (``first`` only, as build_search_graph and a
+    saved map keep it) numbers them from the CSR when costs are asked for: every directed edge
+    gets its pair back with the orientation it had (edges given in both orientations here), so
+    the eq. (3) edge costs are the same bit for bit."""
+    rng = np.random.default_rng(seed)
+    g = _random_graph(rng, n, 0.9)
+    flip = rng.random(len(g.pairs)) < 0.5
+    g = SearchGraph.from_edges(g.positions, np.where(flip[:, None], g.pairs[:, ::-1], g.pairs), layer=g.layer)
+    _with_prior(g, rng, mu4)
+    lean = SearchGraph(positions=g.positions, indptr=g.indptr, indices=g.indices, lengths=g.lengths,
+                       node_valid=g.node_valid, layer=g.layer, first=g.first_counts())
+    cost = TacticalCost(1.0, 0.6, 0.7, mu4=mu4)
+    assert np.array_equal(lean.edge_costs(cost), g.edge_costs(cost))
+    pairs, of = lean.pair_arrays()
+    assert np.array_equal(pairs[of], np.asarray(g.pairs)[g.pair_of_edge])  # each edge's pair, oriented alike
+
+
+def test_a_graph_whose_edges_do_not_pair_up_is_refused():
+    rng = np.random.default_rng(3)
+    g = _random_graph(rng, 30, 1.0)
+    first = g.first_counts().copy()
+    i = int(np.flatnonzero(first)[0])
+    first[i] -= 1  # one edge moved from "begins" to "ends" its pair
+    j = int(np.flatnonzero(first < np.diff(g.indptr))[-1])
+    first[j] += 1
+    bad = SearchGraph(positions=g.positions, indptr=g.indptr, indices=g.indices, lengths=g.lengths,
+                      node_valid=g.node_valid, layer=g.layer, first=first)
+    with pytest.raises(PlanningError, match="do not pair up"):
+        bad.edge_costs(TacticalCost(1.0, 0.5, 1.0))
+    none = SearchGraph(positions=g.positions, indptr=g.indptr, indices=g.indices, lengths=g.lengths,
+                       node_valid=g.node_valid, layer=g.layer)
+    with pytest.raises(PlanningError, match="neither its undirected edges nor `first`"):
+        none.edge_costs(TacticalCost(1.0, 0.5, 1.0))

@@ -71,6 +71,13 @@ def test_plan_on_the_saved_map_equals_plan_on_the_cloud(saved, tmp_path, capsys)
     assert s["saved_map"] == str(d) and s["segmentation_s"] == 0.0
     ga = json.loads((tmp_path / "from_map" / "path.geojson").read_text())  # the frame comes back with the map
     assert np.array_equal(np.array(ga["features"][0]["geometry"]["coordinates"]), b)
+    # the graph A* on edge costs whose pairs the saved map numbers again from its CSR: the same path
+    graph = tmp_path / "graph.yaml"
+    graph.write_text("planner:\n  kinematics: none\n")
+    assert _plan(las, tmp_path / "graph_cloud", "--units", "ft", "--ground-truth", "--config", str(graph)) == 0
+    assert _plan(d, tmp_path / "graph_map", "--config", str(graph)) == 0
+    a, b = (np.loadtxt(tmp_path / k / "path.csv", delimiter=",", skiprows=1) for k in ("graph_cloud", "graph_map"))
+    assert np.array_equal(a, b) and len(a) > 2
 
 
 def test_a_map_built_with_another_configuration_is_refused(saved, tmp_path, capsys):

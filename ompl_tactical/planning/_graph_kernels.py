@@ -113,14 +113,16 @@ def csr_fill(pairs, indptr, positions, s_lo, s_hi, indices, lengths, pair_of):  
             if np.float64(y) < v:
                 y = np.nextafter(y, np.float32(np.inf))
             lengths[slot] = y
-            pair_of[slot] = k
+            if pair_of.shape[0]:  # empty: not asked for
+                pair_of[slot] = k
 
 
-def csr_from_pairs(pairs, n, positions):
+def csr_from_pairs(pairs, n, positions, pair_of_edge=True):
     """(indptr int32, indices int32, lengths float32, pair_of_edge int32): both directions of each
     undirected edge, grouped by source; within a source, first the edges where it is the pair's
     first node, then where it is the second, each in pair order (a stable sort by source). Lengths
     are rounded up to float32, as :func:`~ompl_tactical.planning.astar.csr_lengths` does.
+    ``pair_of_edge=False``: not that array (None; :func:`pairs_from_csr` numbers it again).
 
     The slots are filled on every core (:func:`csr_fill`), each core taking the sources that hold
     its share of the edges: the writes scatter over memory, so one core waited on them (6.4 s for a
@@ -131,13 +133,13 @@ def csr_from_pairs(pairs, n, positions):
     m = pairs.shape[0]
     indices = np.empty(2 * m, np.int32)
     lengths = np.empty(2 * m, np.float32)
-    pair_of = np.empty(2 * m, np.int32)
+    pair_of = np.empty(2 * m if pair_of_edge else 0, np.int32)  # not asked for: None returned
     parts = max(1, min(core_count(), n))
     bounds = [min(int(b), n) for b in np.searchsorted(indptr, np.linspace(0, 2 * m, parts + 1)[1:-1])]
     cuts = [0, *bounds, n]
     over_cores(len(cuts) - 1, lambda chunk: [csr_fill(pairs, indptr, positions, cuts[i], cuts[i + 1], indices,
                                                       lengths, pair_of) for i in chunk])
-    return indptr.astype(np.int32), indices, lengths, pair_of
+    return indptr.astype(np.int32), indices, lengths, pair_of if pair_of_edge else None
 
 
 @njit(cache=True, nogil=True)
@@ -192,8 +194,58 @@ def candidate_edges(tri, n_v):  # pragma: no cover
     return mesh_edges(tri, n_v, keys, stable_key_order(keys, n_v))
 
 
-def csr_of_kept(edges, keep, n, positions):
-    """(pairs, indptr, indices, lengths, pair_of_edge) of the kept edges (:func:`kept_rows`, then
-    :func:`csr_from_pairs`)."""
-    pairs = kept_rows(edges, keep)
-    return (pairs, *csr_from_pairs(pairs, n, positions))
+@njit(cache=True, nogil=True)
+def pair_numbers(indptr, indices, first, pairs, pair_of):  # pragma: no cover
+    """The undirected edges of a CSR graph whose sources list first the edges they begin
+    (``first[s]`` of them, as :func:`csr_fill` writes them): ``pairs[k]`` = (source, target) of
+    the k-th such slot in CSR order, and ``pair_of`` of those slots = k. Returns the count."""
+    k = 0
+    for s in range(indptr.shape[0] - 1):
+        for slot in range(indptr[s], indptr[s] + first[s]):
+            pairs[k, 0] = s
+            pairs[k, 1] = indices[slot]
+            pair_of[slot] = k
+            k += 1
+    return k
+
+
+@njit(cache=True, nogil=True)
+def reverse_pair_numbers(indptr, indices, first, pair_of, lo, hi):  # pragma: no cover
+    """``pair_of`` of the slots of sources ``lo <= s < hi`` that end their pair: the number of the
+    slot (d, s) among d's first ones (a source has a handful of edges). Returns the count of
+    slots whose reverse is missing (0 for a graph :func:`csr_from_pairs` made)."""
+    missing = 0
+    for s in range(lo, hi):
+        for slot in range(indptr[s] + first[s], indptr[s + 1]):
+            d = indices[slot]
+            found = -1
+            for other in range(indptr[d], indptr[d] + first[d]):
+                if indices[other] == s:
+                    found = pair_of[other]
+                    break
+            if found < 0:
+                missing += 1
+            pair_of[slot] = found
+    return missing
+
+
+def pairs_from_csr(indptr, indices, first):
+    """(pairs (M, 2) int32, pair_of_edge (E,) int32) of a CSR graph from :func:`csr_from_pairs`
+    given only how many of each source's edges it begins (``first``): the pairs numbered in CSR
+    order (not their original order; every per-pair value, the edge costs included, is the same
+    in either numbering), each oriented as it was. Raises ValueError when a slot has no reverse."""
+    from .._parallel import over_cores
+
+    indptr = np.ascontiguousarray(indptr)
+    first = np.ascontiguousarray(first)
+    n = len(indptr) - 1
+    m = int(first.sum())
+    if len(first) != n or 2 * m != len(indices) or (first < 0).any() or (first > np.diff(indptr)).any():
+        raise ValueError(f"{m} first edges of {n} sources do not make a graph of {len(indices)} directed edges")
+    pairs = np.empty((m, 2), np.int32)
+    pair_of = np.empty(len(indices), np.int32)
+    pair_numbers(indptr, indices, first, pairs, pair_of)
+    missing = sum(over_cores(n, lambda r: reverse_pair_numbers(indptr, indices, first, pair_of, r.start, r.stop)))
+    if missing:
+        raise ValueError(f"{missing} directed edges have no reverse among their targets' first edges")
+    return pairs, pair_of

@@ -40,6 +40,12 @@ class SearchGraph:
         between the nodes
     node_valid : (N,) bool
     layer : TraversabilityMap or None — the layer validity and edge costs come from
+    first : (N,) int32 — how many of each source's edges begin their undirected pair (a source's
+        slots list those first, :func:`~ompl_tactical.planning._graph_kernels.csr_from_pairs`)
+    pairs, pair_of_edge : the undirected edges and the one of each directed edge, which only the
+        edge costs read: given, or numbered from the CSR and ``first`` when first asked for (8
+        bytes a directed edge that a map planned on by the kinematic planner never holds: 0.7 GB
+        of a 2 km map)
     """
 
     positions: np.ndarray
@@ -50,6 +56,7 @@ class SearchGraph:
     layer: TraversabilityMap | None = None
     pairs: np.ndarray | None = None  # (M, 2) the undirected edges
     pair_of_edge: np.ndarray | None = None  # (E,) int32: the undirected edge of each directed one
+    first: np.ndarray | None = None  # (N,) int32: how many of each source's edges begin their pair
     _fields: dict = field(default_factory=dict, repr=False)  # (mu1..mu4, prior) -> kappa field
     _costs: dict = field(default_factory=dict, repr=False)  # (mu1..mu4, prior) -> edge costs
     _pair_dz: np.ndarray | None = field(default=None, repr=False)  # height change of each pair
@@ -91,11 +98,31 @@ class SearchGraph:
             from ._cost_kernels import graph_edge_costs, pair_dz
 
             kf, ground, known, ox, oy, cell = self.layer.cost_args(self.kappa_field(cost))
+            pairs, pair_of_edge = self.pair_arrays()
             if self._pair_dz is None:  # mission-independent: the edges' height changes
-                self._pair_dz = pair_dz(ground, known, ox, oy, cell, self.positions, self.pairs)
-            self._costs[key] = graph_edge_costs(kf, ox, oy, cell, self.positions, self.pairs, self._pair_dz,
-                                                self.pair_of_edge)
+                self._pair_dz = pair_dz(ground, known, ox, oy, cell, self.positions, pairs)
+            self._costs[key] = graph_edge_costs(kf, ox, oy, cell, self.positions, pairs, self._pair_dz,
+                                                pair_of_edge)
         return self._costs[key]
+
+    def pair_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """(pairs, pair_of_edge): as given, else numbered from the CSR and :attr:`first` (once)."""
+        if self.pairs is None or self.pair_of_edge is None:
+            if self.first is None:
+                raise PlanningError("the graph has neither its undirected edges nor `first` to number them from")
+            from ._graph_kernels import pairs_from_csr
+
+            try:
+                self.pairs, self.pair_of_edge = pairs_from_csr(self.indptr, self.indices, self.first)
+            except ValueError as exc:
+                raise PlanningError(f"the search graph's edges do not pair up: {exc}") from None
+        return self.pairs, self.pair_of_edge
+
+    def first_counts(self) -> np.ndarray:
+        """(N,) int32 :attr:`first`, counted from the pairs when it was not given."""
+        if self.first is None:
+            self.first = np.bincount(self.pairs[:, 0], minlength=self.n_nodes).astype(np.int32)
+        return self.first
 
     def kappa_field(self, cost: TacticalCost) -> np.ndarray:
         """(ny, nx) kappa of the layer's d2 for ``cost`` (what :meth:`edge_costs` integrates), kept.
@@ -142,7 +169,7 @@ def build_search_graph(tmap: TerrainMap, vehicle: VehicleConfig, planner: Planne
     if layer is None:
         layer = TraversabilityMap.from_terrain_map(tmap, vehicle, planner.footprint_margin_m)
     from .._parallel import over_cores
-    from ._graph_kernels import csr_of_kept, valid_edges
+    from ._graph_kernels import csr_from_pairs, kept_rows, valid_edges
 
     pos = np.ascontiguousarray(tmap.nodes, dtype=np.float64)
     r, c, inside = layer.grid.index(pos[:, :2])
@@ -155,6 +182,12 @@ def build_search_graph(tmap: TerrainMap, vehicle: VehicleConfig, planner: Planne
                                                      *args, keep))
     if len(edges) >= 2 ** 30:
         raise PlanningError(f"A* takes graphs below 2**31 edges, got {2 * len(edges)} candidates")
-    pairs, indptr, indices, lengths, pair = csr_of_kept(edges, keep, len(pos), pos)
+    pairs = kept_rows(edges, keep)
+    edges = keep = None  # the candidates freed before the CSR (the lambda above holds the names)
+    indptr, indices, lengths, _ = csr_from_pairs(pairs, len(pos), pos, pair_of_edge=False)
+    # the pairs are numbered again from the CSR when edge costs are first asked for (the graph
+    # A*): the kinematic planner never needs them, and they are 8 bytes a directed edge
+    first = np.bincount(pairs[:, 0], minlength=len(pos)).astype(np.int32)
+    del pairs
     return SearchGraph(positions=pos, indptr=indptr, indices=indices, lengths=lengths, node_valid=valid,
-                       layer=layer, pairs=pairs, pair_of_edge=pair)
+                       layer=layer, first=first)
