@@ -3,6 +3,7 @@ traversability layer and the search graph) and save it for ``plan`` and ``benchm
 
 from __future__ import annotations
 
+import importlib
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -40,17 +41,20 @@ def _work(args, out: Path) -> int:
         bar.stage("save")
         t1 = time.perf_counter()
         source = args.cloud if world is None else f"builtin world seed {config.world.seed}"
-        # the mesh file is written in a thread beside the arrays and the figure (Open3D's writer
-        # releases the GIL); leaving the block, by an error or a Ctrl-C too, waits for it
+        # Open3D is imported in a thread while the arrays are written, and the mesh file written
+        # there beside the figure (its writer releases the GIL), once the graph is freed (its
+        # buffers, 1.2 GB for 100 M points, then fit in that memory); leaving the block, by an
+        # error or a Ctrl-C too, waits for the thread
         with ThreadPoolExecutor(max_workers=1) as pool:
-            mesh_file = pool.submit(tmap.save_mesh, out / MESH_FILE)
+            pool.submit(importlib.import_module, "open3d")
             save_map(out, tmap, planner, config, frame, source,
                      {"units": args.units, "drop_outliers": bool(args.drop_outliers), "mode": args.mode or
                       config.segmentation.mode, "ground_truth": bool(args.ground_truth), "seed": args.seed})
             t_save = time.perf_counter() - t1
             tmap.timings_s["save_map"] = t_save  # in terrain.json with the other stages' seconds
             graph_size = planner.graph.n_nodes, planner.graph.n_edges
-            del planner  # saved: free the graph before the figure
+            del planner  # saved: free the graph before the mesh file and the figure
+            mesh_file = pool.submit(tmap.save_mesh, out / MESH_FILE)
             kw = {}
             if world is not None:
                 kw = dict(start_xy=world.config.start_xy_m, goal_xy=world.config.goal_xy_m,
