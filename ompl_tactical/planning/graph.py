@@ -174,6 +174,7 @@ def build_search_graph(tmap: TerrainMap, vehicle: VehicleConfig, planner: Planne
     pos = np.ascontiguousarray(tmap.nodes, dtype=np.float64)
     r, c, inside = layer.grid.index(pos[:, :2])
     valid = inside & layer.valid[r, c]
+    del r, c, inside  # (N,) arrays are freed once used: 17 bytes a node
     edges = _mesh_edges(tmap)
     keep = np.empty(len(edges), np.bool_)
     px, py = np.ascontiguousarray(pos[:, 0]), np.ascontiguousarray(pos[:, 1])
@@ -183,7 +184,7 @@ def build_search_graph(tmap: TerrainMap, vehicle: VehicleConfig, planner: Planne
     if len(edges) >= 2 ** 30:
         raise PlanningError(f"A* takes graphs below 2**31 edges, got {2 * len(edges)} candidates")
     pairs = kept_rows(edges, keep)
-    edges = keep = None  # the candidates freed before the CSR (the lambda above holds the names)
+    edges = keep = px = py = None  # freed before the CSR (the lambda above holds the names)
     indptr, indices, lengths, _ = csr_from_pairs(pairs, len(pos), pos, pair_of_edge=False)
     # the pairs are numbered again from the CSR when edge costs are first asked for (the graph
     # A*): the kinematic planner never needs them, and they are 8 bytes a directed edge
