@@ -7,10 +7,7 @@ virtual machines whose host takes freed memory back (free page reporting, as on 
 micro-VMs) each fault of a returned page costs tens of microseconds, not a fraction of one: the
 10 M point ``terrain`` spent 22 s in the kernel with 773 k page faults, 19 s with 399 k once freed
 memory was kept. The cost: the process's resident memory stays at its peak until it exits, which
-a command that exits after one job does not mind. One arena for every thread: a worker thread's
-blocks (the kernels' threads, the mesh file's writer) come from the heap the main thread freed
-into, not a heap of the thread's own that nothing else reuses (2 km tile: peak 4.35 -> 3.87 GB,
-the same time). Not done in library calls (a long-lived program
+a command that exits after one job does not mind. Not done in library calls (a long-lived program
 that imports the library decides for itself), nor where ``OMPL_TACTICAL_RETURN_MEMORY=1``.
 """
 
@@ -24,12 +21,10 @@ __all__ = ["keep_freed_memory"]
 
 _M_TRIM_THRESHOLD = -1
 _M_MMAP_MAX = -4
-_M_ARENA_MAX = -8
 
 
 def keep_freed_memory() -> bool:
-    """Ask glibc to serve large blocks from the heap, never trim it and keep one arena for
-    every thread; True when it agreed
+    """Ask glibc to serve large blocks from the heap and never trim it; True when it agreed
     (False off glibc, or with ``OMPL_TACTICAL_RETURN_MEMORY=1``)."""
     if os.environ.get("OMPL_TACTICAL_RETURN_MEMORY", "") not in ("", "0"):
         return False
@@ -43,5 +38,4 @@ def keep_freed_memory() -> bool:
         return False
     mallopt.argtypes = [ctypes.c_int, ctypes.c_int]
     mallopt.restype = ctypes.c_int
-    return (bool(mallopt(_M_MMAP_MAX, 0)) and bool(mallopt(_M_TRIM_THRESHOLD, 2 ** 31 - 1))
-            and bool(mallopt(_M_ARENA_MAX, 1)))
+    return bool(mallopt(_M_MMAP_MAX, 0)) and bool(mallopt(_M_TRIM_THRESHOLD, 2 ** 31 - 1))

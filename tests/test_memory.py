@@ -35,33 +35,3 @@ def test_freed_memory_stays_in_the_process_unless_asked_to_return_it():
     kept, grown = _probe({"OMPL_TACTICAL_RETURN_MEMORY": "1"})
     assert not kept and grown < 50  # glibc's default: the block went back to the kernel
 
-
-
-THREAD_PROBE = """
-import threading
-import numpy as np
-from ompl_tactical._memory import keep_freed_memory
-def rss_mb():
-    return int(open("/proc/self/statm").read().split()[1]) * 4096 / 1e6
-kept = keep_freed_memory()
-blocks = [np.ones(1_250_000) for _ in range(30)]  # 30 x 10 MB, freed by the main thread
-del blocks
-base = rss_mb()
-held = []
-t = threading.Thread(target=lambda: held.extend(np.ones(1_250_000) for _ in range(30)))
-t.start()
-t.join()
-print(kept, round(rss_mb() - base))
-"""
-
-
-@pytest.mark.skipif(not sys.platform.startswith("linux") or not os.path.exists("/proc/self/statm"),
-                    reason="glibc's mallopt and /proc are Linux's")
-def test_a_worker_thread_reuses_what_the_main_thread_freed():
-    """One arena for every thread: 300 MB a worker thread allocates come from the 300 MB the main
-    thread freed (with an arena of the thread's own, the process grew by 300 MB: 2 km tile's peak
-    4.35 GB, 3.87 GB with one arena)."""
-    out = subprocess.run([sys.executable, "-c", THREAD_PROBE], capture_output=True, text=True, check=True,
-                         env={**os.environ, "OMPL_TACTICAL_RETURN_MEMORY": "0"})
-    kept, grown = out.stdout.split()
-    assert kept == "True" and int(grown) < 60, out.stdout
