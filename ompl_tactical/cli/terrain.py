@@ -41,10 +41,10 @@ def _work(args, out: Path) -> int:
         bar.stage("save")
         t1 = time.perf_counter()
         source = args.cloud if world is None else f"builtin world seed {config.world.seed}"
-        # Open3D is imported in a thread while the arrays are written, and the mesh file written
-        # there beside the figure (its writer releases the GIL), once the graph is freed (its
-        # buffers, 1.2 GB for 100 M points, then fit in that memory); leaving the block, by an
-        # error or a Ctrl-C too, waits for the thread
+        # Open3D is imported in a thread while the arrays are written; once the graph is freed,
+        # the figure is drawn there while this thread writes the mesh file (Open3D's writer
+        # releases the GIL; its buffers, 1.2 GB for 100 M points, come from the memory the graph
+        # freed in this thread's heap). Leaving the block, by an error or a Ctrl-C too, waits.
         with ThreadPoolExecutor(max_workers=1) as pool:
             pool.submit(importlib.import_module, "open3d")
             save_map(out, tmap, planner, config, frame, source,
@@ -54,13 +54,14 @@ def _work(args, out: Path) -> int:
             tmap.timings_s["save_map"] = t_save  # in terrain.json with the other stages' seconds
             graph_size = planner.graph.n_nodes, planner.graph.n_edges
             del planner  # saved: free the graph before the mesh file and the figure
-            mesh_file = pool.submit(tmap.save_mesh, out / MESH_FILE)
             kw = {}
             if world is not None:
                 kw = dict(start_xy=world.config.start_xy_m, goal_xy=world.config.goal_xy_m,
                           goal_radius_m=world.config.goal_radius_m)
-            plot_terrain_map(tmap, out / "terrain.png", title=f"Terrain map of {cloud_source}", **kw)
-            mesh_file.result()
+            figure = pool.submit(plot_terrain_map, tmap, out / "terrain.png",
+                                 title=f"Terrain map of {cloud_source}", **kw)
+            tmap.save_mesh(out / MESH_FILE)
+            figure.result()
     tmap.peak_rss_gb = dict(bar.peak_rss_gb)  # and the peak memory by the end of each stage
     tmap.save(out, npz=False, mesh=False)
     s = tmap.summary()
