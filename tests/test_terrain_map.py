@@ -200,14 +200,12 @@ def _open3d_thinned(points, voxel_m):
 
 
 @pytest.mark.parametrize("case", ["uniform", "clumped far from the origin", "on the voxel faces", "one voxel"])
-def test_voxel_down_sample_gives_open3ds_points_bit_for_bit(case, monkeypatch):
-    """The obstacle thinning's numba kernel (every size here: the threshold lowered) gives the
-    points of Open3D's voxel_down_sample exactly (only their order differs): uniform points with
+def test_voxel_down_sample_gives_open3ds_points_bit_for_bit(case):
+    """The obstacle thinning's numba kernel gives the points of Open3D's voxel_down_sample exactly (only their order differs): uniform points with
     duplicates, trees and walls at UTM-like offsets, points on the voxels' faces (exact multiples
     of the voxel side, where the floor decides), and all the points in one voxel."""
     import ompl_tactical.terrain.obstacle_distance as od
 
-    monkeypatch.setattr(od, "KERNEL_MIN_POINTS", 0)
     rng = np.random.default_rng(7)
     if case == "uniform":
         pts = rng.uniform([-30, -40, -3], [70, 60, 9], (40_000, 3))
@@ -224,6 +222,10 @@ def test_voxel_down_sample_gives_open3ds_points_bit_for_bit(case, monkeypatch):
         assert ours.shape[1] == 3 and np.array_equal(_by_rows(ours), _by_rows(_open3d_thinned(pts, voxel))), voxel
     with pytest.raises(TerrainError, match="voxel_m"):
         od.voxel_down_sample(pts, 0.0)
+    with pytest.raises(TerrainError, match="must be finite, got 1 with NaN"):
+        od.voxel_down_sample(np.vstack([pts, [[np.nan, 0, 0]]]), 0.25)
+    with pytest.raises(TerrainError, match="more than 2..62"):
+        od.voxel_down_sample(np.array([[0.0, 0, 0], [1e12, 1e12, 1e12]]), 0.25)
     assert od.voxel_down_sample(np.zeros((0, 3)), 0.25).shape == (0, 3)
 
 

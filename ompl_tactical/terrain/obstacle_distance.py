@@ -28,35 +28,32 @@ from ..errors import TerrainError
 
 __all__ = ["ObstacleDistance", "voxel_down_sample"]
 
-#: Clouds at least this large are thinned by the numba kernel; smaller ones by Open3D (its
-#: hash map is as fast there, and no kernel has to be loaded).
-KERNEL_MIN_POINTS = 200_000
-
-
 def voxel_down_sample(points: np.ndarray, voxel_m: float) -> np.ndarray:
     """(M, 3) the mean of the points in each voxel of side ``voxel_m``: the points of Open3D's
     ``PointCloud.voxel_down_sample`` (its voxels: corner at the cloud's minimum less half a
     voxel; its sums, in the points' order; bit for bit, a test), sorted by voxel rather than in
-    Open3D's hash order. Large clouds are thinned by a linear-time numba kernel
-    (:mod:`._thinning_kernels`), small ones, and grids too large to index, by Open3D."""
+    Open3D's hash order, by a linear-time numba kernel (:mod:`._thinning_kernels`), so a command
+    that thins need not import Open3D (~1 s)."""
     pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
     if not (voxel_m > 0):
         raise TerrainError(f"`voxel_m` must be > 0 m, got {voxel_m!r}")
     if len(pts) == 0:
         return pts.copy()
+    if not np.isfinite(pts).all():
+        raise TerrainError(f"the points to thin must be finite, got {int((~np.isfinite(pts)).any(1).sum())} "
+                           "with NaN or inf")
     lo = pts.min(axis=0) - voxel_m * 0.5  # Open3D's voxel_min_bound
     n_vox = [int(np.floor((hi - l) / voxel_m)) + 1 for hi, l in zip(pts.max(axis=0), lo)]
-    if len(pts) >= KERNEL_MIN_POINTS and n_vox[0] * n_vox[1] * n_vox[2] < 2 ** 62:
-        from ._thinning_kernels import voxel_means
+    if n_vox[0] * n_vox[1] * n_vox[2] >= 2 ** 62:
+        raise TerrainError(f"the points to thin span {' x '.join(f'{n:,}' for n in n_vox)} voxels of {voxel_m:g} m, "
+                           "more than 2**62: a larger `obstacle_voxel_m`, or a cloud without far stray points")
+    from ._thinning_kernels import voxel_means
 
-        block = 1  # squares of block x block columns, about as many as points (a counting sort's bins)
-        while -(-n_vox[0] // block) * -(-n_vox[1] // block) > len(pts) + 1024:
-            block *= 2
-        return voxel_means(pts, float(lo[0]), float(lo[1]), float(lo[2]), float(voxel_m), *n_vox, block)
-    import open3d as o3d
+    block = 1  # squares of block x block columns, about as many as points (a counting sort's bins)
+    while -(-n_vox[0] // block) * -(-n_vox[1] // block) > len(pts) + 1024:
+        block *= 2
+    return voxel_means(pts, float(lo[0]), float(lo[1]), float(lo[2]), float(voxel_m), *n_vox, block)
 
-    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
-    return np.asarray(pc.voxel_down_sample(voxel_m).points)
 
 #: Batches at least this large are queried on every core; smaller ones on one.
 PARALLEL_QUERIES = 20_000
