@@ -115,9 +115,9 @@ def _nodes_are_mesh(tmap) -> bool:
     nv = len(m.vertices)
     if nodes.shape != (nv + len(m.incenters), 3) or m.vertices.shape[1:] != (3,):
         return False
-    if all(np.shares_memory(a, b) and a.__array_interface__["data"] == b.__array_interface__["data"]
-           and a.strides == b.strides for a, b in ((m.vertices, nodes[:nv]), (m.incenters, nodes[nv:]))):
-        return True
+    if all(a.__array_interface__["data"] == b.__array_interface__["data"] and a.strides == b.strides
+           and a.shape == b.shape for a, b in ((m.vertices, nodes[:nv]), (m.incenters, nodes[nv:]))):
+        return True  # the same memory, read the same way
     return np.array_equal(m.vertices, nodes[:nv]) and np.array_equal(m.incenters, nodes[nv:])
 
 
