@@ -25,6 +25,7 @@ import dataclasses
 import hashlib
 import json
 import os
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -95,17 +96,31 @@ def _hash(data: bytes | str) -> str:
     return hashlib.sha256(data if isinstance(data, bytes) else data.encode()).hexdigest()
 
 
-def _file_sha256(path: Path) -> str:
-    with path.open("rb") as fh:
-        return hashlib.file_digest(fh, "sha256").hexdigest()
+def _file_sha256(path: Path, stop: threading.Event | None = None) -> str | None:
+    """The file's SHA-256 (hex); None if ``stop`` was set before it was done (checked every MB)."""
+    digest, block = hashlib.sha256(), bytearray(1 << 20)
+    view = memoryview(block)
+    with path.open("rb", buffering=0) as fh:
+        while n := fh.readinto(block):
+            digest.update(view[:n])  # hashlib and the read release the GIL
+            if stop is not None and stop.is_set():
+                return None
+    return digest.hexdigest()
 
 
-def _source_record(source: str) -> dict:
+def source_record(source: str, stop: threading.Event | None = None) -> dict | None:
+    """What a map records of its ``source`` (path, size, modification time, SHA-256; the path
+    alone for the built-in world or a cloud in memory), for :func:`save_map`. ``terrain``
+    takes it in a thread while it reads the file (0.9 s of hashing for a 10 M point LAS);
+    None if ``stop`` was set first."""
     p = Path(source)
     if not p.is_file():  # the built-in world, a cloud in memory
         return {"path": source}
     st = p.stat()
-    return {"path": str(p.resolve()), "size": st.st_size, "mtime_ns": st.st_mtime_ns, "sha256": _file_sha256(p)}
+    sha = _file_sha256(p, stop)
+    if sha is None:
+        return None
+    return {"path": str(p.resolve()), "size": st.st_size, "mtime_ns": st.st_mtime_ns, "sha256": sha}
 
 
 def _nodes_are_mesh(tmap) -> bool:
@@ -140,9 +155,10 @@ def _parts(tmap, planner) -> dict[str, dict]:
 
 
 def save_map(directory: str | Path, tmap, planner, config: TacticalConfig, frame, source: str,
-             read_options: dict | None = None) -> Path:
+             read_options: dict | None = None, source_info: dict | None = None) -> Path:
     """Write the saved map of ``tmap`` and its ``planner`` (a
-    :class:`~ompl_tactical.planning.TacticalPlanner`) into ``directory``; returns the manifest path."""
+    :class:`~ompl_tactical.planning.TacticalPlanner`) into ``directory``; returns the manifest path.
+    ``source_info``: :func:`source_record` of ``source`` taken beforehand (else taken here)."""
     directory = Path(directory)
     arrays: dict[str, dict] = {}
     for part, items in _parts(tmap, planner).items():
@@ -157,7 +173,7 @@ def save_map(directory: str | Path, tmap, planner, config: TacticalConfig, frame
     key = map_key(config, world=source.startswith("builtin world"))
     manifest = {
         "format": FORMAT, "version": FORMAT_VERSION,
-        "source": _source_record(source), "read": read_options or {},
+        "source": source_info if source_info is not None else source_record(source), "read": read_options or {},
         "config": key, "config_sha256": _hash(json.dumps(key, sort_keys=True)),
         "frame": {"offset": [float(x) for x in frame.offset], "unit_scale": frame.unit_scale, "crs": frame.crs,
                   "units": "local metres; native = local / unit_scale + offset"},

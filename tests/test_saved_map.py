@@ -56,6 +56,28 @@ def test_saved_map_is_plain_arrays_with_checksums(saved):
     for meta in manifest["arrays"].values():
         a = np.load(d / meta["file"], allow_pickle=False, mmap_mode="r")
         assert a.dtype.str == meta["dtype"] and list(a.shape) == meta["shape"]
+    # the source's record, taken in a thread while `terrain` read it, is the file's
+    import hashlib
+
+    assert manifest["source"]["sha256"] == hashlib.sha256(las.read_bytes()).hexdigest()
+    assert manifest["source"]["size"] == las.stat().st_size
+
+
+def test_the_source_hash_is_hashlib_s_and_stops_when_asked(tmp_path):
+    import hashlib
+    import threading
+
+    from ompl_tactical.saved_map import source_record
+
+    f = tmp_path / "cloud.bin"
+    data = np.random.default_rng(0).bytes(3 * (1 << 20) + 12345)  # blocks of 1 MB and a remainder
+    f.write_bytes(data)
+    rec = source_record(str(f))
+    assert rec["sha256"] == hashlib.sha256(data).hexdigest() and rec["size"] == len(data)
+    stop = threading.Event()
+    stop.set()
+    assert source_record(str(f), stop) is None  # asked to stop: no record, not a wrong one
+    assert source_record(str(tmp_path / "absent.las")) == {"path": str(tmp_path / "absent.las")}
 
 
 def test_plan_on_the_saved_map_equals_plan_on_the_cloud(saved, tmp_path, capsys):

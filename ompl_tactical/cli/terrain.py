@@ -4,11 +4,12 @@ traversability layer and the search graph) and save it for ``plan`` and ``benchm
 from __future__ import annotations
 
 import importlib
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from ._common import load, read, say, say_notes, writes_directory
+from ._common import BUILTIN, load, read, say, say_notes, writes_directory
 
 __all__ = ["run"]
 
@@ -20,36 +21,43 @@ def _work(args, out: Path) -> int:
     from ..pipeline import terrain_from_cloud
     from ..planning import TacticalPlanner
     from ..plots import plot_terrain_map
-    from ..saved_map import save_map
+    from ..saved_map import save_map, source_record
     from ..terrain.terrain_map import MESH_FILE
 
     config = load(args)
-    with StageBar("terrain", ["read", "segment", "terrain map", "layer and graph", "save"]) as bar:
-        bar.stage("read")
-        t0 = time.perf_counter()
-        cloud, world = read(args, config)
-        t_read = time.perf_counter() - t0
-        say_notes(cloud)
-        stage = terrain_from_cloud(cloud, config, args.seed, args.mode, args.ground_truth, on_stage=bar.stage)
-        tmap, segmentation_s = stage.tmap, stage.segmentation_s
-        frame, cloud_source = OutputFrame.of_cloud(cloud), cloud.source
-        del cloud, stage  # the map holds what it needs: free the points and labels before the graph
-        bar.stage("layer and graph")
-        planner = TacticalPlanner(tmap, config.vehicle, config.planner)
-        tmap.timings_s = {"read": t_read, "segmentation": segmentation_s, **tmap.timings_s,
-                          "layer_and_graph": planner.graph_time_s}
-        bar.stage("save")
-        t1 = time.perf_counter()
-        source = args.cloud if world is None else f"builtin world seed {config.world.seed}"
-        # Open3D is imported in a thread while the arrays are written; once the graph is freed,
-        # the figure is drawn there while this thread writes the mesh file (Open3D's writer
-        # releases the GIL; its buffers, 1.2 GB for 100 M points, come from the memory the graph
-        # freed in this thread's heap). Leaving the block, by an error or a Ctrl-C too, waits.
-        with ThreadPoolExecutor(max_workers=1) as pool:
+    stop_hashing = threading.Event()
+    # One worker thread: the source file's hash while it is read, then (in the save stage)
+    # Open3D's import and the figure. Leaving the block, by an error or a Ctrl-C too, stops the
+    # hash and waits for the rest.
+    with ThreadPoolExecutor(max_workers=1) as pool, StageBar(
+            "terrain", ["read", "segment", "terrain map", "layer and graph", "save"]) as bar:
+        try:
+            source_info = None if args.cloud == BUILTIN else pool.submit(source_record, args.cloud, stop_hashing)
+            bar.stage("read")
+            t0 = time.perf_counter()
+            cloud, world = read(args, config)
+            t_read = time.perf_counter() - t0
+            say_notes(cloud)
+            stage = terrain_from_cloud(cloud, config, args.seed, args.mode, args.ground_truth, on_stage=bar.stage)
+            tmap, segmentation_s = stage.tmap, stage.segmentation_s
+            frame, cloud_source = OutputFrame.of_cloud(cloud), cloud.source
+            del cloud, stage  # the map holds what it needs: free the points and labels before the graph
+            bar.stage("layer and graph")
+            planner = TacticalPlanner(tmap, config.vehicle, config.planner)
+            tmap.timings_s = {"read": t_read, "segmentation": segmentation_s, **tmap.timings_s,
+                              "layer_and_graph": planner.graph_time_s}
+            bar.stage("save")
+            t1 = time.perf_counter()
+            source = args.cloud if world is None else f"builtin world seed {config.world.seed}"
+            # Open3D is imported in the thread while the arrays are written; once the graph is
+            # freed, the figure is drawn there while this thread writes the mesh file (Open3D's
+            # writer releases the GIL; its buffers, 1.2 GB for 100 M points, come from the memory
+            # the graph freed in this thread's heap).
             pool.submit(importlib.import_module, "open3d")
             save_map(out, tmap, planner, config, frame, source,
                      {"units": args.units, "drop_outliers": bool(args.drop_outliers), "mode": args.mode or
-                      config.segmentation.mode, "ground_truth": bool(args.ground_truth), "seed": args.seed})
+                      config.segmentation.mode, "ground_truth": bool(args.ground_truth), "seed": args.seed},
+                     source_info=None if source_info is None else source_info.result())
             t_save = time.perf_counter() - t1
             tmap.timings_s["save_map"] = t_save  # in terrain.json with the other stages' seconds
             graph_size = planner.graph.n_nodes, planner.graph.n_edges
@@ -62,6 +70,8 @@ def _work(args, out: Path) -> int:
                                  title=f"Terrain map of {cloud_source}", **kw)
             tmap.save_mesh(out / MESH_FILE)
             figure.result()
+        finally:
+            stop_hashing.set()
     tmap.peak_rss_gb = dict(bar.peak_rss_gb)  # and the peak memory by the end of each stage
     tmap.save(out, npz=False, mesh=False)
     s = tmap.summary()
