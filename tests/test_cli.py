@@ -677,3 +677,21 @@ def test_ctrl_c_inside_a_ctypes_callback_is_an_interrupt(monkeypatch, capfd):
     assert time.monotonic() - t0 < 3
     err = capfd.readouterr().err
     assert err.strip() == "ompl-tactical world: interrupted" and "Exception ignored" not in err
+
+
+def test_the_console_entry_leaves_at_once_with_its_outputs_whole(tmp_path):
+    """`run()` leaves by os._exit once the command is done (the libraries' teardown, ~0.5 s, is
+    skipped): the report on stdout, a pipe, arrives whole, the files are written, the status is
+    the command's; a command that fails at once (while numba's warm-up thread still loads) says
+    why in one line and exits 2."""
+    cloud = _small_cloud(tmp_path)
+    done = subprocess.run([sys.executable, "-m", "ompl_tactical", "terrain", str(cloud), "--out", str(tmp_path / "m")],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-1000:]
+    assert done.stdout.rstrip().splitlines()[-1].startswith("terrain map:"), done.stdout
+    assert json.loads((tmp_path / "m" / "manifest.json").read_text())["source"]["path"] == str(cloud.resolve())
+    assert "Traceback" not in done.stderr
+    bad = subprocess.run([sys.executable, "-m", "ompl_tactical", "terrain", str(tmp_path / "absent.las"), "--out",
+                          str(tmp_path / "n")], capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 2 and bad.stderr.strip().count("\n") == 0, bad.stderr
+    assert "absent.las" in bad.stderr and not (tmp_path / "n").exists()

@@ -271,6 +271,30 @@ def _import_numba_uninterrupted() -> None:
     deferred.raise_if_any()
 
 
+def _start_numba_warmup():
+    """Start a thread that loads one small cached kernel, and return it (join it before leaving).
+
+    The first kernel a process loads costs ~0.4 s whichever it is (numba sets up its code
+    generator; each later one ~5 ms): loaded here while the command parses its config and reads
+    its input, the command's own kernels find it done. Signals reach only the main thread, so
+    the load is never interrupted half-way."""
+    import threading
+
+    def warm() -> None:
+        import numpy as np
+
+        try:
+            from ..pointcloud._cloud_kernels import finite_moments
+
+            finite_moments(np.zeros((1, 3)))
+        except Exception:  # noqa: BLE001 (a warm-up only: a kernel that cannot load fails where it is used)
+            pass
+
+    thread = threading.Thread(target=warm, name="numba-warmup")
+    thread.start()
+    return thread
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 ok, 1 goal not reached, 2 error,
     130 Ctrl-C, 143 SIGTERM). Outputs are complete or absent after any of them."""
@@ -303,9 +327,11 @@ def main(argv: list[str] | None = None) -> int:
         previous_hook(unraisable)
 
     sys.unraisablehook = swallowed
+    warmup = None
     try:
         if args.command in NUMBA_COMMANDS:
             _import_numba_uninterrupted()
+            warmup = _start_numba_warmup()
         command = importlib.import_module(f".{COMMANDS[args.command]}", __package__)
         if args.verbose:
             return command.run(args)
@@ -333,6 +359,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"ompl-tactical {args.command}: interrupted", file=sys.stderr)
         return 130
     finally:
+        while warmup is not None and warmup.is_alive():  # <= 0.4 s, and only when a command fails at once
+            try:
+                warmup.join()
+            except KeyboardInterrupt:  # a signal while it ends: recorded in `received`, the command is done
+                pass
         sys.unraisablehook = previous_hook
         for sig, handler in previous.items():
             signal.signal(sig, handler)
@@ -344,11 +375,15 @@ def run() -> None:
 
     Once the command is done and written, Ctrl-C is ignored: a signal landing while the
     interpreter shuts down would otherwise turn a finished run's status into a kill by
-    SIGINT. After an interrupt (130, 143) the process leaves at once (``os._exit``, stdio
-    flushed): an interrupt can land inside a C extension's initialisation (Open3D's, 0.1-0.4 s
-    into a command), and that half-made module's static destructors then print a leak report
-    and turn the status into 1.
+    SIGINT. Then the process leaves at once (``os._exit``, stdio and logging flushed): every
+    output is closed by then, and the libraries' teardown that a normal exit runs (numba's code
+    generator, Open3D, matplotlib: ~0.5 s) does nothing the files need. After an interrupt (130,
+    143) this also keeps an interrupted C extension's initialisation (Open3D's, 0.1-0.4 s into a
+    command) from printing a leak report from its static destructors and turning the status
+    into 1. A process that imported Dask leaves the normal way: Dask closes its clusters and
+    clients in exit handlers.
     """
+    import logging
     import os
 
     from .._memory import keep_freed_memory
@@ -356,11 +391,15 @@ def run() -> None:
     keep_freed_memory()  # this process runs one command and exits: reuse freed memory, fault less
     code = main()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if code in (130, 143):
-        for stream in (sys.stdout, sys.stderr):
+    if "distributed" in sys.modules and code not in (130, 143):
+        sys.exit(code)
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
             stream.flush()
-        os._exit(code)
-    sys.exit(code)
+        except (OSError, ValueError):  # a closed pipe (`| head`) or stream: nothing more to say there
+            pass
+    os._exit(code)
 
 
 if __name__ == "__main__":  # pragma: no cover
