@@ -72,6 +72,43 @@ def test_tile_planes_on_several_cores_are_the_one_core_planes(monkeypatch, cores
     assert np.isfinite(one[0][:, 2]).sum() > 100
 
 
+def _tile_planes_both_routes(pts, tile_m, seed, **seg_kw):
+    from ompl_tactical.terrain.grid import Grid
+    from ompl_tactical.terrain.segmentation import WholeMapSegmenter
+
+    seg = WholeMapSegmenter(SegmentationConfig(), **seg_kw)
+    tiles = Grid.covering(pts[:, :2], tile_m)
+    tid = tiles.flat_index(pts[:, :2])
+    return [seg._tile_planes(pts, tiles, tid, np.random.default_rng(seed), route=r) for r in ("fused", "scores")]
+
+
+def test_the_fused_ransac_kernel_gives_the_numpy_hypotheses_planes():
+    """The one-pass kernel (clouds of 200 k returns or more) draws, shapes, scores and picks the
+    hypotheses as the NumPy route does: the same planes and flattest tilt, bit for bit."""
+    pts = airborne_scene("hills", seed=4).points
+    fused, scores = _tile_planes_both_routes(pts, 8.0, 9, hypotheses_chunk=16)
+    assert np.array_equal(fused[0], scores[0], equal_nan=True) and fused[1] == scores[1]
+    assert np.isfinite(fused[0][:, 2]).sum() > 100
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2 ** 32 - 1), n=st.integers(30, 3000), wall=st.floats(0.0, 1.0),
+       tilt=st.floats(0.0, 3.0), collinear=st.booleans())
+def test_the_fused_ransac_kernel_is_the_numpy_route_on_any_cloud(seed, n, wall, tilt, collinear):
+    """Planes, walls (inadmissible tiles), steep slopes outside the cone, collinear returns
+    (badly shaped triangles) and sparse tiles: both routes agree bit for bit."""
+    r = np.random.default_rng(seed)
+    xy = r.uniform(0, 40, (n, 2))
+    if collinear:
+        xy[: n // 2, 1] = 7.0  # returns along a line: many degenerate triangles
+    z = tilt * xy[:, 0] + r.normal(0, 0.05, n)
+    walls = r.random(n) < wall
+    z[walls] = r.uniform(0, 10, walls.sum())
+    xy[walls, 0] = 20.0 + r.normal(0, 0.01, walls.sum())
+    fused, scores = _tile_planes_both_routes(np.column_stack([xy, z]), 6.0, seed % 1000, hypotheses_chunk=7)
+    assert np.array_equal(fused[0], scores[0], equal_nan=True) and fused[1] == scores[1]
+
+
 @pytest.mark.parametrize("seed", [1, 2, 3])
 @pytest.mark.parametrize("kind", [k for k in AIRBORNE_KINDS if k != "hillside"])
 def test_defaults_hold_on_other_reliefs(kind, seed):

@@ -52,6 +52,71 @@ def plane_scores(nrm, off, q, eps, below_penalty):  # pragma: no cover (JIT)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def best_tile_planes(pts, order, starts, counts, chunk, u_pick, u_score, min_height, cos_cone, eps,
+                     below_penalty, n_best, d_best, s_best):  # pragma: no cover (JIT)
+    """Algorithm 1 on each tile of ``chunk`` (tile numbers), in one pass with no (tiles x
+    hypotheses) temporaries: hypothesis ``h`` of tile ``t`` is the triangle of the tile's
+    returns at ``starts[t] + int(u_pick[i, h, j] * counts[t])`` (``order``: the returns sorted
+    by tile), kept if well shaped (smallest height >= ``min_height``) and inside the cone
+    (upward normal's z >= ``cos_cone``), scored on the tile's sample picked by ``u_score[i]``
+    as :func:`plane_scores` does. Writes the best hypothesis's unit normal, offset and score
+    into row ``i`` of ``n_best`` (T, 3), ``d_best``, ``s_best`` (-inf: none admissible) and
+    returns the largest normal z of any well-shaped hypothesis (-1 if none). The same numbers,
+    operation for operation, as the NumPy expressions of ``WholeMapSegmenter._tile_planes``."""
+    h_n, m_n = u_pick.shape[1], u_score.shape[1]
+    q = np.empty((m_n, 3))
+    tri = np.empty((3, 3))
+    flattest = -1.0
+    for i in range(chunk.shape[0]):
+        t = chunk[i]
+        st, ct = starts[t], counts[t]
+        for m in range(m_n):
+            k = order[st + np.int64(u_score[i, m] * ct)]
+            q[m, 0], q[m, 1], q[m, 2] = pts[k, 0], pts[k, 1], pts[k, 2]
+        best, bn0, bn1, bn2, bd = -np.inf, 0.0, 0.0, 0.0, 0.0
+        found = False
+        for h in range(h_n):
+            for j in range(3):
+                k = order[st + np.int64(u_pick[i, h, j] * ct)]
+                tri[j, 0], tri[j, 1], tri[j, 2] = pts[k, 0], pts[k, 1], pts[k, 2]
+            ux, uy, uz = tri[1, 0] - tri[0, 0], tri[1, 1] - tri[0, 1], tri[1, 2] - tri[0, 2]
+            vx, vy, vz = tri[2, 0] - tri[0, 0], tri[2, 1] - tri[0, 1], tri[2, 2] - tri[0, 2]
+            nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+            ln = math.sqrt(nx * nx + ny * ny + nz * nz)
+            longest = -np.inf  # of the edges p1 - p0, p2 - p1, p0 - p2
+            for a in range(3):
+                b = (a + 1) % 3
+                ex, ey, ez = tri[b, 0] - tri[a, 0], tri[b, 1] - tri[a, 1], tri[b, 2] - tri[a, 2]
+                longest = max(longest, math.sqrt(ex * ex + ey * ey + ez * ez))
+            shaped = ln > 1e-12 and ln >= min_height * max(longest, 1e-12)
+            div = ln if ln > 1e-12 else 1.0
+            nx, ny, nz = nx / div, ny / div, nz / div
+            sign = -1.0 if nz < 0 else 1.0
+            nx, ny, nz = nx * sign, ny * sign, nz * sign
+            if shaped and nz > flattest:
+                flattest = nz
+            if not (shaped and nz >= cos_cone):
+                continue
+            d = -(nx * tri[0, 0] + ny * tri[0, 1] + nz * tri[0, 2])
+            inliers = 0
+            below = 0
+            for m in range(m_n):
+                r = nx * q[m, 0] + ny * q[m, 1] + nz * q[m, 2] + d
+                if abs(r) <= eps:
+                    inliers += 1
+                elif r < -eps:
+                    below += 1
+            score = inliers - below_penalty * below
+            if not found or score > best:
+                best, bn0, bn1, bn2, bd = score, nx, ny, nz, d
+                found = True
+        n_best[i, 0], n_best[i, 1], n_best[i, 2] = bn0, bn1, bn2
+        d_best[i] = bd
+        s_best[i] = best
+    return flattest
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def centred_heights(pts, cell_of_point, tile_of_point, planes, ox, oy, cell, nx):  # pragma: no cover (JIT)
     """(N,) each return's height moved along its tile's ground plane (slopes ``planes[:, 0:2]``,
     NaN read as flat) to the centre of its cell of the (., nx) grid at (ox, oy)."""

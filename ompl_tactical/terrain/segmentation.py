@@ -315,20 +315,29 @@ class WholeMapSegmenter:
         eroded = np.where(inside, eroded, -np.inf)
         return ndimage.maximum_filter(eroded, size=size, mode="constant", cval=-np.inf)
 
-    def _tile_planes(self, pts: np.ndarray, tiles: Grid, tid: np.ndarray, rng: np.random.Generator
-                     ) -> tuple[np.ndarray, float]:
+    def _tile_planes(self, pts: np.ndarray, tiles: Grid, tid: np.ndarray, rng: np.random.Generator,
+                     route: str | None = None) -> tuple[np.ndarray, float]:
         """Per tile (a, b, z_centre, score) of the best admissible plane z = z0 + a dx + b dy,
         and the smallest tilt (degrees from Z) of any hypothesis drawn; ``tid`` is each point's
         flat tile index.
 
-        Tiles with too few points, or no admissible hypothesis, get NaN.
+        Tiles with too few points, or no admissible hypothesis, get NaN. ``route``: ``"fused"``
+        (one numba pass per chunk of tiles, the default from :data:`KERNEL_MIN_POINTS` points),
+        ``"scores"`` (NumPy for the hypotheses, numba for their scores) or ``"numpy"`` (the
+        default below): the same numbers each way (tested).
         """
         c = self.config
         counts = np.bincount(tid, minlength=tiles.size)
         starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-        kernels = len(pts) >= KERNEL_MIN_POINTS
+        if route is None:
+            route = "fused" if len(pts) >= KERNEL_MIN_POINTS else "numpy"
+        kernels = route != "numpy"
         if kernels:
-            from ._segmentation_kernels import order_by_bucket, plane_scores
+            from ._segmentation_kernels import (
+                best_tile_planes,
+                order_by_bucket,
+                plane_scores,
+            )
 
             order = order_by_bucket(tid, starts)
         else:
@@ -347,6 +356,13 @@ class WholeMapSegmenter:
         def fit(k: int) -> float:
             """Fit chunk ``k``'s tiles into ``out``; its largest n_z of any shaped hypothesis."""
             chunk, (u_pick, u_score) = chunks[k], draws[k]
+            if route == "fused":  # the same numbers in one pass, with no (tiles x hypotheses) temporaries
+                n_b, d_b, s_b = np.empty((len(chunk), 3)), np.empty(len(chunk)), np.empty(len(chunk))
+                top = best_tile_planes(pts, order, starts, counts, chunk, u_pick, u_score,
+                                       c.distance_threshold_m / 3, cos_cone, c.distance_threshold_m,
+                                       float(c.below_penalty), n_b, d_b, s_b)
+                self._store_planes(out, chunk, centres, n_b, d_b, s_b)
+                return top
             st, ct = starts[chunk], counts[chunk]
             pick = st[:, None, None] + (u_pick * ct[:, None, None]).astype(np.int64)
             tri = pts[order[pick]]  # (T, H, 3, 3)
@@ -356,7 +372,8 @@ class WholeMapSegmenter:
             nrm = nrm / np.where(ln > 1e-12, ln, 1.0)[..., None]
             nrm *= np.where(nrm[..., 2] < 0, -1.0, 1.0)[..., None]
             admissible = shaped & (nrm[..., 2] >= cos_cone)
-            off = -np.einsum("thk,thk->th", nrm, tri[:, :, 0])
+            p0 = tri[:, :, 0]  # the dot product summed x, y, z in order (as the fused kernel does)
+            off = -(nrm[..., 0] * p0[..., 0] + nrm[..., 1] * p0[..., 1] + nrm[..., 2] * p0[..., 2])
             sp = st[:, None] + (u_score * ct[:, None]).astype(np.int64)
             q = pts[order[sp]]  # (T, M, 3)
             eps = c.distance_threshold_m
@@ -368,15 +385,7 @@ class WholeMapSegmenter:
             score = np.where(admissible, score, -np.inf)
             best = np.argmax(score, axis=1)
             ar = np.arange(len(chunk))
-            n_b, d_b, s_b = nrm[ar, best], off[ar, best], score[ar, best]
-            ok = np.isfinite(s_b)
-            cx, cy = centres[chunk, 0], centres[chunk, 1]
-            nz = np.where(ok, n_b[:, 2], 1.0)  # inadmissible rows are dropped below
-            # z = -(n_x x + n_y y + d) / n_z
-            a = -n_b[:, 0] / nz
-            b = -n_b[:, 1] / nz
-            z0 = -(n_b[:, 0] * cx + n_b[:, 1] * cy + d_b) / nz
-            out[chunk[ok]] = np.column_stack([a, b, z0, s_b])[ok]  # chunks hold disjoint tiles
+            self._store_planes(out, chunk, centres, nrm[ar, best], off[ar, best], score[ar, best])
             return float(np.where(shaped, nrm[..., 2], -1.0).max())
 
         from .._parallel import over_cores
@@ -385,6 +394,21 @@ class WholeMapSegmenter:
         flattest = max([-1.0, *(f for part in over_cores(len(chunks), lambda ks: [fit(k) for k in ks])
                                 for f in part)])
         return out, float(np.rad2deg(np.arccos(np.clip(flattest, -1.0, 1.0))))
+
+
+    @staticmethod
+    def _store_planes(out: np.ndarray, chunk: np.ndarray, centres: np.ndarray, n_b: np.ndarray, d_b: np.ndarray,
+                      s_b: np.ndarray) -> None:
+        """Rows ``chunk`` of ``out``: (a, b, z at the tile's centre, score) of each tile's best
+        plane n . p + d = 0 (unit normal ``n_b``, offset ``d_b``, score ``s_b``; -inf: none)."""
+        ok = np.isfinite(s_b)
+        cx, cy = centres[chunk, 0], centres[chunk, 1]
+        nz = np.where(ok, n_b[:, 2], 1.0)  # inadmissible rows are dropped below
+        # z = -(n_x x + n_y y + d) / n_z
+        a = -n_b[:, 0] / nz
+        b = -n_b[:, 1] / nz
+        z0 = -(n_b[:, 0] * cx + n_b[:, 1] * cy + d_b) / nz
+        out[chunk[ok]] = np.column_stack([a, b, z0, s_b])[ok]  # chunks hold disjoint tiles
 
 
 def _cell_gradient(planes: np.ndarray, tiles: Grid, grid: Grid) -> tuple[np.ndarray, np.ndarray]:
