@@ -1,3 +1,4 @@
+import math
 import re
 from pathlib import Path
 
@@ -361,6 +362,74 @@ def test_csr_filled_on_every_core_is_the_serial_csr(n, m, seed, cores):
     assert (got[3].astype(np.float64) >= np.linalg.norm(pos[src[order]] - pos[dst[order]], axis=1)).all()
     lean = csr_from_pairs(pairs, n, pos, pair_of_edge=False)  # the same CSR, without the pair of each edge
     assert all(np.array_equal(a, b) for a, b in zip(lean[:3], got[1:4])) and lean[3] is None
+
+
+def _motion_rule(valid, valid3, ground, known, ox, oy, cell, max_grade, x1, y1, x2, y2):
+    """The layer's motion rule written out with its primitives (the reference for the kernels)."""
+    from ompl_tactical.terrain._traversability_kernels import (
+        _fits,
+        cell_valid,
+        heading_bin,
+        motion_dz,
+    )
+
+    if not (cell_valid(valid, ox, oy, cell, x1, y1) and cell_valid(valid, ox, oy, cell, x2, y2)):
+        return False
+    dx, dy = x2 - x1, y2 - y1
+    horiz = math.sqrt(dx * dx + dy * dy)
+    if horiz <= 1e-12:
+        return True
+    b = heading_bin(dx, dy, valid3.shape[2])
+    if not (_fits(valid3, ox, oy, cell, x1, y1, b) and _fits(valid3, ox, oy, cell, x2, y2, b)):
+        return False
+    if abs(motion_dz(ground, known, ox, oy, cell, x1, y1, x2, y2)) > max_grade * horiz:
+        return False
+    n = int(horiz / (0.5 * cell))
+    return all(_fits(valid3, ox, oy, cell, x1 + dx * k / (n + 1), y1 + dy * k / (n + 1), b) for k in range(1, n + 1))
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2 ** 31), n=st.integers(1, 60), m=st.integers(0, 300), cores=st.integers(1, 3))
+def test_edge_validity_from_the_nodes_cells_is_the_motion_rule(seed, n, m, cores):
+    """The graph's edges checked from each node's cell and ground (read once a node) keep what
+    the layer's motion rule keeps, edge by edge: nodes off the grid and on invalid cells, unknown
+    and NaN ground, zero-length and long edges, boxes that fit at some headings only."""
+    from unittest import mock
+
+    from ompl_tactical import _parallel
+    from ompl_tactical.planning import graph as graph_module
+    from ompl_tactical.planning._graph_kernels import valid_edges, valid_edges_of_nodes
+    from ompl_tactical.terrain._traversability_kernels import motion_valid
+    from ompl_tactical.terrain.grid import Grid
+    from ompl_tactical.terrain.traversability import TraversabilityMap
+
+    rng = np.random.default_rng(seed)
+    shape = (int(rng.integers(2, 12)), int(rng.integers(2, 12)))
+    grid = Grid(np.array([-3.0, 2.0]), 1.5, shape)
+    ground = rng.normal(0, 1, shape)
+    ground[rng.random(shape) < 0.1] = np.nan
+    known = rng.random(shape) < 0.8
+    valid3 = rng.random((*shape, 8)) < 0.85
+    layer = TraversabilityMap(grid, ground, known, valid3.any(axis=2) & (rng.random(shape) < 0.95),
+                              np.full(shape, np.inf), valid3, np.zeros(shape), 0.6)
+    lo, hi = grid.origin_xy - 2.0, grid.origin_xy + np.array(shape[::-1]) * 1.5 + 2.0
+    px, py = rng.uniform(lo[0], hi[0], n), rng.uniform(lo[1], hi[1], n)
+    px[: n // 4] = px[n // 2: n // 2 + n // 4]  # some edges of zero length
+    py[: n // 4] = py[n // 2: n // 2 + n // 4]
+    edges = rng.integers(0, n, (m, 2)).astype(np.int32)
+    node_valid = rng.random(n) < 0.9
+    args = layer.kernel_args
+    want = np.array([node_valid[a] and node_valid[b] and _motion_rule(*args, px[a], py[a], px[b], py[b])
+                     for a, b in edges], bool)
+    per_edge = np.empty(m, bool)
+    valid_edges(edges, 0, m, node_valid, px, py, *args, per_edge)
+    with mock.patch.object(_parallel, "core_count", lambda: cores):
+        cells, ends = graph_module._node_cells(layer, px, py)
+    got = np.empty(m, bool)
+    valid_edges_of_nodes(edges, 0, m, node_valid, *cells, px, py, *ends, got)
+    assert np.array_equal(per_edge, want) and np.array_equal(got, want)
+    assert all(motion_valid(*args, px[a], py[a], px[b], py[b]) == _motion_rule(*args, px[a], py[a], px[b], py[b])
+               for a, b in edges[:50])
 
 
 @pytest.mark.slow

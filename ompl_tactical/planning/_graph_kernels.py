@@ -14,7 +14,12 @@ import math
 import numpy as np
 from numba import njit
 
-from ..terrain._traversability_kernels import motion_valid
+from ..terrain._grid_kernels import bilinear, cell_at
+from ..terrain._traversability_kernels import (
+    heading_bin,
+    motion_valid,
+    motion_valid_from_cells,
+)
 
 
 @njit(cache=True, nogil=True)
@@ -75,6 +80,42 @@ def valid_edges(edges, lo, hi, node_valid, px, py, valid, valid3, ground, known,
         a, b = edges[e, 0], edges[e, 1]
         keep[e] = node_valid[a] and node_valid[b] and motion_valid(
             valid, valid3, ground, known, ox, oy, cell, max_grade, px[a], py[a], px[b], py[b])
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def node_cells(px, py, ground, known, ox, oy, cell, lo, hi, cell_of, ground_of, known_of):  # pragma: no cover
+    """For nodes ``lo <= n < hi``: the flat index of the layer cell holding node n (-1 off the
+    grid), whether its ground is known and (if so) the bilinear ground there: what
+    :func:`~ompl_tactical.terrain._traversability_kernels.motion_valid` reads at a motion's ends,
+    once a node instead of once for each of its edges."""
+    ny, nx = ground.shape
+    for n in range(lo, hi):
+        i = cell_at(ox, oy, cell, ny, nx, px[n], py[n])
+        cell_of[n] = i
+        k = i >= 0 and known.flat[i]
+        known_of[n] = k
+        ground_of[n] = bilinear(ground, ox, oy, cell, px[n], py[n]) if k else 0.0
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def valid_edges_of_nodes(edges, lo, hi, node_valid, cell_of, ground_of, known_of, px, py, valid, valid3, ox, oy,
+                         cell, max_grade, keep):  # pragma: no cover
+    """:func:`valid_edges` with the ends' cells and ground read from :func:`node_cells`' arrays:
+    the same ``keep`` (the same rule in the same order: the ends' cells valid, then the box at
+    both ends and between, the grade where both ends' ground is known)."""
+    for e in range(lo, hi):
+        a, b = edges[e, 0], edges[e, 1]
+        if not (node_valid[a] and node_valid[b]):
+            keep[e] = False
+            continue
+        ca, cb = cell_of[a], cell_of[b]
+        if ca < 0 or cb < 0 or not (valid.flat[ca] and valid.flat[cb]):
+            keep[e] = False
+            continue
+        x1, y1, x2, y2 = px[a], py[a], px[b], py[b]
+        keep[e] = motion_valid_from_cells(valid3, ox, oy, cell, max_grade, x1, y1, x2, y2, ca, cb,
+                                          heading_bin(x2 - x1, y2 - y1, valid3.shape[2]),
+                                          ground_of[b] - ground_of[a] if known_of[a] and known_of[b] else 0.0)
 
 
 @njit(cache=True, nogil=True)

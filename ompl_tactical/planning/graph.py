@@ -159,6 +159,24 @@ def _mesh_edges(tmap: TerrainMap) -> np.ndarray:
     return candidate_edges(np.ascontiguousarray(tmap.mesh.triangles, dtype=np.int64), len(tmap.mesh.vertices))
 
 
+def _node_cells(layer: TraversabilityMap, px: np.ndarray, py: np.ndarray) -> tuple[tuple, tuple]:
+    """((cell, ground, known) of every node, the layer's arrays the edge kernel reads), by
+    :func:`~ompl_tactical.planning._graph_kernels.node_cells` on every core (13 bytes a node)."""
+    from .._parallel import over_cores
+    from ._graph_kernels import node_cells
+
+    valid, valid3, ground, known, ox, oy, cell, max_grade = layer.kernel_args
+    if not (valid.shape == valid3.shape[:2] == ground.shape == known.shape):
+        raise PlanningError(f"the layer's arrays disagree on its grid: valid {valid.shape}, by heading "
+                            f"{valid3.shape}, ground {ground.shape}, known {known.shape}")
+    n = len(px)
+    index = np.int32 if valid.size < 2 ** 31 else np.int64
+    cell_of, ground_of, known_of = np.empty(n, index), np.empty(n), np.empty(n, np.bool_)
+    over_cores(n, lambda r: node_cells(px, py, ground, known, ox, oy, cell, r.start, r.stop, cell_of, ground_of,
+                                       known_of))
+    return (cell_of, ground_of, known_of), (valid, valid3, ox, oy, cell, max_grade)
+
+
 def build_search_graph(tmap: TerrainMap, vehicle: VehicleConfig, planner: PlannerConfig | None = None,
                        layer: TraversabilityMap | None = None) -> SearchGraph:
     """The valid-edge CSR graph of ``tmap`` for ``vehicle`` (see the module docstring).
@@ -169,7 +187,7 @@ def build_search_graph(tmap: TerrainMap, vehicle: VehicleConfig, planner: Planne
     if layer is None:
         layer = TraversabilityMap.from_terrain_map(tmap, vehicle, planner.footprint_margin_m)
     from .._parallel import over_cores
-    from ._graph_kernels import csr_from_pairs, kept_rows, valid_edges
+    from ._graph_kernels import csr_from_pairs, kept_rows, valid_edges_of_nodes
 
     pos = np.ascontiguousarray(tmap.nodes, dtype=np.float64)
     r, c, inside = layer.grid.index(pos[:, :2])
@@ -178,9 +196,10 @@ def build_search_graph(tmap: TerrainMap, vehicle: VehicleConfig, planner: Planne
     edges = _mesh_edges(tmap)
     keep = np.empty(len(edges), np.bool_)
     px, py = np.ascontiguousarray(pos[:, 0]), np.ascontiguousarray(pos[:, 1])
-    args = layer.kernel_args
-    over_cores(len(edges), lambda chunk: valid_edges(edges, chunk.start, chunk.stop, valid, px, py,
-                                                     *args, keep))
+    cells, ends = _node_cells(layer, px, py)  # each node's cell and ground, once
+    over_cores(len(edges), lambda chunk: valid_edges_of_nodes(edges, chunk.start, chunk.stop, valid, *cells, px, py,
+                                                              *ends, keep))
+    cells = ends = None
     if len(edges) >= 2 ** 30:
         raise PlanningError(f"A* takes graphs below 2**31 edges, got {2 * len(edges)} candidates")
     pairs = kept_rows(edges, keep)

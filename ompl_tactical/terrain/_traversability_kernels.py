@@ -85,14 +85,27 @@ def motion_valid(valid, valid3, ground, known, ox, oy, cell, max_grade, x1, y1, 
 def motion_valid_given(valid, valid3, ox, oy, cell, max_grade, x1, y1, x2, y2, b, dz):  # pragma: no cover
     """:func:`motion_valid` with the motion's heading bin ``b`` and height change ``dz`` known
     (a grid's eight moves have eight bins; the caller may need dz for the cost too)."""
-    if not (cell_valid(valid, ox, oy, cell, x1, y1) and cell_valid(valid, ox, oy, cell, x2, y2)):
+    ny, nx = valid.shape
+    i = cell_at(ox, oy, cell, ny, nx, x1, y1)
+    j = cell_at(ox, oy, cell, ny, nx, x2, y2)
+    if i < 0 or j < 0 or not (valid.flat[i] and valid.flat[j]):
         return False
+    return motion_valid_from_cells(valid3, ox, oy, cell, max_grade, x1, y1, x2, y2, i, j, b, dz)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def motion_valid_from_cells(valid3, ox, oy, cell, max_grade, x1, y1, x2, y2, i, j, b, dz):  # pragma: no cover
+    """The rest of :func:`motion_valid_given` once both ends are known to lie in valid cells,
+    the flat indices ``i`` and ``j`` (of the layer's grid, valid3's first two axes): the box at
+    heading bin ``b`` fits at both ends, the grade ``dz`` / horizontal length is within
+    ``max_grade``, and the box fits at every half cell between the ends."""
     dx = x2 - x1
     dy = y2 - y1
     horiz = math.sqrt(dx * dx + dy * dy)
     if horiz <= 1e-12:
         return True
-    if not (_fits(valid3, ox, oy, cell, x1, y1, b) and _fits(valid3, ox, oy, cell, x2, y2, b)):
+    nx = valid3.shape[1]
+    if not (valid3[i // nx, i % nx, b] and valid3[j // nx, j % nx, b]):
         return False
     if abs(dz) > max_grade * horiz:
         return False
