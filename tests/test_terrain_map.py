@@ -188,6 +188,48 @@ def test_obstacle_distance_equals_the_balanced_kd_tree_bit_for_bit():
     assert np.array_equal(np.concatenate(parts), expected)
 
 
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2 ** 31), n=st.integers(1, 3000), layout=st.sampled_from(
+    ["clumps", "wall", "on column edges", "utm", "stray far point", "duplicates"]), cap=st.sampled_from([0.5, 7.0, 50.0]))
+def test_the_column_search_is_the_kd_trees_distance_bit_for_bit(seed, n, layout, cap):
+    """The ring search over columns of obstacle points returns cKDTree's nearest distance,
+    capped, bit for bit: clumped trees, a wall, points exactly on the columns' edges (multiples
+    of the 4 m side), coordinates far from the origin, a stray point 50 km away (the columns grow
+    to stay fewer than the points), repeated points; queries inside, on, and far outside the
+    obstacles' extent."""
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(seed)
+    if layout == "clumps":
+        c = rng.uniform(0, 120, (8, 3))
+        obs = c[rng.integers(0, 8, n)] + rng.normal(0, 1.5, (n, 3))
+    elif layout == "wall":
+        obs = np.column_stack([rng.uniform(0, 60, n), np.full(n, 20.0) + rng.normal(0, 0.1, n), rng.uniform(0, 3, n)])
+    elif layout == "on column edges":
+        obs = np.column_stack([4.0 * rng.integers(0, 20, n), 4.0 * rng.integers(0, 20, n), rng.uniform(0, 5, n)])
+    elif layout == "utm":
+        obs = rng.uniform(0, 80, (n, 3)) + [512_345.0, 4_321_987.0, 120.0]
+    elif layout == "stray far point":
+        obs = np.vstack([rng.uniform(0, 80, (n, 3)), [[50_000.0, -3.0, 1.0]]])
+    else:
+        obs = np.repeat(rng.uniform(0, 40, (max(1, n // 10), 3)), 10, axis=0)
+    lo, hi = obs.min(axis=0) - 30, obs.max(axis=0) + 30
+    q = np.vstack([rng.uniform(lo, np.minimum(hi, lo + 300), (400, 3)), obs[rng.integers(0, len(obs), 50)],
+                   obs[:5] + [[1e5, 0, 0]]])
+    dist = ObstacleDistance.from_points(obs, voxel_m=0.0, cap_m=cap)
+    assert np.array_equal(dist(q), np.minimum(cKDTree(obs).query(q, k=1)[0], cap))
+
+
+def test_a_large_batch_on_every_core_is_the_one_core_answer():
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(5)
+    obs = rng.uniform(0, 300, (30_000, 3)) * [1, 1, 0.05]
+    q = rng.uniform(-20, 320, (60_000, 3)) * [1, 1, 0.02]
+    dist = ObstacleDistance.from_points(obs, voxel_m=0.25, cap_m=20.0)
+    assert np.array_equal(dist(q), np.minimum(cKDTree(dist.points).query(q, k=1)[0], 20.0))
+
+
 def _by_rows(a):
     return a[np.lexsort(a.T[::-1])]
 

@@ -1,18 +1,18 @@
 r"""The distance to the obstacle set, :math:`d_2(r, \mathcal{O})`, for batches of points.
 
-A k-d tree over the obstacle points (scipy's ``cKDTree``, sliding-midpoint splits:
-``balanced_tree=False, compact_nodes=False``), thinned first on a voxel grid to the mean of each voxel's points (``obstacle_voxel_m``;
-:func:`voxel_down_sample`: Open3D's ``voxel_down_sample``'s points, ~10x faster). Why a k-d tree: the queries are 3-D points
-anywhere (cell centres, spline samples, path metrics), so an exact Euclidean distance to the
-points is wanted rather than a grid approximation; each query is O(log n), large batches run on
-all cores, small ones on one (no thread start per call). Why unbalanced: it builds in ~40 % of
-the balanced tree's time and of Open3D's (0.85 s against 2.0 s for a 2 km map's 2.5 M points,
-which every ``plan`` on a saved map pays once) and answers the cells' 4 M queries as fast
-(2.7 s against 2.9 s for Open3D's): the same distances either way (a test). Distances are
-capped at ``cap_m``: kappa (eq. 5) is flat far from obstacles, so the cap both bounds the
-search and changes nothing the planner sees. Large batches are split over the cores by
-:func:`~ompl_tactical._parallel.tree_query`, not scipy's ``workers=-1`` (whose threads outlive a
-Ctrl-C and crash the process).
+The obstacle points, thinned first on a voxel grid to the mean of each voxel's points
+(``obstacle_voxel_m``; :func:`voxel_down_sample`: Open3D's ``voxel_down_sample``'s points, ~10x
+faster), are sorted into square columns of :data:`COLUMN_M` (a counting sort,
+:mod:`._nearest_kernels`), and each query searches rings of columns outwards from its own,
+skipping a column whose points' box is no nearer than the best so far, until no nearer point can
+lie further out. The queries are 3-D points anywhere (cell centres, spline samples, path
+metrics), so the exact Euclidean distance to the points is wanted rather than a grid
+approximation: it is the distance scipy's ``cKDTree`` returns, bit for bit (a test), in a
+third of its time on the cells of a map (1 M cells against 0.6 M obstacle points: 0.40-0.53 s
+against 1.39 s on one core), where most queries find their nearest obstacle within a few columns.
+Distances are capped at ``cap_m``: kappa (eq. 5) is flat far from obstacles, so the cap both
+bounds the search and changes nothing the planner sees. Large batches are split over the cores by
+:func:`~ompl_tactical._parallel.over_cores` (joined before a Ctrl-C leaves).
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from .._parallel import tree_query
+from .._parallel import over_cores
 from ..errors import TerrainError
 
 __all__ = ["ObstacleDistance", "voxel_down_sample"]
@@ -90,8 +90,16 @@ class ObstacleDistance:
                                "with NaN or inf")
         if len(self.points) == 0:
             return np.full(len(query), self.cap_m)
-        d, _ = tree_query(self._built(), query, PARALLEL_QUERIES, k=1, distance_upper_bound=self.cap_m)
-        return np.minimum(d, self.cap_m)
+        from ._nearest_kernels import nearest_distances
+        columns = self._built()
+        out = np.empty(len(query))
+        args = (columns.starts, columns.points, columns.boxes, columns.x0, columns.y0, columns.size,
+                columns.nbx, columns.nby, float(self.cap_m), out)
+        if len(query) < PARALLEL_QUERIES:
+            nearest_distances(query, 0, len(query), *args)
+        else:
+            over_cores(len(query), lambda r: nearest_distances(query, r.start, r.stop, *args))
+        return out
 
     def prepare(self) -> ObstacleDistance:
         """Build the index now (else the first query does); returns self."""
@@ -99,11 +107,46 @@ class ObstacleDistance:
             self._built()
         return self
 
-    def _built(self):
+    def _built(self) -> _Columns:
         with self._lock:  # built once, by whichever thread asks first; queries need no lock
             if self._index is None:
-                from scipy.spatial import cKDTree
-
-                self._index = cKDTree(np.ascontiguousarray(self.points, dtype=np.float64), balanced_tree=False,
-                                      compact_nodes=False)
+                self._index = _Columns.of(self.points)
         return self._index
+
+
+#: Side of the columns the obstacle points are sorted into (metres): 16 voxels of the default
+#: 0.25 m thinning; 2-8 m measured within 1.3x of each other on the cells of a 10 M point map,
+#: 1 m 3x slower (more rings), 16 m 2x slower (more points a column).
+COLUMN_M = 4.0
+
+#: Columns at most this many times the points (doubling the side): stray far points cannot make
+#: the grid of columns larger than the points themselves.
+MAX_COLUMNS_PER_POINT = 4
+
+
+@dataclass(frozen=True, eq=False)
+class _Columns:
+    """The obstacle points sorted into square columns (:func:`._nearest_kernels.bucket_points`)."""
+
+    starts: np.ndarray
+    points: np.ndarray
+    boxes: np.ndarray
+    x0: float
+    y0: float
+    size: float
+    nbx: int
+    nby: int
+
+    @classmethod
+    def of(cls, points: np.ndarray) -> _Columns:
+        from ._nearest_kernels import bucket_points
+
+        pts = np.ascontiguousarray(points, dtype=np.float64)
+        x0, y0 = float(pts[:, 0].min()), float(pts[:, 1].min())
+        span_x, span_y = float(pts[:, 0].max()) - x0, float(pts[:, 1].max()) - y0
+        size = COLUMN_M
+        while (int(span_x / size) + 1) * (int(span_y / size) + 1) > MAX_COLUMNS_PER_POINT * len(pts) + 64:
+            size *= 2.0
+        nbx, nby = int(span_x / size) + 1, int(span_y / size) + 1
+        starts, ordered, boxes = bucket_points(pts, x0, y0, size, nbx, nby)
+        return cls(starts, ordered, boxes, x0, y0, size, nbx, nby)
