@@ -26,11 +26,9 @@ def _work(args, out: Path) -> int:
 
     config = load(args)
     stop_hashing = threading.Event()
-    # One worker thread: the source file's hash while it is read, the figure while the layer
-    # and graph are built (it needs only the map; the graph's kernels leave the GIL free, and
-    # 10 M points end ~0.5 s sooner than with the figure drawn last), then Open3D's import while
-    # the arrays are written. Leaving the block, by an error or a Ctrl-C too, stops the hash and
-    # waits for the rest.
+    # One worker thread: the source file's hash while it is read, then (in the save stage)
+    # Open3D's import and the figure. Leaving the block, by an error or a Ctrl-C too, stops the
+    # hash and waits for the rest.
     with ThreadPoolExecutor(max_workers=1) as pool, StageBar(
             "terrain", ["read", "segment", "terrain map", "layer and graph", "save"]) as bar:
         try:
@@ -44,12 +42,6 @@ def _work(args, out: Path) -> int:
             tmap, segmentation_s = stage.tmap, stage.segmentation_s
             frame, cloud_source = OutputFrame.of_cloud(cloud), cloud.source
             del cloud, stage  # the map holds what it needs: free the points and labels before the graph
-            kw = {}
-            if world is not None:
-                kw = dict(start_xy=world.config.start_xy_m, goal_xy=world.config.goal_xy_m,
-                          goal_radius_m=world.config.goal_radius_m)
-            figure = pool.submit(plot_terrain_map, tmap, out / "terrain.png",
-                                 title=f"Terrain map of {cloud_source}", **kw)
             bar.stage("layer and graph")
             planner = TacticalPlanner(tmap, config.vehicle, config.planner)
             tmap.timings_s = {"read": t_read, "segmentation": segmentation_s, **tmap.timings_s,
@@ -57,8 +49,10 @@ def _work(args, out: Path) -> int:
             bar.stage("save")
             t1 = time.perf_counter()
             source = args.cloud if world is None else f"builtin world seed {config.world.seed}"
-            # the mesh file is written once the graph is freed: Open3D's buffers (1.2 GB for 100 M
-            # points) come from the memory the graph freed in this thread's heap
+            # Open3D is imported in the thread while the arrays are written; once the graph is
+            # freed, the figure is drawn there while this thread writes the mesh file (Open3D's
+            # writer releases the GIL; its buffers, 1.2 GB for 100 M points, come from the memory
+            # the graph freed in this thread's heap).
             pool.submit(importlib.import_module, "open3d")
             save_map(out, tmap, planner, config, frame, source,
                      {"units": args.units, "drop_outliers": bool(args.drop_outliers), "mode": args.mode or
@@ -67,7 +61,13 @@ def _work(args, out: Path) -> int:
             t_save = time.perf_counter() - t1
             tmap.timings_s["save_map"] = t_save  # in terrain.json with the other stages' seconds
             graph_size = planner.graph.n_nodes, planner.graph.n_edges
-            del planner  # saved: free the graph before the mesh file
+            del planner  # saved: free the graph before the mesh file and the figure
+            kw = {}
+            if world is not None:
+                kw = dict(start_xy=world.config.start_xy_m, goal_xy=world.config.goal_xy_m,
+                          goal_radius_m=world.config.goal_radius_m)
+            figure = pool.submit(plot_terrain_map, tmap, out / "terrain.png",
+                                 title=f"Terrain map of {cloud_source}", **kw)
             tmap.save_mesh(out / MESH_FILE)
             figure.result()
         finally:
