@@ -1,7 +1,8 @@
 """Benchmark: how `ompl-tactical terrain` scales, stage by stage, with the size of the map.
 
 Synthetic airborne tiles ("hills" relief with buildings and trees, world/airborne.py) of growing
-area at a fixed density (10 points/m^2), written as LAZ, for each size in ``--sizes`` (millions
+area at a fixed density (10 points/m^2), written as LAZ (``--format las``: uncompressed LAS, the
+form the issue's 10 M point target names), for each size in ``--sizes`` (millions
 of points; 1, 3 and 10 by default, 30 and 100 where the machine has the memory and the time), and
 the built-in world at ``--world-sizes`` metres (250 and 500 by default; 1000 takes minutes to
 sense). Each `terrain` runs in its own process, so its peak resident memory is its own. Printed
@@ -11,7 +12,7 @@ memory (and, on the next line, the peak by the end of each of the command's stag
 log-log slope of each stage's time against the number of points (1 is linear; n log n over this
 range is about 1.05-1.1).
 
-    python benchmarks/scaling.py [--sizes 1,3,10] [--world-sizes 250,500] [--kind hills]
+    python benchmarks/scaling.py [--sizes 1,3,10] [--world-sizes 250,500] [--kind hills] [--format laz|las]
 """
 
 from __future__ import annotations
@@ -64,7 +65,7 @@ def _row(label: str, n: int, r: dict, floor: float | None) -> str:
     cells = " ".join(f"{t.get(s, float('nan')):7.2f}" for s in STAGES)
     fl = "-" if floor is None else f"{floor:.2f}"
     ratio = "-" if floor is None else f"{r['wall'] / floor:.1f}x"
-    return f"{label:<14} {n / 1e6:7.2f} {cells} {r['wall']:7.1f} {r['peak_gb']:6.2f} {fl:>6} {ratio:>7}"
+    return f"{label:<18} {n / 1e6:7.2f} {cells} {r['wall']:7.1f} {r['peak_gb']:6.2f} {fl:>6} {ratio:>7}"
 
 
 def main(argv=None) -> int:
@@ -73,12 +74,13 @@ def main(argv=None) -> int:
     ap.add_argument("--world-sizes", default="250,500", help="sides of the built-in world, metres")
     ap.add_argument("--kind", default="hills", help="airborne relief (world/airborne.py AIRBORNE_KINDS)")
     ap.add_argument("--density", type=float, default=10.0, help="points per m^2")
+    ap.add_argument("--format", choices=("laz", "las"), default="laz", help="the tiles' file format")
     args = ap.parse_args(argv)
     from ompl_tactical.pointcloud import write_cloud
     from ompl_tactical.world.airborne import airborne_scene
 
     head = " ".join(f"{s[:7]:>7}" for s in STAGES)
-    print(f"{'map':<14} {'M pts':>7} {head} {'total':>7} {'GB':>6} {'floor':>6} {'x floor':>7}")
+    print(f"{'map':<18} {'M pts':>7} {head} {'total':>7} {'GB':>6} {'floor':>6} {'x floor':>7}")
     sizes, times = [], {s: [] for s in (*STAGES, "total")}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -86,11 +88,11 @@ def main(argv=None) -> int:
             side = math.sqrt(m * 1e6 / args.density)
             cloud = airborne_scene(args.kind, seed=1, size_m=side, density_per_m2=args.density)
             n = len(cloud)
-            path = write_cloud(tmp / f"tile{m:g}.laz", cloud)
+            path = write_cloud(tmp / f"tile{m:g}.{args.format}", cloud)
             del cloud
             floor = _floor(path)
             r = _terrain(str(path), tmp / f"t{m:g}")
-            print(_row(f"{args.kind} {side:.0f} m", n, r, floor), flush=True)
+            print(_row(f"{args.kind} {side:.0f} m {args.format}", n, r, floor), flush=True)
             print(_peaks(r), flush=True)
             sizes.append(n)
             for s in STAGES:
