@@ -682,7 +682,7 @@ def test_ctrl_c_inside_a_ctypes_callback_is_an_interrupt(monkeypatch, capfd):
 def test_the_console_entry_leaves_at_once_with_its_outputs_whole(tmp_path):
     """`run()` leaves by os._exit once the command is done (the libraries' teardown, ~0.5 s, is
     skipped): the report on stdout, a pipe, arrives whole, the files are written, the status is
-    the command's; a command that fails at once (while numba's warm-up thread still loads) says
+    the command's; a command that fails at once says
     why in one line and exits 2."""
     cloud = _small_cloud(tmp_path)
     done = subprocess.run([sys.executable, "-m", "ompl_tactical", "terrain", str(cloud), "--out", str(tmp_path / "m")],

@@ -271,30 +271,6 @@ def _import_numba_uninterrupted() -> None:
     deferred.raise_if_any()
 
 
-def _start_numba_warmup():
-    """Start a thread that loads one small cached kernel, and return it (join it before leaving).
-
-    The first kernel a process loads costs ~0.4 s whichever it is (numba sets up its code
-    generator; each later one ~5 ms): loaded here while the command parses its config and reads
-    its input, the command's own kernels find it done. Signals reach only the main thread, so
-    the load is never interrupted half-way."""
-    import threading
-
-    def warm() -> None:
-        import numpy as np
-
-        try:
-            from ..pointcloud._cloud_kernels import finite_moments
-
-            finite_moments(np.zeros((1, 3)))
-        except Exception:  # noqa: BLE001 (a warm-up only: a kernel that cannot load fails where it is used)
-            pass
-
-    thread = threading.Thread(target=warm, name="numba-warmup")
-    thread.start()
-    return thread
-
-
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 ok, 1 goal not reached, 2 error,
     130 Ctrl-C, 143 SIGTERM). Outputs are complete or absent after any of them."""
@@ -327,11 +303,9 @@ def main(argv: list[str] | None = None) -> int:
         previous_hook(unraisable)
 
     sys.unraisablehook = swallowed
-    warmup = None
     try:
         if args.command in NUMBA_COMMANDS:
             _import_numba_uninterrupted()
-            warmup = _start_numba_warmup()
         command = importlib.import_module(f".{COMMANDS[args.command]}", __package__)
         if args.verbose:
             return command.run(args)
@@ -359,11 +333,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"ompl-tactical {args.command}: interrupted", file=sys.stderr)
         return 130
     finally:
-        while warmup is not None and warmup.is_alive():  # <= 0.4 s, and only when a command fails at once
-            try:
-                warmup.join()
-            except KeyboardInterrupt:  # a signal while it ends: recorded in `received`, the command is done
-                pass
         sys.unraisablehook = previous_hook
         for sig, handler in previous.items():
             signal.signal(sig, handler)
