@@ -114,7 +114,7 @@ def main() -> None:
 
             nxg = nx.DiGraph()
             src = g.edge_sources()
-            nxg.add_weighted_edges_from(zip(src.tolist(), g.indices.tolist(), g.lengths.tolist()), weight="len")
+            nxg.add_weighted_edges_from(zip(src.tolist(), g.indices.tolist(), g.edge_lengths().tolist()), weight="len")
         ones = np.ones(g.n_nodes)
         for mission in MISSIONS:
             cost = TacticalCost(*TABLE_I[mission])

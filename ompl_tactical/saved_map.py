@@ -39,14 +39,17 @@ __all__ = ["SavedMap", "save_map", "load_saved_map", "is_saved_map", "map_key", 
            "StaleMapError"]
 
 FORMAT = "ompl_tactical terrain map"
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
 #: Version 1 also held every node's obstacle distance (``nodes.obstacle_distance``), which no
 #: planner reads; a version 1 map loads with it, a version 2 map computes it if asked. Versions
 #: 1 and 2 also held the mesh's vertices and incenters, which are the nodes' two parts (the
 #: vertices first): version 3 stores the nodes once and the number of vertices; and the graph's
 #: undirected edges and the one of each directed edge, which version 3 numbers from the CSR and
-#: ``graph.first`` when the edge costs are first asked for (0.7 GB less on a 2 km map).
-READS_VERSIONS = (1, 2, 3)
+#: ``graph.first`` when the edge costs are first asked for (0.7 GB less on a 2 km map). Versions
+#: 1-3 also held the graph's edge lengths, which no planner reads (``SearchGraph.edge_lengths``
+#: computes them from the nodes and the CSR when asked): version 4 does not (0.35 GB less on a 2
+#: km map, 0.9 GB on a 100 M point one).
+READS_VERSIONS = (1, 2, 3, 4)
 MANIFEST = "manifest.json"
 
 
@@ -149,7 +152,7 @@ def _parts(tmap, planner) -> dict[str, dict]:
                   "offset": tmap.offset},
         "layer": {"ground": layer.ground, "known": layer.known, "cell_ok": layer.cell_ok,
                   "clearance": layer.clearance, "footprint": layer.footprint, "d2": layer.d2},
-        "graph": {"indptr": g.indptr, "indices": g.indices, "lengths": g.lengths, "node_valid": g.node_valid,
+        "graph": {"indptr": g.indptr, "indices": g.indices, "node_valid": g.node_valid,
                   "first": g.first_counts()},  # the pairs are numbered from these when needed
     }
 
@@ -309,7 +312,7 @@ def load_saved_map(directory: str | Path, config: TacticalConfig | None = None, 
         layer = TraversabilityMap(voxels.grid, lay["ground"], lay["known"], lay["cell_ok"], lay["clearance"],
                                   lay["footprint"], lay["d2"], float(s["max_grade"]))
         edges = {"first": g["first"]} if "first" in g else {"pairs": g["pairs"], "pair_of_edge": g["pair_of_edge"]}
-        graph = SearchGraph(positions=tmap.nodes, indptr=g["indptr"], indices=g["indices"], lengths=g["lengths"],
+        graph = SearchGraph(positions=tmap.nodes, indptr=g["indptr"], indices=g["indices"], lengths=g.get("lengths"),
                             node_valid=g["node_valid"], layer=layer, **edges)
     except KeyError as exc:
         raise TacticalError(f"{directory / MANIFEST}: the saved map lacks {exc}") from None

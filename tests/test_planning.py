@@ -362,6 +362,17 @@ def test_csr_filled_on_every_core_is_the_serial_csr(n, m, seed, cores):
     assert (got[3].astype(np.float64) >= np.linalg.norm(pos[src[order]] - pos[dst[order]], axis=1)).all()
     lean = csr_from_pairs(pairs, n, pos, pair_of_edge=False)  # the same CSR, without the pair of each edge
     assert all(np.array_equal(a, b) for a, b in zip(lean[:3], got[1:4])) and lean[3] is None
+    # the lengths filled later from the CSR alone (the pairs freed first) are the same bits, and
+    # the first-edge counts are numpy's bincount
+    from ompl_tactical.planning._graph_kernels import fill_lengths, first_counts
+
+    bare = csr_from_pairs(pairs, n, pos, pair_of_edge=False, lengths=False)
+    assert bare[2] is None and bare[3] is None and all(np.array_equal(a, b) for a, b in zip(bare[:2], got[1:3]))
+    with mock.patch.object(_parallel, "core_count", lambda: cores):
+        later = fill_lengths(bare[0], bare[1], pos)
+    assert later.dtype == np.float32 and np.array_equal(later.view(np.uint32), got[3].view(np.uint32))
+    first = first_counts(pairs, n)
+    assert first.dtype == np.int32 and np.array_equal(first, np.bincount(pairs[:, 0], minlength=n))
 
 
 def _motion_rule(valid, valid3, ground, known, ox, oy, cell, max_grade, x1, y1, x2, y2):

@@ -131,26 +131,26 @@ def _copy(d, tmp_path):
 def test_tampered_truncated_and_pickled_arrays_are_refused(saved, tmp_path):
     _, _, d = saved
     c = _copy(d, tmp_path)
-    f = c / "arrays" / "graph.lengths.npy"
+    f = c / "arrays" / "graph.indices.npy"
     data = bytearray(f.read_bytes())
     data[-3] ^= 0xFF
     f.write_bytes(bytes(data))
-    with pytest.raises(TacticalError, match=r"graph.lengths.npy: checksum mismatch"):
+    with pytest.raises(TacticalError, match=r"graph.indices.npy: checksum mismatch"):
         load_saved_map(c)
     f.write_bytes(bytes(data[: len(data) // 2]))
-    with pytest.raises(TacticalError, match=r"graph.lengths.npy: checksum mismatch \(the file was changed or truncated"):
+    with pytest.raises(TacticalError, match=r"graph.indices.npy: checksum mismatch \(the file was changed or truncated"):
         load_saved_map(c)
     # an object array (opening it would unpickle) with a matching checksum: refused, not loaded
     import hashlib
 
     np.save(f, np.array([{"x": 1}], dtype=object), allow_pickle=True)
     m = json.loads((c / "manifest.json").read_text())
-    m["arrays"]["graph.lengths"]["sha256"] = hashlib.sha256(f.read_bytes()).hexdigest()
+    m["arrays"]["graph.indices"]["sha256"] = hashlib.sha256(f.read_bytes()).hexdigest()
     (c / "manifest.json").write_text(json.dumps(m))
-    with pytest.raises(TacticalError, match=r"graph.lengths.npy: not a readable array \(.*(objects|Object arrays)"):
+    with pytest.raises(TacticalError, match=r"graph.indices.npy: not a readable array \(.*(objects|Object arrays)"):
         load_saved_map(c)
     (c / "arrays" / "mesh.normals.npy").unlink()
-    del m["arrays"]["graph.lengths"]
+    del m["arrays"]["graph.indices"]
     (c / "manifest.json").write_text(json.dumps(m))
     with pytest.raises(TacticalError, match=r"mesh.normals.npy: missing from the saved map"):
         load_saved_map(c)
@@ -162,7 +162,7 @@ def test_another_version_and_a_foreign_manifest_are_refused(saved, tmp_path):
     m = json.loads((c / "manifest.json").read_text())
     m["version"] = 99
     (c / "manifest.json").write_text(json.dumps(m))
-    with pytest.raises(TacticalError, match=r"format version 99; this ompl_tactical reads versions 1, 2, 3"):
+    with pytest.raises(TacticalError, match=r"format version 99; this ompl_tactical reads versions 1, 2, 3, 4"):
         load_saved_map(c)
     (c / "manifest.json").write_text(json.dumps({"format": "something else"}))
     with pytest.raises(TacticalError, match=r"not a saved terrain map's manifest \(format 'something else'\)"):
@@ -233,6 +233,31 @@ def test_version_3_stores_the_nodes_once_and_version_2_maps_still_load(saved, tm
     with pytest.raises(TacticalError, match=rf"{nv + 1} mesh vertices and {len(tmap.mesh.triangles)} triangles do "
                                             rf"not make its {len(tmap.nodes)} nodes"):
         load_saved_map(c)
+
+
+def test_version_4_leaves_the_edge_lengths_out_and_version_3_maps_still_load(saved, tmp_path):
+    """No planner reads the graph's edge lengths: version 4 does not store them (4 bytes a
+    directed edge), and asked for, they are computed from the nodes and the CSR: the float32
+    lengths, rounded up, that the CSR builder gives. A version 3 map, which held them, loads them."""
+    from ompl_tactical.planning._graph_kernels import csr_from_pairs
+
+    _, _, d = saved
+    assert "graph.lengths" not in json.loads((d / "manifest.json").read_text())["arrays"]
+    graph = load_saved_map(d).planner.graph
+    assert graph.lengths is None
+    lengths = graph.edge_lengths()
+    pairs, _ = graph.pair_arrays()
+    by_builder = csr_from_pairs(np.ascontiguousarray(pairs), graph.n_nodes, np.asarray(graph.positions))
+    order = np.lexsort((by_builder[1], np.repeat(np.arange(graph.n_nodes), np.diff(by_builder[0]))))
+    mine = np.lexsort((graph.indices, np.repeat(np.arange(graph.n_nodes), np.diff(graph.indptr))))
+    assert lengths.dtype == np.float32 and np.array_equal(lengths[mine], by_builder[2][order])
+    c = _copy(d, tmp_path / "v3")
+    m = json.loads((c / "manifest.json").read_text())
+    stored = np.round(lengths, 1).astype(np.float32)  # not what is computed, to see which one is used
+    _add_array(c, m, "graph.lengths", stored)
+    m["version"] = 3
+    (c / "manifest.json").write_text(json.dumps(m))
+    assert np.array_equal(load_saved_map(c).planner.graph.edge_lengths(), stored)
 
 
 def test_a_changed_source_cloud_makes_the_map_stale(saved, tmp_path):

@@ -119,9 +119,10 @@ def valid_edges_of_nodes(edges, lo, hi, node_valid, cell_of, ground_of, known_of
 
 
 @njit(cache=True, nogil=True)
-def csr_indptr(pairs, n):  # pragma: no cover
-    """(n + 1,) int64: where each source's directed edges start (both directions of each pair)."""
-    count = np.zeros(n + 1, np.int64)
+def csr_indptr(pairs, n, like):  # pragma: no cover
+    """(n + 1,) of ``like``'s dtype (int32 below 2**31 directed edges, else int64): where each
+    source's directed edges start (both directions of each pair)."""
+    count = np.zeros(n + 1, like.dtype)
     for k in range(pairs.shape[0]):
         count[pairs[k, 0] + 1] += 1
         count[pairs[k, 1] + 1] += 1
@@ -134,7 +135,9 @@ def csr_indptr(pairs, n):  # pragma: no cover
 def csr_fill(pairs, indptr, positions, s_lo, s_hi, indices, lengths, pair_of):  # pragma: no cover
     """Write the directed edges whose source lies in ``s_lo <= s < s_hi`` into their CSR slots:
     within a source, first the pairs where it is the first node, then where it is the second,
-    each in pair order. Chunks of sources write disjoint slots, so they can run side by side."""
+    each in pair order. Chunks of sources write disjoint slots, so they can run side by side.
+    An empty ``lengths`` or ``pair_of``: not written (:func:`csr_lengths` fills the lengths
+    later, from the CSR alone)."""
     m = pairs.shape[0]
     fill = indptr[s_lo:s_hi].copy()
     for side in range(2):
@@ -143,44 +146,95 @@ def csr_fill(pairs, indptr, positions, s_lo, s_hi, indices, lengths, pair_of):  
             if s < s_lo or s >= s_hi:
                 continue
             d = pairs[k, 1 - side]
-            dx = positions[s, 0] - positions[d, 0]
-            dy = positions[s, 1] - positions[d, 1]
-            dz = positions[s, 2] - positions[d, 2]
             slot = fill[s - s_lo]
             fill[s - s_lo] += 1
             indices[slot] = d
-            v = math.sqrt(dx * dx + dy * dy + dz * dz)
-            y = np.float32(v)
-            if np.float64(y) < v:
-                y = np.nextafter(y, np.float32(np.inf))
-            lengths[slot] = y
+            if lengths.shape[0]:
+                lengths[slot] = edge_length(positions, s, d)
             if pair_of.shape[0]:  # empty: not asked for
                 pair_of[slot] = k
 
 
-def csr_from_pairs(pairs, n, positions, pair_of_edge=True):
+@njit(cache=True, nogil=True, inline="always")
+def edge_length(positions, s, d):  # pragma: no cover
+    """The 3-D length of edge (s, d), rounded up to float32 (as
+    :func:`~ompl_tactical.planning.astar.csr_lengths` does)."""
+    dx = positions[s, 0] - positions[d, 0]
+    dy = positions[s, 1] - positions[d, 1]
+    dz = positions[s, 2] - positions[d, 2]
+    v = math.sqrt(dx * dx + dy * dy + dz * dz)
+    y = np.float32(v)
+    if np.float64(y) < v:
+        y = np.nextafter(y, np.float32(np.inf))
+    return y
+
+
+@njit(cache=True, nogil=True)
+def csr_lengths(indptr, indices, positions, s_lo, s_hi, lengths):  # pragma: no cover
+    """``lengths`` of the slots of sources ``s_lo <= s < s_hi``: what :func:`csr_fill` writes,
+    from the CSR alone (so the pairs can be freed first)."""
+    for s in range(s_lo, s_hi):
+        for slot in range(indptr[s], indptr[s + 1]):
+            lengths[slot] = edge_length(positions, s, indices[slot])
+
+
+@njit(cache=True, nogil=True)
+def first_counts(pairs, n):  # pragma: no cover
+    """(n,) int32: how many pairs each node begins (``np.bincount(pairs[:, 0])``, without its
+    int64 copy of the column)."""
+    out = np.zeros(n, np.int32)
+    for k in range(pairs.shape[0]):
+        out[pairs[k, 0]] += 1
+    return out
+
+
+def csr_from_pairs(pairs, n, positions, pair_of_edge=True, lengths=True):
     """(indptr int32, indices int32, lengths float32, pair_of_edge int32): both directions of each
     undirected edge, grouped by source; within a source, first the edges where it is the pair's
     first node, then where it is the second, each in pair order (a stable sort by source). Lengths
     are rounded up to float32, as :func:`~ompl_tactical.planning.astar.csr_lengths` does.
     ``pair_of_edge=False``: not that array (None; :func:`pairs_from_csr` numbers it again).
+    ``lengths=False``: not the lengths either (None): :func:`fill_lengths` computes them from the
+    CSR once the caller has freed the pairs (a large graph then never holds pairs, indices and
+    lengths at once: 12 bytes a directed edge instead of 16).
 
     The slots are filled on every core (:func:`csr_fill`), each core taking the sources that hold
     its share of the edges: the writes scatter over memory, so one core waited on them (6.4 s for a
     2 km map's 87 M directed edges). Not JIT-compiled itself: it calls the kernels."""
-    from .._parallel import core_count, over_cores
+    from .._parallel import over_cores
 
-    indptr = csr_indptr(pairs, n)
     m = pairs.shape[0]
+    indptr = csr_indptr(pairs, n, np.empty(0, np.int32 if 2 * m < 2 ** 31 else np.int64))
     indices = np.empty(2 * m, np.int32)
-    lengths = np.empty(2 * m, np.float32)
+    out_lengths = np.empty(2 * m if lengths else 0, np.float32)
     pair_of = np.empty(2 * m if pair_of_edge else 0, np.int32)  # not asked for: None returned
-    parts = max(1, min(core_count(), n))
-    bounds = [min(int(b), n) for b in np.searchsorted(indptr, np.linspace(0, 2 * m, parts + 1)[1:-1])]
-    cuts = [0, *bounds, n]
+    cuts = _source_cuts(indptr, n)
     over_cores(len(cuts) - 1, lambda chunk: [csr_fill(pairs, indptr, positions, cuts[i], cuts[i + 1], indices,
-                                                      lengths, pair_of) for i in chunk])
-    return indptr.astype(np.int32), indices, lengths, pair_of if pair_of_edge else None
+                                                      out_lengths, pair_of) for i in chunk])
+    return (indptr.astype(np.int32, copy=False), indices, out_lengths if lengths else None,
+            pair_of if pair_of_edge else None)
+
+
+def fill_lengths(indptr, indices, positions):
+    """(E,) float32 lengths of a CSR graph's edges, the ones :func:`csr_from_pairs` gives, filled
+    on every core."""
+    from .._parallel import over_cores
+
+    n = len(indptr) - 1
+    lengths = np.empty(len(indices), np.float32)
+    cuts = _source_cuts(indptr, n)
+    over_cores(len(cuts) - 1, lambda chunk: [csr_lengths(indptr, indices, positions, cuts[i], cuts[i + 1], lengths)
+                                             for i in chunk])
+    return lengths
+
+
+def _source_cuts(indptr, n) -> list[int]:
+    """Source boundaries splitting the directed edges into one share per core."""
+    from .._parallel import core_count
+
+    parts = max(1, min(core_count(), n))
+    bounds = [min(int(b), n) for b in np.searchsorted(indptr, np.linspace(0, int(indptr[-1]), parts + 1)[1:-1])]
+    return [0, *bounds, n]
 
 
 @njit(cache=True, nogil=True)

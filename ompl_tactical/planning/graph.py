@@ -35,9 +35,11 @@ class SearchGraph:
     Attributes
     ----------
     positions : (N, 3) float64, metres
-    indptr : (N + 1,) int32 ; indices : (E,) int32 ; lengths : (E,) float32, metres, rounded up
-        (the A* kernel's layout, see :func:`~ompl_tactical.planning.astar.csr_lengths`): 3-D length
-        between the nodes
+    indptr : (N + 1,) int32 ; indices : (E,) int32
+    lengths : (E,) float32, metres, rounded up (the A* kernel's layout, see
+        :func:`~ompl_tactical.planning.astar.csr_lengths`): 3-D length between the nodes; None
+        until :meth:`edge_lengths` is asked (the planners read the edge costs, not these: 4
+        bytes a directed edge, 0.9 GB of a 100 M point map, that building a map never holds)
     node_valid : (N,) bool
     layer : TraversabilityMap or None — the layer validity and edge costs come from
     first : (N,) int32 — how many of each source's edges begin their undirected pair (a source's
@@ -51,7 +53,7 @@ class SearchGraph:
     positions: np.ndarray
     indptr: np.ndarray
     indices: np.ndarray
-    lengths: np.ndarray
+    lengths: np.ndarray | None
     node_valid: np.ndarray
     layer: TraversabilityMap | None = None
     pairs: np.ndarray | None = None  # (M, 2) the undirected edges
@@ -85,6 +87,16 @@ class SearchGraph:
         return cls(positions=positions, indptr=indptr, indices=indices, lengths=lengths,
                    node_valid=np.ones(n, bool) if node_valid is None else np.asarray(node_valid, bool),
                    layer=layer, pairs=edges, pair_of_edge=pair)
+
+    def edge_lengths(self) -> np.ndarray:
+        """(E,) float32 :attr:`lengths`, computed from the positions and the CSR when not given
+        (:func:`~ompl_tactical.planning._graph_kernels.fill_lengths`) and kept."""
+        if self.lengths is None:
+            from ._graph_kernels import fill_lengths
+
+            self.lengths = fill_lengths(np.ascontiguousarray(self.indptr), np.ascontiguousarray(self.indices),
+                                        np.ascontiguousarray(self.positions, dtype=np.float64))
+        return self.lengths
 
     def edge_costs(self, cost: TacticalCost) -> np.ndarray:
         """(E,) float32, rounded up: the eq. (3) cost of every directed edge's motion.
@@ -186,28 +198,40 @@ def build_search_graph(tmap: TerrainMap, vehicle: VehicleConfig, planner: Planne
     planner = planner or PlannerConfig()
     if layer is None:
         layer = TraversabilityMap.from_terrain_map(tmap, vehicle, planner.footprint_margin_m)
+    from .._memory import release_freed_memory
     from .._parallel import over_cores
-    from ._graph_kernels import csr_from_pairs, kept_rows, valid_edges_of_nodes
+    from ._graph_kernels import (
+        csr_from_pairs,
+        first_counts,
+        kept_rows,
+        valid_edges_of_nodes,
+    )
 
+    release_freed_memory()  # the layer's temporaries (where glibc keeps freed blocks: the command line)
     pos = np.ascontiguousarray(tmap.nodes, dtype=np.float64)
     r, c, inside = layer.grid.index(pos[:, :2])
     valid = inside & layer.valid[r, c]
     del r, c, inside  # (N,) arrays are freed once used: 17 bytes a node
     edges = _mesh_edges(tmap)
+    release_freed_memory()  # the edge keys' sort (16 bytes a triangle edge)
     keep = np.empty(len(edges), np.bool_)
-    px, py = np.ascontiguousarray(pos[:, 0]), np.ascontiguousarray(pos[:, 1])
+    px, py = pos[:, 0], pos[:, 1]  # views: the kernels read them by node (a copy: 16 bytes a node)
     cells, ends = _node_cells(layer, px, py)  # each node's cell and ground, once
     over_cores(len(edges), lambda chunk: valid_edges_of_nodes(edges, chunk.start, chunk.stop, valid, *cells, px, py,
                                                               *ends, keep))
-    cells = ends = None
+    cells = ends = px = py = None  # freed before the pairs (the lambda above holds the names)
+    release_freed_memory()
     if len(edges) >= 2 ** 30:
         raise PlanningError(f"A* takes graphs below 2**31 edges, got {2 * len(edges)} candidates")
     pairs = kept_rows(edges, keep)
-    edges = keep = px = py = None  # freed before the CSR (the lambda above holds the names)
-    indptr, indices, lengths, _ = csr_from_pairs(pairs, len(pos), pos, pair_of_edge=False)
+    edges = keep = None  # freed before the CSR
+    release_freed_memory()
+    indptr, indices, _, _ = csr_from_pairs(pairs, len(pos), pos, pair_of_edge=False, lengths=False)
     # the pairs are numbered again from the CSR when edge costs are first asked for (the graph
-    # A*): the kinematic planner never needs them, and they are 8 bytes a directed edge
-    first = np.bincount(pairs[:, 0], minlength=len(pos)).astype(np.int32)
+    # A*): the kinematic planner never needs them, and they are 8 bytes a directed edge; the
+    # lengths, which no planner reads, are computed when asked (SearchGraph.edge_lengths)
+    first = first_counts(pairs, len(pos))
     del pairs
-    return SearchGraph(positions=pos, indptr=indptr, indices=indices, lengths=lengths, node_valid=valid,
+    release_freed_memory()
+    return SearchGraph(positions=pos, indptr=indptr, indices=indices, lengths=None, node_valid=valid,
                        layer=layer, first=first)
