@@ -74,6 +74,15 @@ def test_index_kernel_equals_the_numpy_rule(monkeypatch):
         assert a.dtype == b.dtype and np.array_equal(a, b)
     kernel_flat = g.flat_index(xy)
     assert kernel_flat.dtype == numpy_flat.dtype and np.array_equal(kernel_flat, numpy_flat)
+    # the compact indices (the segmenter's: 4 bytes a point) are the same numbers both ways
+    assert g.index_dtype == np.int32
+    small_kernel = g.flat_index(xy, np.int32)
+    monkeypatch.setattr(G, "KERNEL_MIN_POINTS", 10 ** 12)
+    small_numpy = g.flat_index(xy, np.int32)
+    for small in (small_kernel, small_numpy):
+        assert small.dtype == np.int32 and np.array_equal(small, numpy_flat)
+    with pytest.raises(TerrainError, match="int8 cannot index a grid of 9600 cells"):
+        g.flat_index(xy, np.int8)
 
 
 @settings(max_examples=40, deadline=None)

@@ -115,22 +115,30 @@ class Grid:
         inside = (col >= 0) & (col < nx) & (row >= 0) & (row < ny)
         return np.clip(row, 0, ny - 1, out=row), np.clip(col, 0, nx - 1, out=col), inside
 
-    def flat_index(self, xy: np.ndarray) -> np.ndarray:
+    @property
+    def index_dtype(self) -> type:
+        """The smallest of int32 and int64 that holds every flat index of the grid."""
+        return np.int32 if self.size < 2 ** 31 else np.int64
+
+    def flat_index(self, xy: np.ndarray, dtype=np.int64) -> np.ndarray:
         """(N,) row-major cell index of (N, 2) points, clipped to the grid (from
         :data:`KERNEL_MIN_POINTS` points on, one numba pass with no row and column arrays, a
-        chunk of the points per core)."""
+        chunk of the points per core). ``dtype``: :attr:`index_dtype` for half the memory of
+        int64 where it holds the grid (the segmenter's per-point indices)."""
         pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        if np.iinfo(dtype).max < self.size - 1:
+            raise TerrainError(f"{np.dtype(dtype).name} cannot index a grid of {self.size} cells")
         if len(pts) >= KERNEL_MIN_POINTS:
             from .._parallel import over_cores
             from ._grid_kernels import flat_cell_indices
 
-            flat = np.empty(len(pts), np.int64)
+            flat = np.empty(len(pts), dtype)
             ny, nx = self.shape
             over_cores(len(pts), lambda r: flat_cell_indices(pts, self.origin[0], self.origin[1], self.cell_m, ny, nx,
                                                              flat, r.start, r.stop))
             return flat
         r, c, _ = self.index(pts)
-        return r * self.shape[1] + c
+        return (r * self.shape[1] + c).astype(dtype, copy=False)
 
     def centres(self) -> np.ndarray:
         """(ny, nx, 2) float64: cell centre coordinates."""

@@ -70,6 +70,7 @@ from typing import Protocol
 import numpy as np
 
 from .._arrays import column_min
+from .._memory import release_freed_memory
 from ..config import SegmentationConfig
 from ..errors import MapSizeError, SegmentationError
 from ..pointcloud.cloud import OBSTACLE, TERRAIN, PointCloud
@@ -179,7 +180,7 @@ class WholeMapSegmenter:
         # 1. Algorithm 1 per tile: the local ground plane (its slope) under the lowest-surface prior
         tile_m = max(c.tile_size_m, spacing * np.sqrt(self.tile_points))
         tiles = Grid.covering(pts[:, :2], tile_m, origin=lo)
-        tile_of_point = tiles.flat_index(pts[:, :2])
+        tile_of_point = tiles.flat_index(pts[:, :2], tiles.index_dtype)  # int32: 4 bytes a point
         planes, best_tilt = self._tile_planes(pts, tiles, tile_of_point, rng)
         if not np.isfinite(planes[:, 2]).any():
             raise SegmentationError(
@@ -189,7 +190,7 @@ class WholeMapSegmenter:
             )
         # 2. the lowest surface: cell minima at the cell centres, low outliers dropped
         grid = Grid.covering(pts[:, :2], c.cell_m, origin=lo)
-        cell_of_point = grid.flat_index(pts[:, :2])
+        cell_of_point = grid.flat_index(pts[:, :2], grid.index_dtype)
         if len(pts) >= KERNEL_MIN_POINTS:  # one pass, no (N,) temporaries
             from ._segmentation_kernels import centred_heights
 
@@ -214,6 +215,7 @@ class WholeMapSegmenter:
         # the tiles' ground slope at every cell: steps between cells are measured from it (stage 3)
         gradient = _cell_gradient(planes, tiles, grid)
         dem = self._ground_surface(zmin, lo, spacing, gradient)
+        release_freed_memory()  # the surface's grid temporaries (where glibc keeps freed blocks)
         terrain = self._classify(pts, dem, lo, grid, cell_of_point, usable, spacing)
         return _labels_from_mask(terrain)
 
@@ -294,6 +296,7 @@ class WholeMapSegmenter:
         if c.foot_cell_m > 0:
             terrain &= ~_feet_of_obstacles(pts[:, :2], height, lo, c.foot_cell_m,
                                            c.threshold_m, c.foot_height_m, c.foot_min_points)
+        del height  # 8 bytes a point, not needed by the faces
         if c.face_grade > 0:
             terrain |= usable & _terrain_faces(pts, terrain, grid, cell_of_point, spacing, c.face_grade)
         return terrain
@@ -437,7 +440,7 @@ def _point_spacing(xy: np.ndarray, lo: np.ndarray) -> float:
     points' lower-left bound) that hold any (so an irregular survey outline or a lake does not
     count as sparse)."""
     cells = Grid.covering(xy, 5.0, origin=lo)
-    occupied = np.count_nonzero(np.bincount(cells.flat_index(xy), minlength=cells.size))
+    occupied = np.count_nonzero(np.bincount(cells.flat_index(xy, cells.index_dtype), minlength=cells.size))
     return float(np.sqrt(25.0 * occupied / max(len(xy), 1)))
 
 
