@@ -19,7 +19,7 @@ from .terrain import TerrainMap, build_terrain_map, segment_cloud
 from .trajectory import Trajectory, build_trajectory
 
 __all__ = ["plan", "TerrainStage", "terrain_from_cloud", "mission_summary", "plan_missions", "trajectory_for",
-           "trajectory_summary", "attach_visibility_prior"]
+           "trajectory_summary", "attach_visibility_prior", "cloud_labels"]
 
 
 @dataclass(eq=False)
@@ -39,16 +39,22 @@ def terrain_from_cloud(cloud: PointCloud, config: TacticalConfig, seed: int = 0,
     on_stage = on_stage or (lambda _name: None)
     t0 = time.perf_counter()
     on_stage("segment")
-    if ground_truth:
-        if not cloud.has_labels:
-            raise TacticalError(f"{cloud.source}: --ground-truth needs a labelled cloud; this one has no labels")
-        labels = cloud.labels
-    else:
-        labels = segment_cloud(cloud, config.segmentation, seed=seed, mode=mode)
+    labels = cloud_labels(cloud, config, seed, mode, ground_truth)
     t1 = time.perf_counter()
     on_stage("terrain map")
     tmap = build_terrain_map(cloud, labels, config)
     return TerrainStage(labels, tmap, t1 - t0, time.perf_counter() - t1)
+
+
+def cloud_labels(cloud: PointCloud, config: TacticalConfig, seed: int = 0, mode: str | None = None,
+                 ground_truth: bool = False) -> np.ndarray:
+    """(N,) int8 labels of ``cloud``: segmented (``mode``, else the config's), or with
+    ``ground_truth`` its own."""
+    if ground_truth:
+        if not cloud.has_labels:
+            raise TacticalError(f"{cloud.source}: --ground-truth needs a labelled cloud; this one has no labels")
+        return cloud.labels
+    return segment_cloud(cloud, config.segmentation, seed=seed, mode=mode)
 
 
 def attach_visibility_prior(layer, points: np.ndarray, config: TacticalConfig, progress: bool = False,

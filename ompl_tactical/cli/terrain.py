@@ -16,13 +16,14 @@ __all__ = ["run"]
 
 def _work(args, out: Path) -> int:
     """Carry out ``terrain``, writing into ``out``; returns the exit status."""
+    from .._memory import release_freed_memory
     from .._progress import StageBar
     from ..geo import OutputFrame
-    from ..pipeline import terrain_from_cloud
+    from ..pipeline import cloud_labels
     from ..planning import TacticalPlanner
     from ..plots import plot_terrain_map
     from ..saved_map import save_map, source_record
-    from ..terrain.terrain_map import MESH_FILE
+    from ..terrain.terrain_map import MESH_FILE, map_inputs, terrain_map_from_inputs
 
     config = load(args)
     stop_hashing = threading.Event()
@@ -31,6 +32,10 @@ def _work(args, out: Path) -> int:
     # hash and waits for the rest.
     with ThreadPoolExecutor(max_workers=1) as pool, StageBar(
             "terrain", ["read", "segment", "terrain map", "layer and graph", "save"]) as bar:
+        def stage(name: str) -> None:  # the next stage begins: what the last one freed is given back
+            release_freed_memory()
+            bar.stage(name)
+
         try:
             source_info = None if args.cloud == BUILTIN else pool.submit(source_record, args.cloud, stop_hashing)
             bar.stage("read")
@@ -38,15 +43,23 @@ def _work(args, out: Path) -> int:
             cloud, world = read(args, config)
             t_read = time.perf_counter() - t0
             say_notes(cloud)
-            stage = terrain_from_cloud(cloud, config, args.seed, args.mode, args.ground_truth, on_stage=bar.stage)
-            tmap, segmentation_s = stage.tmap, stage.segmentation_s
+            stage("segment")
+            t0 = time.perf_counter()
+            labels = cloud_labels(cloud, config, args.seed, args.mode, args.ground_truth)
+            segmentation_s = time.perf_counter() - t0
+            stage("terrain map")
+            inputs = map_inputs(cloud, labels, config)
             frame, cloud_source = OutputFrame.of_cloud(cloud), cloud.source
-            del cloud, stage  # the map holds what it needs: free the points and labels before the graph
-            bar.stage("layer and graph")
+            # this function holds the only references: the points and labels are freed before the
+            # mesh (2.6 GB for 100 M points)
+            del cloud, labels
+            tmap = terrain_map_from_inputs(inputs, config)
+            del inputs
+            stage("layer and graph")
             planner = TacticalPlanner(tmap, config.vehicle, config.planner)
             tmap.timings_s = {"read": t_read, "segmentation": segmentation_s, **tmap.timings_s,
                               "layer_and_graph": planner.graph_time_s}
-            bar.stage("save")
+            stage("save")
             t1 = time.perf_counter()
             source = args.cloud if world is None else f"builtin world seed {config.world.seed}"
             # Open3D is imported in the thread while the arrays are written; once the graph is
@@ -62,6 +75,7 @@ def _work(args, out: Path) -> int:
             tmap.timings_s["save_map"] = t_save  # in terrain.json with the other stages' seconds
             graph_size = planner.graph.n_nodes, planner.graph.n_edges
             del planner  # saved: free the graph before the mesh file and the figure
+            release_freed_memory()  # (a large map's graph: given back, the figure's thread cannot reuse it)
             kw = {}
             if world is not None:
                 kw = dict(start_xy=world.config.start_xy_m, goal_xy=world.config.goal_xy_m,

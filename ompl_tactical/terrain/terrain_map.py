@@ -25,7 +25,7 @@ from .mesh import TerrainMesh
 from .obstacle_distance import ObstacleDistance
 from .voxel_map import VoxelMap
 
-__all__ = ["TerrainMap", "build_terrain_map", "NODE_TERRAIN", "NODE_UNEXPLORED", "NODE_INCENTER"]
+__all__ = ["TerrainMap", "MapInputs", "build_terrain_map", "map_inputs", "terrain_map_from_inputs", "NODE_TERRAIN", "NODE_UNEXPLORED", "NODE_INCENTER"]
 
 NODE_TERRAIN = 0
 NODE_UNEXPLORED = 1
@@ -156,33 +156,50 @@ def unseen_rule(cloud: PointCloud, rule: str) -> str:
     return rule
 
 
-def build_terrain_map(cloud: PointCloud, labels: np.ndarray, config: TacticalConfig | None = None
-                      ) -> TerrainMap:
-    """Voxel map (eq. 1) -> Delaunay mesh with incenters -> obstacle distances.
+@dataclass(eq=False)
+class MapInputs:
+    """What the terrain map takes of a labelled cloud: its voxel map (eq. 1), the obstacle points
+    and the frame, with no per-point array but the obstacles' (:func:`map_inputs`), so that a
+    caller holding the only reference to a large cloud can free it before the mesh and the
+    distances are built (:func:`terrain_map_from_inputs`; 2.6 GB for 100 M points)."""
 
-    Parameters
-    ----------
-    cloud : PointCloud
-        The points, in metres.
-    labels : (N,) int8
-        0 terrain, 1 obstacle (a segmentation result or ground truth).
-    """
+    voxels: VoxelMap
+    obstacle_points: np.ndarray
+    offset: np.ndarray
+    unit_scale: float
+    unseen_rule: str
+    timings_s: dict
+
+
+def map_inputs(cloud: PointCloud, labels: np.ndarray, config: TacticalConfig | None = None) -> MapInputs:
+    """The voxel map (eq. 1) of ``cloud`` labelled ``labels`` (0 terrain, 1 obstacle), its obstacle
+    points and its frame: the part of :func:`build_terrain_map` that reads the points."""
     config = config or TacticalConfig()
     labels = np.asarray(labels)
     if labels.shape != (len(cloud),):
         raise TerrainError(f"`labels` must have {len(cloud)} entries, got {labels.shape}")
-    timings: dict[str, float] = {}
     t0 = time.perf_counter()
+    rule = unseen_rule(cloud, config.terrain.unseen)
     try:
         vox = VoxelMap.build(cloud.points, labels, config.cell_size_m, config.vehicle,
-                             unseen=unseen_rule(cloud, config.terrain.unseen), gap_fill_m=config.terrain.gap_fill_m,
+                             unseen=rule, gap_fill_m=config.terrain.gap_fill_m,
                              min_return_share=config.terrain.min_return_share)
     except MapSizeError as exc:
         from ..pointcloud.outliers import map_size_error
 
         raise map_size_error(cloud, exc) from None
-    timings["voxel_map"] = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    obstacles = cloud.points[labels == OBSTACLE]
+    return MapInputs(voxels=vox, obstacle_points=obstacles, offset=cloud.offset, unit_scale=cloud.unit_scale,
+                     unseen_rule=rule, timings_s={"voxel_map": t1 - t0, "obstacle_distance": time.perf_counter() - t1})
 
+
+def terrain_map_from_inputs(inputs: MapInputs, config: TacticalConfig | None = None) -> TerrainMap:
+    """Delaunay mesh with incenters -> obstacle distances, from :func:`map_inputs` (the rest of
+    :func:`build_terrain_map`; the same map)."""
+    config = config or TacticalConfig()
+    vox = inputs.voxels
+    timings = dict(inputs.timings_s)
     t0 = time.perf_counter()
     terrain_cells = vox.terrain_cells
     unexplored = vox.unexplored & ~vox.occupied
@@ -201,20 +218,34 @@ def build_terrain_map(cloud: PointCloud, labels: np.ndarray, config: TacticalCon
     timings["delaunay_incenters"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    distance = ObstacleDistance.from_points(cloud.points[labels == OBSTACLE],
-                                            voxel_m=config.terrain.obstacle_voxel_m,
+    distance = ObstacleDistance.from_points(inputs.obstacle_points, voxel_m=config.terrain.obstacle_voxel_m,
                                             cap_m=config.terrain.obstacle_distance_cap_m)
     distance.prepare()  # the thinned points' index, which the layer's d2 queries first
     nodes = np.concatenate([cell_nodes, mesh.incenters])
     # the mesh's vertices and incenters are the nodes' two parts: views, not a second copy
     mesh.vertices, mesh.incenters = nodes[:len(cell_nodes)], nodes[len(cell_nodes):]
     del cell_nodes
-    timings["obstacle_distance"] = time.perf_counter() - t0
+    timings["obstacle_distance"] += time.perf_counter() - t0
     n_tri = len(mesh.incenters)
     return TerrainMap(
         voxels=vox, mesh=mesh, nodes=nodes,
         node_kind=np.concatenate([cell_kind, np.full(n_tri, NODE_INCENTER, np.int8)]),
-        distance=distance, offset=cloud.offset,
-        unit_scale=cloud.unit_scale, timings_s=timings, obstacle_voxel_m=config.terrain.obstacle_voxel_m,
-        unseen_rule=unseen_rule(cloud, config.terrain.unseen), obstacle_distance_mode=config.terrain.obstacle_distance,
+        distance=distance, offset=inputs.offset,
+        unit_scale=inputs.unit_scale, timings_s=timings, obstacle_voxel_m=config.terrain.obstacle_voxel_m,
+        unseen_rule=inputs.unseen_rule, obstacle_distance_mode=config.terrain.obstacle_distance,
     )
+
+
+def build_terrain_map(cloud: PointCloud, labels: np.ndarray, config: TacticalConfig | None = None
+                      ) -> TerrainMap:
+    """Voxel map (eq. 1) -> Delaunay mesh with incenters -> obstacle distances
+    (:func:`map_inputs`, then :func:`terrain_map_from_inputs`).
+
+    Parameters
+    ----------
+    cloud : PointCloud
+        The points, in metres.
+    labels : (N,) int8
+        0 terrain, 1 obstacle (a segmentation result or ground truth).
+    """
+    return terrain_map_from_inputs(map_inputs(cloud, labels, config), config)
