@@ -35,7 +35,7 @@ from ._atomic import atomic_path
 from .config import TacticalConfig
 from .errors import TacticalError
 
-__all__ = ["SavedMap", "save_map", "load_saved_map", "is_saved_map", "map_key", "FORMAT_VERSION", "MANIFEST",
+__all__ = ["SavedMap", "save_map", "save_map_early", "load_saved_map", "is_saved_map", "map_key", "FORMAT_VERSION", "MANIFEST",
            "StaleMapError"]
 
 FORMAT = "ompl_tactical terrain map"
@@ -157,20 +157,49 @@ def _parts(tmap, planner) -> dict[str, dict]:
     }
 
 
+def _write_array(directory: Path, key: str, value) -> dict:
+    """Write ``arrays/<key>.npy``; its manifest entry (the checksum is added afterwards)."""
+    a = np.ascontiguousarray(value)
+    rel = f"arrays/{key}.npy"
+    with atomic_path(directory / rel) as tmp:
+        np.save(tmp, a, allow_pickle=False)
+    return {"file": rel, "dtype": a.dtype.str, "shape": list(a.shape)}
+
+
+#: The voxel map's arrays (all but its origin), which the search graph does not read.
+_VOXEL_ARRAYS = ("height", "ground", "occupied", "unexplored", "terrain_count", "terrain_xy", "void")
+
+
+def save_map_early(directory: str | Path, tmap) -> dict[str, dict]:
+    """Write the arrays of the saved map that building the search graph does not read (the voxel
+    map, the mesh's normals: 0.9 GB of a 100 M point map) and put copy-on-write maps of the
+    written files in their place in ``tmap``, so that a process building a large map does not
+    hold them while it builds the graph (they are read back from the page cache when next used:
+    the figure, the mesh file). Returns their manifest entries, for :func:`save_map`'s ``written``."""
+    directory = Path(directory)
+    v, mesh = tmap.voxels, tmap.mesh
+    items = {**{f"voxels.{k}": getattr(v, k) for k in _VOXEL_ARRAYS}, "mesh.normals": mesh.normals}
+    written = {key: _write_array(directory, key, value) for key, value in items.items()}
+    mapped = {key: np.load(directory / meta["file"], allow_pickle=False, mmap_mode="c") for key, meta in written.items()}
+    tmap.voxels = dataclasses.replace(v, **{k: mapped[f"voxels.{k}"] for k in _VOXEL_ARRAYS})
+    mesh.normals = mapped["mesh.normals"]
+    return written
+
+
 def save_map(directory: str | Path, tmap, planner, config: TacticalConfig, frame, source: str,
-             read_options: dict | None = None, source_info: dict | None = None) -> Path:
+             read_options: dict | None = None, source_info: dict | None = None,
+             written: dict[str, dict] | None = None) -> Path:
     """Write the saved map of ``tmap`` and its ``planner`` (a
     :class:`~ompl_tactical.planning.TacticalPlanner`) into ``directory``; returns the manifest path.
-    ``source_info``: :func:`source_record` of ``source`` taken beforehand (else taken here)."""
+    ``source_info``: :func:`source_record` of ``source`` taken beforehand (else taken here);
+    ``written``: what :func:`save_map_early` wrote already (not written again)."""
     directory = Path(directory)
+    written = written or {}
     arrays: dict[str, dict] = {}
     for part, items in _parts(tmap, planner).items():
         for name, value in items.items():
-            a = np.ascontiguousarray(value)
-            rel = f"arrays/{part}.{name}.npy"
-            with atomic_path(directory / rel) as tmp:
-                np.save(tmp, a, allow_pickle=False)
-            arrays[f"{part}.{name}"] = {"file": rel, "dtype": a.dtype.str, "shape": list(a.shape)}
+            key = f"{part}.{name}"
+            arrays[key] = dict(written[key]) if key in written else _write_array(directory, key, value)
     for meta, digest in zip(arrays.values(), _file_digests([directory / m["file"] for m in arrays.values()])):
         meta["sha256"] = digest
     key = map_key(config, world=source.startswith("builtin world"))

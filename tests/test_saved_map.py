@@ -260,6 +260,29 @@ def test_version_4_leaves_the_edge_lengths_out_and_version_3_maps_still_load(sav
     assert np.array_equal(load_saved_map(c).planner.graph.edge_lengths(), stored)
 
 
+def test_the_parts_saved_before_the_graph_make_the_same_map(saved, tmp_path):
+    """`terrain` writes the voxel map and the normals before it builds the graph and maps them
+    back from the files (not held while the graph is built): the library's save_map of the same
+    map, all at once, writes the same arrays and the same manifest entries."""
+    from ompl_tactical.saved_map import save_map, save_map_early
+
+    _, las, d = saved
+    loaded = load_saved_map(d)
+    config, frame = load_config(None), loaded.frame
+    at_once = tmp_path / "at_once"
+    save_map(at_once, loaded.tmap, loaded.planner, config, frame, str(las))
+    early = tmp_path / "early"
+    written = save_map_early(early, loaded.tmap)
+    assert set(written) == {"mesh.normals"} | {k for k in json.loads((d / "manifest.json").read_text())["arrays"]
+                                               if k.startswith("voxels.") and k != "voxels.origin"}
+    for a in (loaded.tmap.mesh.normals, loaded.tmap.voxels.height, loaded.tmap.voxels.terrain_xy):
+        assert isinstance(a, np.memmap) and str(a.filename).startswith(str(early))  # mapped from what was written
+    save_map(early, loaded.tmap, loaded.planner, config, frame, str(las), written=written)
+    a, b = (json.loads((x / "manifest.json").read_text())["arrays"] for x in (at_once, early))
+    assert list(a) == list(b) and a == b  # the same files, dtypes, shapes and checksums
+    assert load_saved_map(early, config).planner.graph.n_edges == loaded.planner.graph.n_edges
+
+
 def test_a_changed_source_cloud_makes_the_map_stale(saved, tmp_path):
     import shutil
 

@@ -455,7 +455,8 @@ def test_a_low_raised_bench_is_not_a_roof_a_storey_is():
 @pytest.mark.parametrize("kind", ["hills", "city"])
 def test_the_large_cloud_kernels_give_the_numpy_labels(monkeypatch, kind):
     """From KERNEL_MIN_POINTS returns on, the whole-map segmenter runs numba passes (counting
-    sort, plane scores, centred heights, the band, the refit sums, the bilinear ground, the cell
+    sort, plane scores, centred heights, the band and the refit sums and the feet with the heights
+    computed where they are used, the bilinear ground, the cell
     minima and maxima, the flat cell index): the labels are the NumPy expressions' exactly."""
     from ompl_tactical.terrain import grid, ground_surface, lowest_surface, segmentation
 

@@ -22,8 +22,9 @@ def _work(args, out: Path) -> int:
     from ..pipeline import cloud_labels
     from ..planning import TacticalPlanner
     from ..plots import plot_terrain_map
-    from ..saved_map import save_map, source_record
+    from ..saved_map import save_map, save_map_early, source_record
     from ..terrain.terrain_map import MESH_FILE, map_inputs, terrain_map_from_inputs
+    from ..terrain.traversability import TraversabilityMap
 
     config = load(args)
     stop_hashing = threading.Event()
@@ -56,9 +57,17 @@ def _work(args, out: Path) -> int:
             tmap = terrain_map_from_inputs(inputs, config)
             del inputs
             stage("layer and graph")
-            planner = TacticalPlanner(tmap, config.vehicle, config.planner)
+            t0 = time.perf_counter()
+            layer = TraversabilityMap.from_terrain_map(tmap, config.vehicle, config.planner.footprint_margin_m)
+            # what the graph does not read is saved now and mapped back from the files: not held
+            # while the graph is built (the voxel map and the normals, 0.9 GB of 100 M points)
+            t1 = time.perf_counter()
+            written = save_map_early(out, tmap)
+            t_early = time.perf_counter() - t1
+            planner = TacticalPlanner(tmap, config.vehicle, config.planner, layer=layer)
+            del layer
             tmap.timings_s = {"read": t_read, "segmentation": segmentation_s, **tmap.timings_s,
-                              "layer_and_graph": planner.graph_time_s}
+                              "layer_and_graph": time.perf_counter() - t0 - t_early}
             stage("save")
             t1 = time.perf_counter()
             source = args.cloud if world is None else f"builtin world seed {config.world.seed}"
@@ -70,8 +79,8 @@ def _work(args, out: Path) -> int:
             save_map(out, tmap, planner, config, frame, source,
                      {"units": args.units, "drop_outliers": bool(args.drop_outliers), "mode": args.mode or
                       config.segmentation.mode, "ground_truth": bool(args.ground_truth), "seed": args.seed},
-                     source_info=None if source_info is None else source_info.result())
-            t_save = time.perf_counter() - t1
+                     source_info=None if source_info is None else source_info.result(), written=written)
+            t_save = time.perf_counter() - t1 + t_early  # the arrays written before the graph included
             tmap.timings_s["save_map"] = t_save  # in terrain.json with the other stages' seconds
             graph_size = planner.graph.n_nodes, planner.graph.n_edges
             del planner  # saved: free the graph before the mesh file and the figure

@@ -105,7 +105,7 @@ class TacticalPlanner:
         self.layer = graph.layer
         self.graph_time_s = time.perf_counter() - t0
         self._usable = self.graph.node_valid & (np.diff(self.graph.indptr) > 0)
-        self._ones = np.ones(self.graph.n_nodes)
+        self._ones = None  # the A*'s node weights (all 1: the costs are the edges'), made when first searched
         self._kinematic = None
 
     @property
@@ -227,6 +227,8 @@ class TacticalPlanner:
             return self._plan_kinematic(sxy, goal, cost, kinematics, start_heading, snap_d, goal_snap)
         h = cost.heuristic(g.positions, goal)
         # eq. (3) edge costs as the weights; every node weighs 1 (the kernel's node factor)
+        if self._ones is None:
+            self._ones = np.ones(g.n_nodes)  # 8 bytes a node: not held by a map that is only built and saved
         res = astar_csr(g.indptr, g.indices, g.edge_costs(cost), self._ones, h, is_goal, start)
         if res.goal < 0:
             reached = res.reached

@@ -11,15 +11,16 @@ import math
 import numpy as np
 from numba import njit
 
-from ._grid_kernels import _cell_of
+from ._grid_kernels import _cell_of, bilinear
 
 
 @njit(cache=True, nogil=True)
-def order_by_bucket(keys, starts):  # pragma: no cover (JIT)
+def order_by_bucket(keys, starts, like):  # pragma: no cover (JIT)
     """``np.argsort(keys, kind="stable")`` for integer keys in [0, len(starts)) whose buckets
-    start at ``starts`` (the cumulative counts): a counting sort, O(N)."""
+    start at ``starts`` (the cumulative counts): a counting sort, O(N); in ``like``'s dtype
+    (int32 below 2**31 keys: 4 bytes a point)."""
     pos = starts.copy()
-    out = np.empty(keys.shape[0], np.int64)
+    out = np.empty(keys.shape[0], like.dtype)
     for i in range(keys.shape[0]):
         k = keys[i]
         out[pos[k]] = i
@@ -147,6 +148,44 @@ def band_in_place(height, z, cell_grade, cell_of_point, usable, threshold, scala
         height[i] = h
         mask[i] = usable[i] and abs(h) <= threshold + scalar * cell_grade[cell_of_point[i]]
     return mask
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def band_of_surface(pts, grid, ox, oy, cell, cell_grade, cell_of_point, usable, threshold, scalar, mask, lo,
+                    hi):  # pragma: no cover (JIT)
+    """``mask[i]`` for ``lo <= i < hi``: :func:`band_in_place`'s mask with each return's height
+    above the surface (z - :func:`bilinear`) computed where it is used, not stored (8 bytes a
+    point): the same float operations, the same mask."""
+    for i in range(lo, hi):
+        h = pts[i, 2] - bilinear(grid, ox, oy, cell, pts[i, 0], pts[i, 1])
+        mask[i] = usable[i] and abs(h) <= threshold + scalar * cell_grade[cell_of_point[i]]
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def masked_height_sums(pts, grid, ox, oy, cell, cell_of_point, mask, size):  # pragma: no cover (JIT)
+    """:func:`masked_cell_sums` of the returns' heights above the surface, computed here as
+    :func:`band_of_surface` does (the same sums, in the returns' order)."""
+    count = np.zeros(size, np.int64)
+    total = np.zeros(size)
+    for i in range(cell_of_point.shape[0]):
+        if mask[i]:
+            k = cell_of_point[i]
+            count[k] += 1
+            total[k] += pts[i, 2] - bilinear(grid, ox, oy, cell, pts[i, 0], pts[i, 1])
+    return count, total
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def rising_counts_of_surface(pts, grid, ox, oy, cell, fox, foy, fcell, ny, nx, low, high):  # pragma: no cover
+    """:func:`rising_counts` with the heights above the surface computed as
+    :func:`band_of_surface` does (``fox, foy, fcell, ny, nx``: the feet's grid)."""
+    counts = np.zeros(ny * nx, np.int32)
+    for i in range(pts.shape[0]):
+        h = pts[i, 2] - bilinear(grid, ox, oy, cell, pts[i, 0], pts[i, 1])
+        if h > low and h <= high:
+            r, c, _ = _cell_of(pts[i, 0], pts[i, 1], fox, foy, fcell, ny, nx)
+            counts[r * nx + c] += 1
+    return counts
 
 
 @njit(cache=True, nogil=True)

@@ -104,22 +104,32 @@ class GroundSurface:
         out[~np.isfinite(out)] = np.nanmean(self.z)
         self.z = out
 
+    def bilinear_args(self) -> tuple[np.ndarray, float, float, float]:
+        """(grid, ox, oy, cell) for :func:`~ompl_tactical.terrain._grid_kernels.bilinear`, whose
+        value at a point is :meth:`height_at`'s (the grid padded by a cell of linear
+        extrapolation where it has two rows and columns)."""
+        z, shift = self.z, 0.0
+        if min(z.shape) >= 2:
+            z = np.pad(z, 1, mode="reflect", reflect_type="odd")
+            shift = self.cell_m  # the padded grid starts a cell before the surface's origin
+        return (np.ascontiguousarray(z, np.float64), float(self.origin[0] - shift), float(self.origin[1] - shift),
+                float(self.cell_m))
+
     def height_at(self, xy: np.ndarray) -> np.ndarray:
         """Bilinear ground height at (N, 2) points.
 
         Within half a cell of the grid's edge the surface is extrapolated linearly
         from the last two cells (clamping there would flatten a slope at the border).
         """
+        if len(xy) >= KERNEL_MIN_POINTS:  # one numba pass, no (N, 2) temporaries: large clouds
+            from ._grid_kernels import bilinear_many
+
+            return bilinear_many(*self.bilinear_args(), xy[:, 0], xy[:, 1])
         z = self.z
         shift = 0.0
         if min(z.shape) >= 2:
             z = np.pad(z, 1, mode="reflect", reflect_type="odd")
             shift = self.cell_m  # the padded grid starts a cell before the surface's origin
-        if len(xy) >= KERNEL_MIN_POINTS:  # one numba pass, no (N, 2) temporaries: large clouds
-            from ._grid_kernels import bilinear_many
-
-            return bilinear_many(np.ascontiguousarray(z, np.float64), self.origin[0] - shift,
-                                 self.origin[1] - shift, self.cell_m, xy[:, 0], xy[:, 1])
         from scipy import ndimage
 
         f = (xy - self.origin) / self.cell_m + (0.5 if shift else -0.5)

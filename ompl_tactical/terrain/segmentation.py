@@ -65,7 +65,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -108,7 +108,12 @@ class Segmenter(Protocol):
 
 
 def _labels_from_mask(terrain: np.ndarray) -> np.ndarray:
-    return np.where(terrain, TERRAIN, OBSTACLE).astype(np.int8)
+    """(N,) int8 labels of a terrain mask (written into an int8 array: ``np.where`` of the two
+    labels made an int64 one first, 0.8 GB at 100 M points)."""
+    terrain = np.asarray(terrain, bool)
+    labels = np.full(len(terrain), OBSTACLE, np.int8)
+    labels[terrain] = TERRAIN
+    return labels
 
 
 @dataclass(frozen=True)
@@ -182,6 +187,7 @@ class WholeMapSegmenter:
         tiles = Grid.covering(pts[:, :2], tile_m, origin=lo)
         tile_of_point = tiles.flat_index(pts[:, :2], tiles.index_dtype)  # int32: 4 bytes a point
         planes, best_tilt = self._tile_planes(pts, tiles, tile_of_point, rng)
+        release_freed_memory()  # the tiles' sort and draws (where glibc keeps freed blocks)
         if not np.isfinite(planes[:, 2]).any():
             raise SegmentationError(
                 f"{cloud.source}: no tile of {tile_m:g} m has a ground plane within the cone "
@@ -212,6 +218,7 @@ class WholeMapSegmenter:
                 usable &= ~found
         zmin = cell_minimum(z_centred, cell_of_point, grid.size, usable).reshape(grid.shape)
         del z_centred
+        release_freed_memory()
         # the tiles' ground slope at every cell: steps between cells are measured from it (stage 3)
         gradient = _cell_gradient(planes, tiles, grid)
         dem = self._ground_surface(zmin, lo, spacing, gradient)
@@ -271,22 +278,25 @@ class WholeMapSegmenter:
 
         kernels = len(pts) >= KERNEL_MIN_POINTS  # one pass each, no (N,) temporaries
         if kernels:
-            from ._segmentation_kernels import band_in_place, masked_cell_sums
+            from .._parallel import over_cores
+            from ._segmentation_kernels import band_of_surface, masked_height_sums
 
         def band(dem, threshold, scalar):
-            ground = GroundSurface(lo, c.cell_m, dem).height_at(pts[:, :2])
-            if kernels:
-                inside = band_in_place(ground, pts[:, 2], grade(dem, c.cell_m).reshape(-1), cell_of_point, usable,
-                                       threshold, scalar)
-                return ground, inside
-            height = pts[:, 2] - ground
+            if kernels:  # the heights above the surface computed where they are used, not stored
+                height = _SurfaceHeights(pts, *GroundSurface(lo, c.cell_m, dem).bilinear_args())
+                cell_grade = np.ascontiguousarray(grade(dem, c.cell_m).reshape(-1))
+                inside = np.empty(len(pts), np.bool_)
+                over_cores(len(pts), lambda r: band_of_surface(pts, *height[1:], cell_grade, cell_of_point, usable,
+                                                               threshold, scalar, inside, r.start, r.stop))
+                return height, inside
+            height = pts[:, 2] - GroundSurface(lo, c.cell_m, dem).height_at(pts[:, :2])
             slope = grade(dem, c.cell_m).reshape(-1)[cell_of_point]  # the cell's grade
             return height, usable & (np.abs(height) <= threshold + scalar * slope)
 
         height, terrain = band(dem, c.provisional_threshold_m, c.provisional_slope_scalar)
         for _ in range(self.refits):
             if kernels:
-                cnt, tot = masked_cell_sums(cell_of_point, height, terrain, grid.size)
+                cnt, tot = masked_height_sums(pts, *height[1:], cell_of_point, terrain, grid.size)
             else:
                 cnt = np.bincount(cell_of_point[terrain], minlength=grid.size)
                 tot = np.bincount(cell_of_point[terrain], weights=height[terrain], minlength=grid.size)
@@ -296,7 +306,7 @@ class WholeMapSegmenter:
         if c.foot_cell_m > 0:
             terrain &= ~_feet_of_obstacles(pts[:, :2], height, lo, c.foot_cell_m,
                                            c.threshold_m, c.foot_height_m, c.foot_min_points)
-        del height  # 8 bytes a point, not needed by the faces
+        del height  # (small clouds: 8 bytes a point) not needed by the faces
         if c.face_grade > 0:
             terrain |= usable & _terrain_faces(pts, terrain, grid, cell_of_point, spacing, c.face_grade)
         return terrain
@@ -342,7 +352,7 @@ class WholeMapSegmenter:
                 plane_scores,
             )
 
-            order = order_by_bucket(tid, starts)
+            order = order_by_bucket(tid, starts, np.empty(0, np.int32 if len(tid) < 2 ** 31 else np.int64))
         else:
             order = np.argsort(tid, kind="stable")
         out = np.full((tiles.size, 4), np.nan)
@@ -726,21 +736,41 @@ def _terrain_faces(pts: np.ndarray, terrain: np.ndarray, grid: Grid, cell_of_poi
     return face
 
 
-def _feet_of_obstacles(xy: np.ndarray, height: np.ndarray, origin: np.ndarray, cell_m: float,
+class _SurfaceHeights(NamedTuple):
+    """The heights of ``pts`` above a surface, to be computed where they are used (z -
+    :func:`~ompl_tactical.terrain._grid_kernels.bilinear` of ``grid, ox, oy, cell``: what
+    :meth:`GroundSurface.height_at` gives), not stored: 8 bytes a point (0.8 GB at 100 M)."""
+
+    pts: np.ndarray
+    grid: np.ndarray
+    ox: float
+    oy: float
+    cell: float
+
+
+def _feet_of_obstacles(xy: np.ndarray, height, origin: np.ndarray, cell_m: float,
                        low_m: float, high_m: float, min_points: int) -> np.ndarray:
     """Points in a fine column that also holds points ``low_m``..``high_m`` above the ground.
 
     The foot of a trunk, a wall or a rock lies within the ground threshold, but the
     same column rises above it: those near-ground points belong to the obstacle.
-    A canopy (higher than ``high_m``) does not mark the ground beneath it.
+    A canopy (higher than ``high_m``) does not mark the ground beneath it. ``height``: (N,)
+    heights above the ground, or (large clouds) :class:`_SurfaceHeights` of the points.
     """
     grid = Grid.covering(xy, cell_m, origin)
     if len(xy) >= KERNEL_MIN_POINTS:  # two passes, no (N,) cell indices
         from .._parallel import over_cores
-        from ._segmentation_kernels import in_counted_cells, rising_counts
+        from ._segmentation_kernels import (
+            in_counted_cells,
+            rising_counts,
+            rising_counts_of_surface,
+        )
 
         (ox, oy), (ny, nx) = grid.origin, grid.shape
-        counts = rising_counts(xy, height, ox, oy, cell_m, ny, nx, low_m, high_m)
+        if isinstance(height, _SurfaceHeights):
+            counts = rising_counts_of_surface(height.pts, *height[1:], ox, oy, cell_m, ny, nx, low_m, high_m)
+        else:
+            counts = rising_counts(xy, height, ox, oy, cell_m, ny, nx, low_m, high_m)
         out = np.empty(len(xy), np.bool_)
         over_cores(len(xy), lambda r: in_counted_cells(xy, counts, ox, oy, cell_m, ny, nx, min_points, out,
                                                        r.start, r.stop))
