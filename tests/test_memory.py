@@ -63,3 +63,48 @@ def test_freed_memory_is_given_back_between_stages_when_it_is_large():
     assert kept > 700  # kept resident once freed
     assert small == 0  # less free than asked for: left alone
     assert freed_mb >= 760 and after < 100  # given back: the resident memory is down again
+
+
+BOUND_PROBE = """
+import sys
+from ompl_tactical._memory import keep_freed_memory
+from ompl_tactical.cli.main import main
+
+def status(field):
+    for line in open("/proc/self/status"):
+        if line.startswith(field):
+            return int(line.split()[1]) * 1024
+keep_freed_memory()  # as the command line runs
+small, big, out = sys.argv[1:4]
+assert main(["terrain", small, "--out", out + "/small"]) == 0  # the libraries and kernels loaded
+base = status("VmRSS")
+open("/proc/self/clear_refs", "w").write("5")  # the peak resident memory starts again from here
+assert main(["terrain", big, "--out", out + "/big"]) == 0
+print(status("VmHWM") - base)
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not sys.platform.startswith("linux") or not os.path.exists("/proc/self/clear_refs"),
+                    reason="the peak resident memory is reset through Linux's /proc/self/clear_refs")
+def test_terrain_holds_at_most_72_bytes_a_point_above_its_libraries(tmp_path):
+    """The memory bound the README states: `terrain` on a 2 M point airborne tile (10 points/m^2,
+    1 m cells) peaks at most 72 bytes a point above the libraries' own memory (measured 65.6-66.6
+    here, 82 before the sixth stop; 45 at 100 M points, where the fixed parts weigh less: 5.0 GB;
+    the cloud itself is 26). A second copy of the cloud, or an int64 temporary per point held
+    across a stage, breaks it. The tiles are written here, so the measured process holds nothing
+    else."""
+    from ompl_tactical.pointcloud import write_cloud
+    from ompl_tactical.world.airborne import airborne_scene
+
+    small = write_cloud(tmp_path / "small.las", airborne_scene("hills", seed=3, size_m=60.0, density_per_m2=10.0))
+    cloud = airborne_scene("hills", seed=1, size_m=450.0, density_per_m2=10.0)
+    n = len(cloud)
+    big = write_cloud(tmp_path / "big.las", cloud)
+    del cloud
+    out = subprocess.run([sys.executable, "-c", BOUND_PROBE, str(small), str(big), str(tmp_path)], capture_output=True,
+                         text=True, env={**os.environ, "OMPL_TACTICAL_RETURN_MEMORY": "0"}, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    grown = int(out.stdout.split()[-1])
+    assert n > 1_900_000
+    assert grown / n <= 72, f"{grown / n:.1f} bytes a point above the libraries"
