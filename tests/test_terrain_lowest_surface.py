@@ -103,7 +103,16 @@ def _outliers(pts, spacing=0.5):
     return low_outliers(pts, pts[:, 2], grid.flat_index(pts[:, :2]), grid, spacing, 1.0)
 
 
-def test_low_outliers_are_found_and_nothing_else():
+@pytest.fixture(params=["kd-trees", "kernels"])
+def outlier_route(request, monkeypatch):
+    """low_outliers' tests 2 and 3 by k-d trees (small clouds) or by the cell-bucket kernels."""
+    from ompl_tactical.terrain import lowest_surface
+
+    monkeypatch.setattr(lowest_surface, "KERNEL_MIN_POINTS", 10 ** 12 if request.param == "kd-trees" else 1)
+    return request.param
+
+
+def test_low_outliers_are_found_and_nothing_else(outlier_route):
     rng = np.random.default_rng(3)
     ground = _flat_scene(rng)
     low = np.column_stack([rng.uniform(10, 90, (12, 2)), np.zeros(12)])
@@ -114,7 +123,7 @@ def test_low_outliers_are_found_and_nothing_else():
     assert not found[:len(ground)].any()
 
 
-def test_ground_seen_through_a_roof_is_not_an_outlier():
+def test_ground_seen_through_a_roof_is_not_an_outlier(outlier_route):
     """A line of ground returns under a 40 m x 40 m roof (a station's): below everything
     near them, but the ground around the roof is as low."""
     rng = np.random.default_rng(4)
@@ -139,3 +148,30 @@ def test_square_filter_in_bands_is_scipys_opening(ny, nx, r, seed):
     size = 2 * r + 1
     opened = square_filter(square_filter(z, size, ndimage.minimum_filter1d), size, ndimage.maximum_filter1d)
     assert np.array_equal(opened, ndimage.grey_opening(z, size=(size, size), mode="nearest"))
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2 ** 31 - 1), n_low=st.integers(1, 40), clump=st.floats(0.05, 3.0),
+       depth=st.floats(1.5, 30.0), spacing=st.sampled_from([0.3, 0.5, 1.0, 2.5]))
+def test_low_outliers_kernel_is_the_kd_tree_rule(seed, n_low, clump, depth, spacing):
+    """From KERNEL_MIN_POINTS local returns on, tests 2 and 3 scan the returns bucketed by cell
+    instead of querying k-d trees: the same outliers, lone lows, clumps of lows (which vouch
+    for each other in test 2 when close enough), lows at several depths (test 3) and lows near
+    the tile's edge included."""
+    from ompl_tactical.terrain import lowest_surface
+
+    rng = np.random.default_rng(seed)
+    ground = _flat_scene(rng, n=20000)
+    centres = rng.uniform(0, 100, (max(1, n_low // 3), 2))
+    xy = centres[rng.integers(0, len(centres), n_low)] + rng.normal(0, clump, (n_low, 2))
+    z = 0.05 * xy[:, 0] - depth * rng.choice([1.0, 1.0, 0.5, 2.0], n_low) + rng.normal(0, 0.2, n_low)
+    pts = np.vstack([ground, np.column_stack([xy, z])])
+    default = lowest_surface.KERNEL_MIN_POINTS
+    try:
+        lowest_surface.KERNEL_MIN_POINTS = 10 ** 12
+        trees = _outliers(pts, spacing)
+        lowest_surface.KERNEL_MIN_POINTS = 1
+        kernel = _outliers(pts, spacing)
+    finally:
+        lowest_surface.KERNEL_MIN_POINTS = default
+    assert np.array_equal(trees, kernel)

@@ -335,3 +335,85 @@ def in_counted_cells(xy, counts, ox, oy, cell, ny, nx, min_count, out, lo, hi): 
     for i in range(lo, hi):
         r, c, _ = _cell_of(xy[i, 0], xy[i, 1], ox, oy, cell, ny, nx)
         out[i] = counts[r * nx + c] >= min_count
+
+
+@njit(cache=True, nogil=True)
+def bucket_by_cell(cells, size):  # pragma: no cover (JIT)
+    """(order (L,) int64, start (size + 1,) int64): the returns ``order[start[k]:start[k + 1]]`` lie
+    in cell k (``cells``: each return's flat cell), in their order (a counting sort)."""
+    start = np.zeros(size + 1, np.int64)
+    for i in range(cells.shape[0]):
+        start[cells[i] + 1] += 1
+    for k in range(size):
+        start[k + 1] += start[k]
+    fill = start[:-1].copy()
+    order = np.empty(cells.shape[0], np.int64)
+    for i in range(cells.shape[0]):
+        order[fill[cells[i]]] = i
+        fill[cells[i]] += 1
+    return order, start
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _cell_span(v, r, o, cell, n):  # pragma: no cover (JIT)
+    """The cells (first, last) along one axis that hold every coordinate within ``r`` of ``v``
+    (a cell more on each side: a distance that rounds to ``r`` may lie a hair beyond it)."""
+    lo = int(math.floor((v - r - o) / cell)) - 1
+    hi = int(math.floor((v + r - o) / cell)) + 1
+    return min(max(lo, 0), n - 1), min(max(hi, 0), n - 1)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def near_counts(px, py, pz, order, start, ox, oy, cell, ny, nx, qx, qy, qz, r, stop_at):  # pragma: no cover (JIT)
+    """Per query, how many returns lie within ``r`` (3-D, squared distances summed x, y, z, as
+    scipy's k-d tree does), counting up to ``stop_at`` (the caller asks "fewer than that?")."""
+    r2 = r * r
+    out = np.zeros(qx.shape[0], np.int64)
+    for j in range(qx.shape[0]):
+        x, y, z = qx[j], qy[j], qz[j]
+        r0, r1 = _cell_span(y, r, oy, cell, ny)
+        c0, c1 = _cell_span(x, r, ox, cell, nx)
+        n = 0
+        for row in range(r0, r1 + 1):
+            for col in range(c0, c1 + 1):
+                k = row * nx + col
+                for s in range(start[k], start[k + 1]):
+                    i = order[s]
+                    dx = px[i] - x
+                    dy = py[i] - y
+                    dz = pz[i] - z
+                    if dx * dx + dy * dy + dz * dz <= r2:
+                        n += 1
+                if n >= stop_at:
+                    break
+            if n >= stop_at:
+                break
+        out[j] = min(n, stop_at)
+    return out
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def vouching_shares(px, py, z, lone, order, start, ox, oy, cell, ny, nx, qx, qy, qz, r, depth):  # pragma: no cover
+    """Per query, the share of the returns within ``r`` (in XY) that are at most ``depth`` above it
+    and, if they are lone lows themselves, at most ``depth`` below it (:func:`low_outliers`' test 3)."""
+    r2 = r * r
+    out = np.empty(qx.shape[0])
+    for j in range(qx.shape[0]):
+        x, y, zq = qx[j], qy[j], qz[j]
+        r0, r1 = _cell_span(y, r, oy, cell, ny)
+        c0, c1 = _cell_span(x, r, ox, cell, nx)
+        total = 0
+        low = 0
+        for row in range(r0, r1 + 1):
+            for col in range(c0, c1 + 1):
+                k = row * nx + col
+                for s in range(start[k], start[k + 1]):
+                    i = order[s]
+                    dx = px[i] - x
+                    dy = py[i] - y
+                    if dx * dx + dy * dy <= r2:
+                        total += 1
+                        if z[i] <= zq + depth and (not lone[i] or z[i] >= zq - depth):
+                            low += 1
+        out[j] = low / total if total else np.nan
+    return out

@@ -185,9 +185,21 @@ def low_outliers(pts: np.ndarray, z_centred: np.ndarray, flat: np.ndarray, grid:
     local_index = np.flatnonzero(in_reach if usable is None else in_reach & usable)  # ascending
     local = pts[local_index]
     squash = 4.0
-    scaled = np.column_stack([local[:, :2], local[:, 2] * squash])
-    query = np.column_stack([pts[cand, :2], pts[cand, 2] * squash])
-    count = cKDTree(scaled).query_ball_point(query, r=5.0 * max(spacing_m, 1.0), return_length=True)
+    radius = 5.0 * max(spacing_m, 1.0)
+    if len(local) >= KERNEL_MIN_POINTS:
+        # the local returns bucketed by cell, each query scanning the cells in reach: a city's
+        # 1.5 M local returns made two k-d trees per round, 2 s of a 10 M point tile's 9 s
+        from ._segmentation_kernels import bucket_by_cell, near_counts, vouching_shares
+
+        order, start = bucket_by_cell(flat[local_index], grid.size)
+        (ox, oy), (ny, nx) = grid.origin, grid.shape
+        lx, ly, lz = (np.ascontiguousarray(local[:, k]) for k in range(3))
+        count = near_counts(lx, ly, lz * squash, order, start, ox, oy, grid.cell_m, ny, nx, pts[cand, 0],
+                            pts[cand, 1], pts[cand, 2] * squash, radius, 3)
+    else:
+        scaled = np.column_stack([local[:, :2], local[:, 2] * squash])
+        query = np.column_stack([pts[cand, :2], pts[cand, 2] * squash])
+        count = cKDTree(scaled).query_ball_point(query, r=radius, return_length=True)
     cand = cand[count < 3]
     if len(cand) == 0:
         return out
@@ -195,13 +207,17 @@ def low_outliers(pts: np.ndarray, z_centred: np.ndarray, flat: np.ndarray, grid:
     # scattered multipath returns, however many, lie at all depths and make no lower surface
     lone = np.zeros(len(local), bool)
     lone[np.searchsorted(local_index, cand)] = True
-    neighbours = cKDTree(local[:, :2]).query_ball_point(pts[cand, :2], r=15.0)
     z = local[:, 2]
+    if len(local) >= KERNEL_MIN_POINTS:
+        share = vouching_shares(lx, ly, lz, lone, order, start, ox, oy, grid.cell_m, ny, nx, pts[cand, 0],
+                                pts[cand, 1], pts[cand, 2], 15.0, depth_m)
+    else:
+        neighbours = cKDTree(local[:, :2]).query_ball_point(pts[cand, :2], r=15.0)
 
-    def vouching(i: int, nb: np.ndarray) -> float:
-        low = z[nb] <= pts[i, 2] + depth_m
-        return float(np.mean(low & (~lone[nb] | (z[nb] >= pts[i, 2] - depth_m))))
+        def vouching(i: int, nb: np.ndarray) -> float:
+            low = z[nb] <= pts[i, 2] + depth_m
+            return float(np.mean(low & (~lone[nb] | (z[nb] >= pts[i, 2] - depth_m))))
 
-    share = np.array([vouching(i, nb) for i, nb in zip(cand, map(np.asarray, neighbours))])
+        share = np.array([vouching(i, nb) for i, nb in zip(cand, map(np.asarray, neighbours))])
     out[cand[share < 0.02]] = True
     return out
