@@ -36,7 +36,7 @@ def draw_map(ax, tmap: TerrainMap, unexplored: bool = True):
     Returns the legend handles and the colour-bar mappable.
     """
     import matplotlib.pyplot as plt
-    from matplotlib.colors import LightSource, ListedColormap
+    from matplotlib.colors import LightSource
     from matplotlib.patches import Patch
 
     v = tmap.voxels
@@ -48,18 +48,20 @@ def draw_map(ax, tmap: TerrainMap, unexplored: bool = True):
     ls = LightSource(azdeg=315, altdeg=45)
     rgb = ls.shade(z, cmap=plt.get_cmap("terrain"), vert_exag=2.0, blend_mode="soft",
                    dx=v.cell_m * step, dy=v.cell_m * step, vmin=np.nanmin(z) - 0.3 * np.ptp(z), vmax=np.nanmax(z))
-    ax.imshow(rgb, origin="lower", extent=shown, interpolation="nearest")
+    # the cell layers composited here into one image, drawn once (four map-sized images, each
+    # resampled and composited by matplotlib, took half of a 1000 x 1000 cell figure's time)
+    from matplotlib.colors import to_rgb
+
     handles = [Patch(color="#c0392b", label="occupied (obstacle)")]
     if unexplored:
-        ax.imshow(np.where(_block_any(v.unexplored, step), 1.0, np.nan), origin="lower", extent=shown, alpha=0.45,
-                  cmap=ListedColormap(["#7f7f7f"]), interpolation="nearest")
+        grey = _block_any(v.unexplored, step)
+        rgb[grey, :3] = 0.55 * rgb[grey, :3] + 0.45 * np.array(to_rgb("#7f7f7f"))
         handles.append(Patch(color="#7f7f7f", alpha=0.45, label="unexplored (traversable)"))
-    ax.imshow(np.where(_block_any(v.occupied, step), 1.0, np.nan), origin="lower", extent=shown,
-              cmap=ListedColormap(["#c0392b"]), interpolation="nearest")
+    rgb[_block_any(v.occupied, step), :3] = to_rgb("#c0392b")
     if v.void.any():
-        ax.imshow(np.where(_block_any(v.void, step), 1.0, np.nan), origin="lower", extent=shown,
-                  cmap=ListedColormap(["#1f4e79"]), interpolation="nearest")
+        rgb[_block_any(v.void, step), :3] = to_rgb("#1f4e79")
         handles.append(Patch(color="#1f4e79", label="no return, seen (blocked)"))
+    ax.imshow(rgb, origin="lower", extent=shown, interpolation="nearest")
     ax.set_xlim(ext[0], ext[1])
     ax.set_ylim(ext[2], ext[3])
     label_native_axes(ax, tmap.offset, tmap.unit_scale)
