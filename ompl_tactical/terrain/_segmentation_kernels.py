@@ -364,9 +364,11 @@ def _cell_span(v, r, o, cell, n):  # pragma: no cover (JIT)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def near_counts(px, py, pz, order, start, ox, oy, cell, ny, nx, qx, qy, qz, r, stop_at):  # pragma: no cover (JIT)
-    """Per query, how many returns lie within ``r`` (3-D, squared distances summed x, y, z, as
-    scipy's k-d tree does), counting up to ``stop_at`` (the caller asks "fewer than that?")."""
+def near_counts(pts, local, squash, order, start, ox, oy, cell, ny, nx, qx, qy, qz, r, stop_at):  # pragma: no cover
+    """Per query (x, y, z x ``squash``), how many of the returns ``pts[local]`` lie within ``r`` with
+    their z scaled by ``squash`` (squared distances summed x, y, z, as scipy's k-d tree does),
+    counting up to ``stop_at`` (the caller asks "fewer than that?"). ``order``/``start``: the
+    positions in ``local`` bucketed by cell (:func:`bucket_by_cell`)."""
     r2 = r * r
     out = np.zeros(qx.shape[0], np.int64)
     for j in range(qx.shape[0]):
@@ -378,10 +380,10 @@ def near_counts(px, py, pz, order, start, ox, oy, cell, ny, nx, qx, qy, qz, r, s
             for col in range(c0, c1 + 1):
                 k = row * nx + col
                 for s in range(start[k], start[k + 1]):
-                    i = order[s]
-                    dx = px[i] - x
-                    dy = py[i] - y
-                    dz = pz[i] - z
+                    i = local[order[s]]
+                    dx = pts[i, 0] - x
+                    dy = pts[i, 1] - y
+                    dz = pts[i, 2] * squash - z
                     if dx * dx + dy * dy + dz * dz <= r2:
                         n += 1
                 if n >= stop_at:
@@ -393,9 +395,10 @@ def near_counts(px, py, pz, order, start, ox, oy, cell, ny, nx, qx, qy, qz, r, s
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def vouching_shares(px, py, z, lone, order, start, ox, oy, cell, ny, nx, qx, qy, qz, r, depth):  # pragma: no cover
-    """Per query, the share of the returns within ``r`` (in XY) that are at most ``depth`` above it
-    and, if they are lone lows themselves, at most ``depth`` below it (:func:`low_outliers`' test 3)."""
+def vouching_shares(pts, local, lone, order, start, ox, oy, cell, ny, nx, qx, qy, qz, r, depth):  # pragma: no cover
+    """Per query, the share of the returns ``pts[local]`` within ``r`` (in XY) that are at most
+    ``depth`` above it and, if they are lone lows themselves (``lone``, by position in ``local``),
+    at most ``depth`` below it (:func:`low_outliers`' test 3)."""
     r2 = r * r
     out = np.empty(qx.shape[0])
     for j in range(qx.shape[0]):
@@ -408,12 +411,14 @@ def vouching_shares(px, py, z, lone, order, start, ox, oy, cell, ny, nx, qx, qy,
             for col in range(c0, c1 + 1):
                 k = row * nx + col
                 for s in range(start[k], start[k + 1]):
-                    i = order[s]
-                    dx = px[i] - x
-                    dy = py[i] - y
+                    m = order[s]
+                    i = local[m]
+                    dx = pts[i, 0] - x
+                    dy = pts[i, 1] - y
                     if dx * dx + dy * dy <= r2:
                         total += 1
-                        if z[i] <= zq + depth and (not lone[i] or z[i] >= zq - depth):
+                        zi = pts[i, 2]
+                        if zi <= zq + depth and (not lone[m] or zi >= zq - depth):
                             low += 1
         out[j] = low / total if total else np.nan
     return out

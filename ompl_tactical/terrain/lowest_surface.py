@@ -183,20 +183,21 @@ def low_outliers(pts: np.ndarray, z_centred: np.ndarray, flat: np.ndarray, grid:
     around = ndimage.maximum_filter(cells, size=2 * reach + 1, mode="constant", cval=False)
     in_reach = around.reshape(-1)[flat]
     local_index = np.flatnonzero(in_reach if usable is None else in_reach & usable)  # ascending
-    local = pts[local_index]
     squash = 4.0
     radius = 5.0 * max(spacing_m, 1.0)
-    if len(local) >= KERNEL_MIN_POINTS:
-        # the local returns bucketed by cell, each query scanning the cells in reach: a city's
-        # 1.5 M local returns made two k-d trees per round, 2 s of a 10 M point tile's 9 s
+    kernels = len(local_index) >= KERNEL_MIN_POINTS
+    if kernels:
+        # the local returns bucketed by cell, each query scanning the cells in reach, reading the
+        # returns in place (a city's 1.5 M local returns made two k-d trees per round, 2 s of a 10 M
+        # point tile's 9 s, and copies of them: 50 bytes a local return)
         from ._segmentation_kernels import bucket_by_cell, near_counts, vouching_shares
 
         order, start = bucket_by_cell(flat[local_index], grid.size)
         (ox, oy), (ny, nx) = grid.origin, grid.shape
-        lx, ly, lz = (np.ascontiguousarray(local[:, k]) for k in range(3))
-        count = near_counts(lx, ly, lz * squash, order, start, ox, oy, grid.cell_m, ny, nx, pts[cand, 0],
+        count = near_counts(pts, local_index, squash, order, start, ox, oy, grid.cell_m, ny, nx, pts[cand, 0],
                             pts[cand, 1], pts[cand, 2] * squash, radius, 3)
     else:
+        local = pts[local_index]
         scaled = np.column_stack([local[:, :2], local[:, 2] * squash])
         query = np.column_stack([pts[cand, :2], pts[cand, 2] * squash])
         count = cKDTree(scaled).query_ball_point(query, r=radius, return_length=True)
@@ -205,13 +206,13 @@ def low_outliers(pts: np.ndarray, z_centred: np.ndarray, flat: np.ndarray, grid:
         return out
     # a return that passed tests 1-2 vouches for another only within ``depth_m`` of its height:
     # scattered multipath returns, however many, lie at all depths and make no lower surface
-    lone = np.zeros(len(local), bool)
+    lone = np.zeros(len(local_index), bool)
     lone[np.searchsorted(local_index, cand)] = True
-    z = local[:, 2]
-    if len(local) >= KERNEL_MIN_POINTS:
-        share = vouching_shares(lx, ly, lz, lone, order, start, ox, oy, grid.cell_m, ny, nx, pts[cand, 0],
+    if kernels:
+        share = vouching_shares(pts, local_index, lone, order, start, ox, oy, grid.cell_m, ny, nx, pts[cand, 0],
                                 pts[cand, 1], pts[cand, 2], 15.0, depth_m)
     else:
+        z = local[:, 2]
         neighbours = cKDTree(local[:, :2]).query_ball_point(pts[cand, :2], r=15.0)
 
         def vouching(i: int, nb: np.ndarray) -> float:
