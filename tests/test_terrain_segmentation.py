@@ -389,7 +389,16 @@ def _grid_points(x0, x1, y0, y1, z, step=1.0):
     return np.column_stack([xs.ravel(), ys.ravel(), np.broadcast_to(z, xs.size) if np.isscalar(z) else z(xs.ravel())])
 
 
-def test_a_cliff_face_between_terrain_is_terrain_a_wall_under_a_roof_is_not():
+@pytest.fixture(params=["numpy", "kernel"])
+def face_route(request, monkeypatch):
+    """The face rule's rounds in NumPy (small clouds) or in :func:`face_candidates` (large)."""
+    from ompl_tactical.terrain import segmentation
+
+    monkeypatch.setattr(segmentation, "KERNEL_MIN_POINTS", 10 ** 12 if request.param == "numpy" else 1)
+    return request.param
+
+
+def test_a_cliff_face_between_terrain_is_terrain_a_wall_under_a_roof_is_not(face_route):
     """Stage 4's face rule: returns on a 10 m quarry wall, with terrain above and below it, join
     the terrain; a building's wall, whose top is a roof (not terrain), stays an obstacle."""
     from ompl_tactical.terrain.grid import Grid
@@ -409,7 +418,7 @@ def test_a_cliff_face_between_terrain_is_terrain_a_wall_under_a_roof_is_not():
 
 
 @pytest.mark.parametrize("direction", ["axis", "diagonal"])
-def test_bushes_on_a_steep_hillside_are_not_faces(direction):
+def test_bushes_on_a_steep_hillside_are_not_faces(direction, face_route):
     """The face rule takes returns between terrain above and below only where that terrain is a
     face: bushes 0.8-2 m above a 45 deg hillside (1 m spacing) stay objects for the openings to
     judge, along a grid axis and along a diagonal (the corners of the square window make a

@@ -422,3 +422,17 @@ def vouching_shares(pts, local, lone, order, start, ox, oy, cell, ny, nx, qx, qy
                             low += 1
         out[j] = low / total if total else np.nan
     return out
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def face_candidates(cand, cell_of_point, z, hi, lo, margin, rise):  # pragma: no cover (JIT)
+    """(len(cand),) bool: the returns ``cand`` with terrain above and below them by ``margin``
+    (``hi``/``lo``: the highest and lowest terrain around each cell) rising at least ``rise``
+    across the window: one round of the face rule, the NumPy expression's floats."""
+    out = np.empty(cand.shape[0], np.bool_)
+    for j in range(cand.shape[0]):
+        i = cand[j]
+        k = cell_of_point[i]
+        zc = z[i]
+        out[j] = (hi[k] > zc + margin) and (lo[k] < zc - margin) and (hi[k] - lo[k] >= rise)
+    return out

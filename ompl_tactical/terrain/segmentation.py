@@ -719,13 +719,19 @@ def _terrain_faces(pts: np.ndarray, terrain: np.ndarray, grid: Grid, cell_of_poi
         np.maximum.at(top, cell_of_point[terrain], z[terrain])
         np.minimum.at(bottom, cell_of_point[terrain], z[terrain])
     cand = np.flatnonzero(~terrain)  # only these can become faces: the rounds look at them alone
+    rise = face_grade * 2 * run_m
     for _ in range(rounds):
         hi = ndimage.maximum_filter(top.reshape(grid.shape), size=2 * half + 1, mode="constant",
-                                    cval=-np.inf).reshape(-1)[cell_of_point[cand]]
+                                    cval=-np.inf).reshape(-1)
         lo = ndimage.minimum_filter(bottom.reshape(grid.shape), size=2 * half + 1, mode="constant",
-                                    cval=np.inf).reshape(-1)[cell_of_point[cand]]
-        zc = z[cand]
-        new = (hi > zc + margin_m) & (lo < zc - margin_m) & (hi - lo >= face_grade * 2 * run_m)
+                                    cval=np.inf).reshape(-1)
+        if len(z) >= KERNEL_MIN_POINTS:  # one pass, no per-candidate heights (25 bytes a candidate)
+            from ._segmentation_kernels import face_candidates
+
+            new = face_candidates(cand, cell_of_point, z, hi, lo, margin_m, rise)
+        else:
+            hi, lo, zc = hi[cell_of_point[cand]], lo[cell_of_point[cand]], z[cand]
+            new = (hi > zc + margin_m) & (lo < zc - margin_m) & (hi - lo >= rise)
         if not new.any():
             break
         found = cand[new]  # terrain for the next round: folded into the cells' extremes

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from .._atomic import atomic_path
+from .._memory import release_freed_memory
 from ..config import TacticalConfig
 from ..errors import MapSizeError, TerrainError
 from ..pointcloud.cloud import OBSTACLE, PointCloud
@@ -189,6 +190,7 @@ def map_inputs(cloud: PointCloud, labels: np.ndarray, config: TacticalConfig | N
 
         raise map_size_error(cloud, exc) from None
     t1 = time.perf_counter()
+    release_freed_memory()  # the voxel map's temporaries, before the obstacle points' copy
     obstacles = cloud.points[labels == OBSTACLE]
     return MapInputs(voxels=vox, obstacle_points=obstacles, offset=cloud.offset, unit_scale=cloud.unit_scale,
                      unseen_rule=rule, timings_s={"voxel_map": t1 - t0, "obstacle_distance": time.perf_counter() - t1})

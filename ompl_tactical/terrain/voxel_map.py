@@ -119,8 +119,7 @@ class VoxelMap:
         labels = np.asarray(labels)
         if not (cell_m > 0):
             raise TerrainError(f"`cell_size_m` must be > 0, got {cell_m!r}")
-        is_t = labels == TERRAIN
-        if not is_t.any():
+        if not (labels == TERRAIN).any():
             raise TerrainError("no terrain points: the segmentation labelled every point an obstacle")
         given_extent = origin is not None or shape is not None
         grid = Grid.covering(points[:, :2], cell_m, origin)
@@ -143,7 +142,7 @@ class VoxelMap:
             rows, cols, inside = grid.index(points[:, :2])
             flat = rows * nx + cols
             any_count = np.bincount(flat[inside], minlength=size)
-            t_sel = inside & is_t
+            t_sel = inside & (labels == TERRAIN)
             tf = flat[t_sel]
             t_count = np.bincount(tf, minlength=size)
             sz = np.bincount(tf, points[t_sel, 2], size)
@@ -173,8 +172,10 @@ class VoxelMap:
             hit = (h_above > vehicle.ground_clearance_m) & ((h_above <= vehicle.height_m) | no_ground)
             occupied = (np.bincount(of[hit], minlength=size) > 0).reshape(ny, nx)
         centres = grid.centres()
-        txy = np.where((t_count > 0).reshape(ny, nx, 1),
-                       np.stack([mx, my], -1).reshape(ny, nx, 2), centres)
+        txy = centres.copy()  # the terrain points' mean XY where the cell has some, else its centre
+        has = (t_count > 0).reshape(ny, nx)
+        txy[has, 0] = mx.reshape(ny, nx)[has]
+        txy[has, 1] = my.reshape(ny, nx)[has]
         no_return = (any_count == 0).reshape(ny, nx)
         void = np.zeros_like(no_return)
         if unseen == "airborne":
