@@ -207,11 +207,11 @@ def build_search_graph(tmap: TerrainMap, vehicle: VehicleConfig, planner: Planne
         valid_edges_of_nodes,
     )
 
-    release_freed_memory()  # the layer's temporaries (where glibc keeps freed blocks: the command line)
     pos = np.ascontiguousarray(tmap.nodes, dtype=np.float64)
     r, c, inside = layer.grid.index(pos[:, :2])
     valid = inside & layer.valid[r, c]
     del r, c, inside  # (N,) arrays are freed once used: 17 bytes a node
+    release_freed_memory()  # those and the layer's temporaries (where glibc keeps freed blocks: the command line)
     edges = _mesh_edges(tmap)
     release_freed_memory()  # the edge keys' sort (16 bytes a triangle edge)
     keep = np.empty(len(edges), np.bool_)
