@@ -138,24 +138,12 @@ def centred_heights(pts, cell_of_point, tile_of_point, planes, ox, oy, cell, nx)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def band_in_place(height, z, cell_grade, cell_of_point, usable, threshold, scalar):  # pragma: no cover (JIT)
-    """Given the ground height under each return in ``height``, make it the return's height
-    above the ground (z - ground) and return the (N,) mask of usable returns within
-    ``threshold + scalar * grade`` of it (the slope-adaptive band)."""
-    mask = np.empty(height.shape[0], np.bool_)
-    for i in range(height.shape[0]):
-        h = z[i] - height[i]
-        height[i] = h
-        mask[i] = usable[i] and abs(h) <= threshold + scalar * cell_grade[cell_of_point[i]]
-    return mask
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
 def band_of_surface(pts, grid, ox, oy, cell, cell_grade, cell_of_point, usable, threshold, scalar, mask, lo,
                     hi):  # pragma: no cover (JIT)
-    """``mask[i]`` for ``lo <= i < hi``: :func:`band_in_place`'s mask with each return's height
-    above the surface (z - :func:`bilinear`) computed where it is used, not stored (8 bytes a
-    point): the same float operations, the same mask."""
+    """``mask[i]`` for ``lo <= i < hi``: whether usable return i lies within ``threshold + scalar
+    x`` its cell's grade of the surface (the slope-adaptive band), its height above the surface
+    (z - :func:`bilinear`) computed where it is used, not stored (8 bytes a point): the NumPy
+    expression's floats."""
     for i in range(lo, hi):
         h = pts[i, 2] - bilinear(grid, ox, oy, cell, pts[i, 0], pts[i, 1])
         mask[i] = usable[i] and abs(h) <= threshold + scalar * cell_grade[cell_of_point[i]]
@@ -163,8 +151,9 @@ def band_of_surface(pts, grid, ox, oy, cell, cell_grade, cell_of_point, usable, 
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def masked_height_sums(pts, grid, ox, oy, cell, cell_of_point, mask, size):  # pragma: no cover (JIT)
-    """:func:`masked_cell_sums` of the returns' heights above the surface, computed here as
-    :func:`band_of_surface` does (the same sums, in the returns' order)."""
+    """(count, sum of the heights above the surface) per cell over the returns in ``mask``
+    (``np.bincount`` of the masked returns, in their order), the heights computed as
+    :func:`band_of_surface` does."""
     count = np.zeros(size, np.int64)
     total = np.zeros(size)
     for i in range(cell_of_point.shape[0]):
@@ -186,20 +175,6 @@ def rising_counts_of_surface(pts, grid, ox, oy, cell, fox, foy, fcell, ny, nx, l
             r, c, _ = _cell_of(pts[i, 0], pts[i, 1], fox, foy, fcell, ny, nx)
             counts[r * nx + c] += 1
     return counts
-
-
-@njit(cache=True, nogil=True)
-def masked_cell_sums(cell_of_point, values, mask, size):  # pragma: no cover (JIT)
-    """(count, sum of ``values``) per cell over the returns in ``mask`` (``np.bincount`` of
-    the masked returns, in their order)."""
-    count = np.zeros(size, np.int64)
-    total = np.zeros(size)
-    for i in range(cell_of_point.shape[0]):
-        if mask[i]:
-            k = cell_of_point[i]
-            count[k] += 1
-            total[k] += values[i]
-    return count, total
 
 
 @njit(cache=True, nogil=True)
