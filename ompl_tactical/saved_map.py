@@ -139,12 +139,14 @@ def _nodes_are_mesh(tmap) -> bool:
     return np.array_equal(m.vertices, nodes[:nv]) and np.array_equal(m.incenters, nodes[nv:])
 
 
+#: The voxel map's arrays (all but its origin), which the search graph does not read.
+_VOXEL_ARRAYS = ("height", "ground", "occupied", "unexplored", "terrain_count", "terrain_xy", "void")
+
+
 def _parts(tmap, planner) -> dict[str, dict]:
     v, m, layer, g = tmap.voxels, tmap.mesh, planner.layer, planner.graph
     return {
-        "voxels": {"origin": v.origin, "height": v.height, "ground": v.ground, "occupied": v.occupied,
-                   "unexplored": v.unexplored, "terrain_count": v.terrain_count, "terrain_xy": v.terrain_xy,
-                   "void": v.void},
+        "voxels": {"origin": v.origin, **{name: getattr(v, name) for name in _VOXEL_ARRAYS}},
         # the vertices and incenters are the nodes' two parts, stored once (unless they are not)
         "mesh": {"triangles": m.triangles, "normals": m.normals} if _nodes_are_mesh(tmap) else
                 {"vertices": m.vertices, "triangles": m.triangles, "normals": m.normals, "incenters": m.incenters},
@@ -164,10 +166,6 @@ def _write_array(directory: Path, key: str, value) -> dict:
     with atomic_path(directory / rel) as tmp:
         np.save(tmp, a, allow_pickle=False)
     return {"file": rel, "dtype": a.dtype.str, "shape": list(a.shape)}
-
-
-#: The voxel map's arrays (all but its origin), which the search graph does not read.
-_VOXEL_ARRAYS = ("height", "ground", "occupied", "unexplored", "terrain_count", "terrain_xy", "void")
 
 
 def save_map_early(directory: str | Path, tmap) -> dict[str, dict]:

@@ -132,12 +132,11 @@ def csr_indptr(pairs, n, like):  # pragma: no cover
 
 
 @njit(cache=True, nogil=True)
-def csr_fill(pairs, indptr, positions, s_lo, s_hi, indices, lengths, pair_of):  # pragma: no cover
+def csr_fill(pairs, indptr, s_lo, s_hi, indices, pair_of):  # pragma: no cover
     """Write the directed edges whose source lies in ``s_lo <= s < s_hi`` into their CSR slots:
     within a source, first the pairs where it is the first node, then where it is the second,
     each in pair order. Chunks of sources write disjoint slots, so they can run side by side.
-    An empty ``lengths`` or ``pair_of``: not written (:func:`csr_lengths` fills the lengths
-    later, from the CSR alone)."""
+    An empty ``pair_of``: not written. The lengths come from the CSR alone (:func:`csr_lengths`)."""
     m = pairs.shape[0]
     fill = indptr[s_lo:s_hi].copy()
     for side in range(2):
@@ -149,33 +148,26 @@ def csr_fill(pairs, indptr, positions, s_lo, s_hi, indices, lengths, pair_of):  
             slot = fill[s - s_lo]
             fill[s - s_lo] += 1
             indices[slot] = d
-            if lengths.shape[0]:
-                lengths[slot] = edge_length(positions, s, d)
             if pair_of.shape[0]:  # empty: not asked for
                 pair_of[slot] = k
 
 
-@njit(cache=True, nogil=True, inline="always")
-def edge_length(positions, s, d):  # pragma: no cover
-    """The 3-D length of edge (s, d), rounded up to float32 (as
-    :func:`~ompl_tactical.planning.astar.csr_lengths` does)."""
-    dx = positions[s, 0] - positions[d, 0]
-    dy = positions[s, 1] - positions[d, 1]
-    dz = positions[s, 2] - positions[d, 2]
-    v = math.sqrt(dx * dx + dy * dy + dz * dz)
-    y = np.float32(v)
-    if np.float64(y) < v:
-        y = np.nextafter(y, np.float32(np.inf))
-    return y
-
-
 @njit(cache=True, nogil=True)
 def csr_lengths(indptr, indices, positions, s_lo, s_hi, lengths):  # pragma: no cover
-    """``lengths`` of the slots of sources ``s_lo <= s < s_hi``: what :func:`csr_fill` writes,
-    from the CSR alone (so the pairs can be freed first)."""
+    """``lengths`` of the slots of sources ``s_lo <= s < s_hi``: each edge's 3-D length rounded up
+    to float32 (as :func:`~ompl_tactical.planning.astar.csr_lengths` does), from the CSR alone (so
+    the pairs can be freed first)."""
     for s in range(s_lo, s_hi):
         for slot in range(indptr[s], indptr[s + 1]):
-            lengths[slot] = edge_length(positions, s, indices[slot])
+            d = indices[slot]
+            dx = positions[s, 0] - positions[d, 0]
+            dy = positions[s, 1] - positions[d, 1]
+            dz = positions[s, 2] - positions[d, 2]
+            v = math.sqrt(dx * dx + dy * dy + dz * dz)
+            y = np.float32(v)
+            if np.float64(y) < v:
+                y = np.nextafter(y, np.float32(np.inf))
+            lengths[slot] = y
 
 
 @njit(cache=True, nogil=True)
@@ -206,12 +198,12 @@ def csr_from_pairs(pairs, n, positions, pair_of_edge=True, lengths=True):
     m = pairs.shape[0]
     indptr = csr_indptr(pairs, n, np.empty(0, np.int32 if 2 * m < 2 ** 31 else np.int64))
     indices = np.empty(2 * m, np.int32)
-    out_lengths = np.empty(2 * m if lengths else 0, np.float32)
     pair_of = np.empty(2 * m if pair_of_edge else 0, np.int32)  # not asked for: None returned
     cuts = _source_cuts(indptr, n)
-    over_cores(len(cuts) - 1, lambda chunk: [csr_fill(pairs, indptr, positions, cuts[i], cuts[i + 1], indices,
-                                                      out_lengths, pair_of) for i in chunk])
-    return (indptr.astype(np.int32, copy=False), indices, out_lengths if lengths else None,
+    over_cores(len(cuts) - 1, lambda chunk: [csr_fill(pairs, indptr, cuts[i], cuts[i + 1], indices, pair_of)
+                                             for i in chunk])
+    indptr = indptr.astype(np.int32, copy=False)
+    return (indptr, indices, fill_lengths(indptr, indices, positions) if lengths else None,
             pair_of if pair_of_edge else None)
 
 

@@ -36,7 +36,7 @@ def draw_map(ax, tmap: TerrainMap, unexplored: bool = True):
     Returns the legend handles and the colour-bar mappable.
     """
     import matplotlib.pyplot as plt
-    from matplotlib.colors import LightSource
+    from matplotlib.colors import LightSource, to_rgb
     from matplotlib.patches import Patch
 
     v = tmap.voxels
@@ -50,8 +50,6 @@ def draw_map(ax, tmap: TerrainMap, unexplored: bool = True):
                    dx=v.cell_m * step, dy=v.cell_m * step, vmin=np.nanmin(z) - 0.3 * np.ptp(z), vmax=np.nanmax(z))
     # the cell layers composited here into one image, drawn once (four map-sized images, each
     # resampled and composited by matplotlib, took half of a 1000 x 1000 cell figure's time)
-    from matplotlib.colors import to_rgb
-
     handles = [Patch(color="#c0392b", label="occupied (obstacle)")]
     if unexplored:
         grey = _block_any(v.unexplored, step)

@@ -312,23 +312,6 @@ def in_counted_cells(xy, counts, ox, oy, cell, ny, nx, min_count, out, lo, hi): 
         out[i] = counts[r * nx + c] >= min_count
 
 
-@njit(cache=True, nogil=True)
-def bucket_by_cell(cells, size):  # pragma: no cover (JIT)
-    """(order (L,) int64, start (size + 1,) int64): the returns ``order[start[k]:start[k + 1]]`` lie
-    in cell k (``cells``: each return's flat cell), in their order (a counting sort)."""
-    start = np.zeros(size + 1, np.int64)
-    for i in range(cells.shape[0]):
-        start[cells[i] + 1] += 1
-    for k in range(size):
-        start[k + 1] += start[k]
-    fill = start[:-1].copy()
-    order = np.empty(cells.shape[0], np.int64)
-    for i in range(cells.shape[0]):
-        order[fill[cells[i]]] = i
-        fill[cells[i]] += 1
-    return order, start
-
-
 @njit(cache=True, nogil=True, inline="always")
 def _cell_span(v, r, o, cell, n):  # pragma: no cover (JIT)
     """The cells (first, last) along one axis that hold every coordinate within ``r`` of ``v``
@@ -343,7 +326,8 @@ def near_counts(pts, local, squash, order, start, ox, oy, cell, ny, nx, qx, qy, 
     """Per query (x, y, z x ``squash``), how many of the returns ``pts[local]`` lie within ``r`` with
     their z scaled by ``squash`` (squared distances summed x, y, z, as scipy's k-d tree does),
     counting up to ``stop_at`` (the caller asks "fewer than that?"). ``order``/``start``: the
-    positions in ``local`` bucketed by cell (:func:`bucket_by_cell`)."""
+    positions in ``local`` sorted by cell (:func:`order_by_bucket`) and where each cell's start
+    (``size + 1`` entries)."""
     r2 = r * r
     out = np.zeros(qx.shape[0], np.int64)
     for j in range(qx.shape[0]):

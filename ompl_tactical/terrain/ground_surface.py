@@ -104,14 +104,17 @@ class GroundSurface:
         out[~np.isfinite(out)] = np.nanmean(self.z)
         self.z = out
 
+    def _padded(self) -> tuple[np.ndarray, float]:
+        """(z, shift): the grid padded by a cell of linear extrapolation where it has two rows and
+        columns, and how far before the surface's origin the padded grid starts (0 unpadded)."""
+        if min(self.z.shape) >= 2:
+            return np.pad(self.z, 1, mode="reflect", reflect_type="odd"), self.cell_m
+        return self.z, 0.0
+
     def bilinear_args(self) -> tuple[np.ndarray, float, float, float]:
         """(grid, ox, oy, cell) for :func:`~ompl_tactical.terrain._grid_kernels.bilinear`, whose
-        value at a point is :meth:`height_at`'s (the grid padded by a cell of linear
-        extrapolation where it has two rows and columns)."""
-        z, shift = self.z, 0.0
-        if min(z.shape) >= 2:
-            z = np.pad(z, 1, mode="reflect", reflect_type="odd")
-            shift = self.cell_m  # the padded grid starts a cell before the surface's origin
+        value at a point is :meth:`height_at`'s (on the padded grid)."""
+        z, shift = self._padded()
         return (np.ascontiguousarray(z, np.float64), float(self.origin[0] - shift), float(self.origin[1] - shift),
                 float(self.cell_m))
 
@@ -125,11 +128,7 @@ class GroundSurface:
             from ._grid_kernels import bilinear_many
 
             return bilinear_many(*self.bilinear_args(), xy[:, 0], xy[:, 1])
-        z = self.z
-        shift = 0.0
-        if min(z.shape) >= 2:
-            z = np.pad(z, 1, mode="reflect", reflect_type="odd")
-            shift = self.cell_m  # the padded grid starts a cell before the surface's origin
+        z, shift = self._padded()
         from scipy import ndimage
 
         f = (xy - self.origin) / self.cell_m + (0.5 if shift else -0.5)

@@ -190,9 +190,13 @@ def low_outliers(pts: np.ndarray, z_centred: np.ndarray, flat: np.ndarray, grid:
         # the local returns bucketed by cell, each query scanning the cells in reach, reading the
         # returns in place (a city's 1.5 M local returns made two k-d trees per round, 2 s of a 10 M
         # point tile's 9 s, and copies of them: 50 bytes a local return)
-        from ._segmentation_kernels import bucket_by_cell, near_counts, vouching_shares
+        from ._segmentation_kernels import near_counts, order_by_bucket, vouching_shares
 
-        order, start = bucket_by_cell(flat[local_index], grid.size)
+        cells = flat[local_index]
+        start = np.zeros(grid.size + 1, np.int64)
+        np.cumsum(np.bincount(cells, minlength=grid.size), out=start[1:])
+        order = order_by_bucket(cells, start[:-1], np.empty(0, np.int64))
+        del cells
         (ox, oy), (ny, nx) = grid.origin, grid.shape
         count = near_counts(pts, local_index, squash, order, start, ox, oy, grid.cell_m, ny, nx, pts[cand, 0],
                             pts[cand, 1], pts[cand, 2] * squash, radius, 3)
