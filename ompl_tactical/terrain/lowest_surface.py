@@ -177,12 +177,18 @@ def low_outliers(pts: np.ndarray, z_centred: np.ndarray, flat: np.ndarray, grid:
     cells = np.isfinite(zm) & (near <= 1)
     if not cells.any():
         return out
-    cand = cells.reshape(-1)[flat] & (z_centred <= zmin[flat])
-    cand = np.flatnonzero(cand if usable is None else cand & usable)
     reach = int(np.ceil(15.0 / grid.cell_m))
     around = ndimage.maximum_filter(cells, size=2 * reach + 1, mode="constant", cval=False)
-    in_reach = around.reshape(-1)[flat]
-    local_index = np.flatnonzero(in_reach if usable is None else in_reach & usable)  # ascending
+    if len(pts) >= KERNEL_MIN_POINTS:  # test 1's lowest returns and the local ones in one pass
+        from ._segmentation_kernels import outlier_candidates
+
+        cand, local_index = outlier_candidates(flat, z_centred, zmin, cells.reshape(-1), around.reshape(-1),
+                                               np.ones(len(pts), np.bool_) if usable is None else usable)
+    else:
+        cand = cells.reshape(-1)[flat] & (z_centred <= zmin[flat])
+        cand = np.flatnonzero(cand if usable is None else cand & usable)
+        in_reach = around.reshape(-1)[flat]
+        local_index = np.flatnonzero(in_reach if usable is None else in_reach & usable)  # ascending
     squash = 4.0
     radius = 5.0 * max(spacing_m, 1.0)
     kernels = len(local_index) >= KERNEL_MIN_POINTS
