@@ -5,7 +5,7 @@ from ompl_tactical.config import VehicleConfig
 from ompl_tactical.pointcloud import prepare_cloud
 from ompl_tactical.terrain import build_terrain_map
 from ompl_tactical.terrain._traversability_kernels import heading_bin
-from ompl_tactical.terrain.footprint import HEADING_BINS, FootprintGrid
+from ompl_tactical.terrain.footprint import HEADING_BINS, FootprintGrid, voxel_objects
 
 pytest.importorskip("fcl")
 
@@ -201,3 +201,30 @@ def test_box_poses_are_rotations_along_the_terrain_normal_and_heading():
     assert (np.einsum("kbi,bi->kb", x, fwd) > 0).all()  # forward, and in the plane of the heading and the normal
     coplanar = np.linalg.det(np.stack([x, np.broadcast_to(fwd, x.shape), R[:, :, :, 2]], axis=3))
     assert np.allclose(coplanar, 0.0, atol=1e-12)
+
+
+def test_voxel_objects_sharing_one_geometry_outlive_each_other_and_its_name():
+    """Regression (python-fcl's lifetimes): the voxel cubes share one ``fcl.Box``; objects freed
+    before the others, and the geometry's last Python name gone, leave the rest usable, each
+    where it was put (box-box answers as with one geometry per cube)."""
+    import gc
+
+    import fcl
+
+    rng = np.random.default_rng(3)
+    centres = rng.uniform(-3, 3, size=(400, 3))
+    objects = voxel_objects(centres, 0.2)
+    assert [tuple(o.getTranslation()) for o in objects[:3]] == [tuple(c) for c in centres[:3]]
+    del objects[::2]
+    gc.collect()
+    probe = fcl.CollisionObject(fcl.Box(1.0, 1.0, 1.0), fcl.Transform())
+    request = fcl.CollisionRequest()
+    kept = centres[1::2]
+    for obj, centre in zip(objects, kept):
+        separate = fcl.CollisionObject(fcl.Box(0.2, 0.2, 0.2), fcl.Transform(centre))
+        assert fcl.collide(probe, obj, request, fcl.CollisionResult()) == \
+            fcl.collide(probe, separate, request, fcl.CollisionResult())
+    hits = sum(fcl.collide(probe, o, request, fcl.CollisionResult()) for o in objects)
+    assert hits == int(np.sum(np.all(np.abs(kept) <= 0.6, axis=1)))  # boxes of 1 m and 0.2 m touch within 0.6
+    del objects
+    gc.collect()

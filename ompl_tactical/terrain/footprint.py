@@ -30,7 +30,7 @@ import numpy as np
 from .._signals import DeferredSignals
 from ..config import VehicleConfig
 
-__all__ = ["FootprintGrid", "HEADING_BINS", "clearance_grid"]
+__all__ = ["FootprintGrid", "HEADING_BINS", "clearance_grid", "voxel_objects"]
 
 HEADING_BINS = 8
 
@@ -106,7 +106,7 @@ class FootprintGrid:
 
         # only obstacle voxels near the cells FCL is asked about can touch a box there
         near = _near_band(pts, centres[ask_cells], outer + 1.0)
-        objs = [fcl.CollisionObject(fcl.Box(voxel, voxel, voxel), fcl.Transform(p)) for p in pts[near]]
+        objs = voxel_objects(pts[near], voxel)
         manager = fcl.DynamicAABBTreeCollisionManager()
         manager.registerObjects(objs)
         manager.setup()
@@ -125,6 +125,25 @@ class FootprintGrid:
                     checks += 1
         deferred.raise_if_any()
         return cls(valid, checks, n_band, clear, decided)
+
+
+def voxel_objects(centres: np.ndarray, voxel_m: float) -> list:
+    """FCL collision objects of cubes of side ``voxel_m`` at ``centres`` (K, 3), sharing one
+    ``fcl.Box`` geometry and placed by ``setTranslation`` (an ``fcl.Transform`` built from each
+    numpy row costs more than the object: 180 k voxels of a 10 M point park took 0.39 s, 0.25 s
+    this way). python-fcl keeps the shared geometry alive while any object refers to it and
+    never deletes it from an object (tested: objects outliving the others and the geometry's
+    own name)."""
+    import fcl
+
+    cube = fcl.Box(voxel_m, voxel_m, voxel_m)
+    identity = fcl.Transform()
+    objects = []
+    for centre in centres:
+        obj = fcl.CollisionObject(cube, identity)
+        obj.setTranslation(centre)
+        objects.append(obj)
+    return objects
 
 
 def _box_poses(centres_xy: np.ndarray, ground: np.ndarray, normals: np.ndarray, angles: np.ndarray,
