@@ -205,17 +205,17 @@ def _orient(xy, a, b, px, py):  # pragma: no cover (JIT)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def triangles_at_centres(xy, triangles, ox, oy, cell, ny, nx):  # pragma: no cover (JIT)
-    """(ny * nx,) int64: the triangle (row of ``triangles``, indices into the (V, 2) ``xy``)
-    holding each cell centre, -1 where none does; a centre on an edge or vertex shared by
-    several goes to the lowest-numbered of them.
+def triangles_at_centres(xy, triangles, ox, oy, cell, ny, nx, t_lo, t_hi, out):  # pragma: no cover (JIT)
+    """Into ``out`` ((ny * nx,) int64, -1 where not yet found): the triangle (row of ``triangles``,
+    indices into the (V, 2) ``xy``) among rows ``t_lo``..``t_hi - 1`` holding each cell centre;
+    a centre on an edge or vertex shared by several goes to the lowest-numbered of them (so
+    two ranges, the lower one's answer taken where it has one, give the answer of both).
 
     Each triangle scans the centres in its bounding box. Every edge's side test is evaluated
     with its vertices in index order and its sign flipped per triangle, so the two triangles
     sharing an edge see exactly opposite values: no centre falls between them.
     """
-    out = np.full(ny * nx, -1, np.int64)
-    for t in range(len(triangles)):
+    for t in range(t_lo, t_hi):
         v0, v1, v2 = triangles[t, 0], triangles[t, 1], triangles[t, 2]
         area = _orient(xy, v0, v1, xy[v2, 0], xy[v2, 1])
         if area == 0.0:
@@ -249,4 +249,3 @@ def triangles_at_centres(xy, triangles, ox, oy, cell, ny, nx):  # pragma: no cov
                         break
                 if inside:
                     out[k] = t
-    return out

@@ -161,11 +161,23 @@ class TerrainMesh:
         """
         key = (float(grid.origin[0]), float(grid.origin[1]), float(grid.cell_m), *map(int, grid.shape))
         if key not in self._cells:
+            from .._parallel import over_cores
             from ._grid_kernels import triangles_at_centres
 
-            prim = triangles_at_centres(np.ascontiguousarray(self.vertices[:, :2]),
-                                        np.ascontiguousarray(self.triangles, dtype=np.int64),
-                                        key[0], key[1], key[2], key[3], key[4])
+            xy = np.ascontiguousarray(self.vertices[:, :2])
+            tri = np.ascontiguousarray(self.triangles, dtype=np.int64)
+            size = key[3] * key[4]
+            # one range of triangles per core, each into its own answer; the lower range's
+            # answer is taken where it has one (its triangles are the lower-numbered)
+            def found_by(r: range) -> np.ndarray:
+                out = np.full(size, -1, np.int64)
+                triangles_at_centres(xy, tri, key[0], key[1], key[2], key[3], key[4], r.start, r.stop, out)
+                return out
+
+            parts = over_cores(len(tri), found_by)
+            prim = parts[-1] if parts else np.full(size, -1, np.int64)
+            for lower in reversed(parts[:-1]):
+                prim = np.where(lower >= 0, lower, prim)
             self._cells = {key: (prim, self._plane_height(grid.flat_centres(), prim))}
         return self._cells[key]
 
