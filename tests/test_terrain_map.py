@@ -149,6 +149,14 @@ def test_locate_cells_finds_every_centre_in_its_triangle(lattice):
     assert not (o3d_prim >= 0)[~found].any()  # a ray can miss on an edge or vertex; this cannot
     np.testing.assert_allclose(z[both], o3d_z[both], atol=1e-5)
     assert mesh.locate_cells(grid)[0] is prim
+    # found in one range of triangles per core: the answer of one range holding them all
+    # (on the lattice, centres on shared edges and vertices: the lowest-numbered triangle)
+    from ompl_tactical.terrain._grid_kernels import triangles_at_centres
+
+    whole = np.full(grid.size, -1, np.int64)
+    triangles_at_centres(np.ascontiguousarray(mesh.vertices[:, :2]), mesh.triangles.astype(np.int64),
+                         *grid.origin, grid.cell_m, *grid.shape, 0, len(mesh.triangles), whole)
+    np.testing.assert_array_equal(prim, whole)
 
 
 def test_obstacle_distance_matches_brute_force():
