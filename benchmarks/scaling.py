@@ -10,9 +10,11 @@ per size: the seconds of every stage (from terrain.json: read, segmentation, vox
 and incenters, obstacle distances, layer and graph, saving the map), the whole command, its peak
 memory (and, on the next line, the peak by the end of each of the command's stages), and the floor: laspy alone reading the same file into float64 coordinates; then the
 log-log slope of each stage's time against the number of points (1 is linear; n log n over this
-range is about 1.05-1.1).
+range is about 1.05-1.1). ``--repeat N`` runs each `terrain` (and the floor) N times back to back and
+keeps the fastest (the machine's speed drifts 10-50 % within an hour; the fastest of a few runs is
+the steadiest figure, as ``timeit`` takes), the peak memory the largest of them.
 
-    python benchmarks/scaling.py [--sizes 1,3,10] [--world-sizes 250,500] [--kind hills] [--format laz|las]
+    python benchmarks/scaling.py [--sizes 1,3,10] [--world-sizes 250,500] [--kind hills] [--format laz|las] [--repeat 1]
 """
 
 from __future__ import annotations
@@ -56,6 +58,13 @@ def _terrain(cloud: str, out: Path, config: Path | None = None) -> dict:
             "nodes": meta["nodes"], "stage_peaks": meta.get("peak_rss_gb", {})}
 
 
+def _fastest(runs: list[dict]) -> dict:
+    """The run with the shortest wall time, with the largest peak memory of all of them."""
+    best = dict(min(runs, key=lambda r: r["wall"]))
+    best["peak_gb"] = max(r["peak_gb"] for r in runs)
+    return best
+
+
 def _peaks(r: dict) -> str:
     return "    peak GB by the end of: " + ", ".join(f"{k} {g:.2f}" for k, g in r["stage_peaks"].items())
 
@@ -75,7 +84,10 @@ def main(argv=None) -> int:
     ap.add_argument("--kind", default="hills", help="airborne relief (world/airborne.py AIRBORNE_KINDS)")
     ap.add_argument("--density", type=float, default=10.0, help="points per m^2")
     ap.add_argument("--format", choices=("laz", "las"), default="laz", help="the tiles' file format")
+    ap.add_argument("--repeat", type=int, default=1, help="runs of each command; the fastest is kept")
     args = ap.parse_args(argv)
+    if args.repeat < 1:
+        ap.error(f"--repeat must be >= 1, got {args.repeat}")
     from ompl_tactical.pointcloud import write_cloud
     from ompl_tactical.world.airborne import airborne_scene
 
@@ -90,8 +102,8 @@ def main(argv=None) -> int:
             n = len(cloud)
             path = write_cloud(tmp / f"tile{m:g}.{args.format}", cloud)
             del cloud
-            floor = _floor(path)
-            r = _terrain(str(path), tmp / f"t{m:g}")
+            floor = min(_floor(path) for _ in range(args.repeat))
+            r = _fastest([_terrain(str(path), tmp / f"t{m:g}") for _ in range(args.repeat)])
             print(_row(f"{args.kind} {side:.0f} m {args.format}", n, r, floor), flush=True)
             print(_peaks(r), flush=True)
             sizes.append(n)
@@ -104,7 +116,7 @@ def main(argv=None) -> int:
             k = side / 500.0  # r0 and the goal offset scaled with the world (they must lie inside it)
             cfg.write_text(f"world:\n  size_m: {side}\n  start_xy_m: [{60 * k:g}, {150 * k:g}]\n"
                            f"  goal_offset_m: [{376 * k:g}, {184 * k:g}]\n")
-            r = _terrain("builtin", tmp / f"w{side:g}", cfg)
+            r = _fastest([_terrain("builtin", tmp / f"w{side:g}", cfg) for _ in range(args.repeat)])
             print(_row(f"builtin {side:.0f} m", r["nodes"], r, None) + "   (nodes, not points)", flush=True)
             print(_peaks(r), flush=True)
     if len(sizes) >= 2:
