@@ -94,6 +94,7 @@ def _lattice_route(monkeypatch, cores: int, strips_from: int | None = None) -> l
     monkeypatch.setattr(P, "core_count", lambda: cores)
     if strips_from is not None:
         monkeypatch.setattr(D, "PARALLEL_MIN_VERTICES", strips_from)
+        monkeypatch.setattr(D, "OPEN_PARALLEL_MIN_VERTICES", strips_from)
     calls: list = []
     real = D._qhull
     monkeypatch.setattr(D, "_qhull", lambda p: calls.append(len(p)) or real(p))

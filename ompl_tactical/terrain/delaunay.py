@@ -33,7 +33,8 @@ a diagonal, and each of the two triangles is *certified* when its circumcircle h
 circles wider than three cells are left alone): a triangle whose circle is empty of every node is a
 Delaunay triangle of the whole set. A node whose certified triangles close its fan (their angles
 sum to 2 pi) has no other triangle. The nodes whose fans stay open (along voids, the map's edge,
-where a sparse survey left nodes off-centre) go to Qhull (in strips when they are many), and of
+where a sparse survey left nodes off-centre) go to Qhull (in strips from
+:data:`OPEN_PARALLEL_MIN_VERTICES` of them), and of
 its triangles those whose circle holds no node of the whole set clearly inside are kept, the
 certified ones skipped. Every Delaunay triangle of the whole set is found once: either certified,
 or all its nodes have open fans, and then, its circle being empty of all nodes, it is a triangle
@@ -50,9 +51,14 @@ import numpy as np
 from .._parallel import core_count, over_cores
 from ..errors import TerrainError
 
-__all__ = ["LATTICE_MIN_VERTICES", "PARALLEL_MIN_VERTICES", "delaunay_triangles"]
+__all__ = ["LATTICE_MIN_VERTICES", "OPEN_PARALLEL_MIN_VERTICES", "PARALLEL_MIN_VERTICES", "delaunay_triangles"]
 
 PARALLEL_MIN_VERTICES = 500_000
+#: The lattice route's open-fan nodes go to Qhull in strips from this many on: they lie along voids
+#: and edges, where one Qhull is slowest (a 10 M point park tile's 121 k: 1.1-1.5 s at once, 0.7 s
+#: in strips on two cores; 51 k of a hills tile: 0.29 s against 0.18-0.27, and the built-in
+#: world's 36 k stay with one Qhull and its order)
+OPEN_PARALLEL_MIN_VERTICES = 100_000
 LATTICE_MIN_VERTICES = 50_000  # smaller maps: one Qhull, in Qhull's order, as before the lattice route
 LATTICE_BLOCK_ROWS = 256        # rows of blocks per task of the lattice kernels
 STRIPS_PER_CORE = 2  # run a core's strips one after the other: Qhull's memory (~0.7 kB a node) per strip
@@ -196,7 +202,7 @@ def _on_lattice(xy: np.ndarray, max_edge_m: float, origin: np.ndarray, cell_m: f
     if len(open_nodes) >= 3:
         sub = xy[open_nodes]
         try:
-            if len(sub) >= PARALLEL_MIN_VERTICES and core_count() >= 2:
+            if len(sub) >= OPEN_PARALLEL_MIN_VERTICES and core_count() >= 2:
                 local = _in_strips(sub, max_edge_m, core_count() * STRIPS_PER_CORE)
             else:
                 local = _qhull(sub).astype(np.int64)
