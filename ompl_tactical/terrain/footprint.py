@@ -89,10 +89,10 @@ class FootprintGrid:
         ask = np.zeros((len(rows), bins), bool)
         ask[ok] = True
         decided = 0
+        half = np.array([0.5 * vehicle.length_m, 0.5 * vehicle.width_m, 0.5 * h])  # the box's half sides
         if bounds:  # what the face axes and the inscribed ball decide (_footprint_kernels)
             from ._footprint_kernels import COLLIDES, UNDECIDED
 
-            half = np.array([0.5 * vehicle.length_m, 0.5 * vehicle.width_m, 0.5 * h])
             verdict = _bound_verdicts(rots, poses, np.flatnonzero(ok), half, pts, voxel)
             known = ask & (verdict != UNDECIDED)
             k, b = np.nonzero(known)
@@ -104,8 +104,11 @@ class FootprintGrid:
             return cls(valid, 0, n_band, clear, decided)
         import fcl
 
-        # only obstacle voxels near the cells FCL is asked about can touch a box there
-        near = _near_band(pts, centres[ask_cells], outer + 1.0)
+        # only obstacle voxels whose bounding ball meets the box's, about its centre at a cell FCL
+        # is asked about (every heading turns the box about that centre), can touch it: 3-D, so
+        # the canopy over the band is left out (a 10 M point park: 180 k -> 28 k voxels)
+        reach = float(np.linalg.norm(half)) + 0.5 * np.sqrt(3.0) * voxel + 0.01
+        near = _near_band(pts, poses[ask_cells], reach)
         objs = voxel_objects(pts[near], voxel)
         manager = fcl.DynamicAABBTreeCollisionManager()
         manager.registerObjects(objs)
@@ -186,10 +189,11 @@ def _bound_verdicts(rots: np.ndarray, poses: np.ndarray, cells: np.ndarray, half
 
 
 def _near_band(points: np.ndarray, centres: np.ndarray, radius: float) -> np.ndarray:
+    """(N,) bool: the ``points`` within ``radius`` of one of the ``centres`` (both (., 3))."""
     from scipy.spatial import cKDTree
 
     from .._parallel import tree_query
 
-    d, _ = tree_query(cKDTree(centres), np.ascontiguousarray(points[:, :2]), k=1, distance_upper_bound=radius)
+    d, _ = tree_query(cKDTree(centres), np.ascontiguousarray(points), k=1, distance_upper_bound=radius)
     return np.isfinite(d)
 
