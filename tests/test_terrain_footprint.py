@@ -76,6 +76,26 @@ def test_voxel_bounds_give_the_table_fcl_gives(seed):
         assert 0 < every.valid.sum() < every.valid.size
 
 
+@pytest.mark.parametrize("seed", [0, 1])
+def test_fcl_sees_every_voxel_that_can_touch_an_asked_pose(monkeypatch, seed):
+    """FCL is given only the voxels whose bounding ball meets the box's about an asked pose: the
+    same table as with every obstacle voxel registered (tilted, bumpy ground; walls, poles and
+    boulders up to 3 m high, whose tops the 3-D test leaves out)."""
+    from ompl_tactical.terrain import footprint
+
+    tmap = _rough_map(seed)
+    counts = []
+    real = footprint.voxel_objects
+    monkeypatch.setattr(footprint, "voxel_objects", lambda c, v: counts.append(len(c)) or real(c, v))
+    for vehicle in (VehicleConfig(), VehicleConfig(length_m=4.5, width_m=2.4, height_m=2.2)):
+        near = FootprintGrid.build(tmap, vehicle, bounds=False)
+        with monkeypatch.context() as m:
+            m.setattr(footprint, "_near_band", lambda points, centres, radius: np.ones(len(points), bool))
+            every = FootprintGrid.build(tmap, vehicle, bounds=False)
+        assert np.array_equal(near.valid, every.valid) and near.fcl_checks == every.fcl_checks > 0
+        assert 0 < counts[-2] < counts[-1] == len(tmap.distance.points)
+
+
 def test_box_verdicts_agree_with_fcl_pair_by_pair():
     """Each decided (pose, voxel) verdict of the kernel is FCL's own answer for that pair."""
     import fcl
