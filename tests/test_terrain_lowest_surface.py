@@ -38,6 +38,32 @@ def test_push_pull_keeps_data_and_stays_within_it(ny, nx, keep, seed):
     assert out.min() >= z[known].min() - 1e-9 and out.max() <= z[known].max() + 1e-9
 
 
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 70), st.integers(1, 70), st.floats(-6, 6), st.integers(0, 2**31 - 1))
+def test_upsampling_kernel_is_map_coordinates_bit_for_bit(ny, nx, scale, seed):
+    """The push-pull's read-back of a coarse level, numba kernel (large grids) against scipy's
+    ``map_coordinates`` (order 1, mode nearest): the same bits, odd and even sizes, borders."""
+    from scipy import ndimage
+
+    from ompl_tactical.terrain._grid_kernels import upsampled_twice
+
+    coarse = np.random.default_rng(seed).normal(size=((ny + 1) // 2, (nx + 1) // 2)) * 10.0 ** scale
+    gy, gx = np.meshgrid((np.arange(ny) + 0.5) / 2 - 0.5, (np.arange(nx) + 0.5) / 2 - 0.5, indexing="ij")
+    ref = ndimage.map_coordinates(coarse, [gy, gx], order=1, mode="nearest")
+    assert np.array_equal(upsampled_twice(coarse, ny, nx), ref)
+
+
+def test_push_pull_fills_the_same_with_either_read_back(monkeypatch):
+    from ompl_tactical.terrain import lowest_surface
+
+    rng = np.random.default_rng(4)
+    z = np.where(rng.random((301, 257)) < 0.6, np.nan, rng.normal(0, 3, (301, 257)))
+    monkeypatch.setattr(lowest_surface, "UPSAMPLE_KERNEL_CELLS", 10 ** 12)
+    scipy_route = fill_push_pull(z)
+    monkeypatch.setattr(lowest_surface, "UPSAMPLE_KERNEL_CELLS", 1)
+    assert np.array_equal(fill_push_pull(z), scipy_route)
+
+
 def test_push_pull_follows_a_plane_away_from_the_edge():
     """Not exact (a block's mean is not at its centre when part of it is empty), but close:
     on a 25 deg plane with 70 % of the cells empty, 0.08 m mean and 0.54 m worst error."""

@@ -249,3 +249,34 @@ def triangles_at_centres(xy, triangles, ox, oy, cell, ny, nx, t_lo, t_hi, out): 
                         break
                 if inside:
                     out[k] = t
+
+
+@njit(cache=True, nogil=True)
+def upsampled_twice(coarse, ny, nx):  # pragma: no cover (JIT)
+    """(ny, nx): ``coarse`` (ceil(ny / 2), ceil(nx / 2)) read back bilinearly at the centres of
+    cells half its size (fine cell i at coarse coordinate (i + 0.5) / 2 - 0.5), the border cells
+    clamped: ``ndimage.map_coordinates(coarse, ..., order=1, mode="nearest")`` bit for bit (its
+    four terms value x y-weight x x-weight, summed in the same order; tested), without the two
+    (ny, nx) coordinate grids it is given."""
+    cy, cx = coarse.shape
+    out = np.empty((ny, nx))
+    for r in range(ny):
+        y = (r + 0.5) / 2 - 0.5
+        fy = math.floor(y)
+        ty = y - fy
+        y0 = min(max(int(fy), 0), cy - 1)
+        y1 = min(max(int(fy) + 1, 0), cy - 1)
+        wy0 = 1.0 - ty
+        for c in range(nx):
+            x = (c + 0.5) / 2 - 0.5
+            fx = math.floor(x)
+            tx = x - fx
+            x0 = min(max(int(fx), 0), cx - 1)
+            x1 = min(max(int(fx) + 1, 0), cx - 1)
+            acc = 0.0
+            acc += coarse[y0, x0] * wy0 * (1.0 - tx)
+            acc += coarse[y0, x1] * wy0 * tx
+            acc += coarse[y1, x0] * ty * (1.0 - tx)
+            acc += coarse[y1, x1] * ty * tx
+            out[r, c] = acc
+    return out

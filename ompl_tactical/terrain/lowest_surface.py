@@ -25,6 +25,10 @@ import numpy as np
 
 from .grid import KERNEL_MIN_POINTS, Grid
 
+#: From this many cells :func:`fill_push_pull` reads its coarse levels back with a numba kernel
+#: (``map_coordinates``' values bit for bit; 81 -> 13 ms at 1000 x 1000 cells; smaller grids need no numba)
+UPSAMPLE_KERNEL_CELLS = 100_000
+
 __all__ = ["cell_minimum", "fill_push_pull", "progressive_opening", "opening_grade", "low_outliers", "shifted"]
 
 
@@ -67,8 +71,13 @@ def fill_push_pull(z: np.ndarray) -> np.ndarray:
     wc = w.reshape(w.shape[0] // 2, 2, w.shape[1] // 2, 2).sum(axis=(1, 3))
     vc = v.reshape(v.shape[0] // 2, 2, v.shape[1] // 2, 2).sum(axis=(1, 3))
     coarse = fill_push_pull(np.where(wc > 0, vc / np.maximum(wc, 1e-300), np.nan))
-    gy, gx = np.meshgrid((np.arange(ny) + 0.5) / 2 - 0.5, (np.arange(nx) + 0.5) / 2 - 0.5, indexing="ij")
-    up = ndimage.map_coordinates(coarse, [gy, gx], order=1, mode="nearest")
+    if ny * nx >= UPSAMPLE_KERNEL_CELLS:  # the same values, 6x faster, no coordinate grids
+        from ._grid_kernels import upsampled_twice
+
+        up = upsampled_twice(coarse, ny, nx)
+    else:
+        gy, gx = np.meshgrid((np.arange(ny) + 0.5) / 2 - 0.5, (np.arange(nx) + 0.5) / 2 - 0.5, indexing="ij")
+        up = ndimage.map_coordinates(coarse, [gy, gx], order=1, mode="nearest")
     return np.where(known, z, up)
 
 
