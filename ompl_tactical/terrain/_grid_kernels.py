@@ -251,6 +251,15 @@ def triangles_at_centres(xy, triangles, ox, oy, cell, ny, nx, t_lo, t_hi, out): 
                     out[k] = t
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _half_cell_source(i, n):  # pragma: no cover (JIT)
+    """Where fine cell ``i`` reads a coarse grid of ``n`` cells along one axis: the two coarse
+    cells (clamped to the grid) and the weight of the second, at coordinate (i + 0.5) / 2 - 0.5."""
+    u = (i + 0.5) / 2 - 0.5
+    fu = math.floor(u)
+    return min(max(int(fu), 0), n - 1), min(max(int(fu) + 1, 0), n - 1), u - fu
+
+
 @njit(cache=True, nogil=True)
 def upsampled_twice(coarse, ny, nx):  # pragma: no cover (JIT)
     """(ny, nx): ``coarse`` (ceil(ny / 2), ceil(nx / 2)) read back bilinearly at the centres of
@@ -261,18 +270,10 @@ def upsampled_twice(coarse, ny, nx):  # pragma: no cover (JIT)
     cy, cx = coarse.shape
     out = np.empty((ny, nx))
     for r in range(ny):
-        y = (r + 0.5) / 2 - 0.5
-        fy = math.floor(y)
-        ty = y - fy
-        y0 = min(max(int(fy), 0), cy - 1)
-        y1 = min(max(int(fy) + 1, 0), cy - 1)
+        y0, y1, ty = _half_cell_source(r, cy)
         wy0 = 1.0 - ty
         for c in range(nx):
-            x = (c + 0.5) / 2 - 0.5
-            fx = math.floor(x)
-            tx = x - fx
-            x0 = min(max(int(fx), 0), cx - 1)
-            x1 = min(max(int(fx) + 1, 0), cx - 1)
+            x0, x1, tx = _half_cell_source(c, cx)
             acc = 0.0
             acc += coarse[y0, x0] * wy0 * (1.0 - tx)
             acc += coarse[y0, x1] * wy0 * tx
