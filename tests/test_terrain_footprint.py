@@ -202,16 +202,19 @@ def test_a_signal_recorded_in_the_last_cell_is_raised_as_its_own_handler_would(m
 
 def test_box_poses_are_rotations_along_the_terrain_normal_and_heading():
     """The vectorised poses of the FCL box: proper rotations, body z the terrain normal, body x
-    the heading bin's direction projected on the terrain plane; no pose where the normal is unknown."""
+    the heading bin's direction projected on the terrain plane; no pose where the normal or the
+    ground height is unknown (so no NaN centre reaches the voxel selection's k-d tree)."""
     from ompl_tactical.terrain.footprint import _box_poses
 
     rng = np.random.default_rng(5)
     n = rng.normal([0, 0, 1], 0.3, (200, 3))
     n /= np.linalg.norm(n, axis=1)[:, None]
     n[7] = np.nan
+    ground = rng.uniform(0, 5, 200)
+    ground[11] = np.nan
     angles = np.arange(8) * np.pi / 8
-    rots, centres, ok = _box_poses(rng.uniform(0, 50, (200, 2)), rng.uniform(0, 5, 200), n, angles, 0.9)
-    assert not ok[7] and ok.sum() == 199
+    rots, centres, ok = _box_poses(rng.uniform(0, 50, (200, 2)), ground, n, angles, 0.9)
+    assert not ok[7] and not ok[11] and ok.sum() == 198 and np.isfinite(centres[ok]).all()
     R = rots[ok]
     eye = np.einsum("kbji,kbjl->kbil", R, R)
     assert np.allclose(eye, np.eye(3), atol=1e-12) and np.allclose(np.linalg.det(R), 1.0)

@@ -152,10 +152,11 @@ def voxel_objects(centres: np.ndarray, voxel_m: float) -> list:
 def _box_poses(centres_xy: np.ndarray, ground: np.ndarray, normals: np.ndarray, angles: np.ndarray,
                lift_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The box's rotation (K, B, 3, 3) and centre (K, 3) at each band cell, and where a pose exists
-    (K,) (a finite terrain normal): body z along the normal, body x the heading projected on the
-    terrain, the centre ``lift_m`` above the ground along the normal; all cells at once."""
+    (K,) (a finite terrain normal and height): body z along the normal, body x the heading
+    projected on the terrain, the centre ``lift_m`` above the ground along the normal; all cells
+    at once."""
     n = np.asarray(normals, np.float64)
-    ok = np.isfinite(n).all(axis=1)
+    ok = np.isfinite(n).all(axis=1) & np.isfinite(ground)
     n = np.where(ok[:, None], n, [0.0, 0.0, 1.0])
     centre = np.column_stack([centres_xy[:, 0], centres_xy[:, 1], ground]) + n * lift_m
     fwd = np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], axis=1)  # (B, 3)
