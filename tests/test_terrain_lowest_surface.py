@@ -24,6 +24,33 @@ def test_cell_minimum():
     assert masked[0] == 3.0 and masked[2] == 5.0
 
 
+@settings(max_examples=30, deadline=None)
+@given(st.integers(1, 3000), st.integers(1, 60), st.booleans(), st.integers(0, 2**31 - 1))
+def test_cell_minimum_per_core_is_the_one_pass_answer(n, cells, masked, seed):
+    """The kernel route (one range of points per core, merged) is one kernel pass over all the
+    points bit for bit (ties between +0.0 and -0.0 included: the earlier point's kept) and
+    numpy's minimum.at in value (which keeps the later of two equal ones)."""
+    from ompl_tactical.terrain import lowest_surface
+    from ompl_tactical.terrain._grid_kernels import masked_cell_min
+
+    rng = np.random.default_rng(seed)
+    z = rng.choice(np.array([-0.0, 0.0, 1.5, -2.25, 3.0]), n) + np.where(rng.random(n) < 0.3, rng.normal(size=n), 0.0)
+    flat = rng.integers(0, cells, n)
+    mask = rng.random(n) < 0.7 if masked else None
+    numpy_route = cell_minimum(z, flat, cells, mask)
+    default = lowest_surface.KERNEL_MIN_POINTS
+    try:
+        lowest_surface.KERNEL_MIN_POINTS = 1
+        kernel_route = cell_minimum(z, flat, cells, mask)
+    finally:
+        lowest_surface.KERNEL_MIN_POINTS = default
+    one_pass = np.full(cells, np.inf)
+    masked_cell_min(one_pass, flat, z, np.ones(n, bool) if mask is None else mask)
+    one_pass[~np.isfinite(one_pass)] = np.nan
+    assert np.array_equal(kernel_route.view(np.int64), one_pass.view(np.int64))
+    assert np.array_equal(kernel_route, numpy_route, equal_nan=True)
+
+
 @given(st.integers(3, 40), st.integers(3, 40), st.floats(0.05, 0.95), st.integers(0, 2**31 - 1))
 def test_push_pull_keeps_data_and_stays_within_it(ny, nx, keep, seed):
     """Known cells keep their values; filled ones are convex blends of known ones (a

@@ -398,34 +398,24 @@ def face_candidates(cand, cell_of_point, z, hi, lo, margin, rise):  # pragma: no
 
 
 @njit(cache=True, nogil=True)
-def _outlier_pass(cell_of_point, z, zmin, lone_cell, in_reach, usable, cand, local, write):  # pragma: no cover
-    """One pass of :func:`outlier_candidates`: the counts, and with ``write`` the indices."""
-    a = 0
-    b = 0
-    for i in range(z.shape[0]):
+def outlier_pass(cell_of_point, z, zmin, lone_cell, in_reach, usable, lo, hi, cand, local, a, b, write):  # pragma: no cover
+    """Over returns ``lo``..``hi - 1``: the usable returns that are the lowest (``z <= zmin``) of
+    a cell ``lone_cell`` marks, and the usable returns of the cells ``in_reach`` marks
+    (:func:`~ompl_tactical.terrain.lowest_surface.low_outliers`' test 1 and tests 2-3's
+    neighbours), counted, and with ``write`` written in ascending order into ``cand`` from ``a``
+    and ``local`` from ``b``: one pass over a range of the cloud, without the NumPy expression's
+    (N,) gathers and masks. Returns the two counts."""
+    na = 0
+    nb = 0
+    for i in range(lo, hi):
         if usable[i]:
             k = cell_of_point[i]
             if lone_cell[k] and z[i] <= zmin[k]:
                 if write:
-                    cand[a] = i
-                a += 1
+                    cand[a + na] = i
+                na += 1
             if in_reach[k]:
                 if write:
-                    local[b] = i
-                b += 1
-    return a, b
-
-
-@njit(cache=True, nogil=True)
-def outlier_candidates(cell_of_point, z, zmin, lone_cell, in_reach, usable):  # pragma: no cover (JIT)
-    """(candidates, local), both ascending: the usable returns that are the lowest (``z <=
-    zmin``) of a cell ``lone_cell`` marks, and the usable returns of the cells ``in_reach``
-    marks (:func:`~ompl_tactical.terrain.lowest_surface.low_outliers`' tests 1 and 2-3's
-    neighbours): one counting pass and one filling pass, without the NumPy expression's (N,)
-    gathers and masks."""
-    none = np.empty(0, np.int64)
-    n_cand, n_local = _outlier_pass(cell_of_point, z, zmin, lone_cell, in_reach, usable, none, none, False)
-    cand = np.empty(n_cand, np.int64)
-    local = np.empty(n_local, np.int64)
-    _outlier_pass(cell_of_point, z, zmin, lone_cell, in_reach, usable, cand, local, True)
-    return cand, local
+                    local[b + nb] = i
+                nb += 1
+    return na, nb

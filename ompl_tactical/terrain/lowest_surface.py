@@ -36,10 +36,20 @@ def cell_minimum(z: np.ndarray, flat: np.ndarray, size: int, mask: np.ndarray | 
     """(size,) the minimum of ``z`` over the points of each cell (``flat`` their cell
     indices), NaN where a cell holds none (or none with ``mask``)."""
     out = np.full(size, np.inf)
-    if len(z) >= KERNEL_MIN_POINTS:  # one pass, no masked copies
+    if len(z) >= KERNEL_MIN_POINTS:  # one pass per core, no masked copies
+        from .._parallel import over_cores
         from ._grid_kernels import masked_cell_min
 
-        masked_cell_min(out, flat, z, np.ones(len(z), np.bool_) if mask is None else mask)
+        usable = np.ones(len(z), np.bool_) if mask is None else mask
+
+        def minima(r: range) -> np.ndarray:
+            part = out if r.start == 0 else np.full(size, np.inf)
+            masked_cell_min(part, flat[r.start:r.stop], z[r.start:r.stop], usable[r.start:r.stop])
+            return part
+
+        parts = over_cores(len(z), minima)
+        for later in parts[1:]:  # one pass's answer: an earlier minimum kept unless a later one is below it
+            np.copyto(out, later, where=later < out)
     elif mask is None:
         np.minimum.at(out, flat, z)
     else:
@@ -140,6 +150,26 @@ def square_filter(z: np.ndarray, size: int, filter1d) -> np.ndarray:
     return out
 
 
+def _outlier_candidates(flat, z, zmin, lone_cell, in_reach, usable) -> tuple[np.ndarray, np.ndarray]:
+    """(candidates, local) of :func:`low_outliers` (both ascending) by
+    :func:`~ompl_tactical.terrain._segmentation_kernels.outlier_pass` on one range of the cloud
+    per core: counted, then each range written from where the ranges before it end."""
+    from .._parallel import over_cores
+    from ._segmentation_kernels import outlier_pass
+
+    def run(r: range, cand, local, a: int, b: int, write: bool):
+        return outlier_pass(flat, z, zmin, lone_cell, in_reach, usable, r.start, r.stop, cand, local, a, b, write)
+
+    none = np.empty(0, np.int64)
+    offsets, a, b = {}, 0, 0
+    for start, (na, nb) in over_cores(len(z), lambda r: (r.start, run(r, none, none, 0, 0, False))):
+        offsets[start] = (a, b)  # the same ranges both times: over_cores cuts len(z) alike
+        a, b = a + na, b + nb
+    cand, local = np.empty(a, np.int64), np.empty(b, np.int64)
+    over_cores(len(z), lambda r: run(r, cand, local, *offsets[r.start], True))
+    return cand, local
+
+
 def shifted(arr: np.ndarray, dy: int, dx: int, fill: float) -> np.ndarray:
     """out[i, j] = arr[i + dy, j + dx], ``fill`` outside the grid."""
     out = np.full(arr.shape, fill, dtype=arr.dtype)
@@ -188,11 +218,9 @@ def low_outliers(pts: np.ndarray, z_centred: np.ndarray, flat: np.ndarray, grid:
         return out
     reach = int(np.ceil(15.0 / grid.cell_m))
     around = ndimage.maximum_filter(cells, size=2 * reach + 1, mode="constant", cval=False)
-    if len(pts) >= KERNEL_MIN_POINTS:  # test 1's lowest returns and the local ones in one pass
-        from ._segmentation_kernels import outlier_candidates
-
-        cand, local_index = outlier_candidates(flat, z_centred, zmin, cells.reshape(-1), around.reshape(-1),
-                                               np.ones(len(pts), np.bool_) if usable is None else usable)
+    if len(pts) >= KERNEL_MIN_POINTS:  # test 1's lowest returns and the local ones: counted, then written
+        cand, local_index = _outlier_candidates(flat, z_centred, zmin, cells.reshape(-1), around.reshape(-1),
+                                                np.ones(len(pts), np.bool_) if usable is None else usable)
     else:
         cand = cells.reshape(-1)[flat] & (z_centred <= zmin[flat])
         cand = np.flatnonzero(cand if usable is None else cand & usable)
