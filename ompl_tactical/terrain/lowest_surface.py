@@ -180,7 +180,7 @@ def shifted(arr: np.ndarray, dy: int, dx: int, fill: float) -> np.ndarray:
 
 
 def low_outliers(pts: np.ndarray, z_centred: np.ndarray, flat: np.ndarray, grid: Grid, spacing_m: float,
-                 depth_m: float, usable: np.ndarray | None = None) -> np.ndarray:
+                 depth_m: float, usable: np.ndarray | None = None, zmin: np.ndarray | None = None) -> np.ndarray:
     """(N,) bool: returns far below their surroundings and alone there.
 
     Three tests, cheapest first, each on what the last kept:
@@ -198,13 +198,15 @@ def low_outliers(pts: np.ndarray, z_centred: np.ndarray, flat: np.ndarray, grid:
 
     Only the ``usable`` returns (all by default) are looked at, so the caller can run it
     again on what one round left: three lows in one 5 x 5 cells hide each other from test 1
-    until one of them is gone.
+    until one of them is gone. ``zmin``: the cells' minima of the ``usable`` returns
+    (:func:`cell_minimum`), when the caller has them.
     """
     from scipy import ndimage
     from scipy.spatial import cKDTree
 
     out = np.zeros(len(pts), bool)
-    zmin = cell_minimum(z_centred, flat, grid.size, usable)
+    if zmin is None:
+        zmin = cell_minimum(z_centred, flat, grid.size, usable)
     zm = zmin.reshape(grid.shape)
     ground_like = np.where(np.isfinite(zm), zm, np.inf)
     near = np.zeros(zm.shape, np.int16)
@@ -235,11 +237,11 @@ def low_outliers(pts: np.ndarray, z_centred: np.ndarray, flat: np.ndarray, grid:
         # point tile's 9 s, and copies of them: 50 bytes a local return)
         from ._segmentation_kernels import near_counts, order_by_bucket, vouching_shares
 
-        cells = flat[local_index]
+        local_cells = flat[local_index]
         start = np.zeros(grid.size + 1, np.int64)
-        np.cumsum(np.bincount(cells, minlength=grid.size), out=start[1:])
-        order = order_by_bucket(cells, start[:-1], np.empty(0, np.int64))
-        del cells
+        np.cumsum(np.bincount(local_cells, minlength=grid.size), out=start[1:])
+        order = order_by_bucket(local_cells, start[:-1], np.empty(0, np.int64))
+        del local_cells
         (ox, oy), (ny, nx) = grid.origin, grid.shape
         count = near_counts(pts, local_index, squash, order, start, ox, oy, grid.cell_m, ny, nx, pts[cand, 0],
                             pts[cand, 1], pts[cand, 2] * squash, radius, 3)

@@ -210,13 +210,15 @@ class WholeMapSegmenter:
             del slope_x, slope_y, centre
         del tile_of_point  # (N,) arrays are freed once used: 8 bytes a point each (0.8 GB at 100 M)
         usable = np.ones(len(pts), bool)
+        zmin = cell_minimum(z_centred, cell_of_point, grid.size, usable)  # once per set of usable returns
         if c.low_outlier_m > 0:
             for _ in range(self.outlier_rounds):  # a round can uncover lows its neighbours hid
-                found = low_outliers(pts, z_centred, cell_of_point, grid, spacing, c.low_outlier_m, usable)
+                found = low_outliers(pts, z_centred, cell_of_point, grid, spacing, c.low_outlier_m, usable, zmin)
                 if not found.any():
                     break
                 usable &= ~found
-        zmin = cell_minimum(z_centred, cell_of_point, grid.size, usable).reshape(grid.shape)
+                zmin = cell_minimum(z_centred, cell_of_point, grid.size, usable)
+        zmin = zmin.reshape(grid.shape)
         del z_centred
         release_freed_memory()
         # the tiles' ground slope at every cell: steps between cells are measured from it (stage 3)
