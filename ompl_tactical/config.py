@@ -435,7 +435,8 @@ class ExposureConfig:
     ``vantage`` (among ``candidates`` open spots, with probability proportional to the
     square of each one's viewshed: observation posts on key terrain). The evaluation draws
     with ``seed``; the planner's prior (:mod:`ompl_tactical.terrain.visibility`) draws
-    ``prior_candidates`` spots of its own with ``prior_seed`` and never sees the evaluation's.
+    ``prior_candidates`` open spots of its own with ``prior_seed`` and never sees the
+    evaluation's, sweeping their viewsheds on cells of ``prior_cell_m`` (blocks of the map's).
     """
 
     observers: int = 50
@@ -447,8 +448,9 @@ class ExposureConfig:
     seed: int = 0
     threat: str = "uniform"
     candidates: int = 400
-    prior_candidates: int = 200
+    prior_candidates: int = 800
     prior_seed: int = 1
+    prior_cell_m: float = 2.0
 
     def __post_init__(self) -> None:
         _require(isinstance(self.observers, int) and self.observers >= 1, "observers", "an integer >= 1",
@@ -459,7 +461,7 @@ class ExposureConfig:
                      "an integer in [1, 100000]", getattr(self, name))
         _require(isinstance(self.prior_seed, int) and self.prior_seed >= 0, "prior_seed", "an integer >= 0",
                  self.prior_seed)
-        _positive(self, "range_m", "eye_height_m", "target_height_m", "sample_step_m")
+        _positive(self, "range_m", "eye_height_m", "target_height_m", "sample_step_m", "prior_cell_m")
         _require(self.min_clearance_m >= 0, "min_clearance_m", ">= 0", self.min_clearance_m)
         _require(isinstance(self.seed, int), "seed", "an integer", self.seed)
 

@@ -81,7 +81,7 @@ def attach_visibility_prior(layer, points: np.ndarray, config: TacticalConfig, p
 
     e = config.exposure
     model = {k: getattr(e, k) for k in ("threat", "observers", "range_m", "eye_height_m", "target_height_m",
-                                         "prior_candidates", "prior_seed")}
+                                         "min_clearance_m", "prior_candidates", "prior_seed", "prior_cell_m")}
     path = None
     if cache_dir is not None:
         key = hashlib.sha256(json.dumps(dict(model, grid=list(layer.grid.shape)), sort_keys=True).encode()).hexdigest()

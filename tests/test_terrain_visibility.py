@@ -1,5 +1,7 @@
 """Viewsheds, threat models and the visibility prior (issue 16)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -7,7 +9,13 @@ from ompl_tactical._viewshed import draw_observers, threat_weights, viewshed, vi
 from ompl_tactical.config import ExposureConfig
 from ompl_tactical.errors import ConfigError, TacticalError
 from ompl_tactical.terrain import Grid, TraversabilityMap
-from ompl_tactical.terrain.visibility import max_height_surface, visibility_prior
+from ompl_tactical.terrain.visibility import (
+    coarse_surface,
+    fine_from_coarse,
+    max_height_surface,
+    observer_cells,
+    visibility_prior,
+)
 
 
 def _los(surface, ground, r0, c0, r, c, eye, target, cell=1.0, samples=400):
@@ -90,9 +98,12 @@ def test_prior_is_a_probability_deterministic_in_its_seed_and_hides_behind_cover
     wall = np.column_stack([np.full(400, 40.5), np.linspace(0, 59.9, 400), np.full(400, 6.0)])
     surface = max_height_surface(np.vstack([pts, wall]), layer.grid, layer.ground)
     assert surface[:, 40].min() == 6.0 and surface[:, 10].max() == 0.0
-    layer.valid[:, 38:] = False  # observers stand on the open side only
+    layer.d2[:, 38:] = 0.0  # observers stand on the open side only (within 3 m of obstacles there)
     cfg = ExposureConfig(range_m=100.0, prior_candidates=40, prior_seed=3)
     a = visibility_prior(layer, surface, cfg)
+    fine = visibility_prior(layer, surface, dataclasses.replace(cfg, prior_cell_m=1.0))
+    assert fine.probability[:, :35].mean() > 0.95 and fine.probability[:, 43:].mean() < 0.2
+    assert np.abs(fine.probability - a.probability).mean() < 0.05  # 2 m cells: the same field, coarser
     b = visibility_prior(layer, surface, cfg)
     assert np.array_equal(a.probability, b.probability) and a.probability.shape == (60, 60)
     assert 0.0 <= a.probability.min() and a.probability.max() <= 1.0
@@ -102,6 +113,36 @@ def test_prior_is_a_probability_deterministic_in_its_seed_and_hides_behind_cover
     assert a.expected_observers().max() == pytest.approx(a.probability.max() * cfg.observers)
     vantage = visibility_prior(layer, surface, ExposureConfig(threat="vantage", range_m=100.0, prior_candidates=40))
     assert 0.0 <= vantage.probability.min() and vantage.probability.max() <= 1.0 and vantage.rays_per_s > 0
+
+
+def test_prior_observers_stand_where_the_threat_models_observers_may():
+    """Open cells: known ground `min_clearance_m` from obstacles (the evaluation's rule), steep or
+    not; the valid cells only where no cell is that open."""
+    layer = _open_layer(20)
+    layer.d2[:, :5] = 1.0  # beside a hedge
+    layer.valid[10:, :] = False  # too steep to drive, open to stand on
+    layer.known[:, 18:] = False
+    rc = observer_cells(layer, 3.0)
+    assert rc[:, 1].min() == 5 and rc[:, 1].max() == 17 and rc[:, 0].max() == 19
+    assert len(rc) == 20 * 13
+    layer.d2[:] = 1.0
+    assert np.array_equal(observer_cells(layer, 3.0), np.argwhere(layer.valid))
+
+
+def test_coarse_cells_keep_walls_and_read_back_per_block():
+    ground = np.arange(25.0).reshape(5, 5)
+    surface = ground.copy()
+    surface[1, 3] = 100.0  # a thin wall in block (0, 1)
+    ground[4, 3] = np.nan
+    cg, cs = coarse_surface(ground, surface, 2)
+    assert cg.shape == (3, 3) and cs[0, 1] == 100.0 and cg[0, 0] == np.mean([0, 1, 5, 6])
+    assert cg[2, 1] == 22.0 and cg[2, 2] == 24.0 and (cs >= cg).all()  # the NaN cell and the padding left out
+    ground[4, 4] = np.nan
+    assert np.isnan(coarse_surface(ground, surface, 2)[0][2, 2])  # no ground in the block: NaN
+    fine = fine_from_coarse(np.arange(9.0).reshape(3, 3), 2, (5, 5))
+    assert fine.shape == (5, 5) and fine[1, 3] == 1.0 and fine[4, 4] == 8.0
+    g1, s1 = coarse_surface(ground, surface, 1)
+    assert np.array_equal(g1, ground, equal_nan=True) and fine_from_coarse(cg, 1, (3, 3)) is not None
 
 
 def test_vantage_observers_of_the_true_world_are_seeded_and_stand_high(builtin):

@@ -123,8 +123,9 @@ exposure:                   # observers at random open spots of the true world (
   seed: 0                   # the evaluation's observers
   threat: uniform           # uniform | vantage (spots drawn with p ~ viewshed^2: observation posts)
   candidates: 400           # vantage: open spots the observers are drawn among
-  prior_candidates: 200     # the planner's visibility prior (mu4 > 0): hypothetical observer spots
+  prior_candidates: 800     # the planner's visibility prior (mu4 > 0): hypothetical observer spots
   prior_seed: 1             # ... drawn with this seed, never the evaluation's
+  prior_cell_m: 2.0         # ... their viewsheds swept on cells this size (blocks of the map's)
 
 guidance:                   # the online loop (ompl-tactical simulate)
   cycle_s: 2.0              # simulated seconds driven per cycle

@@ -26,15 +26,6 @@ from ..config import ExposureConfig, GuidanceConfig
 __all__ = ["OnlinePrior"]
 
 
-def _blocks(a: np.ndarray, k: int, fill: float) -> np.ndarray:
-    """(ceil(ny / k), ceil(nx / k), k * k) blocks of an (ny, nx) grid, padded with ``fill``."""
-    ny, nx = a.shape
-    py, px = -ny % k, -nx % k
-    p = np.pad(a, ((0, py), (0, px)), constant_values=fill)
-    return p.reshape(p.shape[0] // k, k, p.shape[1] // k, k).transpose(0, 2, 1, 3).reshape(
-        p.shape[0] // k, p.shape[1] // k, k * k)
-
-
 class OnlinePrior:
     """The threat model's visibility prior on an online map of ``shape`` cells of ``cell_m``."""
 
@@ -58,14 +49,16 @@ class OnlinePrior:
     def compute(self, ground: np.ndarray, surface: np.ndarray, valid: np.ndarray) -> np.ndarray:
         """(ny, nx) per map cell, the probability that one observer of the threat model sees the
         vehicle there, over the map as it is now."""
-        from ..terrain.visibility import prior_probability
+        from ..terrain.visibility import (
+            cell_blocks,
+            coarse_surface,
+            fine_from_coarse,
+            prior_probability,
+        )
 
-        g = _blocks(ground, self.k, np.nan)
-        cg = np.nanmean(g, axis=2) if np.isnan(g).any() else g.mean(axis=2)
-        cs = np.maximum(_blocks(surface, self.k, -np.inf).max(axis=2), cg)
-        standing = _blocks(valid, self.k, False).any(axis=2)[self.rows, self.cols]
+        cg, cs = coarse_surface(ground, surface, self.k)
+        standing = cell_blocks(valid, self.k, False).any(axis=2)[self.rows, self.cols]
         rows, cols = (self.rows[standing], self.cols[standing]) if standing.any() else (self.rows, self.cols)
         coarse, _ = prior_probability(cs, cg, self.cell_m, rows, cols, self.exposure)
-        fine = np.repeat(np.repeat(coarse, self.k, axis=0), self.k, axis=1)[:self.shape[0], :self.shape[1]]
         self.sweeps += 1
-        return np.ascontiguousarray(fine)
+        return fine_from_coarse(coarse, self.k, self.shape)

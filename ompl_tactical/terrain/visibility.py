@@ -5,7 +5,8 @@ expect where they would stand. A *threat model* (:class:`~ompl_tactical.config.E
 says how hypothetical observers are drawn:
 
 ``uniform``
-    any open, valid cell alike;
+    any open cell alike (known ground ``min_clearance_m`` or more from every obstacle, the
+    evaluation's own rule for where an observer may stand);
 ``vantage``
     observation posts on key terrain: a candidate spot is chosen with probability
     proportional to the square of its viewshed (the area it sees within ``range_m``).
@@ -46,9 +47,8 @@ from .grid import Grid
 #: Keep every candidate's viewshed (one sweep) while candidates x cells stays below this.
 STACK_CELLS = 200_000_000
 
-__all__ = ["layer_ground", "max_height_surface", "viewshed", "viewsheds", "VisibilityPrior", "visibility_prior",
-           "prior_probability", "draw_observers", "THREATS"]
-
+__all__ = ["layer_ground", "max_height_surface", "cell_blocks", "coarse_surface", "fine_from_coarse",
+           "observer_cells", "viewshed", "viewsheds", "VisibilityPrior", "visibility_prior", "prior_probability", "draw_observers", "THREATS"]
 
 
 def layer_ground(layer) -> np.ndarray:
@@ -69,6 +69,43 @@ def max_height_surface(points: np.ndarray, grid: Grid, ground: np.ndarray) -> np
     np.maximum.at(top, idx, pts[inside, 2])
     top = top.reshape(grid.shape)
     return np.where(np.isfinite(top), np.maximum(top, ground), ground)
+
+
+def cell_blocks(a: np.ndarray, k: int, fill: float) -> np.ndarray:
+    """(ceil(ny / k), ceil(nx / k), k * k) blocks of an (ny, nx) grid, padded with ``fill``."""
+    ny, nx = a.shape
+    p = np.pad(a, ((0, -ny % k), (0, -nx % k)), constant_values=fill)
+    return p.reshape(p.shape[0] // k, k, p.shape[1] // k, k).transpose(0, 2, 1, 3).reshape(
+        p.shape[0] // k, p.shape[1] // k, k * k)
+
+
+def coarse_surface(ground: np.ndarray, surface: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """(coarse ground, coarse surface) on blocks of k x k cells: the ground is the block's mean
+    (NaN cells left out; NaN for a block with none), the surface its highest cell (a wall hides what is behind it however
+    thin), never below that ground. ``k`` = 1 returns the grids as they are."""
+    if k == 1:
+        return ground, np.maximum(surface, ground)
+    g = cell_blocks(ground, k, np.nan)
+    finite = np.isfinite(g)
+    count = finite.sum(axis=2)
+    with np.errstate(invalid="ignore", divide="ignore"):  # a block with no ground: NaN, quietly
+        cg = np.where(count > 0, np.where(finite, g, 0.0).sum(axis=2) / count, np.nan)
+    return cg, np.maximum(cell_blocks(surface, k, -np.inf).max(axis=2), cg)
+
+
+def fine_from_coarse(coarse: np.ndarray, k: int, shape: tuple[int, int]) -> np.ndarray:
+    """(ny, nx) = ``shape``: each cell takes the value of its k x k block of ``coarse``."""
+    if k == 1:
+        return np.ascontiguousarray(coarse)
+    return np.ascontiguousarray(np.repeat(np.repeat(coarse, k, axis=0), k, axis=1)[:shape[0], :shape[1]])
+
+
+def observer_cells(layer, min_clearance_m: float) -> np.ndarray:
+    """(n, 2) the cells of ``layer`` an observer may stand on: known ground at least
+    ``min_clearance_m`` from every obstacle (d2), as the evaluation's open spots are; the valid
+    cells where no cell is that open (a map crowded with obstacles)."""
+    rc = np.argwhere(layer.known & (layer.d2 >= min_clearance_m))
+    return rc if len(rc) else np.argwhere(layer.valid)
 
 
 @dataclass(frozen=True)
@@ -93,21 +130,28 @@ class VisibilityPrior:
 
 def visibility_prior(layer, surface: np.ndarray, config: ExposureConfig, seed: int | None = None
                      ) -> VisibilityPrior:
-    """The visibility prior on ``layer`` (its grid, ground and valid cells) over ``surface``.
+    """The visibility prior on ``layer`` (its grid, ground and open cells) over ``surface``.
 
     ``config.prior_candidates`` hypothetical observer spots are drawn uniformly among the
-    layer's valid cells with ``seed`` (default ``config.prior_seed``), each one's viewshed
-    swept, and the viewsheds averaged with the threat model's weights (``config.threat``).
+    layer's open cells (:func:`observer_cells`: where the threat model's observers may stand)
+    with ``seed`` (default ``config.prior_seed``), each one's viewshed swept on cells of
+    ``config.prior_cell_m`` (blocks of the layer's cells, :func:`coarse_surface`; each layer
+    cell takes its block's probability), and the viewsheds averaged with the threat model's
+    weights (``config.threat``).
     """
     t0 = time.perf_counter()
     seed = config.prior_seed if seed is None else int(seed)
     rng = np.random.default_rng([seed, 0x7157B1])
-    valid_rc = np.argwhere(layer.valid)
-    if len(valid_rc) == 0:
-        raise TerrainError("the visibility prior needs valid cells to stand observers on; the layer has none")
-    pick = valid_rc[rng.choice(len(valid_rc), size=config.prior_candidates, replace=len(valid_rc) < config.prior_candidates)]
-    cell = layer.grid.cell_m
-    prob, passes = prior_probability(surface, layer_ground(layer), cell, pick[:, 0], pick[:, 1], config)
+    open_rc = observer_cells(layer, config.min_clearance_m)
+    if len(open_rc) == 0:
+        raise TerrainError("the visibility prior needs open cells to stand observers on; the layer has none")
+    pick = open_rc[rng.choice(len(open_rc), size=config.prior_candidates,
+                              replace=len(open_rc) < config.prior_candidates)]
+    k = max(1, int(round(config.prior_cell_m / layer.grid.cell_m)))
+    cell = k * layer.grid.cell_m
+    ground, top = coarse_surface(layer_ground(layer), surface, k)
+    coarse, passes = prior_probability(top, ground, cell, pick[:, 0] // k, pick[:, 1] // k, config)
+    prob = fine_from_coarse(coarse, k, layer.grid.shape)
     seconds = time.perf_counter() - t0
     from .._viewshed_kernels import RAYS_PER_CELL
 
