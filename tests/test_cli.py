@@ -584,9 +584,9 @@ def test_plan_covert_computes_the_visibility_prior_from_the_cloud(tmp_path, caps
     cloud = _small_cloud(tmp_path)
     assert main(_plan_argv(cloud, tmp_path / "p", "covert")) == 0
     out = capsys.readouterr().out
-    assert "visibility prior (uniform, 200 spots, 100 m)" in out
+    assert "visibility prior (uniform, 800 spots, 100 m)" in out
     summary = json.loads((tmp_path / "p" / "summary.json").read_text())
-    assert summary["mu4"] == 3.0 and summary["visibility_prior"]["threat"] == "uniform"
+    assert summary["mu4"] == 10.0 and summary["visibility_prior"]["threat"] == "uniform"
     assert summary["reached_goal"] is True
 
 

@@ -34,12 +34,14 @@ PRESETS: dict[str, tuple[float, float, float]] = {
     "tactical": (0.5, 0.8, 0.3),  # mu1 in (0, 1), mu2 in (0.5, 1], mu3 in (0, 0.7)
 }
 
-#: Missions with the exposure term (issue 16): (mu1, mu2, mu3, mu4). ``covert`` is mission 5's
-#: kappa plus 3 x the visibility prior: on the built-in world (vantage prior, 20 evaluation
-#: seeds) the smallest weight tried that lowered both exposures, at 1.03x mission 1's length;
-#: 10 and 30 lengthened the path more without a clear further gain (README, exposure results).
+#: Missions with the exposure term (issue 16): (mu1, mu2, mu3, mu4). ``covert`` is mission 1's
+#: cost (length: mu2 = 0, kappa = 1) plus 10 x the visibility prior. On the built-in world
+#: (vantage prior, 20 evaluation seeds, three prior seeds) mission 5's kappa made the paths more
+#: exposed (it coasts cover, and cover edges are what vantage points overlook: 1.12x mission 1's
+#: share) and with it the exposure term gained 2-3 %; on length alone, weights 5-30 gave
+#: 0.94-0.97x mission 1's share at 1.01-1.05x its length, 10 the lowest mean (README, exposure).
 COVERT: dict[str, tuple[float, float, float, float]] = {
-    "covert": (1.0, 0.9, 0.7, 3.0),
+    "covert": (2.0, 0.0, 2.0, 10.0),
 }
 
 
