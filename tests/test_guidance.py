@@ -285,6 +285,10 @@ def test_the_online_prior_is_lower_behind_a_wall_and_deterministic():
     assert 0 < west.sum() < len(west)
     again = OnlinePrior((n, n), 1.0, exposure, GuidanceConfig(prior_candidates=40, prior_cell_m=2.0))
     assert np.array_equal(again.rows, prior.rows) and np.array_equal(again.cols, prior.cols)
+    seen = np.zeros((n, n), bool)
+    seen[:30, :] = True  # the vehicle has looked at the south only: no exposure known elsewhere
+    s = prior.compute(ground, surface, valid, seen)
+    assert np.array_equal(s[seen], p[seen]) and (s[~seen] == 0).all()
 
 
 def test_a_covert_drive_sweeps_the_prior_on_schedule(world):
@@ -298,6 +302,7 @@ def test_a_covert_drive_sweeps_the_prior_on_schedule(world):
     assert [c.seconds["prior"] > 0 for c in result.cycles] == [True, False, False, False, False, True]
     m = loop.map
     assert m.visibility is not None and m.visibility.max() > 0
+    assert (m.visibility[~m.seen] == 0).all() and m.visibility[m.seen].max() > 0  # unseen: none known
     np.testing.assert_allclose(m.kfield, m.cost.kappa(m.distance) + cfg.planner.mu4 * m.visibility)
 
 

@@ -356,7 +356,8 @@ class GuidanceLoop:
                 upd = self.map.add_scan(self.align(local), labels)
                 t3 = t3p = time.perf_counter()
                 if self.prior is not None and self.prior.due(i):
-                    self.map.set_visibility(self.prior.compute(self.map.ground, self.map.surface(), self.map.valid))
+                    self.map.set_visibility(self.prior.compute(self.map.ground, self.map.surface(), self.map.valid,
+                                                               self.map.seen))
                     t3p = time.perf_counter()
                 planned = self.plan()
                 t4 = time.perf_counter()

@@ -14,7 +14,12 @@ block holds no valid cell of the map (a roof, a wall seen since) stands out of t
 The surface is the map's 2.5-D maximum height: the fused ground, raised to the highest obstacle
 return of each cell; the coarse surface takes the highest of its block (a wall hides what is behind
 it however thin), the coarse ground the mean. The coarse probabilities are read back on the map's
-cells (each cell takes its block's). The planner never sees the evaluation's observers.
+cells (each cell takes its block's), and the cells the vehicle has not seen yet get 0: their
+exposure is not known (the map there is flat open ground only by assumption), and counting it as
+none, as unexplored space counts as traversable, keeps the vehicle heading for the goal through
+the unknown and away from what it has seen to be overlooked. Given the prior there instead, the
+vehicle was drawn into the lee of every hedgerow it had seen and drove 839 m for a 440 m plan, more
+exposed than mission 1 (README, covert online). The planner never sees the evaluation's observers.
 """
 
 from __future__ import annotations
@@ -46,9 +51,12 @@ class OnlinePrior:
         """The prior is swept again on this cycle."""
         return cycle % self.every == 0
 
-    def compute(self, ground: np.ndarray, surface: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    def compute(self, ground: np.ndarray, surface: np.ndarray, valid: np.ndarray,
+                seen: np.ndarray | None = None) -> np.ndarray:
         """(ny, nx) per map cell, the probability that one observer of the threat model sees the
-        vehicle there, over the map as it is now."""
+        vehicle there, over the map as it is now; 0 on the cells not ``seen`` yet (where the
+        vehicle has not looked, its exposure is not known: counted as none, as unexplored space
+        counts as traversable)."""
         from ..terrain.visibility import (
             cell_blocks,
             coarse_surface,
@@ -61,4 +69,5 @@ class OnlinePrior:
         rows, cols = (self.rows[standing], self.cols[standing]) if standing.any() else (self.rows, self.cols)
         coarse, _ = prior_probability(cs, cg, self.cell_m, rows, cols, self.exposure)
         self.sweeps += 1
-        return fine_from_coarse(coarse, self.k, self.shape)
+        fine = fine_from_coarse(coarse, self.k, self.shape)
+        return fine if seen is None else np.where(seen, fine, 0.0)
