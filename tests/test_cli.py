@@ -586,7 +586,7 @@ def test_plan_covert_computes_the_visibility_prior_from_the_cloud(tmp_path, caps
     out = capsys.readouterr().out
     assert "visibility prior (uniform, 800 spots, 100 m)" in out
     summary = json.loads((tmp_path / "p" / "summary.json").read_text())
-    assert summary["mu4"] == 10.0 and summary["visibility_prior"]["threat"] == "uniform"
+    assert summary["mu4"] == 20.0 and summary["visibility_prior"]["threat"] == "uniform"
     assert summary["reached_goal"] is True
 
 

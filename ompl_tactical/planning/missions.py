@@ -35,13 +35,14 @@ PRESETS: dict[str, tuple[float, float, float]] = {
 }
 
 #: Missions with the exposure term (issue 16): (mu1, mu2, mu3, mu4). ``covert`` is mission 1's
-#: cost (length: mu2 = 0, kappa = 1) plus 10 x the visibility prior. On the built-in world
+#: cost (length: mu2 = 0, kappa = 1) plus 20 x the visibility prior. On the built-in world
 #: (vantage prior, 20 evaluation seeds, three prior seeds) mission 5's kappa made the paths more
 #: exposed (it coasts cover, and cover edges are what vantage points overlook: 1.12x mission 1's
 #: share) and with it the exposure term gained 2-3 %; on length alone, weights 5-30 gave
-#: 0.94-0.97x mission 1's share at 1.01-1.05x its length, 10 the lowest mean (README, exposure).
+#: 0.93-0.99x mission 1's share at 1.01-1.05x its length, their means over prior seeds within
+#: 0.004 of each other; online (a coarser, partial prior) 20 gave 0.96x, 10 1.00x (README).
 COVERT: dict[str, tuple[float, float, float, float]] = {
-    "covert": (2.0, 0.0, 2.0, 10.0),
+    "covert": (2.0, 0.0, 2.0, 20.0),
 }
 
 
