@@ -43,6 +43,11 @@ def _path_length(xyz: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(xyz, axis=0), axis=1).sum())
 
 
+def _covert_name(paths: dict) -> str:
+    """The covert preset's path, or the first covert weight's where the preset found none."""
+    return "covert" if "covert" in paths else next(n for n in paths if n.startswith("covert"))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=20, help="evaluation seeds (100, 101, ...)")
@@ -133,7 +138,7 @@ def figures(out: Path, layer, paths, rows, bound, seeds: int) -> None:
     fig.colorbar(im, ax=ax, label="P(seen by one observer of the threat model)")
     for name, color in (("mission1", "tab:cyan"), ("mission5", "tab:green")):
         ax.plot(paths[name][:, 0], paths[name][:, 1], color=color, lw=1.6, label=name)
-    covert = "covert" if "covert" in paths else next(n for n in paths if n.startswith("covert"))
+    covert = _covert_name(paths)
     ax.plot(paths[covert][:, 0], paths[covert][:, 1], color="white", lw=1.6, label=covert)
     ax.set(xlabel="x (m, local frame)", ylabel="y (m)", title="visibility prior (vantage) under the paths")
     ax.legend(loc="upper left", fontsize=8)
@@ -175,7 +180,7 @@ def oracle(world, planner, paths, meters, base, args) -> None:
 
     layer = planner.layer
     own = layer.visibility
-    covert_name = "covert" if "covert" in paths else next(n for n in paths if n.startswith("covert"))
+    covert_name = _covert_name(paths)
     budgets = {f"{covert_name}'s length": _path_length(paths[covert_name]),
                "1.15x mission 1": 1.15 * _path_length(paths["mission1"])}
     surface, ground = true_surface(world, layer.grid.cell_m)
@@ -190,7 +195,7 @@ def oracle(world, planner, paths, meters, base, args) -> None:
         acc, _ = viewsheds(surface, ground, layer.grid.cell_m, rc[:, 0], rc[:, 1], VANTAGE.eye_height_m,
                            VANTAGE.target_height_m, VANTAGE.range_m)
         fields.append(acc / len(eyes))
-        layer.set_visibility(np.clip(acc / len(eyes), 0.0, 1.0))
+        layer.set_visibility(np.clip(fields[-1], 0.0, 1.0))
         tried = []
         for kappa, mu4 in [(k, m) for k in (m1, m5) for m in (3.0, 10.0, 30.0, 100.0, 300.0)]:
             cost = dataclasses.replace(TacticalCost.from_config(kappa.planner), mu4=mu4)
@@ -216,8 +221,8 @@ def oracle(world, planner, paths, meters, base, args) -> None:
               "its observer reduction")
     layer.set_visibility(np.clip(np.mean(fields, axis=0), 0.0, 1.0))
     blind = []
-    for kappa, weights in (("mission1", (1, 2, 3, 5, 7, 10, 15, 20, 30, 50, 100, 300)), ("mission5", (3, 10, 30, 100, 300))):
-        cfg = mission_config(kappa, base)
+    for kappa, cfg, weights in (("mission1", m1, (1, 2, 3, 5, 7, 10, 15, 20, 30, 50, 100, 300)),
+                                ("mission5", m5, (3, 10, 30, 100, 300))):
         for mu4 in map(float, weights):
             res = planner.plan(w.start_xy_m, w.goal_xy_m, w.goal_radius_m,
                                dataclasses.replace(TacticalCost.from_config(cfg.planner), mu4=mu4))

@@ -7,9 +7,10 @@ import pytest
 
 from ompl_tactical._viewshed import draw_observers, threat_weights, viewshed, viewsheds
 from ompl_tactical.config import ExposureConfig
-from ompl_tactical.errors import ConfigError, TacticalError
+from ompl_tactical.errors import ConfigError, TacticalError, TerrainError
 from ompl_tactical.terrain import Grid, TraversabilityMap
 from ompl_tactical.terrain.visibility import (
+    block_factor,
     coarse_surface,
     fine_from_coarse,
     max_height_surface,
@@ -127,6 +128,9 @@ def test_prior_observers_stand_where_the_threat_models_observers_may():
     assert len(rc) == 20 * 13
     layer.d2[:] = 1.0
     assert np.array_equal(observer_cells(layer, 3.0), np.argwhere(layer.valid))
+    layer.valid[:] = False
+    with pytest.raises(TerrainError, match=r"needs open or valid cells to stand observers on; the layer has none"):
+        visibility_prior(layer, layer.ground.copy(), ExposureConfig(prior_candidates=4))
 
 
 def test_coarse_cells_keep_walls_and_read_back_per_block():
@@ -142,7 +146,10 @@ def test_coarse_cells_keep_walls_and_read_back_per_block():
     fine = fine_from_coarse(np.arange(9.0).reshape(3, 3), 2, (5, 5))
     assert fine.shape == (5, 5) and fine[1, 3] == 1.0 and fine[4, 4] == 8.0
     g1, s1 = coarse_surface(ground, surface, 1)
-    assert np.array_equal(g1, ground, equal_nan=True) and fine_from_coarse(cg, 1, (3, 3)) is not None
+    assert np.array_equal(g1, ground, equal_nan=True)
+    assert np.array_equal(s1, np.maximum(surface, ground), equal_nan=True)
+    assert np.array_equal(fine_from_coarse(cg, 1, (3, 3)), cg, equal_nan=True)
+    assert block_factor(2.0, 1.0) == 2 and block_factor(2.0, 0.5) == 4 and block_factor(0.5, 1.0) == 1
 
 
 def test_vantage_observers_of_the_true_world_are_seeded_and_stand_high(builtin):

@@ -38,7 +38,9 @@ class OnlinePrior:
         self.shape = tuple(shape)
         self.exposure = exposure
         self.every = guidance.prior_every
-        self.k = max(1, int(round(guidance.prior_cell_m / cell_m)))
+        from ..terrain.visibility import block_factor
+
+        self.k = block_factor(guidance.prior_cell_m, cell_m)
         self.cell_m = self.k * float(cell_m)
         cy, cx = -(-self.shape[0] // self.k), -(-self.shape[1] // self.k)
         rng = np.random.default_rng([exposure.prior_seed, 0x7157B1])

@@ -47,8 +47,9 @@ from .grid import Grid
 #: Keep every candidate's viewshed (one sweep) while candidates x cells stays below this.
 STACK_CELLS = 200_000_000
 
-__all__ = ["layer_ground", "max_height_surface", "cell_blocks", "coarse_surface", "fine_from_coarse",
-           "observer_cells", "viewshed", "viewsheds", "VisibilityPrior", "visibility_prior", "prior_probability", "draw_observers", "THREATS"]
+__all__ = ["layer_ground", "max_height_surface", "block_factor", "cell_blocks", "coarse_surface", "fine_from_coarse",
+           "observer_cells", "viewshed", "viewsheds", "VisibilityPrior", "visibility_prior", "prior_probability",
+           "draw_observers", "THREATS"]
 
 
 def layer_ground(layer) -> np.ndarray:
@@ -71,6 +72,12 @@ def max_height_surface(points: np.ndarray, grid: Grid, ground: np.ndarray) -> np
     return np.where(np.isfinite(top), np.maximum(top, ground), ground)
 
 
+def block_factor(coarse_cell_m: float, cell_m: float) -> int:
+    """How many of a grid's ``cell_m`` cells a side of a coarse cell of about ``coarse_cell_m``
+    spans (at least 1)."""
+    return max(1, int(round(coarse_cell_m / cell_m)))
+
+
 def cell_blocks(a: np.ndarray, k: int, fill: float) -> np.ndarray:
     """(ceil(ny / k), ceil(nx / k), k * k) blocks of an (ny, nx) grid, padded with ``fill``."""
     ny, nx = a.shape
@@ -81,8 +88,8 @@ def cell_blocks(a: np.ndarray, k: int, fill: float) -> np.ndarray:
 
 def coarse_surface(ground: np.ndarray, surface: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     """(coarse ground, coarse surface) on blocks of k x k cells: the ground is the block's mean
-    (NaN cells left out; NaN for a block with none), the surface its highest cell (a wall hides what is behind it however
-    thin), never below that ground. ``k`` = 1 returns the grids as they are."""
+    (NaN cells left out; NaN for a block with none), the surface its highest cell (a wall hides
+    what is behind it however thin), never below that ground. ``k`` = 1: the grids themselves."""
     if k == 1:
         return ground, np.maximum(surface, ground)
     g = cell_blocks(ground, k, np.nan)
@@ -144,10 +151,10 @@ def visibility_prior(layer, surface: np.ndarray, config: ExposureConfig, seed: i
     rng = np.random.default_rng([seed, 0x7157B1])
     open_rc = observer_cells(layer, config.min_clearance_m)
     if len(open_rc) == 0:
-        raise TerrainError("the visibility prior needs open cells to stand observers on; the layer has none")
+        raise TerrainError("the visibility prior needs open or valid cells to stand observers on; the layer has none")
     pick = open_rc[rng.choice(len(open_rc), size=config.prior_candidates,
                               replace=len(open_rc) < config.prior_candidates)]
-    k = max(1, int(round(config.prior_cell_m / layer.grid.cell_m)))
+    k = block_factor(config.prior_cell_m, layer.grid.cell_m)
     cell = k * layer.grid.cell_m
     ground, top = coarse_surface(layer_ground(layer), surface, k)
     coarse, passes = prior_probability(top, ground, cell, pick[:, 0] // k, pick[:, 1] // k, config)
