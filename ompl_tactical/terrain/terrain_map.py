@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -159,13 +160,13 @@ def unseen_rule(cloud: PointCloud, rule: str) -> str:
 
 @dataclass(eq=False)
 class MapInputs:
-    """What the terrain map takes of a labelled cloud: its voxel map (eq. 1), the obstacle points
-    and the frame, with no per-point array but the obstacles' (:func:`map_inputs`), so that a
-    caller holding the only reference to a large cloud can free it before the mesh and the
-    distances are built (:func:`terrain_map_from_inputs`; 2.6 GB for 100 M points)."""
+    """What the terrain map takes of a labelled cloud: its voxel map (eq. 1), the obstacle
+    distance index (the thinned obstacle points) and the frame, with no per-point array
+    (:func:`map_inputs`), so that a caller holding the only reference to a large cloud can free
+    it before the mesh is built (:func:`terrain_map_from_inputs`; 2.6 GB for 100 M points)."""
 
     voxels: VoxelMap
-    obstacle_points: np.ndarray
+    distance: ObstacleDistance
     offset: np.ndarray
     unit_scale: float
     unseen_rule: str
@@ -181,19 +182,33 @@ def map_inputs(cloud: PointCloud, labels: np.ndarray, config: TacticalConfig | N
         raise TerrainError(f"`labels` must have {len(cloud)} entries, got {labels.shape}")
     t0 = time.perf_counter()
     rule = unseen_rule(cloud, config.terrain.unseen)
-    try:
-        vox = VoxelMap.build(cloud.points, labels, config.cell_size_m, config.vehicle,
-                             unseen=rule, gap_fill_m=config.terrain.gap_fill_m,
-                             min_return_share=config.terrain.min_return_share)
-    except MapSizeError as exc:
-        from ..pointcloud.outliers import map_size_error
+    points = cloud.points
 
-        raise map_size_error(cloud, exc) from None
-    t1 = time.perf_counter()
-    release_freed_memory()  # the voxel map's temporaries, before the obstacle points' copy
-    obstacles = cloud.points[labels == OBSTACLE]
-    return MapInputs(voxels=vox, obstacle_points=obstacles, offset=cloud.offset, unit_scale=cloud.unit_scale,
-                     unseen_rule=rule, timings_s={"voxel_map": t1 - t0, "obstacle_distance": time.perf_counter() - t1})
+    def obstacle_index() -> tuple[ObstacleDistance, float]:
+        # the thinning and the columns are numba passes that release the GIL: in a thread,
+        # beside the voxel map's grid work (a 10 M point city tile: 0.5 s of 1.7 s)
+        t = time.perf_counter()
+        distance = ObstacleDistance.from_points(points[labels == OBSTACLE], voxel_m=config.terrain.obstacle_voxel_m,
+                                                cap_m=config.terrain.obstacle_distance_cap_m)
+        distance.prepare()  # the thinned points' index, which the layer's d2 queries first
+        return distance, time.perf_counter() - t
+
+    with ThreadPoolExecutor(max_workers=1) as pool:  # joined on leaving, by an error or a Ctrl-C too
+        index = pool.submit(obstacle_index)
+        try:
+            vox = VoxelMap.build(points, labels, config.cell_size_m, config.vehicle,
+                                 unseen=rule, gap_fill_m=config.terrain.gap_fill_m,
+                                 min_return_share=config.terrain.min_return_share)
+        except MapSizeError as exc:
+            from ..pointcloud.outliers import map_size_error
+
+            index.cancel()
+            raise map_size_error(cloud, exc) from None
+        t1 = time.perf_counter()
+        distance, distance_s = index.result()
+    release_freed_memory()  # the voxel map's and the thinning's temporaries
+    return MapInputs(voxels=vox, distance=distance, offset=cloud.offset, unit_scale=cloud.unit_scale,
+                     unseen_rule=rule, timings_s={"voxel_map": t1 - t0, "obstacle_distance": distance_s})
 
 
 def terrain_map_from_inputs(inputs: MapInputs, config: TacticalConfig | None = None) -> TerrainMap:
@@ -219,20 +234,15 @@ def terrain_map_from_inputs(inputs: MapInputs, config: TacticalConfig | None = N
                                    lattice=(vox.origin, vox.cell_m))
     timings["delaunay_incenters"] = time.perf_counter() - t0
 
-    t0 = time.perf_counter()
-    distance = ObstacleDistance.from_points(inputs.obstacle_points, voxel_m=config.terrain.obstacle_voxel_m,
-                                            cap_m=config.terrain.obstacle_distance_cap_m)
-    distance.prepare()  # the thinned points' index, which the layer's d2 queries first
     nodes = np.concatenate([cell_nodes, mesh.incenters])
     # the mesh's vertices and incenters are the nodes' two parts: views, not a second copy
     mesh.vertices, mesh.incenters = nodes[:len(cell_nodes)], nodes[len(cell_nodes):]
     del cell_nodes
-    timings["obstacle_distance"] += time.perf_counter() - t0
     n_tri = len(mesh.incenters)
     return TerrainMap(
         voxels=vox, mesh=mesh, nodes=nodes,
         node_kind=np.concatenate([cell_kind, np.full(n_tri, NODE_INCENTER, np.int8)]),
-        distance=distance, offset=inputs.offset,
+        distance=inputs.distance, offset=inputs.offset,
         unit_scale=inputs.unit_scale, timings_s=timings, obstacle_voxel_m=config.terrain.obstacle_voxel_m,
         unseen_rule=inputs.unseen_rule, obstacle_distance_mode=config.terrain.obstacle_distance,
     )
