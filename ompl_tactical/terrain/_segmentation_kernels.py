@@ -150,26 +150,25 @@ def band_of_surface(pts, grid, ox, oy, cell, cell_grade, cell_of_point, usable, 
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def masked_height_sums(pts, grid, ox, oy, cell, cell_of_point, mask, size):  # pragma: no cover (JIT)
-    """(count, sum of the heights above the surface) per cell over the returns in ``mask``
-    (``np.bincount`` of the masked returns, in their order), the heights computed as
-    :func:`band_of_surface` does."""
-    count = np.zeros(size, np.int64)
-    total = np.zeros(size)
+def masked_height_sums(pts, grid, ox, oy, cell, cell_of_point, mask, count, total, c_lo, c_hi):  # pragma: no cover
+    """Add to ``count`` and ``total`` (count, sum of the heights above the surface) per cell
+    ``c_lo <= k < c_hi`` over the returns in ``mask`` (``np.bincount`` of the masked returns, in
+    their order: each cell's sum in the same order whatever the range, so ranges of cells run on
+    several cores give the one-pass floats), the heights computed as :func:`band_of_surface` does."""
     for i in range(cell_of_point.shape[0]):
         if mask[i]:
             k = cell_of_point[i]
-            count[k] += 1
-            total[k] += pts[i, 2] - bilinear(grid, ox, oy, cell, pts[i, 0], pts[i, 1])
-    return count, total
+            if k >= c_lo and k < c_hi:
+                count[k] += 1
+                total[k] += pts[i, 2] - bilinear(grid, ox, oy, cell, pts[i, 0], pts[i, 1])
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def rising_counts_of_surface(pts, grid, ox, oy, cell, fox, foy, fcell, ny, nx, low, high):  # pragma: no cover
-    """:func:`rising_counts` with the heights above the surface computed as
-    :func:`band_of_surface` does (``fox, foy, fcell, ny, nx``: the feet's grid)."""
+def rising_counts_of_surface(pts, grid, ox, oy, cell, fox, foy, fcell, ny, nx, low, high, lo, hi):  # pragma: no cover
+    """:func:`rising_counts` of the returns ``lo <= i < hi`` with the heights above the surface
+    computed as :func:`band_of_surface` does (``fox, foy, fcell, ny, nx``: the feet's grid)."""
     counts = np.zeros(ny * nx, np.int32)
-    for i in range(pts.shape[0]):
+    for i in range(lo, hi):
         h = pts[i, 2] - bilinear(grid, ox, oy, cell, pts[i, 0], pts[i, 1])
         if h > low and h <= high:
             r, c, _ = _cell_of(pts[i, 0], pts[i, 1], fox, foy, fcell, ny, nx)

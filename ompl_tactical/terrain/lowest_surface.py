@@ -235,6 +235,7 @@ def low_outliers(pts: np.ndarray, z_centred: np.ndarray, flat: np.ndarray, grid:
         # the local returns bucketed by cell, each query scanning the cells in reach, reading the
         # returns in place (a city's 1.5 M local returns made two k-d trees per round, 2 s of a 10 M
         # point tile's 9 s, and copies of them: 50 bytes a local return)
+        from .._parallel import over_cores
         from ._segmentation_kernels import near_counts, order_by_bucket, vouching_shares
 
         local_cells = flat[local_index]
@@ -243,8 +244,10 @@ def low_outliers(pts: np.ndarray, z_centred: np.ndarray, flat: np.ndarray, grid:
         order = order_by_bucket(local_cells, start[:-1], np.empty(0, np.int64))
         del local_cells
         (ox, oy), (ny, nx) = grid.origin, grid.shape
-        count = near_counts(pts, local_index, squash, order, start, ox, oy, grid.cell_m, ny, nx, pts[cand, 0],
-                            pts[cand, 1], pts[cand, 2] * squash, radius, 3)
+        qx, qy, qz = pts[cand, 0], pts[cand, 1], pts[cand, 2] * squash
+        count = np.concatenate(over_cores(len(cand), lambda r: near_counts(  # each query on its own: any split
+            pts, local_index, squash, order, start, ox, oy, grid.cell_m, ny, nx, qx[r.start:r.stop],
+            qy[r.start:r.stop], qz[r.start:r.stop], radius, 3)) or [np.empty(0, np.int64)])
     else:
         local = pts[local_index]
         scaled = np.column_stack([local[:, :2], local[:, 2] * squash])
@@ -258,8 +261,10 @@ def low_outliers(pts: np.ndarray, z_centred: np.ndarray, flat: np.ndarray, grid:
     lone = np.zeros(len(local_index), bool)
     lone[np.searchsorted(local_index, cand)] = True
     if kernels:
-        share = vouching_shares(pts, local_index, lone, order, start, ox, oy, grid.cell_m, ny, nx, pts[cand, 0],
-                                pts[cand, 1], pts[cand, 2], 15.0, depth_m)
+        qx, qy, qz = pts[cand, 0], pts[cand, 1], pts[cand, 2]
+        share = np.concatenate(over_cores(len(cand), lambda r: vouching_shares(
+            pts, local_index, lone, order, start, ox, oy, grid.cell_m, ny, nx, qx[r.start:r.stop], qy[r.start:r.stop],
+            qz[r.start:r.stop], 15.0, depth_m)))
     else:
         z = local[:, 2]
         neighbours = cKDTree(local[:, :2]).query_ball_point(pts[cand, :2], r=15.0)

@@ -281,7 +281,7 @@ class WholeMapSegmenter:
         kernels = len(pts) >= KERNEL_MIN_POINTS  # one pass each, no (N,) temporaries
         if kernels:
             from .._parallel import over_cores
-            from ._segmentation_kernels import band_of_surface, masked_height_sums
+            from ._segmentation_kernels import band_of_surface
 
         def band(dem, threshold, scalar):
             if kernels:  # the heights above the surface computed where they are used, not stored
@@ -298,7 +298,7 @@ class WholeMapSegmenter:
         height, terrain = band(dem, c.provisional_threshold_m, c.provisional_slope_scalar)
         for _ in range(self.refits):
             if kernels:
-                cnt, tot = masked_height_sums(pts, *height[1:], cell_of_point, terrain, grid.size)
+                cnt, tot = _masked_height_sums(pts, height, cell_of_point, terrain, grid.size)
             else:
                 cnt = np.bincount(cell_of_point[terrain], minlength=grid.size)
                 tot = np.bincount(cell_of_point[terrain], weights=height[terrain], minlength=grid.size)
@@ -744,6 +744,19 @@ def _terrain_faces(pts: np.ndarray, terrain: np.ndarray, grid: Grid, cell_of_poi
     return face
 
 
+def _masked_height_sums(pts: np.ndarray, height: _SurfaceHeights, cell_of_point: np.ndarray, mask: np.ndarray,
+                        size: int) -> tuple[np.ndarray, np.ndarray]:
+    """(count, sum of the heights above the surface) per cell of the returns in ``mask``, by
+    :func:`~ompl_tactical.terrain._segmentation_kernels.masked_height_sums` on one range of the
+    cells per core."""
+    from .._parallel import over_cores
+    from ._segmentation_kernels import masked_height_sums
+
+    count, total = np.zeros(size, np.int64), np.zeros(size)
+    over_cores(size, lambda r: masked_height_sums(pts, *height[1:], cell_of_point, mask, count, total, r.start, r.stop))
+    return count, total
+
+
 class _SurfaceHeights(NamedTuple):
     """The heights of ``pts`` above a surface, to be computed where they are used (z -
     :func:`~ompl_tactical.terrain._grid_kernels.bilinear` of ``grid, ox, oy, cell``: what
@@ -776,7 +789,8 @@ def _feet_of_obstacles(xy: np.ndarray, height, origin: np.ndarray, cell_m: float
 
         (ox, oy), (ny, nx) = grid.origin, grid.shape
         if isinstance(height, _SurfaceHeights):
-            counts = rising_counts_of_surface(height.pts, *height[1:], ox, oy, cell_m, ny, nx, low_m, high_m)
+            counts = sum(over_cores(len(xy), lambda r: rising_counts_of_surface(
+                height.pts, *height[1:], ox, oy, cell_m, ny, nx, low_m, high_m, r.start, r.stop)))
         else:
             counts = rising_counts(xy, height, ox, oy, cell_m, ny, nx, low_m, high_m)
         out = np.empty(len(xy), np.bool_)
