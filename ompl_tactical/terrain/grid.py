@@ -46,16 +46,18 @@ class Grid:
         object.__setattr__(self, "shape", (int(self.shape[0]), int(self.shape[1])))
 
     @classmethod
-    def covering(cls, xy: np.ndarray, cell_m: float, origin: np.ndarray | None = None) -> Grid:
+    def covering(cls, xy: np.ndarray, cell_m: float, origin: np.ndarray | None = None,
+                 upper: np.ndarray | None = None) -> Grid:
         """The smallest grid of ``cell_m`` cells holding every (N, 2) point.
 
-        ``origin`` defaults to the points' lower-left bound floored to a multiple of ``cell_m``.
+        ``origin`` defaults to the points' lower-left bound floored to a multiple of ``cell_m``;
+        ``upper``: the points' upper-right bound, when the caller has it (a pass over them saved).
         """
         xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
         if origin is None:
             origin = np.floor(column_min(xy) / cell_m) * cell_m
         origin = np.asarray(origin, dtype=np.float64)
-        span = column_max(xy) - origin
+        span = (column_max(xy) if upper is None else np.asarray(upper, dtype=np.float64)) - origin
         nx, ny = (np.floor(span / cell_m) + 1).tolist()
         if nx * ny > MAX_GRID_CELLS:
             raise MapSizeError(

@@ -69,7 +69,7 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from .._arrays import column_min
+from .._arrays import column_max, column_min
 from .._memory import release_freed_memory
 from ..config import SegmentationConfig
 from ..errors import MapSizeError, SegmentationError
@@ -180,11 +180,11 @@ class WholeMapSegmenter:
     def segment(self, cloud: PointCloud, rng: np.random.Generator) -> np.ndarray:
         pts = cloud.points
         c = self.config
-        lo = column_min(pts[:, :2])
-        spacing = _point_spacing(pts[:, :2], lo)
+        lo, hi = column_min(pts[:, :2]), column_max(pts[:, :2])  # every grid below covers them from these
+        spacing = _point_spacing(pts[:, :2], lo, hi)
         # 1. Algorithm 1 per tile: the local ground plane (its slope) under the lowest-surface prior
         tile_m = max(c.tile_size_m, spacing * np.sqrt(self.tile_points))
-        tiles = Grid.covering(pts[:, :2], tile_m, origin=lo)
+        tiles = Grid.covering(pts[:, :2], tile_m, origin=lo, upper=hi)
         tile_of_point = tiles.flat_index(pts[:, :2], tiles.index_dtype)  # int32: 4 bytes a point
         planes, best_tilt = self._tile_planes(pts, tiles, tile_of_point, rng)
         release_freed_memory()  # the tiles' sort and draws (where glibc keeps freed blocks)
@@ -195,7 +195,7 @@ class WholeMapSegmenter:
                 f"cone_angle_deg = {c.cone_angle_deg:g} (is the cloud's Z axis up?)"
             )
         # 2. the lowest surface: cell minima at the cell centres, low outliers dropped
-        grid = Grid.covering(pts[:, :2], c.cell_m, origin=lo)
+        grid = Grid.covering(pts[:, :2], c.cell_m, origin=lo, upper=hi)
         cell_of_point = grid.flat_index(pts[:, :2], grid.index_dtype)
         if len(pts) >= KERNEL_MIN_POINTS:  # one pass, no (N,) temporaries
             from ._segmentation_kernels import centred_heights
@@ -225,7 +225,7 @@ class WholeMapSegmenter:
         gradient = _cell_gradient(planes, tiles, grid)
         dem = self._ground_surface(zmin, lo, spacing, gradient)
         release_freed_memory()  # the surface's grid temporaries (where glibc keeps freed blocks)
-        terrain = self._classify(pts, dem, lo, grid, cell_of_point, usable, spacing)
+        terrain = self._classify(pts, dem, lo, grid, cell_of_point, usable, spacing, hi)
         return _labels_from_mask(terrain)
 
     def _ground_surface(self, zmin: np.ndarray, lo: np.ndarray, spacing: float,
@@ -273,7 +273,7 @@ class WholeMapSegmenter:
             ground_cells = np.where(deck & known, zmin, ground_cells)
         return fill_push_pull(ground_cells)
 
-    def _classify(self, pts, dem, lo, grid: Grid, cell_of_point, usable, spacing: float) -> np.ndarray:
+    def _classify(self, pts, dem, lo, grid: Grid, cell_of_point, usable, spacing: float, hi=None) -> np.ndarray:
         """Stage 4: (N,) bool terrain: within the slope-adaptive band of the surface, which is
         refit ``refits`` times from the returns in it; the feet of obstacles excepted."""
         c = self.config
@@ -307,7 +307,7 @@ class WholeMapSegmenter:
             height, terrain = band(dem, c.threshold_m, c.threshold_slope_scalar)
         if c.foot_cell_m > 0:
             terrain &= ~_feet_of_obstacles(pts[:, :2], height, lo, c.foot_cell_m,
-                                           c.threshold_m, c.foot_height_m, c.foot_min_points)
+                                           c.threshold_m, c.foot_height_m, c.foot_min_points, upper=hi)
         del height  # (small clouds: 8 bytes a point) not needed by the faces
         if c.face_grade > 0:
             terrain |= usable & _terrain_faces(pts, terrain, grid, cell_of_point, spacing, c.face_grade)
@@ -447,11 +447,11 @@ def _cell_gradient(planes: np.ndarray, tiles: Grid, grid: Grid) -> tuple[np.ndar
     return out[0], out[1]
 
 
-def _point_spacing(xy: np.ndarray, lo: np.ndarray) -> float:
+def _point_spacing(xy: np.ndarray, lo: np.ndarray, hi: np.ndarray | None = None) -> float:
     """The mean distance between returns: sqrt(area / N) over the 5 m cells from ``lo`` (the
     points' lower-left bound) that hold any (so an irregular survey outline or a lake does not
-    count as sparse)."""
-    cells = Grid.covering(xy, 5.0, origin=lo)
+    count as sparse); ``hi``: their upper-right bound, if known."""
+    cells = Grid.covering(xy, 5.0, origin=lo, upper=hi)
     occupied = np.count_nonzero(np.bincount(cells.flat_index(xy, cells.index_dtype), minlength=cells.size))
     return float(np.sqrt(25.0 * occupied / max(len(xy), 1)))
 
@@ -770,15 +770,16 @@ class _SurfaceHeights(NamedTuple):
 
 
 def _feet_of_obstacles(xy: np.ndarray, height, origin: np.ndarray, cell_m: float,
-                       low_m: float, high_m: float, min_points: int) -> np.ndarray:
+                       low_m: float, high_m: float, min_points: int, upper: np.ndarray | None = None) -> np.ndarray:
     """Points in a fine column that also holds points ``low_m``..``high_m`` above the ground.
 
     The foot of a trunk, a wall or a rock lies within the ground threshold, but the
     same column rises above it: those near-ground points belong to the obstacle.
     A canopy (higher than ``high_m``) does not mark the ground beneath it. ``height``: (N,)
-    heights above the ground, or (large clouds) :class:`_SurfaceHeights` of the points.
+    heights above the ground, or (large clouds) :class:`_SurfaceHeights` of the points;
+    ``upper``: the points' upper-right bound, if known.
     """
-    grid = Grid.covering(xy, cell_m, origin)
+    grid = Grid.covering(xy, cell_m, origin, upper)
     if len(xy) >= KERNEL_MIN_POINTS:  # two passes, no (N,) cell indices
         from .._parallel import over_cores
         from ._segmentation_kernels import (
