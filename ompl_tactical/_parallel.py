@@ -7,7 +7,7 @@ import os
 
 import numpy as np
 
-__all__ = ["core_count", "over_cores", "tree_query"]
+__all__ = ["core_count", "over_cores", "side_by_side", "tree_query"]
 
 
 def core_count() -> int:
@@ -34,6 +34,17 @@ def over_cores(n: int, work) -> list:
         return [work(chunks[0])]
     with ThreadPoolExecutor(max_workers=len(chunks)) as pool:
         return list(pool.map(work, chunks))
+
+
+def side_by_side(*calls) -> list:
+    """Each of the zero-argument ``calls`` (kernels that release the GIL) in its own thread, at
+    most one thread per core; their results in order."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    if len(calls) <= 1 or core_count() == 1:
+        return [call() for call in calls]
+    with ThreadPoolExecutor(max_workers=min(core_count(), len(calls))) as pool:
+        return [f.result() for f in [pool.submit(call) for call in calls]]
 
 
 def tree_query(tree, points, parallel_from: int = 20_000, **kwargs):

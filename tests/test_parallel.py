@@ -66,3 +66,26 @@ def test_ctrl_c_mid_query_leaves_no_thread_running():
 
     done = subprocess.run([sys.executable, "-c", CTRL_C_MID_QUERY], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, (done.returncode, done.stdout, done.stderr[-2000:])
+
+
+@pytest.mark.parametrize("cores", [1, 2, 3])
+def test_side_by_side_runs_each_call_once_and_keeps_their_order(monkeypatch, cores):
+    import threading
+
+    monkeypatch.setattr(_parallel, "core_count", lambda: cores)
+    seen = []
+    lock = threading.Lock()
+
+    def call(k):
+        def run():
+            with lock:
+                seen.append(k)
+            return k * k
+        return run
+
+    for n in (0, 1, 2, 5):
+        seen.clear()
+        assert _parallel.side_by_side(*[call(k) for k in range(n)]) == [k * k for k in range(n)]
+        assert sorted(seen) == list(range(n))
+    with pytest.raises(ZeroDivisionError):  # an error in one call reaches the caller
+        _parallel.side_by_side(lambda: 1, lambda: 1 / 0)

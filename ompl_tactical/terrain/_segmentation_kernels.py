@@ -164,16 +164,18 @@ def masked_height_sums(pts, grid, ox, oy, cell, cell_of_point, mask, count, tota
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def rising_counts_of_surface(pts, grid, ox, oy, cell, fox, foy, fcell, ny, nx, low, high, lo, hi):  # pragma: no cover
-    """:func:`rising_counts` of the returns ``lo <= i < hi`` with the heights above the surface
-    computed as :func:`band_of_surface` does (``fox, foy, fcell, ny, nx``: the feet's grid)."""
-    counts = np.zeros(ny * nx, np.int32)
-    for i in range(lo, hi):
-        h = pts[i, 2] - bilinear(grid, ox, oy, cell, pts[i, 0], pts[i, 1])
-        if h > low and h <= high:
-            r, c, _ = _cell_of(pts[i, 0], pts[i, 1], fox, foy, fcell, ny, nx)
-            counts[r * nx + c] += 1
-    return counts
+def rising_counts_of_surface(pts, grid, ox, oy, cell, fox, foy, fcell, ny, nx, low, high, counts, c_lo,
+                             c_hi):  # pragma: no cover (JIT)
+    """:func:`rising_counts` into ``counts``' cells ``c_lo <= k < c_hi`` (ranges of cells on
+    several cores write apart), with the heights above the surface computed as
+    :func:`band_of_surface` does (``fox, foy, fcell, ny, nx``: the feet's grid)."""
+    for i in range(pts.shape[0]):
+        r, c, _ = _cell_of(pts[i, 0], pts[i, 1], fox, foy, fcell, ny, nx)
+        k = r * nx + c
+        if k >= c_lo and k < c_hi:
+            h = pts[i, 2] - bilinear(grid, ox, oy, cell, pts[i, 0], pts[i, 1])
+            if h > low and h <= high:
+                counts[k] += 1
 
 
 @njit(cache=True, nogil=True)

@@ -713,10 +713,11 @@ def _terrain_faces(pts: np.ndarray, terrain: np.ndarray, grid: Grid, cell_of_poi
     top = np.full(grid.size, -np.inf)  # per cell the highest and lowest terrain, grown each round
     bottom = np.full(grid.size, np.inf)
     if len(z) >= KERNEL_MIN_POINTS:
+        from .._parallel import side_by_side
         from ._grid_kernels import masked_cell_max, masked_cell_min
 
-        masked_cell_max(top, cell_of_point, z, terrain)
-        masked_cell_min(bottom, cell_of_point, z, terrain)
+        side_by_side(lambda: masked_cell_max(top, cell_of_point, z, terrain),
+                     lambda: masked_cell_min(bottom, cell_of_point, z, terrain))
     else:
         np.maximum.at(top, cell_of_point[terrain], z[terrain])
         np.minimum.at(bottom, cell_of_point[terrain], z[terrain])
@@ -790,8 +791,9 @@ def _feet_of_obstacles(xy: np.ndarray, height, origin: np.ndarray, cell_m: float
 
         (ox, oy), (ny, nx) = grid.origin, grid.shape
         if isinstance(height, _SurfaceHeights):
-            counts = sum(over_cores(len(xy), lambda r: rising_counts_of_surface(
-                height.pts, *height[1:], ox, oy, cell_m, ny, nx, low_m, high_m, r.start, r.stop)))
+            counts = np.zeros(ny * nx, np.int32)
+            over_cores(ny * nx, lambda r: rising_counts_of_surface(height.pts, *height[1:], ox, oy, cell_m, ny, nx,
+                                                                  low_m, high_m, counts, r.start, r.stop))
         else:
             counts = rising_counts(xy, height, ox, oy, cell_m, ny, nx, low_m, high_m)
         out = np.empty(len(xy), np.bool_)
