@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ompl_tactical.errors import TerrainError
@@ -95,21 +95,3 @@ def test_centres_are_origin_plus_half_cells_bit_for_bit(ox, oy, cell, ny, nx):
     expected = g.origin_xy + (np.stack([ix, iy], -1) + 0.5) * g.cell_m
     assert np.array_equal(g.centres(), expected)
     assert np.array_equal(g.flat_centres(), expected.reshape(-1, 2))
-
-
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(ny=st.integers(1, 40), nx=st.integers(1, 40), sigma=st.sampled_from([0.5, 1.0, 2.0, 4.0, 16.0, 64.0]),
-       seed=st.integers(0, 1000))
-def test_banded_gaussian_filter_is_scipys_bit_for_bit(monkeypatch, ny, nx, sigma, seed):  # the patches hold for all
-    """The hole fill's Gaussian, its two 1-D passes in one band per core, gives
-    ``ndimage.gaussian_filter``'s values exactly (forced onto the bands on small grids)."""
-    from scipy import ndimage
-
-    from ompl_tactical import _parallel
-    from ompl_tactical.terrain import ground_surface
-
-    monkeypatch.setattr(ground_surface, "PARALLEL_FILTER_CELLS", 1)
-    monkeypatch.setattr(_parallel, "core_count", lambda: 3)
-    z = np.random.default_rng(seed).normal(size=(ny, nx)) * 10.0
-    got = ground_surface.gaussian_filter(z, sigma, truncate=3.0)
-    assert np.array_equal(got, ndimage.gaussian_filter(z, sigma, mode="nearest", truncate=3.0))

@@ -84,6 +84,8 @@ class GroundSurface:
         Widths double (1, 2, 4, ... cells) until every hole is filled, so small holes
         take their close neighbours and large ones a smooth blend of their rims.
         """
+        from scipy import ndimage
+
         known = np.isfinite(self.z)
         if known.all() or not known.any():
             return
@@ -92,8 +94,8 @@ class GroundSurface:
         out = self.z.copy()
         sigma = 1.0
         while True:
-            num = gaussian_filter(z0, sigma, truncate=3.0)
-            den = gaussian_filter(w0, sigma, truncate=3.0)
+            num = ndimage.gaussian_filter(z0, sigma, mode="nearest", truncate=3.0)
+            den = ndimage.gaussian_filter(w0, sigma, mode="nearest", truncate=3.0)
             fill = ~np.isfinite(out) & (den > 1e-3)
             out[fill] = num[fill] / den[fill]
             if np.isfinite(out).all() or sigma > max(self.z.shape):
@@ -131,30 +133,6 @@ class GroundSurface:
 
         f = (xy - self.origin) / self.cell_m + (0.5 if shift else -0.5)
         return ndimage.map_coordinates(z, [f[:, 1], f[:, 0]], order=1, mode="nearest")
-
-
-def gaussian_filter(z: np.ndarray, sigma: float, truncate: float = 4.0) -> np.ndarray:
-    """``ndimage.gaussian_filter(z, sigma, mode="nearest", truncate=truncate)`` of a 2-D grid, its two
-    1-D passes (along the columns, then the rows) each cut into one band per core (a line lies
-    wholly in one band, so the bands are independent and the values scipy's, bit for bit; ndimage
-    releases the GIL): 1.5x faster on 1000 x 1000 cells."""
-    from scipy import ndimage
-
-    from .._parallel import over_cores
-
-    if z.ndim != 2 or z.size < PARALLEL_FILTER_CELLS:
-        return ndimage.gaussian_filter(z, sigma, mode="nearest", truncate=truncate)
-    z = np.ascontiguousarray(z, dtype=np.float64)
-    columns, out = np.empty_like(z), np.empty_like(z)
-    over_cores(z.shape[1], lambda r: ndimage.gaussian_filter1d(
-        z[:, r.start:r.stop], sigma, axis=0, mode="nearest", truncate=truncate, output=columns[:, r.start:r.stop]))
-    over_cores(z.shape[0], lambda r: ndimage.gaussian_filter1d(
-        columns[r.start:r.stop], sigma, axis=1, mode="nearest", truncate=truncate, output=out[r.start:r.stop]))
-    return out
-
-
-#: Grids at least this large are filtered in bands on every core.
-PARALLEL_FILTER_CELLS = 250_000
 
 
 def raised_components(pairs: np.ndarray, steps: np.ndarray, max_step: float, n_nodes: int,
