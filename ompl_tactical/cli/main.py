@@ -78,6 +78,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="segmentation mode (default: the configuration's)")
     p.add_argument("--ground-truth", action="store_true",
                    help="use the cloud's own labels instead of segmenting")
+    p.add_argument("--tile-m", type=float, metavar="M",
+                   help="segment a LAS/LAZ survey tile by tile, tiles of about M metres, without holding "
+                        "the whole cloud (for surveys larger than memory; default: the whole cloud at once)")
+    p.add_argument("--halo-m", type=float, default=None, metavar="M",
+                   help="with --tile-m: metres of neighbours segmented with each tile (default 150)")
     _common(p)
 
     p = sub.add_parser("plan", help="plan a tactical path on a cloud (A*, eqs. 2-5)",

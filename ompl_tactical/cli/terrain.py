@@ -9,6 +9,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from ..errors import TacticalError
 from ._common import BUILTIN, load, read, say, say_notes, writes_directory
 
 __all__ = ["run"]
@@ -27,6 +28,11 @@ def _work(args, out: Path) -> int:
     from ..terrain.traversability import TraversabilityMap
 
     config = load(args)
+    tiled = getattr(args, "tile_m", None) is not None
+    if tiled:
+        check_tiled_args(args)
+    elif getattr(args, "halo_m", None) is not None:
+        raise TacticalError("--halo-m goes with --tile-m")
     stop_hashing = threading.Event()
     # One worker thread: the source file's hash while it is read, then (in the save stage)
     # Open3D's import and the figure. Leaving the block, by an error or a Ctrl-C too, stops the
@@ -41,19 +47,25 @@ def _work(args, out: Path) -> int:
             source_info = None if args.cloud == BUILTIN else pool.submit(source_record, args.cloud, stop_hashing)
             bar.stage("read")
             t0 = time.perf_counter()
-            cloud, world = read(args, config)
-            t_read = time.perf_counter() - t0
-            say_notes(cloud)
-            stage("segment")
-            t0 = time.perf_counter()
-            labels = cloud_labels(cloud, config, args.seed, args.mode, args.ground_truth)
-            segmentation_s = time.perf_counter() - t0
-            stage("terrain map")
-            inputs = map_inputs(cloud, labels, config)
+            if tiled:  # read, segmented and summed tile by tile: the cloud is never held whole
+                inputs, tiles = tiled_inputs(args, config, out, stage)
+                cloud, world, t_read, segmentation_s = tiles.cloud, None, tiles.read_s, tiles.segmentation_s
+                say_notes(cloud)
+            else:
+                cloud, world = read(args, config)
+                t_read = time.perf_counter() - t0
+                say_notes(cloud)
+                stage("segment")
+                t0 = time.perf_counter()
+                labels = cloud_labels(cloud, config, args.seed, args.mode, args.ground_truth)
+                segmentation_s = time.perf_counter() - t0
+                stage("terrain map")
+                inputs = map_inputs(cloud, labels, config)
+                del labels
             frame, cloud_source = OutputFrame.of_cloud(cloud), cloud.source
             # this function holds the only references: the points and labels are freed before the
             # mesh (2.6 GB for 100 M points)
-            del cloud, labels
+            del cloud
             tmap = terrain_map_from_inputs(inputs, config)
             del inputs
             stage("layer and graph")
@@ -78,7 +90,8 @@ def _work(args, out: Path) -> int:
             pool.submit(importlib.import_module, "open3d")
             save_map(out, tmap, planner, config, frame, source,
                      {"units": args.units, "drop_outliers": bool(args.drop_outliers), "mode": args.mode or
-                      config.segmentation.mode, "ground_truth": bool(args.ground_truth), "seed": args.seed},
+                      config.segmentation.mode, "ground_truth": bool(args.ground_truth), "seed": args.seed,
+                      **({"tile_m": args.tile_m, "halo_m": halo_of(args)} if tiled else {})},
                      source_info=None if source_info is None else source_info.result(), written=written)
             t_save = time.perf_counter() - t1 + t_early  # the arrays written before the graph included
             tmap.timings_s["save_map"] = t_save  # in terrain.json with the other stages' seconds
@@ -104,6 +117,43 @@ def _work(args, out: Path) -> int:
          f"{graph_size[1]:,} edges; read, segmented and built in "
          f"{sum(v for k, v in tmap.timings_s.items() if k != 'save_map'):.2f} s, saved in {t_save:.2f} s -> {args.out}/ (plan and benchmark take it as CLOUD)")
     return 0
+
+
+def halo_of(args) -> float:
+    """The halo of ``--tile-m`` tiles: ``--halo-m`` or the default."""
+    from ..terrain.tiled import DEFAULT_HALO_M
+
+    return DEFAULT_HALO_M if args.halo_m is None else float(args.halo_m)
+
+
+def check_tiled_args(args) -> None:
+    """``--tile-m`` reads a LAS/LAZ file by tiles and segments it: the options that need the whole
+    cloud at once are refused, each by name."""
+    from pathlib import Path
+
+    if args.cloud == BUILTIN:
+        raise TacticalError("--tile-m reads a LAS/LAZ survey by tiles; the built-in world is made whole (drop --tile-m)")
+    if Path(args.cloud).suffix.lower() not in (".las", ".laz"):
+        raise TacticalError(f"--tile-m reads LAS/LAZ files by tiles; {args.cloud} is not one")
+    for flag, name in (("--ground-truth", "ground_truth"), ("--drop-outliers", "drop_outliers")):
+        if getattr(args, name, False):
+            raise TacticalError(f"{flag} needs the whole cloud at once; it does not go with --tile-m")
+
+
+def tiled_inputs(args, config, out: Path, stage):
+    """(MapInputs, TiledRead) of ``--tile-m``: the tiles' points kept in ``out/.tiles`` while they
+    are segmented (inside the output's temporary directory: removed with it on any failure)."""
+    import shutil
+
+    from ..terrain.tiled import tiled_map_inputs
+
+    work = out / ".tiles"
+    work.mkdir(parents=True, exist_ok=True)
+    try:
+        return tiled_map_inputs(args.cloud, config, float(args.tile_m), work, halo_m=halo_of(args),
+                                units=args.units, seed=args.seed, mode=args.mode, on_stage=stage)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
 
 
 run = writes_directory(_work)

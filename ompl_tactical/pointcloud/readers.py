@@ -64,21 +64,28 @@ def read_cloud(path: str | Path, units: str | None = None) -> PointCloud:
         raise CloudFileNotFoundError(f"{path}: no such file")
     if not path.is_file():
         raise CloudFormatError(f"{path}: not a regular file")
-    override = parse_units(units) if units else None
+    override = parse_units(units) if units else None  # a bad --units is refused before the file is read
     header = None
-    declared: tuple[float, str] | None = None
     if ext in (".las", ".laz"):
         xyz, labels, header = _read_las(path)
-        declared = las_declared_units(header)
     elif ext in (".ply", ".pcd"):
         xyz, labels = _read_open3d(path, ext)
     elif ext == ".npy":
         xyz, labels = _read_npy(path)
     else:
         xyz, labels = _read_text(path)
+    scale, notes = unit_scale_of(path, header, units if override is not None else None)
+    return prepare_cloud(xyz, labels, unit_scale=scale, source=str(path), notes=notes,
+                         las_header=header, in_place=True)
+
+
+def unit_scale_of(path: Path, header, units: str | None = None) -> tuple[float, list[str]]:
+    """(metres per unit, notes) of a file read from ``path``: ``units`` (a ``--units`` value) if
+    given, else the unit the LAS/LAZ ``header`` declares, else metres."""
     notes: list[str] = []
-    if override is not None:
-        scale = override
+    declared = las_declared_units(header) if header is not None else None
+    if units:
+        scale = parse_units(units)
         notes.append(f"units set by --units: {scale:g} m per unit")
     elif declared is not None:
         scale = declared[0]
@@ -91,7 +98,7 @@ def read_cloud(path: str | Path, units: str | None = None) -> PointCloud:
         notes.append(f"units from the file ({declared[1]}): x{scale:g} to metres")
     else:
         scale = 1.0
-        if ext in (".las", ".laz"):
+        if path.suffix.lower() in (".las", ".laz"):
             notes.append("no linear unit declared in the file: assuming metres")
     if header is not None:
         step_m = float(np.max(header.scales)) * scale
@@ -99,8 +106,15 @@ def read_cloud(path: str | Path, units: str | None = None) -> PointCloud:
             notes.append(f"warning: the LAS scale factors {list(header.scales)} quantise coordinates to "
                          f"{step_m:g} m steps, coarser than {COARSE_QUANTUM_M:g} m: heights and cells "
                          "will be blocky")
-    return prepare_cloud(xyz, labels, unit_scale=scale, source=str(path), notes=notes,
-                         las_header=header, in_place=True)
+    return scale, notes
+
+
+def recentring_offset(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(3,) the offset :func:`prepare_cloud` subtracts from native coordinates with per-axis
+    bounds ``lo``, ``hi``: their rounded middle when the cloud lies far from the origin, else 0."""
+    if max(float(np.max(hi)), -float(np.min(lo))) > RECENTRE_THRESHOLD:
+        return np.round((np.asarray(lo, np.float64) + np.asarray(hi, np.float64)) / 2.0)
+    return np.zeros(3)
 
 
 def prepare_cloud(
@@ -138,9 +152,8 @@ def prepare_cloud(
         moments = _moments(xyz)
     _, lo, hi, total, cross = moments
     _check_geometry(xyz.shape[0], source, lo, hi, total, cross)
-    offset = np.zeros(3)
-    if recentre and max(float(hi.max()), -float(lo.min())) > RECENTRE_THRESHOLD:
-        offset = np.round((lo + hi) / 2.0)
+    offset = recentring_offset(lo, hi) if recentre else np.zeros(3)
+    if offset.any():
         notes.append(
             "recentred: subtracted offset (%.0f, %.0f, %.0f) in native units" % tuple(offset)
         )
@@ -381,6 +394,46 @@ def _read_las(path: Path):
     if terrain.any():
         labels = np.where(terrain, np.int8(TERRAIN), np.int8(OBSTACLE))  # int8 straight away
     return xyz, labels, hdr
+
+
+def las_chunks(path: str | Path, chunk_points: int = LAS_CHUNK_POINTS):
+    """(header, chunks) of a LAS/LAZ file: ``chunks`` yields (k, 3) float64 native coordinates,
+    ``X * scale + offset`` as :func:`read_cloud` computes them, ``chunk_points`` records at a
+    time, so a file is read without holding all of it (the tiled terrain map). The header is
+    checked first; a file laspy cannot decode raises :class:`CloudFormatError` naming it."""
+    import laspy
+
+    path = Path(path)
+    _check_las_header(path)
+    try:
+        reader = laspy.open(str(path))
+    except Exception as exc:  # laspy raises several types for bad files
+        raise CloudFormatError(f"{path}: cannot read as LAS/LAZ ({_first_line(exc)})") from None
+    hdr = reader.header
+    scales = np.asarray(hdr.scales, dtype=np.float64)
+    if not (np.all(np.isfinite(scales)) and np.all(scales > 0)):
+        reader.close()
+        raise CloudFormatError(f"{path}: the LAS header's scale factors {scales.tolist()} must be finite and > 0")
+    offsets = np.asarray(hdr.offsets, dtype=np.float64)
+
+    def chunks():
+        with reader:
+            n, i = int(hdr.point_count), 0
+            try:
+                for chunk in reader.chunk_iterator(chunk_points):
+                    k = min(len(chunk), n - i)
+                    xyz = np.empty((k, 3))
+                    for d, raw in enumerate((chunk.X, chunk.Y, chunk.Z)):
+                        np.multiply(np.asarray(raw)[:k], scales[d], out=xyz[:, d], casting="unsafe")
+                        xyz[:, d] += offsets[d]
+                    i += k
+                    yield xyz
+            except CloudFormatError:
+                raise
+            except Exception as exc:
+                raise CloudFormatError(f"{path}: cannot read as LAS/LAZ ({_first_line(exc)})") from None
+
+    return hdr, chunks()
 
 
 def _read_open3d(path: Path, ext: str):

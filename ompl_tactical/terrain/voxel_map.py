@@ -52,7 +52,7 @@ from ..pointcloud.cloud import OBSTACLE, TERRAIN
 from .grid import KERNEL_MIN_POINTS, Grid
 from .ground_surface import GroundSurface
 
-__all__ = ["VoxelMap"]
+__all__ = ["VoxelMap", "hull_corners"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,6 +148,68 @@ class VoxelMap:
             sz = np.bincount(tf, points[t_sel, 2], size)
             sx = np.bincount(tf, points[t_sel, 0], size)
             sy = np.bincount(tf, points[t_sel, 1], size)
+        if kernels:
+            def occupied_of(ground_flat: np.ndarray) -> np.ndarray:
+                from ._grid_kernels import voxel_occupancy
+
+                return voxel_occupancy(pts, lab, OBSTACLE, ground_flat, t_count, origin[0], origin[1], float(cell_m),
+                                       ny, nx, vehicle.ground_clearance_m, vehicle.height_m)
+        else:
+            def occupied_of(ground_flat: np.ndarray) -> np.ndarray:
+                o_sel = inside & (labels == OBSTACLE)
+                of = flat[o_sel]
+                h_above = points[o_sel, 2] - ground_flat[of]
+                no_ground = t_count[of] == 0
+                hit = (h_above > vehicle.ground_clearance_m) & ((h_above <= vehicle.height_m) | no_ground)
+                return np.bincount(of[hit], minlength=size) > 0
+
+        def footprint_xy() -> np.ndarray:  # the returns whose convex hull is the survey's footprint
+            if inside is None:  # the kernel path: the points on the grid (all of them on a grid that covers them)
+                return points[slice(None) if not given_extent else grid.index(points[:, :2])[2], :2]
+            return points[inside, :2]
+
+        return cls._assemble(grid, (any_count, t_count, sz, sx, sy), occupied_of, footprint_xy, unseen, gap_fill_m,
+                             min_return_share)
+
+    @classmethod
+    def from_sums(cls, grid: Grid, sums: tuple, obstacle_points: np.ndarray, footprint_xy: np.ndarray | None,
+                  vehicle: VehicleConfig, unseen: str = "traversable", gap_fill_m: float = 2.0,
+                  min_return_share: float = 0.15) -> VoxelMap:
+        """The map :meth:`build` makes, from what it sums over the points: ``sums`` = (returns of
+        any label, terrain returns, and the sums of their z, x and y) per cell of ``grid``
+        (flat, :func:`~ompl_tactical.terrain._grid_kernels.voxel_sums`), the (M, 3) obstacle
+        points and, for ``unseen = "airborne"``, points whose convex hull is the survey's
+        footprint (the hull's corners suffice). For a cloud summed piece by piece
+        (:mod:`ompl_tactical.terrain.tiled`): the same map when each cell's sums are the
+        one-pass ones."""
+        if unseen not in ("traversable", "airborne"):
+            raise TerrainError(f"`unseen` must be 'traversable' or 'airborne', got {unseen!r}")
+        if unseen == "airborne" and footprint_xy is None:
+            raise TerrainError("`unseen = airborne` needs the survey's footprint points")
+        ny, nx = grid.shape
+        if not (np.asarray(sums[1]) > 0).any():
+            raise TerrainError("no terrain points: the segmentation labelled every point an obstacle")
+        obstacles = np.ascontiguousarray(obstacle_points, dtype=np.float64).reshape(-1, 3)
+        t_count = np.asarray(sums[1])
+
+        def occupied_of(ground_flat: np.ndarray) -> np.ndarray:
+            from ._grid_kernels import voxel_occupancy
+
+            labels = np.full(len(obstacles), OBSTACLE, np.int8)
+            return voxel_occupancy(obstacles, labels, OBSTACLE, ground_flat, t_count, grid.origin[0],
+                                   grid.origin[1], float(grid.cell_m), ny, nx, vehicle.ground_clearance_m,
+                                   vehicle.height_m)
+
+        return cls._assemble(grid, sums, occupied_of, lambda: footprint_xy, unseen, gap_fill_m, min_return_share)
+
+    @classmethod
+    def _assemble(cls, grid: Grid, sums: tuple, occupied_of, footprint_xy, unseen: str, gap_fill_m: float,
+                  min_return_share: float) -> VoxelMap:
+        """The map from the per-cell sums; ``occupied_of(ground)`` gives the occupied cells (flat)
+        over the filled ground (flat), ``footprint_xy()`` the points of the survey's footprint."""
+        any_count, t_count, sz, sx, sy = sums
+        ny, nx = grid.shape
+        origin, cell_m = grid.origin_xy, grid.cell_m
         with np.errstate(invalid="ignore", divide="ignore"):
             denom = np.maximum(t_count, 1)
             mean_z = np.where(t_count > 0, sz / denom, np.nan)
@@ -158,19 +220,7 @@ class VoxelMap:
         surface.fill_holes()
         ground = surface.z
         # occupancy: obstacle points in the band the vehicle sweeps (or over unseen ground)
-        if kernels:
-            from ._grid_kernels import voxel_occupancy
-
-            occupied = voxel_occupancy(pts, lab, OBSTACLE, np.ascontiguousarray(ground.reshape(-1)), t_count,
-                                       origin[0], origin[1], float(cell_m), ny, nx, vehicle.ground_clearance_m,
-                                       vehicle.height_m).reshape(ny, nx)
-        else:
-            o_sel = inside & (labels == OBSTACLE)
-            of = flat[o_sel]
-            h_above = points[o_sel, 2] - ground.reshape(-1)[of]
-            no_ground = t_count[of] == 0
-            hit = (h_above > vehicle.ground_clearance_m) & ((h_above <= vehicle.height_m) | no_ground)
-            occupied = (np.bincount(of[hit], minlength=size) > 0).reshape(ny, nx)
+        occupied = np.asarray(occupied_of(np.ascontiguousarray(ground.reshape(-1)))).reshape(ny, nx)
         centres = grid.centres()
         txy = centres.copy()  # the terrain points' mean XY where the cell has some, else its centre
         has = (t_count > 0).reshape(ny, nx)
@@ -181,9 +231,7 @@ class VoxelMap:
         if unseen == "airborne":
             from scipy import ndimage
 
-            if inside is None:  # the kernel path: the points on the grid (all of them on a grid that covers them)
-                inside = slice(None) if not given_extent else grid.index(points[:, :2])[2]
-            seen = _inside_hull(points[inside, :2], centres)
+            seen = _inside_hull(footprint_xy(), centres)
             far = no_return & (_distance_to(t_count.reshape(ny, nx) > 0, cell_m) > gap_fill_m)
             # a hole with a far cell is no sampling gap: void out to its rim (a glass roof)
             hole = no_return & (_distance_to(far, cell_m) <= gap_fill_m + cell_m)
@@ -193,6 +241,20 @@ class VoxelMap:
         return cls(origin=origin, cell_m=float(cell_m), height=height, ground=ground,
                    occupied=occupied, unexplored=no_return & ~void,
                    terrain_count=t_count.reshape(ny, nx).astype(np.int32), terrain_xy=txy, void=void)
+
+
+def hull_corners(xy: np.ndarray) -> np.ndarray:
+    """The points of (N, 2) ``xy`` at the corners of its convex hull (all of them if it has no area):
+    what :meth:`VoxelMap.from_sums` needs of a piece of a survey's footprint."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    xy = np.ascontiguousarray(xy, dtype=np.float64).reshape(-1, 2)
+    if len(xy) >= KERNEL_MIN_POINTS:
+        xy = _hull_candidates(xy)
+    try:
+        return xy[ConvexHull(xy).vertices]
+    except (QhullError, ValueError):  # collinear or too few points: keep them
+        return xy.copy()
 
 
 def _inside_hull(xy: np.ndarray, query: np.ndarray) -> np.ndarray:

@@ -1,0 +1,116 @@
+"""`terrain --tile-m`: a LAS/LAZ survey read in chunks and segmented tile by tile with a halo."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ompl_tactical.cli.main import main
+from ompl_tactical.pointcloud import read_cloud, write_cloud
+from ompl_tactical.pointcloud.readers import las_chunks
+from ompl_tactical.world.airborne import airborne_scene
+
+AUTZEN = Path(__file__).resolve().parents[2] / "shared" / "data" / "autzen_trim.las"
+
+
+@pytest.fixture(scope="module")
+def city_las(tmp_path_factory):
+    return write_cloud(tmp_path_factory.mktemp("tiled") / "city.las", airborne_scene("city", seed=2, size_m=200.0))
+
+
+def _arrays(directory: Path) -> dict[str, np.ndarray]:
+    return {f.stem: np.load(f) for f in sorted((directory / "arrays").glob("*.npy"))}
+
+
+def test_las_chunks_give_read_clouds_coordinates(city_las):
+    """The chunks, put together, are the native coordinates read_cloud starts from, bit for bit."""
+    header, chunks = las_chunks(city_las, chunk_points=7_000)
+    parts = list(chunks)
+    assert len(parts) > 1 and all(len(p) <= 7_000 for p in parts)
+    cloud = read_cloud(city_las)
+    assert np.array_equal(np.concatenate(parts) - cloud.offset, cloud.points)  # metres here: unit scale 1
+    assert int(header.point_count) == len(cloud)
+
+
+def test_one_tile_is_the_whole_cloud_map_array_for_array(tmp_path, city_las):
+    assert main(["terrain", str(city_las), "--out", str(tmp_path / "whole")]) == 0
+    assert main(["terrain", str(city_las), "--out", str(tmp_path / "tiled"), "--tile-m", "5000"]) == 0
+    whole, tiled = _arrays(tmp_path / "whole"), _arrays(tmp_path / "tiled")
+    assert whole.keys() == tiled.keys()
+    for key in whole:
+        assert np.array_equal(whole[key], tiled[key], equal_nan=whole[key].dtype.kind == "f"), key
+    assert not (tmp_path / "tiled" / ".tiles").exists()  # the tiles' points are not left behind
+
+
+def test_tiles_segment_pieces_and_agree_with_the_whole_cloud(tmp_path, city_las, monkeypatch):
+    """Four tiles of 100 m with a 60 m halo: no segmentation sees the whole cloud, every point
+    lands in exactly one core, and the map differs from the whole cloud's on few cells."""
+    from ompl_tactical.terrain import segmentation, tiled
+
+    sizes = []
+    real = segmentation.WholeMapSegmenter.segment
+
+    def counted(self, cloud, rng):
+        sizes.append(len(cloud))
+        return real(self, cloud, rng)
+
+    monkeypatch.setattr(segmentation.WholeMapSegmenter, "segment", counted)
+    from ompl_tactical.terrain import _grid_kernels
+
+    summed = []
+    real_sums = _grid_kernels.voxel_sums
+
+    def summing(points, *args):
+        summed.append(len(points))
+        return real_sums(points, *args)
+
+    monkeypatch.setattr(_grid_kernels, "voxel_sums", summing)
+    assert main(["terrain", str(city_las), "--out", str(tmp_path / "whole")]) == 0
+    n = sizes.pop()
+    summed.clear()
+    assert main(["terrain", str(city_las), "--out", str(tmp_path / "tiled"), "--tile-m", "100",
+                 "--halo-m", "60"]) == 0
+    assert len(sizes) == 4 and max(sizes) < n < sum(sizes)
+    assert len(summed) == 4 and sum(summed) == n  # each return summed into the map by one tile
+    whole, parts = _arrays(tmp_path / "whole"), _arrays(tmp_path / "tiled")
+    counts_whole, counts_tiled = whole["voxels.terrain_count"], parts["voxels.terrain_count"]
+    assert counts_whole.shape == counts_tiled.shape
+    # every return is counted in one core: the same cells hold returns (and the same are void)
+    assert np.array_equal(parts["voxels.unexplored"], whole["voxels.unexplored"])
+    assert np.array_equal(parts["voxels.void"], whole["voxels.void"])
+    assert (parts["voxels.occupied"] != whole["voxels.occupied"]).mean() < 0.01
+    assert (counts_tiled != counts_whole).mean() < 0.01
+    assert tiled.MAX_TILES >= 4
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--ground-truth"], "--ground-truth needs the whole cloud"),
+    (["--drop-outliers"], "--drop-outliers needs the whole cloud"),
+    (["--tile-m", "0"], "`tile_m` must be > 0"),
+    (["--tile-m", "2"], "under 4 cells"),
+])
+def test_tiled_options_refused_by_name(tmp_path, city_las, capsys, extra, message):
+    args = ["terrain", str(city_las), "--out", str(tmp_path / "out")]
+    if "--tile-m" not in extra:
+        args += ["--tile-m", "100"]
+    assert main(args + extra) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0]
+    assert not (tmp_path / "out").exists()
+
+
+def test_halo_without_tiles_and_tiles_of_the_builtin_world_refused(tmp_path, capsys):
+    assert main(["terrain", "builtin", "--out", str(tmp_path / "a"), "--halo-m", "50"]) == 2
+    assert "--halo-m goes with --tile-m" in capsys.readouterr().err
+    assert main(["terrain", "builtin", "--out", str(tmp_path / "b"), "--tile-m", "100"]) == 2
+    assert "built-in world" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(not AUTZEN.exists(), reason="../shared/data/autzen_trim.las is not beside the repository")
+def test_one_tile_of_a_recentred_survey_in_feet_is_the_whole_map(tmp_path):
+    """autzen_trim.las: international feet, state-plane coordinates (recentred): the tiles'
+    arithmetic is read_cloud's, so one tile gives the whole cloud's map bit for bit."""
+    assert main(["terrain", str(AUTZEN), "--out", str(tmp_path / "whole")]) == 0
+    assert main(["terrain", str(AUTZEN), "--out", str(tmp_path / "tiled"), "--tile-m", "2000"]) == 0
+    whole, tiled = _arrays(tmp_path / "whole"), _arrays(tmp_path / "tiled")
+    for key in whole:
+        assert np.array_equal(whole[key], tiled[key], equal_nan=whole[key].dtype.kind == "f"), key
