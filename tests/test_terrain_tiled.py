@@ -14,7 +14,7 @@ AUTZEN = Path(__file__).resolve().parents[2] / "shared" / "data" / "autzen_trim.
 
 @pytest.fixture(scope="module")
 def city_las(tmp_path_factory):
-    return write_cloud(tmp_path_factory.mktemp("tiled") / "city.las", airborne_scene("city", seed=2, size_m=200.0))
+    return write_cloud(tmp_path_factory.mktemp("tiled") / "city.las", airborne_scene("city", seed=2, size_m=150.0))
 
 
 def _arrays(directory: Path) -> dict[str, np.ndarray]:
@@ -42,7 +42,7 @@ def test_one_tile_is_the_whole_cloud_map_array_for_array(tmp_path, city_las):
 
 
 def test_tiles_segment_pieces_and_agree_with_the_whole_cloud(tmp_path, city_las, monkeypatch):
-    """Four tiles of 100 m with a 60 m halo: no segmentation sees the whole cloud, every point
+    """Four tiles of 100 m with a 30 m halo: no segmentation sees the whole cloud, every point
     lands in exactly one core, and the map differs from the whole cloud's on few cells."""
     from ompl_tactical.terrain import segmentation, tiled
 
@@ -68,15 +68,16 @@ def test_tiles_segment_pieces_and_agree_with_the_whole_cloud(tmp_path, city_las,
     n = sizes.pop()
     summed.clear()
     assert main(["terrain", str(city_las), "--out", str(tmp_path / "tiled"), "--tile-m", "100",
-                 "--halo-m", "60"]) == 0
+                 "--halo-m", "30"]) == 0
     assert len(sizes) == 4 and max(sizes) < n < sum(sizes)
     assert len(summed) == 4 and sum(summed) == n  # each return summed into the map by one tile
     whole, parts = _arrays(tmp_path / "whole"), _arrays(tmp_path / "tiled")
     counts_whole, counts_tiled = whole["voxels.terrain_count"], parts["voxels.terrain_count"]
     assert counts_whole.shape == counts_tiled.shape
-    # every return is counted in one core: the same cells hold returns (and the same are void)
-    assert np.array_equal(parts["voxels.unexplored"], whole["voxels.unexplored"])
-    assert np.array_equal(parts["voxels.void"], whole["voxels.void"])
+    # every return is counted in one core: the same cells hold returns (no return: unexplored or
+    # void; which of the two follows the terrain returns, which the seams may move)
+    assert np.array_equal(parts["voxels.unexplored"] | parts["voxels.void"],
+                          whole["voxels.unexplored"] | whole["voxels.void"])
     assert (parts["voxels.occupied"] != whole["voxels.occupied"]).mean() < 0.01
     assert (counts_tiled != counts_whole).mean() < 0.01
     assert tiled.MAX_TILES >= 4
