@@ -42,6 +42,10 @@ class StageBar:
             self._done = k
         self._bar.set_description_str(f"{self.desc}: {name}")
 
+    def detail(self, text: str) -> None:
+        """Say how far the current stage is (``text``, e.g. "tile 3 of 16") beside its name."""
+        self._bar.set_description_str(f"{self.desc}: {self._current} ({text})")
+
     def __enter__(self) -> StageBar:
         return self
 

@@ -223,9 +223,12 @@ def test_stage_bar_names_each_stage_on_a_terminal_and_is_silent_otherwise(monkey
         with StageBar("terrain", ["read", "segment", "graph"]) as bar:
             bar.stage("read")
             bar.stage("segment")
+            bar.detail("tile 2 of 5")
             bar.stage("graph")
         text = stream.getvalue()
         assert ("terrain: segment" in text and "2/3" in text) is shown, text
+        assert ("terrain: segment (tile 2 of 5)" in text) is shown, text
+        assert set(bar.peak_rss_gb) == {"read", "segment", "graph"}  # a detail is no stage of its own
 
 
 _OPEN3D_WARNS = "o3d.io.read_point_cloud('missing.xyzzy')"  # Open3D warns: unknown file extension

@@ -48,7 +48,7 @@ def _work(args, out: Path) -> int:
             bar.stage("read")
             t0 = time.perf_counter()
             if tiled:  # read, segmented and summed tile by tile: the cloud is never held whole
-                inputs, tiles = tiled_inputs(args, config, out, stage)
+                inputs, tiles = tiled_inputs(args, config, out, stage, bar.detail)
                 cloud, world, t_read, segmentation_s = tiles.cloud, None, tiles.read_s, tiles.segmentation_s
                 say_notes(cloud)
             else:
@@ -140,7 +140,7 @@ def check_tiled_args(args) -> None:
             raise TacticalError(f"{flag} needs the whole cloud at once; it does not go with --tile-m")
 
 
-def tiled_inputs(args, config, out: Path, stage):
+def tiled_inputs(args, config, out: Path, stage, detail):
     """(MapInputs, TiledRead) of ``--tile-m``: the tiles' points kept in ``out/.tiles`` while they
     are segmented (inside the output's temporary directory: removed with it on any failure)."""
     import shutil
@@ -151,7 +151,8 @@ def tiled_inputs(args, config, out: Path, stage):
     work.mkdir(parents=True, exist_ok=True)
     try:
         return tiled_map_inputs(args.cloud, config, float(args.tile_m), work, halo_m=halo_of(args),
-                                units=args.units, seed=args.seed, mode=args.mode, on_stage=stage)
+                                units=args.units, seed=args.seed, mode=args.mode, on_stage=stage,
+                                on_detail=detail)
     finally:
         shutil.rmtree(work, ignore_errors=True)
 

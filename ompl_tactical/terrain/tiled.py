@@ -60,12 +60,14 @@ class TiledRead:
 
 def tiled_map_inputs(path: str | Path, config: TacticalConfig, tile_m: float, workdir: str | Path,
                      halo_m: float = DEFAULT_HALO_M, units: str | None = None, seed: int = 0,
-                     mode: str | None = None, on_stage=None) -> tuple[MapInputs, TiledRead]:
+                     mode: str | None = None, on_stage=None, on_detail=None) -> tuple[MapInputs, TiledRead]:
     """The :class:`~ompl_tactical.terrain.terrain_map.MapInputs` of the LAS/LAZ file ``path``,
     segmented tile by tile (square tiles of about ``tile_m`` metres, each with ``halo_m`` of
     neighbours) without holding the whole cloud, each by the segmenter ``mode`` (default the
-    config's); the tiles' points are kept in ``workdir`` (an empty directory) while it runs. ``on_stage(name)`` is called as "segment" and "terrain map"
-    begin (after reading). See the module docstring."""
+    config's); the tiles' points are kept in ``workdir`` (an empty directory) while it runs.
+    ``on_stage(name)`` is called as "segment" and "terrain map" begin (after reading),
+    ``on_detail(text)`` as each tile is read and segmented ("tile 3 of 16"). See the module
+    docstring."""
     from ..pointcloud.readers import las_chunks, recentring_offset, unit_scale_of
     from .segmentation import segment_cloud
 
@@ -150,7 +152,10 @@ def tiled_map_inputs(path: str | Path, config: TacticalConfig, tile_m: float, wo
             np.zeros(grid.size)]
     obstacles, corners = [], []
     tiles, largest, segmented = 0, 0, 0
-    for k in np.flatnonzero(counts):
+    todo = np.flatnonzero(counts)
+    for i, k in enumerate(todo):
+        if on_detail is not None:
+            on_detail(f"tile {i + 1} of {len(todo)}")
         ty, tx = divmod(int(k), nbx)
         cols, rows = np.flatnonzero(col_tile == tx), np.flatnonzero(row_tile == ty)
         f = workdir / f"tile_{k}.f64"
