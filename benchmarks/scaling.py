@@ -15,6 +15,7 @@ keeps the fastest (the machine's speed drifts 10-50 % within an hour; the fastes
 the steadiest figure, as ``timeit`` takes), the peak memory the largest of them.
 
     python benchmarks/scaling.py [--sizes 1,3,10] [--world-sizes 250,500] [--kind hills] [--format laz|las] [--repeat 1]
+                                 [--tile-m M]   # the airborne tiles by terrain --tile-m M
 """
 
 from __future__ import annotations
@@ -44,11 +45,13 @@ def _floor(path: Path) -> float:
     return time.perf_counter() - t0
 
 
-def _terrain(cloud: str, out: Path, config: Path | None = None) -> dict:
+def _terrain(cloud: str, out: Path, config: Path | None = None, tile_m: float | None = None) -> dict:
     cmd = ["/usr/bin/time", "-f", "%M %e", sys.executable, "-m", "ompl_tactical.cli.main", "terrain", cloud,
            "--out", str(out)]
     if config:
         cmd += ["--config", str(config)]
+    if tile_m:
+        cmd += ["--tile-m", f"{tile_m:g}"]
     p = subprocess.run(cmd, capture_output=True, text=True)
     if p.returncode != 0:
         raise SystemExit(f"terrain {cloud} failed: {p.stderr.strip().splitlines()[-2:]}")
@@ -85,6 +88,8 @@ def main(argv=None) -> int:
     ap.add_argument("--density", type=float, default=10.0, help="points per m^2")
     ap.add_argument("--format", choices=("laz", "las"), default="laz", help="the tiles' file format")
     ap.add_argument("--repeat", type=int, default=1, help="runs of each command; the fastest is kept")
+    ap.add_argument("--tile-m", type=float, default=None,
+                    help="the airborne tiles segmented tile by tile (terrain --tile-m M; default: whole)")
     args = ap.parse_args(argv)
     if args.repeat < 1:
         ap.error(f"--repeat must be >= 1, got {args.repeat}")
@@ -103,8 +108,9 @@ def main(argv=None) -> int:
             path = write_cloud(tmp / f"tile{m:g}.{args.format}", cloud)
             del cloud
             floor = min(_floor(path) for _ in range(args.repeat))
-            r = _fastest([_terrain(str(path), tmp / f"t{m:g}") for _ in range(args.repeat)])
-            print(_row(f"{args.kind} {side:.0f} m {args.format}", n, r, floor), flush=True)
+            r = _fastest([_terrain(str(path), tmp / f"t{m:g}", tile_m=args.tile_m) for _ in range(args.repeat)])
+            label = f"{args.kind} {side:.0f} m {args.format}" + (f" /{args.tile_m:g}" if args.tile_m else "")
+            print(_row(label, n, r, floor), flush=True)
             print(_peaks(r), flush=True)
             sizes.append(n)
             for s in STAGES:
