@@ -44,7 +44,7 @@ def test_one_tile_is_the_whole_cloud_map_array_for_array(tmp_path, city_las):
 def test_tiles_segment_pieces_and_agree_with_the_whole_cloud(tmp_path, city_las, monkeypatch):
     """Four tiles of 100 m with a 30 m halo: no segmentation sees the whole cloud, every point
     lands in exactly one core, and the map differs from the whole cloud's on few cells."""
-    from ompl_tactical.terrain import segmentation, tiled
+    from ompl_tactical.terrain import segmentation
 
     sizes = []
     real = segmentation.WholeMapSegmenter.segment
@@ -80,7 +80,6 @@ def test_tiles_segment_pieces_and_agree_with_the_whole_cloud(tmp_path, city_las,
                           whole["voxels.unexplored"] | whole["voxels.void"])
     assert (parts["voxels.occupied"] != whole["voxels.occupied"]).mean() < 0.01
     assert (counts_tiled != counts_whole).mean() < 0.01
-    assert tiled.MAX_TILES >= 4
 
 
 @pytest.mark.parametrize("extra, message", [
@@ -88,6 +87,7 @@ def test_tiles_segment_pieces_and_agree_with_the_whole_cloud(tmp_path, city_las,
     (["--drop-outliers"], "--drop-outliers needs the whole cloud"),
     (["--tile-m", "0"], "`tile_m` must be > 0"),
     (["--tile-m", "2"], "under 4 cells"),
+    (["--tile-m", "4"], "tiles, more than 1024: a larger --tile-m"),
 ])
 def test_tiled_options_refused_by_name(tmp_path, city_las, capsys, extra, message):
     args = ["terrain", str(city_las), "--out", str(tmp_path / "out")]

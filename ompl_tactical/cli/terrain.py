@@ -129,8 +129,6 @@ def halo_of(args) -> float:
 def check_tiled_args(args) -> None:
     """``--tile-m`` reads a LAS/LAZ file by tiles and segments it: the options that need the whole
     cloud at once are refused, each by name."""
-    from pathlib import Path
-
     if args.cloud == BUILTIN:
         raise TacticalError("--tile-m reads a LAS/LAZ survey by tiles; the built-in world is made whole (drop --tile-m)")
     if Path(args.cloud).suffix.lower() not in (".las", ".laz"):

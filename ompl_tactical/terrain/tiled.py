@@ -91,8 +91,8 @@ def tiled_map_inputs(path: str | Path, config: TacticalConfig, tile_m: float, wo
     nbx = max(1, int(np.ceil((h_hi[0] - h_lo[0]) / side)) if np.isfinite(h_hi[0] - h_lo[0]) else 1)
     nby = max(1, int(np.ceil((h_hi[1] - h_lo[1]) / side)) if np.isfinite(h_hi[1] - h_lo[1]) else 1)
     if nbx * nby > MAX_TILES:
-        raise TerrainError(f"{path}: tiles of {tile_m:g} m cut this survey into {nbx} x {nby} tiles, more than "
-                           f"{MAX_TILES}: a larger --tile-m")
+        raise TerrainError(f"{path}: tiles of {tile_m:g} m cut this survey (its header's bounds) into {nbx} x {nby} "
+                           f"tiles, more than {MAX_TILES}: a larger --tile-m")
 
     def tile_of(v: np.ndarray, axis: int, n: int) -> np.ndarray:
         return np.clip(np.floor((v - h_lo[axis]) / side), 0, n - 1).astype(np.int64)
@@ -102,8 +102,6 @@ def tiled_map_inputs(path: str | Path, config: TacticalConfig, tile_m: float, wo
     lo, hi, n_points = np.full(3, np.inf), np.full(3, -np.inf), 0
     try:
         for xyz in chunks:
-            if not np.isfinite(xyz).all():
-                raise TerrainError(f"{path}: non-finite coordinates in the file")
             n_points += len(xyz)
             np.minimum(lo, xyz.min(axis=0), out=lo)
             np.maximum(hi, xyz.max(axis=0), out=hi)
