@@ -115,3 +115,13 @@ def test_one_tile_of_a_recentred_survey_in_feet_is_the_whole_map(tmp_path):
     whole, tiled = _arrays(tmp_path / "whole"), _arrays(tmp_path / "tiled")
     for key in whole:
         assert np.array_equal(whole[key], tiled[key], equal_nan=whole[key].dtype.kind == "f"), key
+
+
+def test_a_truncated_survey_is_refused_in_one_line_and_leaves_nothing(tmp_path, city_las, capsys):
+    cut = tmp_path / "cut.las"
+    data = city_las.read_bytes()
+    cut.write_bytes(data[: len(data) // 2])
+    assert main(["terrain", str(cut), "--out", str(tmp_path / "out"), "--tile-m", "100"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(cut) in err[0], err
+    assert not (tmp_path / "out").exists()

@@ -406,20 +406,19 @@ def las_chunks(path: str | Path, chunk_points: int = LAS_CHUNK_POINTS):
     path = Path(path)
     _check_las_header(path)
     try:
-        reader = laspy.open(str(path))
+        with laspy.open(str(path)) as reader:  # the header now; the file is opened again for the chunks
+            hdr = reader.header
     except Exception as exc:  # laspy raises several types for bad files
         raise CloudFormatError(f"{path}: cannot read as LAS/LAZ ({_first_line(exc)})") from None
-    hdr = reader.header
     scales = np.asarray(hdr.scales, dtype=np.float64)
     if not (np.all(np.isfinite(scales)) and np.all(scales > 0)):
-        reader.close()
         raise CloudFormatError(f"{path}: the LAS header's scale factors {scales.tolist()} must be finite and > 0")
     offsets = np.asarray(hdr.offsets, dtype=np.float64)
 
     def chunks():
-        with reader:
-            n, i = int(hdr.point_count), 0
-            try:
+        n, i = int(hdr.point_count), 0
+        try:
+            with laspy.open(str(path)) as reader:
                 for chunk in reader.chunk_iterator(chunk_points):
                     k = min(len(chunk), n - i)
                     xyz = np.empty((k, 3))
@@ -428,10 +427,10 @@ def las_chunks(path: str | Path, chunk_points: int = LAS_CHUNK_POINTS):
                         xyz[:, d] += offsets[d]
                     i += k
                     yield xyz
-            except CloudFormatError:
-                raise
-            except Exception as exc:
-                raise CloudFormatError(f"{path}: cannot read as LAS/LAZ ({_first_line(exc)})") from None
+        except CloudFormatError:
+            raise
+        except Exception as exc:
+            raise CloudFormatError(f"{path}: cannot read as LAS/LAZ ({_first_line(exc)})") from None
 
     return hdr, chunks()
 
