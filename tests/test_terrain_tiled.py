@@ -125,3 +125,22 @@ def test_a_truncated_survey_is_refused_in_one_line_and_leaves_nothing(tmp_path, 
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and str(cut) in err[0], err
     assert not (tmp_path / "out").exists()
+
+
+def test_a_tile_of_a_few_stray_returns_is_taken_as_obstacles_with_a_note(tmp_path, capsys):
+    """Three returns alone in a corner tile give the segmenter no ground plane: that tile's
+    returns are blocked and said so; the run does not fail for them."""
+    from ompl_tactical.pointcloud import prepare_cloud
+
+    city = airborne_scene("city", seed=2, size_m=150.0)
+    stray = np.array([[290.0, 290.0, 1.0], [291.0, 290.5, 1.1], [290.5, 291.0, 0.9]])
+    cloud = prepare_cloud(np.vstack([city.points, stray]), np.concatenate([city.labels, np.zeros(3, np.int8)]))
+    las = write_cloud(tmp_path / "stray.las", cloud)
+    assert main(["terrain", str(las), "--out", str(tmp_path / "out"), "--tile-m", "100", "--halo-m", "30"]) == 0
+    out = capsys.readouterr().out
+    assert "3 returns taken as obstacles, not segmented" in out, out
+    counts = np.load(tmp_path / "out" / "arrays" / "voxels.terrain_count.npy")
+    unexplored = np.load(tmp_path / "out" / "arrays" / "voxels.unexplored.npy")
+    corner = (slice(-2, None), slice(-2, None))  # the stray returns' cells: seen, and no terrain in them
+    assert counts[corner].sum() == 0 and not unexplored[corner].all()
+    assert counts.sum() > 0.5 * len(city)  # the city's tiles were segmented

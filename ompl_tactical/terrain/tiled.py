@@ -14,8 +14,10 @@ one tile with its halo (the segmenter's working memory, ~50 bytes a point), the 
 
 What differs from segmenting the whole cloud at once: the rules that follow connected regions
 (raised plateaus, landforms, bridge decks) see one tile and its halo, so a raised region wider than
-the halo that crosses a seam can be judged otherwise, and the point spacing is each tile's own.
-With one tile the map is the whole-cloud one, array for array (a test).
+the halo that crosses a seam can be judged otherwise, and the point spacing is each tile's own. A
+tile the segmenter refuses (a few stray returns in a corner tile: no ground plane within the cone)
+is taken as obstacles, with a note, where the whole cloud would have given it context. With one
+tile the map is the whole-cloud one, array for array (a test).
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from ..config import TacticalConfig
-from ..errors import MapSizeError, TerrainError
+from ..errors import MapSizeError, SegmentationError, TerrainError
 from ..pointcloud.cloud import OBSTACLE, TERRAIN, PointCloud
 from .grid import Grid
 from .obstacle_distance import ObstacleDistance
@@ -56,6 +58,7 @@ class TiledRead:
     largest_tile_points: int
     read_s: float
     segmentation_s: float
+    unsegmented_points: int = 0  # in tiles the segmenter refused (too few returns): taken as obstacles
 
 
 def tiled_map_inputs(path: str | Path, config: TacticalConfig, tile_m: float, workdir: str | Path,
@@ -149,7 +152,7 @@ def tiled_map_inputs(path: str | Path, config: TacticalConfig, tile_m: float, wo
     sums = [np.zeros(grid.size, np.int64), np.zeros(grid.size, np.int64), np.zeros(grid.size), np.zeros(grid.size),
             np.zeros(grid.size)]
     obstacles, corners = [], []
-    tiles, largest, segmented = 0, 0, 0
+    tiles, largest, segmented, unsegmented = 0, 0, 0, 0
     todo = np.flatnonzero(counts)
     for i, k in enumerate(todo):
         if on_detail is not None:
@@ -181,7 +184,13 @@ def tiled_map_inputs(path: str | Path, config: TacticalConfig, tile_m: float, wo
         segmented += len(pts)
         cloud = PointCloud(points=pts, offset=offset, unit_scale=float(scale), source=f"{path} (tile {tx}, {ty})",
                            las_header=header)
-        labels = segment_cloud(cloud, config.segmentation, seed, mode)
+        try:
+            labels = segment_cloud(cloud, config.segmentation, seed, mode)
+        except SegmentationError as exc:  # too few returns, or no ground plane, in this tile and its halo
+            labels = np.full(len(pts), OBSTACLE, np.int8)  # blocked: the whole cloud would have had context
+            unsegmented += int(np.count_nonzero(core))
+            notes.append(f"tile ({tx}, {ty}): {int(np.count_nonzero(core))} returns taken as obstacles, not "
+                         f"segmented ({str(exc).split(': ', 1)[-1]})")
         del cloud
         kept, kept_labels = pts[core], labels[core]
         del pts, labels, core
@@ -208,5 +217,8 @@ def tiled_map_inputs(path: str | Path, config: TacticalConfig, tile_m: float, wo
     distance.prepare()
     inputs = MapInputs(voxels=vox, distance=distance, offset=offset, unit_scale=float(scale), unseen_rule=rule,
                        timings_s={"voxel_map": t1 - t0, "obstacle_distance": time.perf_counter() - t1})
+    frame = PointCloud(points=frame.points, offset=offset, unit_scale=float(scale), source=str(path),
+                       notes=tuple(notes), las_header=header)  # with the tiles' notes
     return inputs, TiledRead(cloud=frame, points=n_points, tiles=tiles, halo_points=segmented - n_points,
-                             largest_tile_points=largest, read_s=read_s, segmentation_s=segmentation_s)
+                             largest_tile_points=largest, read_s=read_s, segmentation_s=segmentation_s,
+                             unsegmented_points=unsegmented)
