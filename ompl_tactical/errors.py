@@ -14,6 +14,7 @@ __all__ = [
     "CloudFormatError",
     "CloudContentError",
     "SegmentationError",
+    "NoGroundPlaneError",
     "TerrainError",
     "MapSizeError",
     "PlanningError",
@@ -47,6 +48,11 @@ class CloudContentError(TacticalError, ValueError):
 
 class SegmentationError(TacticalError, RuntimeError):
     """Terrain/obstacle segmentation found no admissible ground plane."""
+
+
+class NoGroundPlaneError(SegmentationError):
+    """The whole-map segmenter found no ground plane within the cone anywhere in the cloud (too
+    few returns, or none near level): what a tile of a few stray returns gives."""
 
 
 class TerrainError(TacticalError, ValueError):

@@ -88,6 +88,7 @@ def test_tiles_segment_pieces_and_agree_with_the_whole_cloud(tmp_path, city_las,
     (["--tile-m", "0"], "`tile_m` must be > 0"),
     (["--tile-m", "2"], "under 4 cells"),
     (["--tile-m", "4"], "more than 1024: a larger --tile-m"),
+    (["--mode", "per-scan"], "needs scans and sensor poses"),
 ])
 def test_tiled_options_refused_by_name(tmp_path, city_las, capsys, extra, message):
     args = ["terrain", str(city_las), "--out", str(tmp_path / "out")]

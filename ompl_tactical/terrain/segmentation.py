@@ -72,7 +72,7 @@ import numpy as np
 from .._arrays import column_max, column_min
 from .._memory import release_freed_memory
 from ..config import SegmentationConfig
-from ..errors import MapSizeError, SegmentationError
+from ..errors import MapSizeError, NoGroundPlaneError, SegmentationError
 from ..pointcloud.cloud import OBSTACLE, TERRAIN, PointCloud
 from ..pointcloud.scans import scans_in_sensor_frames
 from .grid import KERNEL_MIN_POINTS, Grid, grade
@@ -189,7 +189,7 @@ class WholeMapSegmenter:
         planes, best_tilt = self._tile_planes(pts, tiles, tile_of_point, rng)
         release_freed_memory()  # the tiles' sort and draws (where glibc keeps freed blocks)
         if not np.isfinite(planes[:, 2]).any():
-            raise SegmentationError(
+            raise NoGroundPlaneError(
                 f"{cloud.source}: no tile of {tile_m:g} m has a ground plane within the cone "
                 f"angle: the flattest RANSAC plane is tilted {best_tilt:.1f} deg from Z, above "
                 f"cone_angle_deg = {c.cone_angle_deg:g} (is the cloud's Z axis up?)"

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from ..config import TacticalConfig
-from ..errors import MapSizeError, SegmentationError, TerrainError
+from ..errors import MapSizeError, NoGroundPlaneError, SegmentationError, TerrainError
 from ..pointcloud.cloud import OBSTACLE, TERRAIN, PointCloud
 from .grid import Grid
 from .obstacle_distance import ObstacleDistance
@@ -43,6 +43,11 @@ __all__ = ["DEFAULT_HALO_M", "TiledRead", "tiled_map_inputs"]
 DEFAULT_HALO_M = 150.0
 #: Tiles a map may be cut into (one open file each while the cloud is read).
 MAX_TILES = 1024
+#: A tile with its halo holding fewer returns than this, or no ground plane, which the segmenter
+#: refuses, is taken as obstacles (a few stray returns alone in a corner tile).
+FEW_RETURNS = 100
+#: Segmentation modes that need scans and sensor poses, which a survey read by tiles has not.
+SCAN_MODES = ("per-scan", "patchwork++")
 
 
 @dataclass(frozen=True, eq=False)
@@ -81,6 +86,9 @@ def tiled_map_inputs(path: str | Path, config: TacticalConfig, tile_m: float, wo
         raise TerrainError(f"`tile_m` must be > 0 metres, got {tile_m!r}")
     if not (np.isfinite(halo_m) and halo_m >= 0):
         raise TerrainError(f"`halo_m` must be >= 0 metres, got {halo_m!r}")
+    if (mode or config.segmentation.mode) in SCAN_MODES:
+        raise TerrainError(f"segmentation mode {mode or config.segmentation.mode!r} needs scans and sensor poses, "
+                           "which a survey read by tiles has not")
     cell_m = float(config.cell_size_m)
     if tile_m < 4 * cell_m:
         raise TerrainError(f"`tile_m` = {tile_m:g} m is under 4 cells of {cell_m:g} m")
@@ -187,9 +195,12 @@ def tiled_map_inputs(path: str | Path, config: TacticalConfig, tile_m: float, wo
         try:
             labels = segment_cloud(cloud, config.segmentation, seed, mode)
         except SegmentationError as exc:  # too few returns, or no ground plane, in this tile and its halo
+            if not (isinstance(exc, NoGroundPlaneError) or len(pts) < FEW_RETURNS):
+                raise  # a mode's missing package, a segmenter's own refusal: the run's error
             labels = np.full(len(pts), OBSTACLE, np.int8)  # blocked: the whole cloud would have had context
-            unsegmented += int(np.count_nonzero(core))
-            notes.append(f"tile ({tx}, {ty}): {int(np.count_nonzero(core))} returns taken as obstacles, not "
+            n_core = int(np.count_nonzero(core))
+            unsegmented += n_core
+            notes.append(f"tile ({tx}, {ty}): {n_core} return{'s' if n_core != 1 else ''} taken as obstacles, not "
                          f"segmented ({str(exc).split(': ', 1)[-1]})")
         del cloud
         kept, kept_labels = pts[core], labels[core]
