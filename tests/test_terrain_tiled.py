@@ -17,6 +17,14 @@ def city_las(tmp_path_factory):
     return write_cloud(tmp_path_factory.mktemp("tiled") / "city.las", airborne_scene("city", seed=2, size_m=150.0))
 
 
+@pytest.fixture(scope="module")
+def whole_map(tmp_path_factory, city_las):
+    """The saved map of the whole cloud, for the tiled ones to be compared with."""
+    out = tmp_path_factory.mktemp("whole") / "map"
+    assert main(["terrain", str(city_las), "--out", str(out)]) == 0
+    return out
+
+
 def _arrays(directory: Path) -> dict[str, np.ndarray]:
     return {f.stem: np.load(f) for f in sorted((directory / "arrays").glob("*.npy"))}
 
@@ -31,17 +39,16 @@ def test_las_chunks_give_read_clouds_coordinates(city_las):
     assert int(header.point_count) == len(cloud)
 
 
-def test_one_tile_is_the_whole_cloud_map_array_for_array(tmp_path, city_las):
-    assert main(["terrain", str(city_las), "--out", str(tmp_path / "whole")]) == 0
+def test_one_tile_is_the_whole_cloud_map_array_for_array(tmp_path, city_las, whole_map):
     assert main(["terrain", str(city_las), "--out", str(tmp_path / "tiled"), "--tile-m", "5000"]) == 0
-    whole, tiled = _arrays(tmp_path / "whole"), _arrays(tmp_path / "tiled")
+    whole, tiled = _arrays(whole_map), _arrays(tmp_path / "tiled")
     assert whole.keys() == tiled.keys()
     for key in whole:
         assert np.array_equal(whole[key], tiled[key], equal_nan=whole[key].dtype.kind == "f"), key
     assert not (tmp_path / "tiled" / ".tiles").exists()  # the tiles' points are not left behind
 
 
-def test_tiles_segment_pieces_and_agree_with_the_whole_cloud(tmp_path, city_las, monkeypatch):
+def test_tiles_segment_pieces_and_agree_with_the_whole_cloud(tmp_path, city_las, whole_map, monkeypatch):
     """Four tiles of 100 m with a 30 m halo: no segmentation sees the whole cloud, every point
     lands in exactly one core, and the map differs from the whole cloud's on few cells."""
     from ompl_tactical.terrain import segmentation
@@ -64,14 +71,12 @@ def test_tiles_segment_pieces_and_agree_with_the_whole_cloud(tmp_path, city_las,
         return real_sums(points, *args)
 
     monkeypatch.setattr(_grid_kernels, "voxel_sums", summing)
-    assert main(["terrain", str(city_las), "--out", str(tmp_path / "whole")]) == 0
-    n = sizes.pop()
-    summed.clear()
+    n = len(read_cloud(city_las))
     assert main(["terrain", str(city_las), "--out", str(tmp_path / "tiled"), "--tile-m", "100",
                  "--halo-m", "30"]) == 0
     assert len(sizes) == 4 and max(sizes) < n < sum(sizes)
     assert len(summed) == 4 and sum(summed) == n  # each return summed into the map by one tile
-    whole, parts = _arrays(tmp_path / "whole"), _arrays(tmp_path / "tiled")
+    whole, parts = _arrays(whole_map), _arrays(tmp_path / "tiled")
     counts_whole, counts_tiled = whole["voxels.terrain_count"], parts["voxels.terrain_count"]
     assert counts_whole.shape == counts_tiled.shape
     # every return is counted in one core: the same cells hold returns (no return: unexplored or
