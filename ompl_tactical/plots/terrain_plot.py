@@ -59,10 +59,7 @@ def draw_map(ax, tmap: TerrainMap, unexplored: bool = True):
     if v.void.any():
         rgb[_block_any(v.void, step), :3] = to_rgb("#1f4e79")
         handles.append(Patch(color="#1f4e79", label="no return, seen (blocked)"))
-    # as 8-bit RGBA, what the PNG holds: matplotlib resamples a float image in float64 (a 1000 x
-    # 1000 cell map: ~50 MB and ~0.07 s more)
-    ax.imshow((np.clip(rgb, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8), origin="lower", extent=shown,
-              interpolation="nearest")
+    ax.imshow(rgb, origin="lower", extent=shown, interpolation="nearest")
     ax.set_xlim(ext[0], ext[1])
     ax.set_ylim(ext[2], ext[3])
     label_native_axes(ax, tmap.offset, tmap.unit_scale)
