@@ -457,3 +457,14 @@ def test_extreme_rows_are_numpys_argmin_argmax(seed, n, ties):
         expected += [int(np.argmin(d)), int(np.argmax(d))]
     assert extreme_rows(xy).tolist() == expected
     assert extreme_rows(np.column_stack([xy, -xy[:, :1]])[:, :2]).tolist() == expected  # a strided view
+
+
+def test_a_voxel_map_of_too_many_cells_is_refused_before_its_grids_are_made():
+    from ompl_tactical.errors import TerrainError
+    from ompl_tactical.terrain import Grid
+    from ompl_tactical.terrain.voxel_map import MAX_MAP_CELLS, check_map_size
+
+    check_map_size(Grid((0.0, 0.0), 1.0, (5000, 10000)))  # exactly the limit: accepted
+    assert 5000 * 10000 == MAX_MAP_CELLS
+    with pytest.raises(TerrainError, match=r"a 10001 x 5000 map at 0.5 m cells is too large; raise `cell_size_m`"):
+        check_map_size(Grid((0.0, 0.0), 0.5, (5000, 10001)))

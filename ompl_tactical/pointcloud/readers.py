@@ -64,7 +64,8 @@ def read_cloud(path: str | Path, units: str | None = None) -> PointCloud:
         raise CloudFileNotFoundError(f"{path}: no such file")
     if not path.is_file():
         raise CloudFormatError(f"{path}: not a regular file")
-    override = parse_units(units) if units else None  # a bad --units is refused before the file is read
+    if units:
+        parse_units(units)  # a bad --units is refused before the file is read
     header = None
     if ext in (".las", ".laz"):
         xyz, labels, header = _read_las(path)
@@ -74,7 +75,7 @@ def read_cloud(path: str | Path, units: str | None = None) -> PointCloud:
         xyz, labels = _read_npy(path)
     else:
         xyz, labels = _read_text(path)
-    scale, notes = unit_scale_of(path, header, units if override is not None else None)
+    scale, notes = unit_scale_of(path, header, units)
     return prepare_cloud(xyz, labels, unit_scale=scale, source=str(path), notes=notes,
                          las_header=header, in_place=True)
 
@@ -375,10 +376,7 @@ def _read_las(path: Path):
             i = 0
             for chunk in reader.chunk_iterator(LAS_CHUNK_POINTS):
                 k = min(len(chunk), n - i)
-                # the same numbers as float64(X) * scale + offset, without temporaries of the cloud
-                for d, raw in enumerate((chunk.X, chunk.Y, chunk.Z)):
-                    np.multiply(np.asarray(raw)[:k], scales[d], out=xyz[i:i + k, d], casting="unsafe")
-                    xyz[i:i + k, d] += offsets[d]
+                _scaled_coordinates(chunk, k, scales, offsets, xyz[i:i + k])
                 cls[i:i + k] = np.asarray(chunk.classification)[:k]
                 i += k
     except CloudFormatError:
@@ -394,6 +392,14 @@ def _read_las(path: Path):
     if terrain.any():
         labels = np.where(terrain, np.int8(TERRAIN), np.int8(OBSTACLE))  # int8 straight away
     return xyz, labels, hdr
+
+
+def _scaled_coordinates(chunk, k: int, scales: np.ndarray, offsets: np.ndarray, out: np.ndarray) -> None:
+    """``out`` (k, 3) = the first ``k`` records' ``float64(X) * scale + offset`` per axis, written
+    in place (no temporaries the size of the cloud)."""
+    for d, raw in enumerate((chunk.X, chunk.Y, chunk.Z)):
+        np.multiply(np.asarray(raw)[:k], scales[d], out=out[:, d], casting="unsafe")
+        out[:, d] += offsets[d]
 
 
 def las_chunks(path: str | Path, chunk_points: int = LAS_CHUNK_POINTS):
@@ -422,9 +428,7 @@ def las_chunks(path: str | Path, chunk_points: int = LAS_CHUNK_POINTS):
                 for chunk in reader.chunk_iterator(chunk_points):
                     k = min(len(chunk), n - i)
                     xyz = np.empty((k, 3))
-                    for d, raw in enumerate((chunk.X, chunk.Y, chunk.Z)):
-                        np.multiply(np.asarray(raw)[:k], scales[d], out=xyz[:, d], casting="unsafe")
-                        xyz[:, d] += offsets[d]
+                    _scaled_coordinates(chunk, k, scales, offsets, xyz)
                     i += k
                     yield xyz
         except CloudFormatError:

@@ -188,10 +188,7 @@ def map_inputs(cloud: PointCloud, labels: np.ndarray, config: TacticalConfig | N
         # the thinning and the columns are numba passes that release the GIL: in a thread,
         # beside the voxel map's grid work (a 10 M point city tile: 0.5 s of 1.7 s)
         t = time.perf_counter()
-        distance = ObstacleDistance.from_points(points[labels == OBSTACLE], voxel_m=config.terrain.obstacle_voxel_m,
-                                                cap_m=config.terrain.obstacle_distance_cap_m)
-        distance.prepare()  # the thinned points' index, which the layer's d2 queries first
-        return distance, time.perf_counter() - t
+        return obstacle_index_of(points[labels == OBSTACLE], config), time.perf_counter() - t
 
     with ThreadPoolExecutor(max_workers=1) as pool:  # joined on leaving, by an error or a Ctrl-C too
         index = pool.submit(obstacle_index)
@@ -209,6 +206,13 @@ def map_inputs(cloud: PointCloud, labels: np.ndarray, config: TacticalConfig | N
     release_freed_memory()  # the voxel map's and the thinning's temporaries
     return MapInputs(voxels=vox, distance=distance, offset=cloud.offset, unit_scale=cloud.unit_scale,
                      unseen_rule=rule, timings_s={"voxel_map": t1 - t0, "obstacle_distance": distance_s})
+
+
+def obstacle_index_of(obstacle_points: np.ndarray, config: TacticalConfig) -> ObstacleDistance:
+    """The obstacle-distance index of a map's obstacle returns (thinned to ``obstacle_voxel_m``,
+    capped at ``obstacle_distance_cap_m``), built now: the layer's d2 queries it first."""
+    return ObstacleDistance.from_points(obstacle_points, voxel_m=config.terrain.obstacle_voxel_m,
+                                        cap_m=config.terrain.obstacle_distance_cap_m).prepare()
 
 
 def terrain_map_from_inputs(inputs: MapInputs, config: TacticalConfig | None = None) -> TerrainMap:

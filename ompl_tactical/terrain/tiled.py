@@ -32,9 +32,8 @@ from ..config import TacticalConfig
 from ..errors import MapSizeError, NoGroundPlaneError, SegmentationError, TerrainError
 from ..pointcloud.cloud import OBSTACLE, TERRAIN, PointCloud
 from .grid import Grid
-from .obstacle_distance import ObstacleDistance
-from .terrain_map import MapInputs, unseen_rule
-from .voxel_map import VoxelMap, hull_corners
+from .terrain_map import MapInputs, obstacle_index_of, unseen_rule
+from .voxel_map import VoxelMap, check_map_size, hull_corners
 
 __all__ = ["DEFAULT_HALO_M", "TiledRead", "tiled_map_inputs"]
 
@@ -136,16 +135,12 @@ def tiled_map_inputs(path: str | Path, config: TacticalConfig, tile_m: float, wo
     offset = recentring_offset(lo, hi)
     if offset.any():
         notes.append("recentred: subtracted offset (%.0f, %.0f, %.0f) in native units" % tuple(offset))
-    frame = PointCloud(points=np.empty((0, 3)), offset=offset, unit_scale=float(scale), source=str(path),
-                       notes=tuple(notes), las_header=header)
     lo_local, hi_local = (lo - offset) * scale, (hi - offset) * scale  # the points' bounds, as the cloud's would be
     try:
         grid = Grid.covering(np.array([lo_local[:2], hi_local[:2]]), cell_m)
     except MapSizeError as exc:
         raise TerrainError(f"{path}: {exc}") from None
-    if grid.size > 50_000_000:
-        raise TerrainError(f"a {grid.shape[1]} x {grid.shape[0]} map at {cell_m:g} m cells is too large; raise "
-                           "`cell_size_m`")
+    check_map_size(grid)  # before the map's sums are made
     (ox, oy), (ny, nx) = grid.origin, grid.shape
     # every cell belongs to the tile its centre falls in (in the file's units, as the points were sorted)
     col_tile = tile_of((ox + (np.arange(nx) + 0.5) * cell_m) / scale + offset[0], 0, nbx)
@@ -215,6 +210,8 @@ def tiled_map_inputs(path: str | Path, config: TacticalConfig, tile_m: float, wo
     if on_stage is not None:
         on_stage("terrain map")
     t0 = time.perf_counter()
+    frame = PointCloud(points=np.empty((0, 3)), offset=offset, unit_scale=float(scale), source=str(path),
+                       notes=tuple(notes), las_header=header)  # the reading's and the tiles' notes
     rule = unseen_rule(frame, config.terrain.unseen)
     obstacle_points = np.concatenate(obstacles) if obstacles else np.empty((0, 3))
     del obstacles
@@ -223,13 +220,9 @@ def tiled_map_inputs(path: str | Path, config: TacticalConfig, tile_m: float, wo
                              min_return_share=config.terrain.min_return_share)
     del sums
     t1 = time.perf_counter()
-    distance = ObstacleDistance.from_points(obstacle_points, voxel_m=config.terrain.obstacle_voxel_m,
-                                            cap_m=config.terrain.obstacle_distance_cap_m)
-    distance.prepare()
+    distance = obstacle_index_of(obstacle_points, config)
     inputs = MapInputs(voxels=vox, distance=distance, offset=offset, unit_scale=float(scale), unseen_rule=rule,
                        timings_s={"voxel_map": t1 - t0, "obstacle_distance": time.perf_counter() - t1})
-    frame = PointCloud(points=frame.points, offset=offset, unit_scale=float(scale), source=str(path),
-                       notes=tuple(notes), las_header=header)  # with the tiles' notes
     return inputs, TiledRead(cloud=frame, points=n_points, tiles=tiles, halo_points=segmented - n_points,
                              largest_tile_points=largest, read_s=read_s, segmentation_s=segmentation_s,
                              unsegmented_points=unsegmented)

@@ -52,7 +52,7 @@ from ..pointcloud.cloud import OBSTACLE, TERRAIN
 from .grid import KERNEL_MIN_POINTS, Grid
 from .ground_surface import GroundSurface
 
-__all__ = ["VoxelMap", "hull_corners"]
+__all__ = ["VoxelMap", "MAX_MAP_CELLS", "check_map_size", "hull_corners"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,8 +127,7 @@ class VoxelMap:
             grid = Grid(grid.origin, cell_m, shape)
         origin = grid.origin_xy
         ny, nx = grid.shape
-        if ny * nx > 50_000_000:
-            raise TerrainError(f"a {nx} x {ny} map at {cell_m:g} m cells is too large; raise `cell_size_m`")
+        check_map_size(grid)
         size = nx * ny
         kernels = len(points) >= KERNEL_MIN_POINTS  # one pass each, no (N,) masks and copies
         if kernels:
@@ -243,33 +242,45 @@ class VoxelMap:
                    terrain_count=t_count.reshape(ny, nx).astype(np.int32), terrain_xy=txy, void=void)
 
 
-def hull_corners(xy: np.ndarray) -> np.ndarray:
-    """The points of (N, 2) ``xy`` at the corners of its convex hull (all of them if it has no area):
-    what :meth:`VoxelMap.from_sums` needs of a piece of a survey's footprint."""
+#: Cells a voxel map may have.
+MAX_MAP_CELLS = 50_000_000
+
+
+def check_map_size(grid: Grid) -> None:
+    """Refuse a voxel map of more than :data:`MAX_MAP_CELLS` cells (before its grids are made)."""
+    ny, nx = grid.shape
+    if ny * nx > MAX_MAP_CELLS:
+        raise TerrainError(f"a {nx} x {ny} map at {grid.cell_m:g} m cells is too large; raise `cell_size_m`")
+
+
+def _hull_vertices(xy: np.ndarray) -> np.ndarray | None:
+    """The corners of the convex hull of (N, 2) ``xy``, in order; None when it has no area."""
     from scipy.spatial import ConvexHull, QhullError
 
-    xy = np.ascontiguousarray(xy, dtype=np.float64).reshape(-1, 2)
     if len(xy) >= KERNEL_MIN_POINTS:
         xy = _hull_candidates(xy)
     try:
         return xy[ConvexHull(xy).vertices]
-    except (QhullError, ValueError):  # collinear or too few points: keep them
-        return xy.copy()
+    except (QhullError, ValueError):  # collinear or too few points: no area
+        return None
+
+
+def hull_corners(xy: np.ndarray) -> np.ndarray:
+    """The points of (N, 2) ``xy`` at the corners of its convex hull (all of them if it has no area):
+    what :meth:`VoxelMap.from_sums` needs of a piece of a survey's footprint."""
+    xy = np.ascontiguousarray(xy, dtype=np.float64).reshape(-1, 2)
+    corners = _hull_vertices(xy)
+    return xy.copy() if corners is None else corners
 
 
 def _inside_hull(xy: np.ndarray, query: np.ndarray) -> np.ndarray:
     """(ny, nx) bool: cell centres ``query`` (ny, nx, 2) inside the convex hull of ``xy``."""
     from matplotlib.path import Path
-    from scipy.spatial import ConvexHull, QhullError
 
-    if len(xy) >= KERNEL_MIN_POINTS:
-        xy = _hull_candidates(xy)
-    try:
-        hull = ConvexHull(xy)
-    except (QhullError, ValueError):  # collinear or too few points: no area
+    corners = _hull_vertices(xy)
+    if corners is None:
         return np.zeros(query.shape[:2], bool)
-    path = Path(xy[hull.vertices])
-    return path.contains_points(query.reshape(-1, 2)).reshape(query.shape[:2])
+    return Path(corners).contains_points(query.reshape(-1, 2)).reshape(query.shape[:2])
 
 
 def _hull_candidates(xy: np.ndarray) -> np.ndarray:
