@@ -94,6 +94,7 @@ def test_tiles_segment_pieces_and_agree_with_the_whole_cloud(tmp_path, city_las,
     (["--tile-m", "2"], "under 4 cells"),
     (["--tile-m", "4"], "more than 1024: a larger --tile-m"),
     (["--mode", "per-scan"], "needs scans and sensor poses"),
+    (["--halo-m", "-1"], "`halo_m` must be >= 0 metres, got -1.0"),
 ])
 def test_tiled_options_refused_by_name(tmp_path, city_las, capsys, extra, message):
     args = ["terrain", str(city_las), "--out", str(tmp_path / "out")]
@@ -150,3 +151,12 @@ def test_a_tile_of_a_few_stray_returns_is_taken_as_obstacles_with_a_note(tmp_pat
     corner = (slice(-2, None), slice(-2, None))  # the stray returns' cells: seen, and no terrain in them
     assert counts[corner].sum() == 0 and not unexplored[corner].all()
     assert counts.sum() > 0.5 * len(city)  # the city's tiles were segmented
+
+
+def test_tiles_of_a_file_that_is_not_las_refused_by_name(tmp_path, capsys):
+    xyz = tmp_path / "cloud.xyz"
+    xyz.write_text("0 0 0\n1 0 0\n0 1 0\n")
+    assert main(["terrain", str(xyz), "--out", str(tmp_path / "out"), "--tile-m", "100"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"--tile-m reads LAS/LAZ files by tiles; {xyz} is not one" in err[0], err
+    assert not (tmp_path / "out").exists()
