@@ -10,6 +10,7 @@ as the handler it replaced would have raised it.
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
@@ -47,3 +48,33 @@ class DeferredSignals:
         if callable(handler):
             handler(sig, None)
         raise KeyboardInterrupt
+
+
+#: Where the Python code that native libraries call back lives: a KeyboardInterrupt raised in
+#: there cannot unwind through the native frames and leaves the library's work half done.
+_CALLBACK_PACKAGES = (f"{os.sep}llvmlite{os.sep}",)
+
+
+def inside_native_callback(frame) -> bool:
+    """Whether ``frame`` (the Python code a signal interrupted) runs inside a callback from
+    native code that a raised signal would corrupt.
+
+    The case that crashed: numba loading a cached kernel hands LLVM its machine code from
+    llvmlite's object-cache callback, and forgets it. A KeyboardInterrupt raised in that
+    callback is printed as ignored, LLVM links an empty module in its place, and the kernel's
+    first call jumps to nothing: SIGSEGV with nothing on stderr (seen once in ten Ctrl-Cs of the
+    CLI's test in a clean-clone CI run; a regression test reproduces it deterministically).
+    """
+    while frame is not None:
+        if any(part in frame.f_code.co_filename for part in _CALLBACK_PACKAGES):
+            return True
+        frame = frame.f_back
+    return False
+
+
+def send_again_soon(signum: int, delay_s: float = 0.02) -> None:
+    """Send ``signum`` to this process again in ``delay_s`` (from a timer thread), so it lands
+    once the code it interrupted has returned to plain Python."""
+    timer = threading.Timer(delay_s, os.kill, (os.getpid(), signum))
+    timer.daemon = True
+    timer.start()

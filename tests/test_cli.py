@@ -519,24 +519,96 @@ def test_ctrl_c_at_random_moments(tmp_path, command, extra, latest, complete):
         for proc, _, delay, t0 in sorted(started, key=lambda s: s[2]):
             time.sleep(max(0.0, t0 + delay - time.monotonic()))
             proc.send_signal(signal.SIGINT)
-        for proc, out, delay, _ in started:
-            said, err = proc.communicate(timeout=300)
-            codes.append(proc.returncode)
-            assert "Traceback" not in err, (command, delay, err[-2000:])
-            # -2: killed by SIGINT (a shell reports 130 too), with no message: seen in CI's cold
-            # first run at 0.5-1 s before the interrupt fixes of run(); its cause is not pinned down
-            assert proc.returncode in (130, -2, 0, 1), (command, delay, proc.returncode, err[-1000:])
-            if proc.returncode in (130, -2):
-                # the CLI says so on stderr; a drive the loop stopped says it in its summary on stdout
-                assert proc.returncode == -2 or "interrupted" in err + said, (command, delay, err[-800:], said[-400:])
-                assert not out.exists() or (out / complete).is_file(), (command, delay, sorted(out.iterdir()))
-                if proc.returncode == 130 and "interrupted" not in err:  # the loop kept the drive: written
-                    assert command == "simulate" and (out / complete).is_file() and "kept what was driven" in said
-            else:
-                assert (out / complete).is_file()
+        try:
+            for proc, out, delay, _ in started:
+                said, err = proc.communicate(timeout=300)
+                codes.append(proc.returncode)
+                assert "Traceback" not in err, (command, delay, err[-2000:])
+                # -2: killed by SIGINT (a shell reports 130 too), with no message: seen in CI's cold
+                # first run at 0.5-1 s before the interrupt fixes of run(); its cause is not pinned down
+                assert proc.returncode in (130, -2, 0, 1), (command, delay, proc.returncode, err[-1000:])
+                if proc.returncode in (130, -2):
+                    # the CLI says so on stderr; a drive the loop stopped says it in its summary on stdout
+                    assert proc.returncode == -2 or "interrupted" in err + said, (command, delay, err[-800:], said[-400:])
+                    assert not out.exists() or (out / complete).is_file(), (command, delay, sorted(out.iterdir()))
+                    if proc.returncode == 130 and "interrupted" not in err:  # the loop kept the drive: written
+                        assert command == "simulate" and (out / complete).is_file() and "kept what was driven" in said
+                else:
+                    assert (out / complete).is_file()
+        finally:  # a failed check leaves no process running into the next test (its pipes and
+            for proc, *_ in started:  # Popen object then warn there, as unraisable exceptions)
+                if proc.poll() is None:
+                    proc.kill()
+                proc.wait()
+                for stream in (proc.stdout, proc.stderr):
+                    stream.close()
         assert _leftovers(tmp_path) == [], (command, first)
     print(command, "exit codes", codes)
     assert sum(c in (130, -2) for c in codes) >= 3, codes  # the moments do land inside the work
+
+
+@pytest.mark.parametrize("sig, code, word", [("SIGINT", 130, "interrupted"), ("SIGTERM", 143, "terminated")])
+def test_a_signal_while_the_command_line_loads_is_one_line(sig, code, word):
+    """Regression: Ctrl-C in the first 0.3 s (the command line's modules loading; a Ctrl-C test's
+    earliest moment is 0.5 s, later than that on a cold disk only by a little) printed an
+    import's traceback and the process died by SIGINT. The entry point's start-up handler now
+    leaves with the usual status and one line. Deterministic: the signal is sent from a stand-in
+    for the loaded command line, before any handler of its own exists."""
+    script = ("import os, signal, sys, time, types\n"
+              "fake = types.ModuleType('ompl_tactical.cli.main')\n"
+              f"fake.run = lambda: (os.kill(os.getpid(), signal.{sig}), time.sleep(30))\n"
+              "sys.modules['ompl_tactical.cli.main'] = fake\n"
+              "from ompl_tactical.__main__ import entry\n"
+              "entry()\n")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    assert (done.returncode, done.stderr) == (code, f"ompl-tactical: {word}\n")
+
+
+CTRL_C_IN_LLVM_CALLBACK = """
+import os, signal, sys, threading
+from numba.core import codegen
+
+handed_over = codegen.CPUCodeLibrary._object_getbuffer_hook.__func__
+
+def hook(cls, ll_module):  # LLVM asks for a cached kernel's machine code
+    buf = handed_over(cls, ll_module)  # numba hands it over and forgets it
+    if buf is not None and threading.current_thread() is threading.main_thread():
+        print("signal sent inside the callback", file=sys.stderr, flush=True)
+        os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C: Python handles it in the loop below
+        for _ in range(100):
+            pass
+    return buf
+
+codegen.CPUCodeLibrary._object_getbuffer_hook = classmethod(hook)
+sys.argv = ["ompl-tactical", *sys.argv[1:]]
+from ompl_tactical.__main__ import entry
+entry()
+"""
+
+
+def test_ctrl_c_inside_numbas_kernel_loading_is_an_interrupt_not_a_crash(tmp_path):
+    """Regression (exit -11, empty stderr, one of ten Ctrl-Cs of `demo` in a clean-clone CI run):
+    a Ctrl-C landing in llvmlite's object-cache callback while numba loads a cached kernel made
+    the KeyboardInterrupt be ignored there, LLVM link an empty module in the kernel's place and
+    the kernel's first call crash. The signal is now sent again once the callback has returned.
+    Deterministic: the callback itself sends the signal (the first run compiles the kernels into
+    numba's cache when it is cold; the second then loads them)."""
+    r = np.random.default_rng(5)  # flat ground with a wall, as a .npy cloud (x, y, z, label)
+    ground = np.column_stack([r.uniform(0, 40, 9000), r.uniform(0, 30, 9000), r.normal(0, 0.02, 9000)])
+    wall = np.column_stack([r.uniform(19.5, 20.5, 900), r.uniform(0, 18, 900), r.uniform(0.3, 1.5, 900)])
+    np.save(tmp_path / "cloud.npy", np.vstack([ground, wall]))
+    for run in range(2):
+        done = subprocess.run([sys.executable, "-c", CTRL_C_IN_LLVM_CALLBACK, "terrain", str(tmp_path / "cloud.npy"),
+                               "--out", str(tmp_path / f"out{run}")],
+                              capture_output=True, text=True, timeout=600)
+        if "signal sent inside the callback" in done.stderr:
+            break
+        assert done.returncode == 0, done.stderr[-2000:]  # a cold cache: compiled, nothing loaded
+    else:
+        pytest.fail("no cached kernel was loaded in the main thread")
+    assert done.returncode == 130 and "Traceback" not in done.stderr, (done.returncode, done.stderr[-2000:])
+    assert done.stderr.rstrip().endswith("ompl-tactical terrain: interrupted")
+    assert not (tmp_path / f"out{run}").exists()
 
 
 def test_an_interrupted_import_is_an_interrupt(monkeypatch, capsys):

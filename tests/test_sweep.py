@@ -156,7 +156,10 @@ def test_a_killed_worker_loses_nothing_and_counts_nothing_twice(tmp_path):
 
     from ompl_tactical.sweep.runner import run_sweep
 
-    spec = load_spec(_spec(tmp_path, runs=4, per=2, time_s=0.5))
+    # RRT* plans for its whole time budget (RRT-Connect stops at its first solution, ~0.03 s a
+    # task): the sixteen tasks take ~4 s on two workers, not ~0.5 s, a window the killer's
+    # polling cannot miss (it missed the short one in a clean-clone CI run)
+    spec = load_spec(_spec(tmp_path, runs=4, per=2, time_s=0.5, planners=("astar", "RRTstar")))
     out = tmp_path / "out"
     killed = []
 

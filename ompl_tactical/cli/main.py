@@ -284,7 +284,12 @@ def main(argv: list[str] | None = None) -> int:
     _setup_logging(args.verbose, args.command)
     received: list[int] = []  # the signals this run got, whatever the exception they turned into
 
-    def on_signal(signum, frame) -> None:  # noqa: ARG001 (signal handler signature)
+    from .._signals import inside_native_callback, send_again_soon
+
+    def on_signal(signum, frame) -> None:
+        if inside_native_callback(frame):  # raised there, it would corrupt a kernel being loaded
+            send_again_soon(signum)
+            return
         received.append(signum)
         if signum == signal.SIGTERM:
             _terminate(signum, frame)
@@ -294,16 +299,14 @@ def main(argv: list[str] | None = None) -> int:
     previous_hook = sys.unraisablehook
 
     def swallowed(unraisable) -> None:
-        # A KeyboardInterrupt raised inside a C callback (llvmlite's ctypes callbacks while numba
-        # loads a kernel) cannot propagate: Python prints "Exception ignored ..." and goes on.
+        # A KeyboardInterrupt raised inside a C callback cannot propagate: Python prints
+        # "Exception ignored ..." and goes on (llvmlite's, where that also corrupts the kernel
+        # being loaded, are recognised by on_signal, which sends the signal again instead).
         # Send the signal again a moment later instead (from a timer thread: raised here, it
         # would land in this hook): it reaches Python outside the callback and unwinds like any
         # interrupt (inside another callback, it comes back here and is sent again).
         if isinstance(unraisable.exc_value, KeyboardInterrupt) and received:
-            import os
-            import threading
-
-            threading.Timer(0.02, os.kill, (os.getpid(), received[-1])).start()
+            send_again_soon(received[-1])
             return
         previous_hook(unraisable)
 
