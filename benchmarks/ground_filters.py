@@ -10,7 +10,11 @@ each with its default parameters: Type I, Type II and total error (%), Cohen's k
 seconds, then the means. Patchwork++ needs scans and sensor poses, which these airborne
 samples have not: it is listed as n/a. Filters whose package is missing are skipped.
 
-    python benchmarks/ground_filters.py [--modes whole-map,smrf,csf,single-plane]
+    python benchmarks/ground_filters.py [--modes whole-map,smrf,csf,single-plane] [--keep 0.5]
+
+``--keep F`` keeps a seeded random share ``F`` of each sample's returns (the same returns for
+every filter) before filtering: how each filter holds on a sparser survey of the same terrain,
+as the benchmark's samples not in ``shared/`` are (sites 5 and 7: 1-3.5 m spacing).
 """
 
 from __future__ import annotations
@@ -39,7 +43,11 @@ def run(cloud, mode: str):
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--modes", default=",".join(MODES))
+    ap.add_argument("--keep", type=float, default=1.0,
+                    help="share of each sample's returns kept (seeded random thinning; default 1: all)")
     args = ap.parse_args()
+    if not 0.0 < args.keep <= 1.0:
+        raise SystemExit(f"--keep must be in (0, 1], got {args.keep}")
     modes = [m.strip() for m in args.modes.split(",") if m.strip()]
     files = sorted(ISPRS.glob("*.las"))
     if not files:
@@ -49,6 +57,9 @@ def main() -> None:
     print(f"{'':8s} {'':7s} " + " ".join(f"{'T1 / T2 / total % kappa s':>30s}" for _ in modes))
     for f in files:
         cloud = read_cloud(f)
+        if args.keep < 1.0:
+            kept = np.random.default_rng(1).choice(len(cloud), int(round(len(cloud) * args.keep)), replace=False)
+            cloud = cloud.subset(np.sort(kept))
         cells = []
         for m in modes:
             t0 = time.perf_counter()
