@@ -240,6 +240,24 @@ def test_isprs_filter_test_samples():
 
 
 @pytest.mark.slow
+def test_isprs_samples_at_half_their_density():
+    """A sparser survey of the same terrain (a seeded half of each sample's returns, as
+    `benchmarks/ground_filters.py --keep 0.5`): the urban samples go to ~1.4 m spacing, samp53
+    and samp61 to ~3.3 m, the sparse end of the benchmark's other samples. Measured: mean 3.69 %,
+    worst samp53 7.24 % (SMRF: 4.24 %, worst 11.39 %). Guards against rules that only hold at the
+    shared samples' own densities."""
+    from ompl_tactical.terrain import filter_test_errors
+
+    totals = {}
+    for name in ISPRS_BOUNDS:
+        cloud = read_cloud(shared_file(f"isprs/{name}.las"))
+        half = cloud.subset(np.sort(np.random.default_rng(1).choice(len(cloud), int(round(len(cloud) * 0.5)),
+                                                                     replace=False)))
+        totals[name] = filter_test_errors(segment_cloud(half), half.labels)["total"]
+    assert max(totals.values()) <= 8.0 and np.mean(list(totals.values())) <= 4.0, totals
+
+
+@pytest.mark.slow
 def test_isprs_bridge_deck_is_ground_on_request():
     """samp21's footbridge (1-1.5 m spacing; one end on the ground, the other off the map's edge,
     trees beside it): ``bridges: ground`` takes its deck, a strip ~85 m long; on the other five
