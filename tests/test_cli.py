@@ -189,6 +189,7 @@ def test_demo_table_i(demo_run):
     assert layers == ["d2.tif", "ground.tif", *[f"kappa_{n}.tif" for n in rows], "traversable.tif"]
 
 
+@pytest.mark.slow
 def test_plan_in_the_cloud_frame_and_units(tmp_path, capsys):
     """A cloud in feet, far from the origin: start, goal and path.csv stay in its frame."""
     r = np.random.default_rng(4)
@@ -421,6 +422,7 @@ def _files(directory: Path) -> dict[str, bytes]:
     return {str(p.relative_to(directory)): p.read_bytes() for p in sorted(directory.rglob("*")) if p.is_file()}
 
 
+@pytest.mark.slow
 def test_output_directory_is_written_as_a_set(tmp_path, capsys):
     """A rerun replaces the directory whole; a failed rerun leaves the old one as it was; a file
     in the way and a directory another process is writing are refused before any work."""
@@ -586,6 +588,7 @@ entry()
 """
 
 
+@pytest.mark.slow
 def test_ctrl_c_inside_numbas_kernel_loading_is_an_interrupt_not_a_crash(tmp_path):
     """Regression (exit -11, empty stderr, one of ten Ctrl-Cs of `demo` in a clean-clone CI run):
     a Ctrl-C landing in llvmlite's object-cache callback while numba loads a cached kernel made
@@ -636,6 +639,7 @@ def test_an_interrupted_import_is_an_interrupt(monkeypatch, capsys):
         main(["world", "--out", "/nonexistent-dir-never-written/w.las"])
 
 
+@pytest.mark.slow
 def test_library_warnings_reach_a_quiet_command_line(tmp_path):
     """Regression (issue 14, item 17): the mu2 = 1 warning showed only with --verbose. Quiet by
     default keeps other libraries' chatter off, not this library's own warnings: one line."""
@@ -650,6 +654,7 @@ def test_library_warnings_reach_a_quiet_command_line(tmp_path):
                      "(A* becomes Dijkstra)"], out.stderr
 
 
+@pytest.mark.slow
 def test_plan_covert_computes_the_visibility_prior_from_the_cloud(tmp_path, capsys):
     """`--mission covert` (mu4 > 0): the prior of the threat model is computed from the cloud and
     recorded in summary.json; the path still reaches the goal."""
@@ -662,6 +667,7 @@ def test_plan_covert_computes_the_visibility_prior_from_the_cloud(tmp_path, caps
     assert summary["reached_goal"] is True
 
 
+@pytest.mark.slow
 def test_exposure_scores_a_plan_on_its_cloud_surface(tmp_path, capsys):
     """`exposure RUN_DIR` on a real-cloud plan: observers on the cloud's own surface, one line per
     path, exposure.json beside the plan; bad input is one line and exit 2."""
@@ -751,6 +757,7 @@ def test_ctrl_c_inside_a_ctypes_callback_is_an_interrupt(monkeypatch, capfd):
     assert err.strip() == "ompl-tactical world: interrupted" and "Exception ignored" not in err
 
 
+@pytest.mark.slow
 def test_the_console_entry_leaves_at_once_with_its_outputs_whole(tmp_path):
     """`run()` leaves by os._exit once the command is done (the libraries' teardown, ~0.5 s, is
     skipped): the report on stdout, a pipe, arrives whole, the files are written, the status is

@@ -80,6 +80,7 @@ def test_mission_file_keeps_the_base_configuration(tmp_path):
     assert load_config(cfg, base=TacticalConfig()) == base
 
 
+@pytest.mark.slow
 def test_cli_mission_file_with_config(tmp_path, capsys):
     """End to end: with --config setting max_slope_deg 1 on a 5 deg incline, planning with a
     mission *file* must refuse (every node too steep); with the bug it planned on 30 deg."""

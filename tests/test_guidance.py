@@ -291,6 +291,7 @@ def test_the_online_prior_is_lower_behind_a_wall_and_deterministic():
     assert np.array_equal(s[seen], p[seen]) and (s[~seen] == 0).all()
 
 
+@pytest.mark.slow
 def test_a_covert_drive_sweeps_the_prior_on_schedule(world):
     """mu4 > 0 online: the prior is swept on cycles 0, prior_every, ..., and the edges carry it."""
     cfg = mission_config("covert")

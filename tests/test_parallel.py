@@ -57,6 +57,7 @@ except KeyboardInterrupt:
 """
 
 
+@pytest.mark.slow
 def test_ctrl_c_mid_query_leaves_no_thread_running():
     """Regression: scipy's ``query(workers=-1)`` interrupted by Ctrl-C leaves its threads running
     and the process segfaults (seen in the CLI's Ctrl-C test, -11 from `demo`); ``tree_query``'s

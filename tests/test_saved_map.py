@@ -80,6 +80,7 @@ def test_the_source_hash_is_hashlib_s_and_stops_when_asked(tmp_path):
     assert source_record(str(tmp_path / "absent.las")) == {"path": str(tmp_path / "absent.las")}
 
 
+@pytest.mark.slow
 def test_plan_on_the_saved_map_equals_plan_on_the_cloud(saved, tmp_path, capsys):
     _, las, d = saved
     assert _plan(las, tmp_path / "from_cloud", "--units", "ft", "--ground-truth") == 0
@@ -322,6 +323,7 @@ def test_library_plan_takes_a_saved_map(saved):
     assert res.reached_goal and np.hypot(*(res.waypoints[0, :2] - start)) < 1.5
 
 
+@pytest.mark.slow
 def test_the_visibility_prior_is_cached_beside_the_saved_map(saved, tmp_path, capsys):
     """`plan DIR --mission covert` sweeps the threat model's prior once and keeps it in
     DIR/visibility/ (one entry per threat model); the next plan reads it back, with the same path.
@@ -350,6 +352,7 @@ def test_the_visibility_prior_is_cached_beside_the_saved_map(saved, tmp_path, ca
     assert np.load(npy, allow_pickle=False).ndim == 2  # rewritten
 
 
+@pytest.mark.slow
 def test_plan_on_a_saved_map_does_not_import_open3d(saved, tmp_path):
     """``plan`` on a saved map needs no Open3D: the CLI's quieting no longer imports it (~1 s)."""
     import subprocess

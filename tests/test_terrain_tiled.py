@@ -114,6 +114,7 @@ def test_halo_without_tiles_and_tiles_of_the_builtin_world_refused(tmp_path, cap
 
 
 @pytest.mark.skipif(not AUTZEN.exists(), reason="../shared/data/autzen_trim.las is not beside the repository")
+@pytest.mark.slow
 def test_one_tile_of_a_recentred_survey_in_feet_is_the_whole_map(tmp_path):
     """autzen_trim.las: international feet, state-plane coordinates (recentred): the tiles'
     arithmetic is read_cloud's, so one tile gives the whole cloud's map bit for bit."""

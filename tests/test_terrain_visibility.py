@@ -152,6 +152,7 @@ def test_coarse_cells_keep_walls_and_read_back_per_block():
     assert block_factor(2.0, 1.0) == 2 and block_factor(2.0, 0.5) == 4 and block_factor(0.5, 1.0) == 1
 
 
+@pytest.mark.slow
 def test_vantage_observers_of_the_true_world_are_seeded_and_stand_high(builtin):
     """The evaluation's vantage observers: deterministic in the seed, and their viewsheds larger
     than uniform ones' on average (they stand on key terrain)."""
