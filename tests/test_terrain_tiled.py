@@ -154,6 +154,25 @@ def test_a_tile_of_a_few_stray_returns_is_taken_as_obstacles_with_a_note(tmp_pat
     assert counts.sum() > 0.5 * len(city)  # the city's tiles were segmented
 
 
+def test_a_header_whose_bounds_are_wrong_is_said_and_the_map_stays_right(tmp_path, city_las, whole_map, capsys):
+    """The tiles are cut from the header's bounds; a header shrunk to a 10 m box (stale or
+    tampered) puts every return in the one edge tile it clips to: said in a note, and the map is
+    still the whole cloud's, array for array."""
+    import struct
+
+    data = bytearray(city_las.read_bytes())
+    max_x, min_x, max_y, min_y = struct.unpack_from("<4d", data, 179)  # LAS 1.2+: max/min x, max/min y
+    struct.pack_into("<4d", data, 179, min_x + 10.0, min_x, min_y + 10.0, min_y)
+    bad = tmp_path / "shrunk.las"
+    bad.write_bytes(bytes(data))
+    assert main(["terrain", str(bad), "--out", str(tmp_path / "out"), "--tile-m", "100", "--halo-m", "30"]) == 0
+    said = capsys.readouterr().out
+    assert "beyond the header's bounds (a stale or wrong header)" in said, said
+    whole, tiled = _arrays(whole_map), _arrays(tmp_path / "out")
+    for key in whole:
+        assert np.array_equal(whole[key], tiled[key], equal_nan=whole[key].dtype.kind == "f"), key
+
+
 def test_tiles_of_a_file_that_is_not_las_refused_by_name(tmp_path, capsys):
     xyz = tmp_path / "cloud.xyz"
     xyz.write_text("0 0 0\n1 0 0\n0 1 0\n")
