@@ -92,7 +92,8 @@ def test_tiles_segment_pieces_and_agree_with_the_whole_cloud(tmp_path, city_las,
     (["--drop-outliers"], "--drop-outliers needs the whole cloud"),
     (["--tile-m", "0"], "`tile_m` must be > 0"),
     (["--tile-m", "2"], "under 4 cells"),
-    (["--tile-m", "4"], "more than 1024: a larger --tile-m"),
+    (["--tile-m", "4", "--halo-m", "1"], "more than 1024: a larger --tile-m"),
+    (["--tile-m", "10"], "`tile_m` = 10 m is under the halo (150 m): each tile would segment 961 times its own area"),
     (["--mode", "per-scan"], "needs scans and sensor poses"),
     (["--halo-m", "-1"], "`halo_m` must be >= 0 metres, got -1.0"),
 ])
@@ -129,7 +130,7 @@ def test_a_truncated_survey_is_refused_in_one_line_and_leaves_nothing(tmp_path, 
     cut = tmp_path / "cut.las"
     data = city_las.read_bytes()
     cut.write_bytes(data[: len(data) // 2])
-    assert main(["terrain", str(cut), "--out", str(tmp_path / "out"), "--tile-m", "100"]) == 2
+    assert main(["terrain", str(cut), "--out", str(tmp_path / "out"), "--tile-m", "100", "--halo-m", "30"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and str(cut) in err[0], err
     assert not (tmp_path / "out").exists()

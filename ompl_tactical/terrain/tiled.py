@@ -91,6 +91,10 @@ def tiled_map_inputs(path: str | Path, config: TacticalConfig, tile_m: float, wo
     cell_m = float(config.cell_size_m)
     if tile_m < 4 * cell_m:
         raise TerrainError(f"`tile_m` = {tile_m:g} m is under 4 cells of {cell_m:g} m")
+    if tile_m < halo_m:  # each tile reads and segments its square grown by the halo on every side
+        raise TerrainError(f"`tile_m` = {tile_m:g} m is under the halo ({halo_m:g} m): each tile would segment "
+                           f"{((tile_m + 2 * halo_m) / tile_m) ** 2:.0f} times its own area (autzen in 10 m tiles: "
+                           "97 s against 1.6 s whole); a --tile-m of at least the halo, or a smaller --halo-m")
     t0 = time.perf_counter()
     header, chunks = las_chunks(path)
     scale, notes = unit_scale_of(path, header, units)
