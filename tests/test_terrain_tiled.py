@@ -168,7 +168,7 @@ def test_a_header_whose_bounds_are_wrong_is_said_and_the_map_stays_right(tmp_pat
     bad.write_bytes(bytes(data))
     assert main(["terrain", str(bad), "--out", str(tmp_path / "out"), "--tile-m", "100", "--halo-m", "30"]) == 0
     said = capsys.readouterr().out
-    assert "beyond the header's bounds (a stale or wrong header)" in said, said
+    assert "m beyond the header's bounds (a stale or wrong header)" in said, said
     whole, tiled = _arrays(whole_map), _arrays(tmp_path / "out")
     for key in whole:
         assert np.array_equal(whole[key], tiled[key], equal_nan=whole[key].dtype.kind == "f"), key

@@ -138,8 +138,9 @@ def tiled_map_inputs(path: str | Path, config: TacticalConfig, tile_m: float, wo
         raise TerrainError(f"{path}: {n_points} point(s) is too few; at least 3 are needed for a surface")
     beyond = float(np.nan_to_num(np.max(np.concatenate([h_lo[:2] - lo[:2], hi[:2] - h_hi[:2]])), nan=np.inf))
     if beyond > side / 2:  # a stale or wrong header: the tiles were cut from it, the edge ones took the rest
-        notes.append(f"the returns reach {beyond * scale:.0f} m beyond the header's bounds (a stale or wrong "
-                     f"header): the edge tiles took them, so a tile may hold more than --tile-m's worth of returns")
+        reach = f"{beyond * scale:.0f} m beyond" if np.isfinite(beyond) else "outside"  # NaN bounds: outside
+        notes.append(f"the returns reach {reach} the header's bounds (a stale or wrong header): the edge tiles "
+                     "took them, so a tile may hold more than --tile-m's worth of returns")
     offset = recentring_offset(lo, hi)
     if offset.any():
         notes.append("recentred: subtracted offset (%.0f, %.0f, %.0f) in native units" % tuple(offset))
