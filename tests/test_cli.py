@@ -96,6 +96,8 @@ def test_segment_on_a_full_disk_exits_2_and_leaves_nothing(tmp_path, capsys, mon
     "argv, message",
     [
         (["segment", "{tmp}/missing.las", "--out", "{tmp}/o.las"], r"missing\.las: no such file"),
+        (["plan", "{tmp}", "--mission", "mission1", "--start", "1", "1", "--goal", "8", "8", "--out", "{tmp}/p"],
+         r"a directory, not a point-cloud file .*the --out directory of `terrain`"),
         (["segment", "{tmp}/c.npy", "--out", "{tmp}/o.xyz"], r"cannot write extension '\.xyz'"),
         (["segment", "{tmp}/c.npy", "--out", "{tmp}/"], r"is a directory; the output must be a point-cloud file"),
         (["plan", "{tmp}/c.npy", "--start", "nan", "1", "--goal", "8", "8", "--mission", "mission1", "--out", "{tmp}/p"],

@@ -55,6 +55,14 @@ def test_missing_file(tmp_path):
         read_cloud(tmp_path / "nope.las")
 
 
+@pytest.mark.parametrize("name", ["run", "scan.las"])
+def test_a_directory_is_not_read_as_a_cloud(tmp_path, name):
+    (tmp_path / name).mkdir()  # e.g. a plan's --out given where a cloud or a saved map goes
+    with pytest.raises(CloudFormatError, match=rf"{name.replace('.', '[.]')}: a directory, not a point-cloud "
+                       r"file .*the --out directory of `terrain`, with a manifest\.json"):
+        read_cloud(tmp_path / name)
+
+
 def test_unknown_extension(tmp_path):
     (tmp_path / "c.obj").write_text("v 0 0 0\n")
     with pytest.raises(CloudFormatError, match=r"unknown point-cloud extension '\.obj'; expected one of"):

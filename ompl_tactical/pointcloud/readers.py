@@ -55,6 +55,11 @@ def read_cloud(path: str | Path, units: str | None = None) -> PointCloud:
         raise CloudFormatError(f"`path` must be a file path, got {path!r}")
     path = Path(path)
     ext = path.suffix.lower()
+    if path.is_dir():  # (a directory named like a file, too)
+        raise CloudFormatError(
+            f"{path}: a directory, not a point-cloud file (expected one of {', '.join(SUPPORTED_EXTENSIONS)}; "
+            "where a saved terrain map is taken, it is the --out directory of `terrain`, with a manifest.json)"
+        )
     if ext not in SUPPORTED_EXTENSIONS:
         raise CloudFormatError(
             f"{path}: unknown point-cloud extension {ext or '(none)'!r}; expected one of "
