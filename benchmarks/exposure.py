@@ -11,11 +11,13 @@ probability proportional to their viewshed squared) and the uniform one (the pro
 default meter: 50 observers within 100 m). Printed per path: length and its ratio to mission
 1's, mean (and standard deviation over the seeds) of the share seen and of the mean number of
 observers, and their ratios to mission 1's. Then the bound: per evaluation seed an *oracle* path
-that knows that seed's vantage observers (their exact viewsheds on the true surface as its prior,
-on mission 1's and mission 5's kappa with weights 3-300, the least exposed path within the first covert path's length, and within 1.15x
-mission 1's), and the share of the oracle's reduction the covert mission achieves. Last the
-*blind* bound: one path for every seed, planned on the mean of those seeds' exact fields, which
-no planner blind to the seed's observers can beat on mean observers at the same length trade-off.
+that knows that seed's vantage observers (their exact viewsheds on the true surface as its prior:
+the share of them that see each cell, for the mean observers, and whether any does, for the share
+seen; mission 1's and mission 5's kappa with weights 3-300; the least exposed path within the first
+covert path's length, and within 1.15x mission 1's), and the share of the oracle's reduction the
+covert mission achieves. Last the *blind* bound: one path for every seed, planned on the mean of
+those seeds' exact fields (of either kind), which no planner blind to the seed's observers can
+beat at the same length trade-off.
 
     python benchmarks/exposure.py [--seeds 20] [--mu4 5,20] [--threat vantage] [--prior-seeds 1]
 """
@@ -167,12 +169,14 @@ def oracle(world, planner, paths, meters, base, args) -> None:
     viewsheds on the true surface as the prior, mission 1's and mission 5's kappa with weights
     3-300); for each length budget (the covert
     path's length, and the issue's 1.15x mission 1), the least exposed one within it. Then the
-    *blind* bound: one path for all seeds, planned on the mean of those seeds' exact fields (the
-    expected number of evaluation observers that see each cell, known exactly for these seeds),
-    on mission 1's and mission 5's kappa with weights 1-300: the mean observers of a path is the
-    path integral of that mean field (up to the sweep's 2.5-D lines of sight), so at each weight's
-    own trade-off of length no planner that does not see the seed's observers does better,
-    however good its prior. (Between two swept weights a path of intermediate length can do a
+    *blind* bound: one path for all seeds, planned on the mean of those seeds' exact fields, known
+    exactly for these seeds, on mission 1's and mission 5's kappa with weights 1-300. Each measure
+    has its field: a path's mean observers is the path integral of the share of observers that
+    see each cell, its share seen the path integral of whether any does (the seeds' mean of that:
+    the probability that the cell is seen), up to the sweep's 2.5-D lines of sight; so at each
+    weight's own trade-off of length no planner that does not see the seed's observers does
+    better, however good its prior. Both fields are swept for both bounds and the best path
+    within each budget kept. (Between two swept weights a path of intermediate length can do a
     little better than either: the bound is a Lagrangian one, as fine as its sweep.)
     Restores the planner's own prior afterwards."""
     from ompl_tactical._viewshed import viewsheds
@@ -188,28 +192,33 @@ def oracle(world, planner, paths, meters, base, args) -> None:
     m1, m5 = mission_config("mission1", base), mission_config("mission5", base)
     rows = {b: [] for b in budgets}
     ref = []
-    fields = []
+    fields = {"observers": [], "seen": []}
     for meter in meters:
         eyes = meter.observers
         rc = np.clip(np.floor(eyes[:, 1::-1] / layer.grid.cell_m).astype(np.int64), 0, surface.shape[0] - 1)
         acc, _ = viewsheds(surface, ground, layer.grid.cell_m, rc[:, 0], rc[:, 1], VANTAGE.eye_height_m,
                            VANTAGE.target_height_m, VANTAGE.range_m)
-        fields.append(acc / len(eyes))
-        layer.set_visibility(np.clip(fields[-1], 0.0, 1.0))
+        # a path's mean observers integrates the share of observers that see each cell; its share
+        # seen integrates whether any does: each measure has its own field to plan on
+        fields["observers"].append(acc / len(eyes))
+        fields["seen"].append((acc > 0).astype(np.float64))
         tried = []
-        for kappa, mu4 in [(k, m) for k in (m1, m5) for m in (3.0, 10.0, 30.0, 100.0, 300.0)]:
-            cost = dataclasses.replace(TacticalCost.from_config(kappa.planner), mu4=mu4)
-            res = planner.plan(w.start_xy_m, w.goal_xy_m, w.goal_radius_m, cost)
-            if res:
-                xyz = np.asarray(res.waypoints)
-                tried.append((_path_length(xyz), meter(xyz)))
+        for field in fields.values():
+            layer.set_visibility(np.clip(field[-1], 0.0, 1.0))
+            for kappa, mu4 in [(k, m) for k in (m1, m5) for m in (3.0, 10.0, 30.0, 100.0, 300.0)]:
+                cost = dataclasses.replace(TacticalCost.from_config(kappa.planner), mu4=mu4)
+                res = planner.plan(w.start_xy_m, w.goal_xy_m, w.goal_radius_m, cost)
+                if res:
+                    xyz = np.asarray(res.waypoints)
+                    tried.append((_path_length(xyz), meter(xyz)))
         e1, ec = meter(paths["mission1"]), meter(paths[covert_name])
         ref.append((e1.share, e1.mean_observers, ec.share, ec.mean_observers))
         for b, limit in budgets.items():
             fits = [(length, e) for length, e in tried if length <= limit * 1.0001] or \
                 [(_path_length(paths[covert_name]), ec)]
             length, best = min(fits, key=lambda f: f[1].share)
-            rows[b].append((best.share, best.mean_observers, length))
+            fewest = min(fits, key=lambda f: f[1].mean_observers)[1]
+            rows[b].append((best.share, fewest.mean_observers, length))
     s1, o1, sc, oc = np.mean(ref, axis=0)
     found = {}
     for b, vals in rows.items():
@@ -219,18 +228,20 @@ def oracle(world, planner, paths, meters, base, args) -> None:
               f"({s / s1:.3f}x mission 1), observers {o:.3f} ({o / o1:.3f}x); {covert_name} achieves "
               f"{(s1 - sc) / max(s1 - s, 1e-9):.0%} of its share reduction, {(o1 - oc) / max(o1 - o, 1e-9):.0%} of "
               "its observer reduction")
-    layer.set_visibility(np.clip(np.mean(fields, axis=0), 0.0, 1.0))
     blind = []
-    for kappa, cfg, weights in (("mission1", m1, (1, 2, 3, 5, 7, 10, 15, 20, 30, 50, 100, 300)),
-                                ("mission5", m5, (3, 10, 30, 100, 300))):
-        for mu4 in map(float, weights):
-            res = planner.plan(w.start_xy_m, w.goal_xy_m, w.goal_radius_m,
-                               dataclasses.replace(TacticalCost.from_config(cfg.planner), mu4=mu4))
-            if res:
-                xyz = np.asarray(res.waypoints)
-                ex = [m(xyz) for m in meters]
-                blind.append((_path_length(xyz), np.mean([e.share for e in ex]),
-                              np.mean([e.mean_observers for e in ex]), f"{kappa} kappa, mu4={mu4:g}"))
+    for measure, field in fields.items():  # the mean over the seeds: each cell's expected value of the measure
+        layer.set_visibility(np.clip(np.mean(field, axis=0), 0.0, 1.0))
+        for kappa, cfg, weights in (("mission1", m1, (1, 2, 3, 5, 7, 10, 15, 20, 30, 50, 100, 300)),
+                                    ("mission5", m5, (3, 10, 30, 100, 300))):
+            for mu4 in map(float, weights):
+                res = planner.plan(w.start_xy_m, w.goal_xy_m, w.goal_radius_m,
+                                   dataclasses.replace(TacticalCost.from_config(cfg.planner), mu4=mu4))
+                if res:
+                    xyz = np.asarray(res.waypoints)
+                    ex = [m(xyz) for m in meters]
+                    blind.append((_path_length(xyz), np.mean([e.share for e in ex]),
+                                  np.mean([e.mean_observers for e in ex]),
+                                  f"{measure} field, {kappa} kappa, mu4={mu4:g}"))
     layer.set_visibility(own)
     for length, s, o, label in blind:
         print(f"blind bound path ({label}): {length:.1f} m ({length / _path_length(paths['mission1']):.3f}x), "
