@@ -219,8 +219,9 @@ def test_feet_kernel_equals_the_numpy_rule(seed, n, cell, min_points):
 
 
 # total error % per ISPRS sample (Sithole & Vosselman 2004), with a margin over what the
-# defaults reach (README: 2.89 / 1.30 / 2.54 / 2.43 / 4.40 / 1.36, mean 2.49)
-ISPRS_BOUNDS = {"samp12": 3.4, "samp21": 1.8, "samp31": 3.0, "samp42": 2.9, "samp53": 5.0, "samp61": 1.8}
+# defaults reach (README: 2.89 / 1.30 / 2.54 / 2.43 / 4.40 / 1.11, mean 2.45; with RANSAC seeds
+# 1-7 up to 2.93 / 1.40 / 2.88 / 2.68 / 4.39 / 1.18)
+ISPRS_BOUNDS = {"samp12": 3.4, "samp21": 1.8, "samp31": 3.2, "samp42": 3.0, "samp53": 5.0, "samp61": 1.6}
 
 
 @pytest.mark.slow
@@ -234,9 +235,24 @@ def test_isprs_filter_test_samples():
         e = filter_test_errors(segment_cloud(cloud), cloud.labels)
         totals[name] = e["total"]
         assert e["total"] <= bound, (name, e)
-        # Type II reaches 13.0 % on samp53: the vegetation on its quarry faces is taken with them
-        assert e["type_i"] <= 5.0 and e["type_ii"] <= 15.0, (name, e)
+        # Type II reaches 13.0 % on samp53 and 19.3 % on samp61: the vegetation on the quarry's
+        # faces and on the embankments is taken with them
+        assert e["type_i"] <= 5.0 and e["type_ii"] <= (22.0 if name == "samp61" else 15.0), (name, e)
     assert np.mean(list(totals.values())) <= 3.0, totals
+
+
+@pytest.mark.slow
+def test_isprs_embankments_do_not_turn_on_the_ransac_seed():
+    """samp61's road embankments: the second pass (the steeper, slope-adaptive openings) takes
+    their flanks for ground and leaves their crests raised in pieces, which on their own fail
+    the landform rule or pass it by a few cells, as the RANSAC planes' draw falls: 1.36-1.99 %
+    total error over seeds 0-7 before the first pass's landforms were kept where the second
+    confirms them, 1.11-1.18 % now."""
+    from ompl_tactical.terrain import filter_test_errors
+
+    cloud = read_cloud(shared_file("isprs/samp61.las"))
+    totals = [filter_test_errors(segment_cloud(cloud, seed=seed), cloud.labels)["total"] for seed in (0, 2, 7)]
+    assert max(totals) <= 1.3 and max(totals) - min(totals) <= 0.15, totals
 
 
 @pytest.mark.slow

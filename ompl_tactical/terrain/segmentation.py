@@ -240,18 +240,29 @@ class WholeMapSegmenter:
         filled = fill_push_pull(zmin)
         roof_floor = self._building_floor(filled, c.cell_m)
         removed = opening_grade(filled, c.cell_m, c.max_window_m)  # both passes' openings (one slope each)
-        dem = self._ground_pass(zmin, known, filled, roof_floor, removed, lo, spacing, c.opening_slope, gradient)
+        dem, landform = self._ground_pass(zmin, known, filled, roof_floor, removed, lo, spacing, c.opening_slope,
+                                          gradient)
         if c.slope_gain > 0:
             smooth = ndimage.uniform_filter(dem, size=max(1, int(round(self.slope_smooth_m / c.cell_m))) | 1,
                                             mode="nearest")
             slope = c.opening_slope + c.slope_gain * grade(smooth, c.cell_m)
-            dem = self._ground_pass(zmin, known, filled, roof_floor, removed, lo, spacing, slope, gradient)
+            dem, _ = self._ground_pass(zmin, known, filled, roof_floor, removed, lo, spacing, slope, gradient,
+                                       landform)
         return dem
 
-    def _ground_pass(self, zmin, known, filled, roof_floor, removed, lo, spacing, slope, gradient=None) -> np.ndarray:
+    def _ground_pass(self, zmin, known, filled, roof_floor, removed, lo, spacing, slope, gradient=None,
+                     landform_before: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """One pass: the openings flag objects (``removed``: :func:`opening_grade` of ``filled``,
         above ``slope``), the plateau rule (gated by the building-wide floor) finds roofs wider
-        than the windows, decks come back with ``bridges: ground``; the remaining cells filled."""
+        than the windows, landforms come back, decks too with ``bridges: ground``; the remaining
+        cells filled. Returns (the filled surface, the landform cells).
+
+        ``landform_before``: the landforms of a pass at a lower slope, whose cells stay landforms.
+        The steeper slope keeps a landform's flanks as ground, which leaves its crest raised in
+        pieces, each smaller than :data:`LANDFORM_M2` or with too little of its rim on the
+        ground: on their own they would be taken for buildings, and which of them passes the
+        rim test turned on a few cells (ISPRS samp61, its embankments: 1.36-1.99 % total error
+        over RANSAC seeds 0-7; 1.11-1.18 % with this rule)."""
         c = self.config
         objects = removed > slope
         ground_cells = np.where(known & ~objects, zmin, np.nan)
@@ -267,11 +278,13 @@ class WholeMapSegmenter:
         ground_cells = np.where(roof, np.nan, ground_cells)
         raised = objects | roof
         landform = _landforms(filled, known, raised, ground_cells, c, self.roof_height_m)
+        if landform_before is not None:
+            landform |= _confirmed(landform_before, raised) & raised
         ground_cells = np.where(landform & known, zmin, ground_cells)
         if c.bridges == "ground":
             deck = _bridge_decks(filled, known, raised & ~landform, np.isfinite(ground_cells), c, spacing)
             ground_cells = np.where(deck & known, zmin, ground_cells)
-        return fill_push_pull(ground_cells)
+        return fill_push_pull(ground_cells), landform
 
     def _classify(self, pts, dem, lo, grid: Grid, cell_of_point, usable, spacing: float, hi=None) -> np.ndarray:
         """Stage 4: (N,) bool terrain: within the slope-adaptive band of the surface, which is
@@ -509,6 +522,29 @@ def _landforms(filled: np.ndarray, known: np.ndarray, raised: np.ndarray, ground
             continue
         out[win] |= mine
     return out
+
+
+#: A landform of the first pass stays one in the second where the second took at least this
+#: share of it for ground by itself (its flanks, at the steeper slope).
+LANDFORM_CONFIRMED = 0.25
+
+
+def _confirmed(landform: np.ndarray, raised: np.ndarray) -> np.ndarray:
+    """(ny, nx) bool: the cells of each 8-connected component of ``landform`` (the first pass's
+    landforms) of which the second pass, at its steeper slope, left at least
+    :data:`LANDFORM_CONFIRMED` unraised: an embankment's flanks come in as ground then. A block
+    of buildings the first pass took for a landform (a sparse survey's: ISPRS samp42 at a
+    quarter of its returns, 91 % still raised) stays raised nearly whole."""
+    from scipy import ndimage
+
+    labels, n = ndimage.label(landform, structure=np.ones((3, 3), bool))
+    if n == 0:
+        return landform
+    cells = np.bincount(labels.ravel(), minlength=n + 1)
+    still = np.bincount(labels.ravel(), weights=raised.ravel(), minlength=n + 1)
+    keep = (cells - still) >= LANDFORM_CONFIRMED * cells
+    keep[0] = False
+    return keep[labels]
 
 
 #: Bridge decks (``bridges: ground``), continuous surfaces (SURFACE_STEP_M) whose known cells lie
