@@ -219,8 +219,8 @@ def test_feet_kernel_equals_the_numpy_rule(seed, n, cell, min_points):
 
 
 # total error % per ISPRS sample (Sithole & Vosselman 2004), with a margin over what the
-# defaults reach (README: 2.89 / 1.30 / 2.54 / 2.43 / 4.40 / 1.11, mean 2.45; with RANSAC seeds
-# 1-7 up to 2.93 / 1.40 / 2.88 / 2.68 / 4.39 / 1.18)
+# defaults reach (README: 2.89 / 1.30 / 2.54 / 2.43 / 4.40 / 1.10, mean 2.44; with RANSAC seeds
+# 1-7 up to 2.93 / 1.40 / 2.88 / 2.68 / 4.39 / 1.21)
 ISPRS_BOUNDS = {"samp12": 3.4, "samp21": 1.8, "samp31": 3.2, "samp42": 3.0, "samp53": 5.0, "samp61": 1.6}
 
 
@@ -235,9 +235,8 @@ def test_isprs_filter_test_samples():
         e = filter_test_errors(segment_cloud(cloud), cloud.labels)
         totals[name] = e["total"]
         assert e["total"] <= bound, (name, e)
-        # Type II reaches 13.0 % on samp53 and 19.3 % on samp61: the vegetation on the quarry's
-        # faces and on the embankments is taken with them
-        assert e["type_i"] <= 5.0 and e["type_ii"] <= (22.0 if name == "samp61" else 15.0), (name, e)
+        # Type II reaches 13.0 % on samp53: the vegetation on its quarry faces is taken with them
+        assert e["type_i"] <= 5.0 and e["type_ii"] <= 15.0, (name, e)
     assert np.mean(list(totals.values())) <= 3.0, totals
 
 
@@ -247,7 +246,7 @@ def test_isprs_embankments_do_not_turn_on_the_ransac_seed():
     their flanks for ground and leaves their crests raised in pieces, which on their own fail
     the landform rule or pass it by a few cells, as the RANSAC planes' draw falls: 1.36-1.99 %
     total error over seeds 0-7 before the first pass's landforms were kept where the second
-    confirms them, 1.11-1.18 % now."""
+    confirms them, 1.07-1.21 % now."""
     from ompl_tactical.terrain import filter_test_errors
 
     cloud = read_cloud(shared_file("isprs/samp61.las"))
@@ -295,10 +294,12 @@ def test_isprs_bridge_deck_is_ground_on_request():
         assert np.ptp(xy @ axes[:, 1]) > 70 and np.sqrt(spread[0]) < 5, np.sqrt(spread)  # long and narrow
 
 
-def _dike_tile(seed: int, density: float, through: bool) -> tuple[PointCloud, np.ndarray]:
+def _dike_tile(seed: int, density: float, through: bool, bushes: int = 0) -> tuple[PointCloud, np.ndarray, np.ndarray]:
     """200 m x 200 m of gently sloping ground with a dike across it (6 m high, a 6 m crest,
     1:1.5 flanks; edge to edge, or 160 m long with ramps at its ends), a flat roof of 30 m x
-    40 m standing 8 m high, and trees; returns the cloud and which returns lie on the dike."""
+    40 m standing 8 m high, trees, and ``bushes`` bushes on the dike (1-3 m high, 1-2 m in
+    radius, on its crest and flanks); returns the cloud, which returns lie on the dike and which on
+    a bush."""
     rng = np.random.default_rng(seed)
     n = int(density * 200 * 200)
     xy = rng.uniform(0, 200, (n, 2))
@@ -310,6 +311,7 @@ def _dike_tile(seed: int, density: float, through: bool) -> tuple[PointCloud, np
         dike *= np.clip((80 - np.abs(along)) / 9.0, 0, 1)
     z = 0.02 * xy[:, 0] + dike + rng.normal(0, 0.03, n)
     labels = np.zeros(n, np.int8)
+    on_bush = np.zeros(n, bool)
     roof = (np.abs(xy[:, 0] - 40) < 15) & (np.abs(xy[:, 1] - 160) < 20)
     z[roof] = 0.8 + 8.0 + rng.normal(0, 0.03, int(roof.sum()))
     labels[roof] = 1
@@ -317,7 +319,16 @@ def _dike_tile(seed: int, density: float, through: bool) -> tuple[PointCloud, np
         crown = (np.hypot(xy[:, 0] - cx, xy[:, 1] - cy) < 4) & ~roof & (rng.random(n) < 0.7)
         z[crown] += rng.uniform(4, 12, int(crown.sum()))
         labels[crown] = 1
-    return PointCloud(points=np.column_stack([xy, z]), labels=labels, source="dike"), (dike > 0.5) & (labels == 0)
+    for _ in range(bushes):
+        along_b, across_b = rng.uniform(-70, 70), rng.uniform(-9, 9)  # on the crest or a flank
+        cx = 100 + along_b * np.cos(a) + across_b * np.sin(a)
+        cy = 100 + along_b * np.sin(a) - across_b * np.cos(a)
+        bush = (np.hypot(xy[:, 0] - cx, xy[:, 1] - cy) < rng.uniform(1, 2)) & (labels == 0) & (rng.random(n) < 0.8)
+        z[bush] += rng.uniform(1, 3)
+        labels[bush] = 1
+        on_bush |= bush
+    cloud = PointCloud(points=np.column_stack([xy, z]), labels=labels, source="dike")
+    return cloud, (dike > 0.5) & (labels == 0), on_bush
 
 
 @pytest.mark.parametrize("through", [True, False])
@@ -327,10 +338,22 @@ def test_an_embankment_is_ground(through, density, share):
     row of houses (before the landform rule 51-75 % of its returns stayed ground): it meets the
     ground in small steps along its flanks (and ramps), a roof through walls. At samp61's
     density (0.2 points/m^2, 2.2 m apart) its flanks look steeper and part of it stays lost."""
-    cloud, on_dike = _dike_tile(1, density, through)
+    cloud, on_dike, _ = _dike_tile(1, density, through)
     labels = segment_cloud(cloud)
     assert (labels[on_dike] == 0).mean() >= share
     assert (labels[cloud.labels == 1] == 1).mean() > 0.99  # the roof and the trees stay objects
+
+
+@pytest.mark.parametrize("density, share", [(1.0, 0.88), (0.5, 0.7)])
+def test_the_bushes_on_an_embankment_stay_objects(density, share):
+    """The landform rule brings an embankment back to the ground, but not what stands on it: a
+    cell of it that a 3 x 3 opening lowers by more than the slope allows is a bush (before that
+    rule, 2026-12-24: ISPRS samp61's Type II 19.3 %, its embankments' vegetation; 8.9 % now; on
+    this dike 77 % and 41 % of the bushes' returns stayed objects, 92 % and 75 % now)."""
+    cloud, on_dike, bush = _dike_tile(3, density, through=True, bushes=100)
+    labels = segment_cloud(cloud)
+    assert bush.sum() > 200 and (labels[bush] == 1).mean() >= share, (labels[bush] == 1).mean()
+    assert (labels[on_dike] == 0).mean() >= 0.97
 
 
 def test_a_roof_reaching_the_tile_edges_is_not_ground():
