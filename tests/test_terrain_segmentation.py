@@ -219,8 +219,8 @@ def test_feet_kernel_equals_the_numpy_rule(seed, n, cell, min_points):
 
 
 # total error % per ISPRS sample (Sithole & Vosselman 2004), with a margin over what the
-# defaults reach (README: 2.89 / 1.30 / 2.54 / 2.43 / 4.40 / 1.10, mean 2.44; with RANSAC seeds
-# 1-7 up to 2.93 / 1.40 / 2.88 / 2.68 / 4.39 / 1.21)
+# defaults reach (README: 2.89 / 1.30 / 2.54 / 2.43 / 4.40 / 1.03, mean 2.43; with RANSAC seeds
+# 1-7 up to 2.93 / 1.40 / 2.88 / 2.68 / 4.39 / 1.12)
 ISPRS_BOUNDS = {"samp12": 3.4, "samp21": 1.8, "samp31": 3.2, "samp42": 3.0, "samp53": 5.0, "samp61": 1.6}
 
 
@@ -246,12 +246,12 @@ def test_isprs_embankments_do_not_turn_on_the_ransac_seed():
     their flanks for ground and leaves their crests raised in pieces, which on their own fail
     the landform rule or pass it by a few cells, as the RANSAC planes' draw falls: 1.36-1.99 %
     total error over seeds 0-7 before the first pass's landforms were kept where the second
-    confirms them, 1.07-1.21 % now."""
+    confirms them, 1.03-1.12 % now."""
     from ompl_tactical.terrain import filter_test_errors
 
     cloud = read_cloud(shared_file("isprs/samp61.las"))
     totals = [filter_test_errors(segment_cloud(cloud, seed=seed), cloud.labels)["total"] for seed in (0, 2, 7)]
-    assert max(totals) <= 1.3 and max(totals) - min(totals) <= 0.15, totals
+    assert max(totals) <= 1.25 and max(totals) - min(totals) <= 0.15, totals
 
 
 @pytest.mark.slow
@@ -348,7 +348,7 @@ def test_an_embankment_is_ground(through, density, share):
 def test_the_bushes_on_an_embankment_stay_objects(density, share):
     """The landform rule brings an embankment back to the ground, but not what stands on it: a
     cell of it that a 3 x 3 opening lowers by more than the slope allows is a bush (before that
-    rule, 2026-12-24: ISPRS samp61's Type II 19.3 %, its embankments' vegetation; 8.9 % now; on
+    rule, 2026-12-24: ISPRS samp61's Type II 19.3 %, its embankments' vegetation; 9.5 % now; on
     this dike 77 % and 41 % of the bushes' returns stayed objects, 92 % and 75 % now)."""
     cloud, on_dike, bush = _dike_tile(3, density, through=True, bushes=100)
     labels = segment_cloud(cloud)

@@ -241,7 +241,7 @@ class WholeMapSegmenter:
         roof_floor = self._building_floor(filled, c.cell_m)
         removed = opening_grade(filled, c.cell_m, c.max_window_m)  # both passes' openings (one slope each)
         dem, landform = self._ground_pass(zmin, known, filled, roof_floor, removed, lo, spacing, c.opening_slope,
-                                          gradient)
+                                          gradient, last=c.slope_gain <= 0)
         if c.slope_gain > 0:
             smooth = ndimage.uniform_filter(dem, size=max(1, int(round(self.slope_smooth_m / c.cell_m))) | 1,
                                             mode="nearest")
@@ -251,21 +251,24 @@ class WholeMapSegmenter:
         return dem
 
     def _ground_pass(self, zmin, known, filled, roof_floor, removed, lo, spacing, slope, gradient=None,
-                     landform_before: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                     landform_before: np.ndarray | None = None, last: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """One pass: the openings flag objects (``removed``: :func:`opening_grade` of ``filled``,
         above ``slope``), the plateau rule (gated by the building-wide floor) finds roofs wider
         than the windows, landforms come back, decks too with ``bridges: ground``; the remaining
-        cells filled, but for the vegetation on a landform (the cells of it that the smallest
-        opening, 3 x 3 cells, lowers by more than ``slope`` allows: bushes and trees standing on
-        an embankment; its crest, wider than that, stays). Returns (the filled surface, the
-        landform cells).
+        cells filled. In the ``last`` pass the vegetation on a landform is left out (the cells of
+        it that the smallest opening, 3 x 3 cells, lowers by more than ``slope`` allows: bushes
+        and trees standing on an embankment; its crest, wider than that, stays); not in the first,
+        whose surface sets the second's slope (left out there, it smoothed that surface over a
+        block of roofs the first pass took for a landform, and the second then took it too: a
+        synthetic city segmented in 100 m tiles, 8,044 wrong returns in one tile against 1,263).
+        Returns (the filled surface, the landform cells).
 
         ``landform_before``: the landforms of a pass at a lower slope, whose cells stay landforms.
         The steeper slope keeps a landform's flanks as ground, which leaves its crest raised in
         pieces, each smaller than :data:`LANDFORM_M2` or with too little of its rim on the
         ground: on their own they would be taken for buildings, and which of them passes the
         rim test turned on a few cells (ISPRS samp61, its embankments: 1.36-1.99 % total error
-        over RANSAC seeds 0-7; 1.07-1.21 % with this rule and the vegetation's)."""
+        over RANSAC seeds 0-7; 1.03-1.12 % with this rule and the vegetation's)."""
         c = self.config
         objects = removed > slope
         ground_cells = np.where(known & ~objects, zmin, np.nan)
@@ -283,9 +286,10 @@ class WholeMapSegmenter:
         landform = _landforms(filled, known, raised, ground_cells, c, self.roof_height_m)
         if landform_before is not None:
             landform |= _confirmed(landform_before, raised) & raised
-        if landform.any():  # what stands on a landform: cells a 3 x 3 opening lowers by more than the slope
-            landform &= ~(opening_grade(filled, c.cell_m, c.cell_m) > slope)
-        ground_cells = np.where(landform & known, zmin, ground_cells)
+        terrain = landform & known
+        if last and terrain.any():  # what stands on a landform: cells a 3 x 3 opening lowers by more than the slope
+            terrain &= ~(opening_grade(filled, c.cell_m, c.cell_m) > slope)
+        ground_cells = np.where(terrain, zmin, ground_cells)
         if c.bridges == "ground":
             deck = _bridge_decks(filled, known, raised & ~landform, np.isfinite(ground_cells), c, spacing)
             ground_cells = np.where(deck & known, zmin, ground_cells)
