@@ -258,7 +258,7 @@ def test_isprs_embankments_do_not_turn_on_the_ransac_seed():
 def test_isprs_samples_at_half_their_density():
     """A sparser survey of the same terrain (a seeded half of each sample's returns, as
     `benchmarks/ground_filters.py --keep 0.5`): the urban samples go to ~1.4 m spacing, samp53
-    and samp61 to ~3.3 m, the sparse end of the benchmark's other samples. Measured: mean 3.69 %,
+    and samp61 to ~3.3 m, the sparse end of the benchmark's other samples. Measured: mean 3.42 %,
     worst samp53 7.24 % (SMRF: 4.24 %, worst 11.39 %). Guards against rules that only hold at the
     shared samples' own densities."""
     from ompl_tactical.terrain import filter_test_errors
@@ -270,6 +270,28 @@ def test_isprs_samples_at_half_their_density():
                                                                      replace=False)))
         totals[name] = filter_test_errors(segment_cloud(half), half.labels)["total"]
     assert max(totals.values()) <= 8.0 and np.mean(list(totals.values())) <= 4.0, totals
+
+
+def _thinned(name: str, keep: float, seed: int):
+    cloud = read_cloud(shared_file(f"isprs/{name}.las"))
+    kept = np.random.default_rng(seed).choice(len(cloud), int(round(len(cloud) * keep)), replace=False)
+    return cloud.subset(np.sort(kept))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name, keep, thinning, ransac, bound", [("samp31", 0.5, 2, 2, 4.0),
+                                                                  ("samp42", 0.25, 2, 0, 5.0)])
+def test_a_sparse_surveys_roof_is_no_landform(name, keep, thinning, ransac, bound):
+    """In a sparse survey the cells of a roof without a return take their heights from the fill,
+    which blends the roof into the ground across its walls; the landform rule's rim steps,
+    measured from those cells, joined 0.19-0.20 of a 1,700 m^2 roof's rim to the ground (the
+    threshold is 0.2) and took it for an embankment: samp31 at half its returns 10.51 % total
+    error, samp42 at a quarter 14.55 %. Measured from the roof's known cells: 2.65 % and 3.64 %."""
+    from ompl_tactical.terrain import filter_test_errors
+
+    cloud = _thinned(name, keep, thinning)
+    e = filter_test_errors(segment_cloud(cloud, seed=ransac), cloud.labels)
+    assert e["total"] <= bound, e
 
 
 @pytest.mark.slow

@@ -522,7 +522,7 @@ def _landforms(filled: np.ndarray, known: np.ndarray, raised: np.ndarray, ground
         inner = mine & known[win]
         if not inner.any():
             continue
-        ring, step = _rim_steps(mine, ground[win], filled[win])
+        ring, step = _rim_steps(mine, ground[win], filled[win], inner)
         if not ring.any() or (np.abs(step) <= c.max_step_m).mean() < LANDFORM_JOINED:
             continue
         if base is None:  # the ground filled in under every raised area
@@ -638,16 +638,22 @@ def _with_rim(sl: tuple[slice, slice], shape: tuple[int, int]) -> tuple[slice, s
     return tuple(slice(max(s.start - 1, 0), min(s.stop + 1, n)) for s, n in zip(sl, shape))
 
 
-def _rim_steps(mine: np.ndarray, ground: np.ndarray, filled: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _rim_steps(mine: np.ndarray, ground: np.ndarray, filled: np.ndarray,
+               known: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(ring, step) in a component's window: ``ring``, the ``ground`` cells 8-adjacent to the
     component ``mine``; ``step``, at each of them (row-major), the height of the component's
-    nearest cell less its own (``filled``): above 0 where the component stands over it."""
+    nearest cell (of its ``known`` cells, when given) less its own (``filled``): above 0 where
+    the component stands over it. In a sparse survey a component's cells without a return take
+    their heights from the fill, which blends a roof into the ground across its walls: measured
+    from them, a roof's rim looked joined to the ground (ISPRS samp31 at half its returns: a
+    1,700 m^2 roof with 0.19-0.20 of its rim joined, taken for a landform; from its known cells 0.13)."""
     from scipy import ndimage
 
     ring = ndimage.binary_dilation(mine, structure=np.ones((3, 3), bool)) & ~mine & ground
     if not ring.any():
         return ring, np.zeros(0)
-    nearest = ndimage.distance_transform_edt(~mine, return_distances=False, return_indices=True)
+    source = mine if known is None or not known.any() else known
+    nearest = ndimage.distance_transform_edt(~source, return_distances=False, return_indices=True)
     return ring, filled[nearest[0][ring], nearest[1][ring]] - filled[ring]
 
 
