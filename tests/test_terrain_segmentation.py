@@ -265,14 +265,14 @@ def test_isprs_samples_at_half_their_density():
 
     totals = {}
     for name in ISPRS_BOUNDS:
-        cloud = read_cloud(shared_file(f"isprs/{name}.las"))
-        half = cloud.subset(np.sort(np.random.default_rng(1).choice(len(cloud), int(round(len(cloud) * 0.5)),
-                                                                     replace=False)))
+        half = _thinned(name, 0.5, 1)
         totals[name] = filter_test_errors(segment_cloud(half), half.labels)["total"]
     assert max(totals.values()) <= 8.0 and np.mean(list(totals.values())) <= 4.0, totals
 
 
 def _thinned(name: str, keep: float, seed: int):
+    """The ISPRS sample ``name`` with a seeded random share ``keep`` of its returns, in their
+    order (seed 1: what `benchmarks/ground_filters.py --keep` keeps)."""
     cloud = read_cloud(shared_file(f"isprs/{name}.las"))
     kept = np.random.default_rng(seed).choice(len(cloud), int(round(len(cloud) * keep)), replace=False)
     return cloud.subset(np.sort(kept))
