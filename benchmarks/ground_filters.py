@@ -49,6 +49,10 @@ def main() -> None:
     if not 0.0 < args.keep <= 1.0:
         raise SystemExit(f"--keep must be in (0, 1], got {args.keep}")
     modes = [m.strip() for m in args.modes.split(",") if m.strip()]
+    unknown = [m for m in modes if m not in MODES]
+    if unknown or not modes:
+        raise SystemExit(f"--modes: {', '.join(unknown) or 'none given'}; expected a comma-separated "
+                         f"list of {', '.join(MODES)}")
     files = sorted(ISPRS.glob("*.las"))
     if not files:
         raise SystemExit(f"no ISPRS samples in {ISPRS}")

@@ -212,6 +212,7 @@ class SegmentationConfig:
     foot_height_m: float = 1.2
     foot_min_points: int = 2
     face_grade: float = 1.4
+    crest_grade: float = 1.0
     csf: CSFConfig = field(default_factory=CSFConfig)
     patchwork: PatchworkConfig = field(default_factory=PatchworkConfig)
     smrf: SMRFConfig = field(default_factory=SMRFConfig)
@@ -226,7 +227,7 @@ class SegmentationConfig:
         _require(isinstance(self.min_tile_points, int) and self.min_tile_points >= 3,
                  "min_tile_points", "an integer >= 3", self.min_tile_points)
         for name in ("below_penalty", "slope_gain", "low_outlier_m", "provisional_slope_scalar",
-                     "threshold_slope_scalar", "foot_cell_m", "face_grade"):
+                     "threshold_slope_scalar", "foot_cell_m", "face_grade", "crest_grade"):
             _require(getattr(self, name) >= 0, name, ">= 0", getattr(self, name))
         _require(self.bridges in BRIDGE_RULES, "bridges", f"one of {BRIDGE_RULES}", self.bridges)
         _require(self.max_window_m >= self.cell_m, "max_window_m", f">= cell_m ({self.cell_m:g})",

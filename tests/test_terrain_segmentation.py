@@ -219,9 +219,9 @@ def test_feet_kernel_equals_the_numpy_rule(seed, n, cell, min_points):
 
 
 # total error % per ISPRS sample (Sithole & Vosselman 2004), with a margin over what the
-# defaults reach (README: 2.89 / 1.30 / 2.54 / 2.43 / 4.40 / 1.03, mean 2.43; with RANSAC seeds
-# 1-7 up to 2.93 / 1.40 / 2.88 / 2.68 / 4.39 / 1.12)
-ISPRS_BOUNDS = {"samp12": 3.4, "samp21": 1.8, "samp31": 3.2, "samp42": 3.0, "samp53": 5.0, "samp61": 1.6}
+# defaults reach (README: 2.89 / 1.31 / 2.55 / 2.43 / 4.09 / 0.90, mean 2.36; with RANSAC seeds
+# 1-7 up to 2.93 / 1.41 / 2.88 / 2.68 / 4.09 / 0.98)
+ISPRS_BOUNDS = {"samp12": 3.4, "samp21": 1.8, "samp31": 3.2, "samp42": 3.0, "samp53": 4.6, "samp61": 1.4}
 
 
 @pytest.mark.slow
@@ -391,6 +391,69 @@ def test_a_roof_reaching_the_tile_edges_is_not_ground():
     # without stage 3 (no roof counts as a building) the roof becomes ground
     flat = segment_cloud(cloud, SegmentationConfig(max_building_m=1e-3))
     assert (flat[roof] == 1).mean() < 0.1
+
+
+
+def _bench_tile(seed: int) -> tuple[PointCloud, np.ndarray]:
+    """200 m x 200 m at ISPRS samp53's half density (0.09 returns/m^2, ~3.3 m spacing): a bench
+    12 m high whose winding crest falls to the floor at a 0.8 grade (39 deg), a flat roof 8 m
+    high, 30 bushes (1-3 m high) on the slope; returns the cloud and which returns lie within
+    3 m of the crest (ground)."""
+    rng = np.random.default_rng(seed)
+    n = int(0.09 * 200 * 200)
+    xy = rng.uniform(0, 200, (n, 2))
+    x = xy[:, 0] + 6 * np.sin(xy[:, 1] / 25)  # the crest winds about x = 110
+    foot = 110 - 12.0 / 0.8
+    z = np.where(x >= 110, 12.0 + 0.01 * (x - 110), np.where(x > foot, 12.0 - 0.8 * (110 - x), 0.02 * (x - foot)))
+    z += rng.normal(0, 0.05, n)
+    labels = np.zeros(n, np.int8)
+    roof = (np.abs(xy[:, 0] - 40) < 15) & (np.abs(xy[:, 1] - 160) < 20)
+    z[roof] += 8.0
+    labels[roof] = 1
+    for _ in range(30):
+        cy = rng.uniform(10, 190)
+        cx = rng.uniform(foot + 2, 108) - 6 * np.sin(cy / 25)
+        bush = (np.hypot(xy[:, 0] - cx, xy[:, 1] - cy) < rng.uniform(1.5, 3)) & (labels == 0) & (rng.random(n) < 0.8)
+        z[bush] += rng.uniform(1, 3)
+        labels[bush] = 1
+    cloud = PointCloud(points=np.column_stack([xy, z]), labels=labels, source="bench")
+    return cloud, (np.abs(x - 110) < 3) & (labels == 0)
+
+
+def test_a_benchs_crest_is_ground():
+    """The crest rule (stage 4): in a sparse survey the filled surface rounds a bench's crest
+    off (the openings take it with the slope below, the band misses it by a metre or more).
+    Measured over seeds 0-3: 0.84-0.90 of the crest's returns were ground without the rule,
+    0.92-0.97 with it; it takes no return of the roof (sheer walls) or of the bushes on the
+    slope (they stand above the plane of the terrain beside them)."""
+    shares = []
+    for seed in range(4):
+        cloud, crest = _bench_tile(seed)
+        labels = segment_cloud(cloud)
+        without = segment_cloud(cloud, SegmentationConfig(crest_grade=0.0))
+        shares.append((labels[crest] == 0).mean())
+        taken = (without == 1) & (labels == 0)
+        assert taken.any() and not (taken & (cloud.labels == 1)).any(), seed
+    assert min(shares) >= 0.91 and np.mean(shares) >= 0.93, shares
+
+
+@pytest.mark.parametrize("seed", [0, 2])
+def test_the_crest_kernels_give_the_numpy_crests(monkeypatch, seed):
+    """Large clouds run the crest rule in numba passes (the candidates, the terrain in their
+    windows bucketed by cell, the plane fits), small ones in NumPy with a k-d tree: the same
+    labels, on a tile where the rule takes returns."""
+    from ompl_tactical.terrain import grid, ground_surface, lowest_surface, segmentation
+
+    cloud, _ = _bench_tile(seed)
+
+    def labels(threshold, **kw):
+        for module in (grid, ground_surface, lowest_surface, segmentation):
+            monkeypatch.setattr(module, "KERNEL_MIN_POINTS", threshold)
+        return segment_cloud(cloud, SegmentationConfig(**kw))
+
+    numpy_labels = labels(10 ** 12)
+    assert np.array_equal(numpy_labels, labels(1))
+    assert (numpy_labels != labels(10 ** 12, crest_grade=0.0)).sum() >= 5  # the rule took returns here
 
 
 def test_large_roofs_inside_the_tile_are_not_ground():

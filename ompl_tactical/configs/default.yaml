@@ -33,6 +33,7 @@ segmentation:
   foot_height_m: 1.2
   foot_min_points: 2
   face_grade: 1.4           # returns between terrain above and below, where it rises >= this (rise/run), are terrain (0: off)
+  crest_grade: 1.0          # returns level with the terrain beside them, >= 2 m above terrain that falls no steeper than this, are terrain (0: off)
   csf:                      # mode csf (extra `csf`: cloth-simulation-filter)
     cloth_resolution_m: 1.0
     rigidness: 3            # 1 steep .. 3 flat terrain

@@ -420,3 +420,100 @@ def outlier_pass(cell_of_point, z, zmin, lone_cell, in_reach, usable, lo, hi, ca
                     local[b + nb] = i
                 nb += 1
     return na, nb
+
+
+@njit(cache=True, nogil=True)
+def crest_candidates(usable, terrain, cell_of_point, z, high, low, level_m, fall_m, out, lo, hi):  # pragma: no cover
+    """Over returns ``lo``..``hi - 1``: ``out[i]`` is whether return ``i`` is usable, off the
+    terrain, and its cell's window (``high``/``low``: the highest and lowest terrain around
+    each cell) holds terrain no more than ``level_m`` below it and terrain ``fall_m`` or more
+    below it: the returns the crest rule looks at (:func:`crest_returns`)."""
+    for i in range(lo, hi):
+        k = cell_of_point[i]
+        out[i] = usable[i] and not terrain[i] and high[k] >= z[i] - level_m and low[k] <= z[i] - fall_m
+
+
+@njit(cache=True, nogil=True)
+def in_marked_cells(mask, cell_of_point, marked, out, lo, hi):  # pragma: no cover (JIT)
+    """Over returns ``lo``..``hi - 1``: ``out[i] = mask[i] and marked[cell_of_point[i]]``, in
+    one pass (no (N,) gather)."""
+    for i in range(lo, hi):
+        out[i] = mask[i] and marked[cell_of_point[i]]
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def crest_returns(cand, pts, order, starts, counts, ox, oy, cell, ny, nx, reach, level_m, fall_m, fall_grade,
+                  threshold, min_spread2, out, lo, hi):  # pragma: no cover (JIT)
+    """Over ``cand[lo:hi]``: ``out[j]`` is whether return ``cand[j]`` is on a crest (the crest
+    rule of :func:`~ompl_tactical.terrain.segmentation._add_crests`). The terrain returns
+    are ``order`` bucketed by cell (``starts``/``counts`` of the (ny, nx) grid at ``ox, oy``);
+    those within ``reach`` (horizontally) count. A crest return has terrain at least
+    ``fall_m`` below it, none of which falls from it more steeply than ``fall_grade`` (drop
+    over horizontal distance), terrain between that and ``level_m`` below it too (the fall is
+    a slope with returns on it, not a wall), and lies within ``threshold`` of the least-squares plane
+    through the terrain no more than ``level_m`` below it (at least 3 returns whose minor-axis
+    variance is ``min_spread2`` or more: not on a line)."""
+    half = int(math.ceil(reach / cell))
+    r2 = reach * reach
+    for j in range(lo, hi):
+        i = cand[j]
+        px = pts[i, 0]
+        py = pts[i, 1]
+        pz = pts[i, 2]
+        cx = min(max(int(math.floor((px - ox) / cell)), 0), nx - 1)
+        cy = min(max(int(math.floor((py - oy) / cell)), 0), ny - 1)
+        n = 0
+        sx = 0.0
+        sy = 0.0
+        sz = 0.0
+        sxx = 0.0
+        sxy = 0.0
+        syy = 0.0
+        sxz = 0.0
+        syz = 0.0
+        fell = False
+        between = False
+        steepest = 0.0
+        for gy in range(max(0, cy - half), min(ny, cy + half + 1)):
+            for gx in range(max(0, cx - half), min(nx, cx + half + 1)):
+                k = gy * nx + gx
+                for t in range(starts[k], starts[k] + counts[k]):
+                    q = order[t]
+                    dx = pts[q, 0] - px
+                    dy = pts[q, 1] - py
+                    d2 = dx * dx + dy * dy
+                    if d2 > r2:
+                        continue
+                    dz = pts[q, 2] - pz
+                    if dz >= -level_m:
+                        n += 1
+                        sx += dx
+                        sy += dy
+                        sz += dz
+                        sxx += dx * dx
+                        sxy += dx * dy
+                        syy += dy * dy
+                        sxz += dx * dz
+                        syz += dy * dz
+                    elif dz <= -fall_m:
+                        fell = True
+                        steepest = max(steepest, -dz / max(math.sqrt(d2), 0.1))
+                    else:
+                        between = True
+        ok = False
+        if fell and between and steepest <= fall_grade and n >= 3:
+            mx = sx / n
+            my = sy / n
+            mz = sz / n
+            cxx = sxx / n - mx * mx
+            cxy = sxy / n - mx * my
+            cyy = syy / n - my * my
+            minor = 0.5 * (cxx + cyy) - math.sqrt(0.25 * (cxx - cyy) ** 2 + cxy * cxy)
+            det = cxx * cyy - cxy * cxy
+            if minor >= min_spread2 and det > 0.0:
+                cxz = sxz / n - mx * mz
+                cyz = syz / n - my * mz
+                a = (cxz * cyy - cyz * cxy) / det
+                b = (cyz * cxx - cxz * cxy) / det
+                ok = abs(mz - a * mx - b * my) <= threshold  # the plane's height at the return
+        out[j] = ok

@@ -49,7 +49,12 @@ returns per-point labels (0 terrain, 1 obstacle).
        where that terrain rises at least ``face_grade`` (its height range over the window's
        width), is terrain too:
        cliffs, quarry walls and terrace risers, which every opening rejects with the rim
-       above them (a building's wall has a roof above it, not terrain).
+       above them (a building's wall has a roof above it, not terrain). Then *crests*: a
+       return level with the terrain beside it (within ``threshold_m`` of the plane through
+       that terrain), with terrain at least 2 m below it that falls no steeper than
+       ``crest_grade`` and terrain between, is terrain too: the rim of a bench or a bank,
+       which the filled surface rounds off where the survey is sparse (a roof's walls fall
+       sheer, a bush stands above the plane).
 
 Parameters a user tunes: ``threshold_m`` (sensor noise and ground roughness; 0.3 m
 for a vehicle's LiDAR and most airborne surveys), ``max_window_m`` (the half-width of the
@@ -58,7 +63,8 @@ stage 3), ``opening_slope`` (raise it on steep, rough terrain, lower it where lo
 objects on flat ground matter), ``cone_angle_deg`` (the steepest ground to accept) and
 ``max_building_m`` (the largest roof; a larger raised area is taken as a terrace) and
 ``face_grade`` (0 turns the face rule off, e.g. where sheer walls stand on terrain and a
-terrace above them, as buildings dug into a hillside do).
+terrace above them, as buildings dug into a hillside do) and ``crest_grade`` (0 turns the
+crest rule off; raise it towards 1.5 where the benches of a quarry fall steeply).
 """
 
 from __future__ import annotations
@@ -333,6 +339,9 @@ class WholeMapSegmenter:
         del height  # (small clouds: 8 bytes a point) not needed by the faces
         if c.face_grade > 0:
             terrain |= usable & _terrain_faces(pts, terrain, grid, cell_of_point, spacing, c.face_grade)
+        if c.crest_grade > 0:
+            _add_crests(pts, terrain, usable, grid, cell_of_point, spacing, c.crest_grade, c.threshold_m,
+                        self.roof_height_m)
         return terrain
 
     def _building_floor(self, filled: np.ndarray, cell_m: float) -> np.ndarray:
@@ -761,17 +770,7 @@ def _terrain_faces(pts: np.ndarray, terrain: np.ndarray, grid: Grid, cell_of_poi
     run_m = (half + 0.5) * grid.cell_m
     z = pts[:, 2]
     face = np.zeros(len(pts), bool)
-    top = np.full(grid.size, -np.inf)  # per cell the highest and lowest terrain, grown each round
-    bottom = np.full(grid.size, np.inf)
-    if len(z) >= KERNEL_MIN_POINTS:
-        from .._parallel import side_by_side
-        from ._grid_kernels import masked_cell_max, masked_cell_min
-
-        side_by_side(lambda: masked_cell_max(top, cell_of_point, z, terrain),
-                     lambda: masked_cell_min(bottom, cell_of_point, z, terrain))
-    else:
-        np.maximum.at(top, cell_of_point[terrain], z[terrain])
-        np.minimum.at(bottom, cell_of_point[terrain], z[terrain])
+    top, bottom = _terrain_extremes(z, terrain, cell_of_point, grid.size)  # grown each round
     cand = np.flatnonzero(~terrain)  # only these can become faces: the rounds look at them alone
     rise = face_grade * 2 * run_m
     for _ in range(rounds):
@@ -794,6 +793,151 @@ def _terrain_faces(pts: np.ndarray, terrain: np.ndarray, grid: Grid, cell_of_poi
         np.minimum.at(bottom, cell_of_point[found], z[found])
         cand = cand[~new]
     return face
+
+
+def _terrain_extremes(z: np.ndarray, terrain: np.ndarray, cell_of_point: np.ndarray,
+                      size: int) -> tuple[np.ndarray, np.ndarray]:
+    """(highest, lowest) ``z`` of the ``terrain`` returns in each of ``size`` cells (-inf / inf
+    where a cell has none): what the face and crest rules look up around each return."""
+    top = np.full(size, -np.inf)
+    bottom = np.full(size, np.inf)
+    if len(z) >= KERNEL_MIN_POINTS:
+        from .._parallel import side_by_side
+        from ._grid_kernels import masked_cell_max, masked_cell_min
+
+        side_by_side(lambda: masked_cell_max(top, cell_of_point, z, terrain),
+                     lambda: masked_cell_min(bottom, cell_of_point, z, terrain))
+    else:
+        np.maximum.at(top, cell_of_point[terrain], z[terrain])
+        np.minimum.at(bottom, cell_of_point[terrain], z[terrain])
+    return top, bottom
+
+
+def _add_crests(pts: np.ndarray, terrain: np.ndarray, usable: np.ndarray, grid: Grid, cell_of_point: np.ndarray,
+                spacing: float, crest_grade: float, threshold_m: float, fall_m: float, rounds: int = 3) -> int:
+    """Marks in ``terrain`` (in place: no (N,) copy) the usable returns on the crest of a convex break of the terrain (the rim of a quarry
+    bench, the top of a bank, the shoulder of a hill), which the openings take with the
+    slope below them and the band then misses: between the terrain above and the fall
+    below, the filled surface rounds the crest off by a metre or more.
+
+    A return is on a crest when, within about three point spacings (at least 1.5 m): terrain
+    lies at least ``fall_m`` below it, and none of it falls from the return more steeply than
+    ``crest_grade`` (drop over horizontal distance; 1: 45 deg), and terrain lies between the
+    two heights too (the fall is a slope with returns on it), so that a roof, whose walls fall
+    sheer to the ground, is no crest, nor a piece of it the band took (a sparse synthetic
+    survey: three more of its returns taken without this); and the return lies within ``threshold_m`` of the
+    least-squares plane through the terrain around it that is no more than ``threshold_m``
+    below it: the crest continues the level terrain beside it, as a bush or a car on a slope
+    does not (it stands above that plane by its height). Grown ``rounds`` times (each
+    round's crests are terrain for the next), over the returns whose cell's window holds
+    terrain at both heights. Returns how many were marked. ISPRS samp53 (a quarry): 4.40 ->
+    4.09 % total error; the urban samples unchanged (measured; README, stage 4)."""
+    from scipy import ndimage
+
+    from .._parallel import over_cores
+    kernels = len(pts) >= KERNEL_MIN_POINTS  # one pass each, no (N,) gathers; below it, NumPy
+    if kernels:
+        from ._segmentation_kernels import (
+            crest_candidates,
+            crest_returns,
+            in_marked_cells,
+        )
+    reach = max(3.0 * spacing, 1.5)
+    half = max(1, int(np.ceil(reach / grid.cell_m)))
+    size = 2 * half + 1
+    (ox, oy), (ny, nx) = grid.origin, grid.shape
+    z = pts[:, 2]
+    min_spread2 = (0.25 * spacing) ** 2
+    top, bottom = _terrain_extremes(z, terrain, cell_of_point, grid.size)  # grown each round
+    mask = np.empty(len(pts), np.bool_) if kernels else None  # one (N,) buffer for the passes over the cloud
+    added = 0
+    cand = None if kernels else np.flatnonzero(usable & ~terrain)  # then those left
+    for _ in range(rounds):
+        high = ndimage.maximum_filter(top.reshape(grid.shape), size=size, mode="constant", cval=-np.inf).reshape(-1)
+        low = ndimage.minimum_filter(bottom.reshape(grid.shape), size=size, mode="constant", cval=np.inf).reshape(-1)
+        if cand is None:  # every usable return off the terrain, in one pass over the cloud
+            over_cores(len(pts), lambda r: crest_candidates(usable, terrain, cell_of_point, z, high, low,
+                                                            threshold_m, fall_m, mask, r.start, r.stop))
+            cand = np.flatnonzero(mask)
+        else:
+            k = cell_of_point[cand]
+            cand = cand[(high[k] >= z[cand] - threshold_m) & (low[k] <= z[cand] - fall_m)]
+        if not len(cand):
+            break
+        # the terrain returns within the candidates' windows, bucketed by cell (not the whole
+        # terrain's: 0.7 s at 10 M points, where a few thousand candidates are usual)
+        near = np.zeros(grid.size, np.bool_)
+        near[cell_of_point[cand]] = True
+        near = ndimage.maximum_filter(near.reshape(grid.shape), size=size, mode="constant").reshape(-1)
+        if kernels:
+            over_cores(len(pts), lambda r: in_marked_cells(terrain, cell_of_point, near, mask, r.start, r.stop))
+            where = np.flatnonzero(mask)
+            cells = cell_of_point[where]
+            counts = np.bincount(cells, minlength=grid.size)
+            starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+            order = where[np.argsort(cells, kind="stable")]
+            del where, cells
+            found = np.empty(len(cand), np.bool_)
+            over_cores(len(cand), lambda r: crest_returns(cand, pts, order, starts, counts, ox, oy, grid.cell_m, ny,
+                                                          nx, reach, threshold_m, fall_m, crest_grade, threshold_m,
+                                                          min_spread2, found, r.start, r.stop))
+        else:
+            found = _crest_returns(pts, cand, np.flatnonzero(terrain & near[cell_of_point]), reach, threshold_m,
+                                   fall_m, crest_grade, threshold_m, min_spread2)
+        if not found.any():
+            break
+        new = cand[found]
+        terrain[new] = True
+        added += len(new)
+        np.maximum.at(top, cell_of_point[new], z[new])
+        np.minimum.at(bottom, cell_of_point[new], z[new])
+        cand = cand[~found]
+    return added
+
+
+def _crest_returns(pts: np.ndarray, cand: np.ndarray, where: np.ndarray, reach: float, level_m: float,
+                   fall_m: float, fall_grade: float, threshold: float, min_spread2: float) -> np.ndarray:
+    """(len(cand),) bool: the crest test of
+    :func:`~ompl_tactical.terrain._segmentation_kernels.crest_returns` on the returns ``cand``
+    against the terrain returns ``where``, in NumPy, for clouds below
+    :data:`~ompl_tactical.terrain.grid.KERNEL_MIN_POINTS` (which then need not load numba: 0.8 s
+    of a first call on ISPRS samp12; the same labels, tested): the terrain within ``reach`` of
+    each candidate from a k-d tree, summed per candidate."""
+    from scipy.spatial import cKDTree
+
+    lists = cKDTree(pts[where, :2]).query_ball_point(pts[cand, :2], reach)
+    lens = np.fromiter((len(x) for x in lists), np.int64, len(cand))
+    owner = np.repeat(np.arange(len(cand)), lens)
+    nb = where[np.concatenate([np.asarray(x, np.int64) for x in lists])] if lens.sum() else np.empty(0, np.int64)
+    p = pts[cand[owner]]
+    dx, dy, dz = pts[nb, 0] - p[:, 0], pts[nb, 1] - p[:, 1], pts[nb, 2] - p[:, 2]
+    d2 = dx * dx + dy * dy
+    inside = d2 <= reach * reach
+    level = inside & (dz >= -level_m)
+    fallen = inside & ~level & (dz <= -fall_m)
+    between = inside & ~level & ~fallen
+
+    def per(values, mask):
+        return np.bincount(owner[mask], weights=None if values is None else values[mask], minlength=len(cand))
+
+    n = per(None, level)
+    steepest = np.zeros(len(cand))
+    np.maximum.at(steepest, owner[fallen], -dz[fallen] / np.maximum(np.sqrt(d2[fallen]), 0.1))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        m = np.maximum(n, 1)
+        mx, my, mz = per(dx, level) / m, per(dy, level) / m, per(dz, level) / m
+        cxx = per(dx * dx, level) / m - mx * mx
+        cxy = per(dx * dy, level) / m - mx * my
+        cyy = per(dy * dy, level) / m - my * my
+        minor = 0.5 * (cxx + cyy) - np.sqrt(0.25 * (cxx - cyy) ** 2 + cxy * cxy)
+        det = cxx * cyy - cxy * cxy
+        cxz = per(dx * dz, level) / m - mx * mz
+        cyz = per(dy * dz, level) / m - my * mz
+        a = (cxz * cyy - cyz * cxy) / det
+        b = (cyz * cxx - cxz * cxy) / det
+        on_plane = np.abs(mz - a * mx - b * my) <= threshold
+    return ((per(None, fallen) > 0) & (per(None, between) > 0) & (steepest <= fall_grade) & (n >= 3)
+            & (minor >= min_spread2) & (det > 0.0) & on_plane)
 
 
 def _masked_height_sums(pts: np.ndarray, height: _SurfaceHeights, cell_of_point: np.ndarray, mask: np.ndarray,
