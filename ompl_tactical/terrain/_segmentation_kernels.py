@@ -422,25 +422,6 @@ def outlier_pass(cell_of_point, z, zmin, lone_cell, in_reach, usable, lo, hi, ca
     return na, nb
 
 
-@njit(cache=True, nogil=True)
-def crest_candidates(usable, terrain, cell_of_point, z, high, low, level_m, fall_m, out, lo, hi):  # pragma: no cover
-    """Over returns ``lo``..``hi - 1``: ``out[i]`` is whether return ``i`` is usable, off the
-    terrain, and its cell's window (``high``/``low``: the highest and lowest terrain around
-    each cell) holds terrain no more than ``level_m`` below it and terrain ``fall_m`` or more
-    below it: the returns the crest rule looks at (:func:`crest_returns`)."""
-    for i in range(lo, hi):
-        k = cell_of_point[i]
-        out[i] = usable[i] and not terrain[i] and high[k] >= z[i] - level_m and low[k] <= z[i] - fall_m
-
-
-@njit(cache=True, nogil=True)
-def in_marked_cells(mask, cell_of_point, marked, out, lo, hi):  # pragma: no cover (JIT)
-    """Over returns ``lo``..``hi - 1``: ``out[i] = mask[i] and marked[cell_of_point[i]]``, in
-    one pass (no (N,) gather)."""
-    for i in range(lo, hi):
-        out[i] = mask[i] and marked[cell_of_point[i]]
-
-
 @njit(cache=True, nogil=True, error_model="numpy")
 def crest_returns(cand, pts, order, starts, counts, ox, oy, cell, ny, nx, reach, level_m, fall_m, fall_grade,
                   threshold, min_spread2, out, lo, hi):  # pragma: no cover (JIT)

@@ -813,6 +813,17 @@ def _terrain_extremes(z: np.ndarray, terrain: np.ndarray, cell_of_point: np.ndar
     return top, bottom
 
 
+CHUNK_POINTS = 1 << 20
+
+
+def _where_in_chunks(n: int, select) -> np.ndarray:
+    """The indices ``i < n`` where ``select(slice)`` (a bool array for that slice of the cloud) is
+    true, a chunk of :data:`CHUNK_POINTS` at a time: no (N,) temporaries (the crest rule's
+    passes over the cloud, which keep a few thousand of 10 M returns)."""
+    parts = [np.flatnonzero(select(slice(a, min(a + CHUNK_POINTS, n)))) + a for a in range(0, n, CHUNK_POINTS)]
+    return np.concatenate(parts) if parts else np.empty(0, np.int64)
+
+
 def _add_crests(pts: np.ndarray, terrain: np.ndarray, usable: np.ndarray, grid: Grid, cell_of_point: np.ndarray,
                 spacing: float, crest_grade: float, threshold_m: float, fall_m: float, rounds: int = 3) -> int:
     """Marks in ``terrain`` (in place: no (N,) copy) the usable returns on the crest of a convex break of the terrain (the rim of a quarry
@@ -835,13 +846,10 @@ def _add_crests(pts: np.ndarray, terrain: np.ndarray, usable: np.ndarray, grid: 
     from scipy import ndimage
 
     from .._parallel import over_cores
-    kernels = len(pts) >= KERNEL_MIN_POINTS  # one pass each, no (N,) gathers; below it, NumPy
+
+    kernels = len(pts) >= KERNEL_MIN_POINTS  # the plane fits in numba; below it, NumPy
     if kernels:
-        from ._segmentation_kernels import (
-            crest_candidates,
-            crest_returns,
-            in_marked_cells,
-        )
+        from ._segmentation_kernels import crest_returns
     reach = max(3.0 * spacing, 1.5)
     half = max(1, int(np.ceil(reach / grid.cell_m)))
     size = 2 * half + 1
@@ -849,16 +857,17 @@ def _add_crests(pts: np.ndarray, terrain: np.ndarray, usable: np.ndarray, grid: 
     z = pts[:, 2]
     min_spread2 = (0.25 * spacing) ** 2
     top, bottom = _terrain_extremes(z, terrain, cell_of_point, grid.size)  # grown each round
-    mask = np.empty(len(pts), np.bool_) if kernels else None  # one (N,) buffer for the passes over the cloud
     added = 0
-    cand = None if kernels else np.flatnonzero(usable & ~terrain)  # then those left
+    cand = None  # every usable return off the terrain in the first round; then those left
     for _ in range(rounds):
         high = ndimage.maximum_filter(top.reshape(grid.shape), size=size, mode="constant", cval=-np.inf).reshape(-1)
         low = ndimage.minimum_filter(bottom.reshape(grid.shape), size=size, mode="constant", cval=np.inf).reshape(-1)
-        if cand is None:  # every usable return off the terrain, in one pass over the cloud
-            over_cores(len(pts), lambda r: crest_candidates(usable, terrain, cell_of_point, z, high, low,
-                                                            threshold_m, fall_m, mask, r.start, r.stop))
-            cand = np.flatnonzero(mask)
+        if cand is None:
+            def candidate(s: slice) -> np.ndarray:
+                k = cell_of_point[s]
+                return usable[s] & ~terrain[s] & (high[k] >= z[s] - threshold_m) & (low[k] <= z[s] - fall_m)
+
+            cand = _where_in_chunks(len(pts), candidate)
         else:
             k = cell_of_point[cand]
             cand = cand[(high[k] >= z[cand] - threshold_m) & (low[k] <= z[cand] - fall_m)]
@@ -869,9 +878,8 @@ def _add_crests(pts: np.ndarray, terrain: np.ndarray, usable: np.ndarray, grid: 
         near = np.zeros(grid.size, np.bool_)
         near[cell_of_point[cand]] = True
         near = ndimage.maximum_filter(near.reshape(grid.shape), size=size, mode="constant").reshape(-1)
+        where = _where_in_chunks(len(pts), lambda s: terrain[s] & near[cell_of_point[s]])
         if kernels:
-            over_cores(len(pts), lambda r: in_marked_cells(terrain, cell_of_point, near, mask, r.start, r.stop))
-            where = np.flatnonzero(mask)
             cells = cell_of_point[where]
             counts = np.bincount(cells, minlength=grid.size)
             starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
@@ -882,8 +890,7 @@ def _add_crests(pts: np.ndarray, terrain: np.ndarray, usable: np.ndarray, grid: 
                                                           nx, reach, threshold_m, fall_m, crest_grade, threshold_m,
                                                           min_spread2, found, r.start, r.stop))
         else:
-            found = _crest_returns(pts, cand, np.flatnonzero(terrain & near[cell_of_point]), reach, threshold_m,
-                                   fall_m, crest_grade, threshold_m, min_spread2)
+            found = _crest_returns(pts, cand, where, reach, threshold_m, fall_m, crest_grade, threshold_m, min_spread2)
         if not found.any():
             break
         new = cand[found]
