@@ -493,33 +493,55 @@ SMALL_WORLD = ("world:\n  size_m: 150\n  start_xy_m: [20, 20]\n  goal_offset_m: 
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("command, extra, latest, complete", [
-    ("simulate", ["--mission", "mission1", "--cycles", "8", "--no-full-map", "--no-gif"], 4.5, "simulate.json"),
+@pytest.mark.parametrize("command, extra, complete", [
+    ("simulate", ["--mission", "mission1", "--cycles", "8", "--no-full-map", "--no-gif"], "simulate.json"),
     ("benchmark", ["--mission", "mission1", "--planners", "astar,RRTstar", "--time", "0.3", "--runs", "3",
-                   "--kinematics", "none"], 8.0, "benchmark.db"),
-    ("demo", [], 12.0, "summary.json"),
-    ("terrain", ["builtin"], 6.0, "terrain.json"),  # the mesh file written in a thread meanwhile
+                   "--kinematics", "none"], "benchmark.db"),
+    ("demo", [], "summary.json"),
+    ("terrain", ["builtin"], "terrain.json"),  # the mesh file written in a thread meanwhile
 ])
-def test_ctrl_c_at_random_moments(tmp_path, command, extra, latest, complete):
+def test_ctrl_c_at_random_moments(tmp_path, command, extra, complete):
     """Ctrl-C at 10 seeded random moments of each long command (a small world): exit 130 with no
     traceback and an output directory that is complete or absent, never a temporary left; a run
     the signal came too late for exits as usual (0, or 1 for a drive short of the goal). Two runs
-    at a time (the machine's two cores), each with its own moment and output directory."""
+    at a time (the machine's two cores), each with its own moment and output directory.
+
+    The moments are drawn within 0.9 x the time a pair of uninterrupted runs takes on this
+    machine now, measured first (a second pair: the first may build the world's cache and compile
+    kernels, 11 s against 2 s for `terrain`): fixed bounds (4.5-12 s) let a fast hour finish the
+    small world's `terrain` in ~2 s, before 8 of its 10 moments (a clean-clone CI failure)."""
     import signal
     import time
 
     cfg = tmp_path / "small.yaml"
     cfg.write_text(SMALL_WORLD)
+
+    def start(out):
+        return subprocess.Popen([sys.executable, "-m", "ompl_tactical", command, "--config", str(cfg), *extra,
+                                 "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    for warm in (True, False):  # the first pair may build the small world's cache, compile kernels
+        t0 = time.monotonic()
+        reference = [start(tmp_path / f"ref{warm}{k}") for k in range(2)]
+        try:
+            for k, proc in enumerate(reference):
+                _, err = proc.communicate(timeout=300)
+                assert proc.returncode in (0, 1) and (tmp_path / f"ref{warm}{k}" / complete).is_file(), \
+                    (command, err[-1000:])
+        finally:
+            for proc in reference:
+                if proc.poll() is None:
+                    proc.kill()
+                proc.wait()
+        duration = time.monotonic() - t0
     rng = np.random.default_rng({"simulate": 1, "benchmark": 2, "demo": 3, "terrain": 4}[command])
-    delays = np.sort(rng.uniform(0.5, latest, 10))
+    delays = np.sort(rng.uniform(0.5, max(1.0, 0.9 * duration), 10))
     codes = []
     for first in range(0, len(delays), 2):
         started = []
         for k in range(first, min(first + 2, len(delays))):
             out = tmp_path / f"out{k}"
-            proc = subprocess.Popen([sys.executable, "-m", "ompl_tactical", command, "--config", str(cfg), *extra,
-                                     "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-            started.append((proc, out, float(delays[k]), time.monotonic()))
+            started.append((start(out), out, float(delays[k]), time.monotonic()))
         for proc, _, delay, t0 in sorted(started, key=lambda s: s[2]):
             time.sleep(max(0.0, t0 + delay - time.monotonic()))
             proc.send_signal(signal.SIGINT)
