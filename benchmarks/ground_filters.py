@@ -10,11 +10,15 @@ each with its default parameters: Type I, Type II and total error (%), Cohen's k
 seconds, then the means. Patchwork++ needs scans and sensor poses, which these airborne
 samples have not: it is listed as n/a. Filters whose package is missing are skipped.
 
-    python benchmarks/ground_filters.py [--modes whole-map,smrf,csf,single-plane] [--keep 0.5]
+    python benchmarks/ground_filters.py [--modes whole-map,smrf,csf,single-plane] [--keep 0.5 [--draw 2]]
+                                        [--seeds 0,1,2,3,7]
 
 ``--keep F`` keeps a seeded random share ``F`` of each sample's returns (the same returns for
-every filter) before filtering: how each filter holds on a sparser survey of the same terrain,
-as the benchmark's samples not in ``shared/`` are (sites 5 and 7: 1-3.5 m spacing).
+every filter; ``--draw D`` seeds that draw, default 1) before filtering: how each filter holds
+on a sparser survey of the same terrain, as the benchmark's samples not in ``shared/`` are
+(sites 5 and 7: 1-3.5 m spacing). ``--seeds`` runs the seeded filters (ours and single-plane:
+RANSAC) once per seed and prints, after the first seed's table, each seed's means and each
+sample's range over the seeds (SMRF and CSF draw nothing: run once).
 """
 
 from __future__ import annotations
@@ -32,12 +36,23 @@ from ompl_tactical.terrain import filter_test_errors, segment_cloud
 
 ISPRS = Path(__file__).resolve().parents[2] / "shared" / "data" / "isprs"
 MODES = ("whole-map", "whole-map+bridges", "smrf", "csf", "single-plane")
+SEEDED = ("whole-map", "whole-map+bridges", "single-plane")  # the filters with RANSAC draws
 
 
-def run(cloud, mode: str):
+def run(cloud, mode: str, seed: int = 0):
     if mode == "whole-map+bridges":
-        return segment_cloud(cloud, SegmentationConfig(bridges="ground"), seed=0)
-    return segment_cloud(cloud, mode=mode, seed=0)
+        return segment_cloud(cloud, SegmentationConfig(bridges="ground"), seed=seed)
+    return segment_cloud(cloud, mode=mode, seed=seed)
+
+
+def _seeds(text: str) -> list[int]:
+    try:
+        seeds = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise SystemExit(f"--seeds: expected comma-separated integers, got {text!r}") from None
+    if not seeds or min(seeds) < 0:
+        raise SystemExit(f"--seeds: expected comma-separated integers >= 0, got {text!r}")
+    return seeds
 
 
 def main() -> None:
@@ -45,9 +60,16 @@ def main() -> None:
     ap.add_argument("--modes", default=",".join(MODES))
     ap.add_argument("--keep", type=float, default=1.0,
                     help="share of each sample's returns kept (seeded random thinning; default 1: all)")
+    ap.add_argument("--draw", type=int, default=1, help="the seed of --keep's thinning draw (default 1)")
+    ap.add_argument("--seeds", default="0",
+                    help="RANSAC seeds of ours and single-plane, comma-separated (default 0); with several, "
+                         "each seed's means and each sample's range follow the first seed's table")
     args = ap.parse_args()
     if not 0.0 < args.keep <= 1.0:
         raise SystemExit(f"--keep must be in (0, 1], got {args.keep}")
+    if args.draw < 0:
+        raise SystemExit(f"--draw must be >= 0, got {args.draw}")
+    seeds = _seeds(args.seeds)
     modes = [m.strip() for m in args.modes.split(",") if m.strip()]
     unknown = [m for m in modes if m not in MODES]
     if unknown or not modes:
@@ -57,24 +79,31 @@ def main() -> None:
     if not files:
         raise SystemExit(f"no ISPRS samples in {ISPRS}")
     rows: dict[str, list[dict]] = {m: [] for m in modes}
+    later: dict[str, dict[int, list[dict]]] = {m: {s: [] for s in seeds[1:]} for m in modes if m in SEEDED}
     print(f"{'sample':8s} {'points':>7s} " + " ".join(f"{m:>30s}" for m in modes))
     print(f"{'':8s} {'':7s} " + " ".join(f"{'T1 / T2 / total % kappa s':>30s}" for _ in modes))
     for f in files:
         cloud = read_cloud(f)
         if args.keep < 1.0:
-            kept = np.random.default_rng(1).choice(len(cloud), int(round(len(cloud) * args.keep)), replace=False)
+            kept = np.random.default_rng(args.draw).choice(len(cloud), int(round(len(cloud) * args.keep)),
+                                                           replace=False)
             cloud = cloud.subset(np.sort(kept))
         cells = []
         for m in modes:
             t0 = time.perf_counter()
             try:
-                labels = run(cloud, m)
+                labels = run(cloud, m, seeds[0])
             except SegmentationError as exc:
                 cells.append(f"{'skipped: ' + str(exc)[:20]:>30s}")
                 continue
             e = filter_test_errors(labels, cloud.labels)
             e["seconds"] = time.perf_counter() - t0
+            e["sample"] = f.stem
             rows[m].append(e)
+            for seed in later.get(m, ()):
+                t1 = time.perf_counter()
+                later[m][seed].append({**filter_test_errors(run(cloud, m, seed), cloud.labels),
+                                       "seconds": time.perf_counter() - t1, "sample": f.stem})
             cells.append(f"{e['type_i']:5.1f} {e['type_ii']:5.1f} {e['total']:6.2f} {e['kappa']:5.3f} "
                          f"{e['seconds']:5.2f}")
         print(f"{f.stem:8s} {len(cloud):7d} " + " ".join(f"{c:>30s}" for c in cells), flush=True)
@@ -82,13 +111,30 @@ def main() -> None:
     for m in modes:
         r = rows[m]
         if r:
-            mean = {k: float(np.mean([x[k] for x in r])) for k in r[0]}
+            mean = {k: float(np.mean([x[k] for x in r])) for k in r[0] if k != "sample"}
             cells.append(f"{mean['type_i']:5.1f} {mean['type_ii']:5.1f} {mean['total']:6.2f} {mean['kappa']:5.3f} "
                          f"{mean['seconds']:5.2f}")
         else:
             cells.append(f"{'-':>30s}")
     print(f"{'mean':8s} {'':7s} " + " ".join(f"{c:>30s}" for c in cells))
     print("patchwork++: n/a (needs scans and sensor poses; airborne samples have none)")
+    for m, by_seed in later.items():
+        if rows[m]:
+            _print_seeds(m, {seeds[0]: rows[m], **by_seed})
+
+
+def _print_seeds(mode: str, by_seed: dict[int, list[dict]]) -> None:
+    """Each seed's mean total error and kappa, then each sample's total error over the seeds."""
+    print(f"\n{mode} over RANSAC seeds {', '.join(map(str, by_seed))}: mean total % / mean kappa")
+    means = {s: (float(np.mean([e["total"] for e in r])), float(np.mean([e["kappa"] for e in r])))
+             for s, r in by_seed.items()}
+    for s, (total, kappa) in means.items():
+        print(f"  seed {s:<4d} {total:6.2f} / {kappa:.3f}")
+    totals, kappas = zip(*means.values())
+    print(f"  range  {min(totals):6.2f}-{max(totals):.2f} / {min(kappas):.3f}-{max(kappas):.3f}")
+    for k, e in enumerate(next(iter(by_seed.values()))):
+        values = [r[k]["total"] for r in by_seed.values()]
+        print(f"  {e['sample']:8s} {min(values):6.2f}-{max(values):.2f} %")
 
 
 if __name__ == "__main__":
