@@ -79,7 +79,9 @@ def main() -> None:
     if not files:
         raise SystemExit(f"no ISPRS samples in {ISPRS}")
     rows: dict[str, list[dict]] = {m: [] for m in modes}
-    later: dict[str, dict[int, list[dict]]] = {m: {s: [] for s in seeds[1:]} for m in modes if m in SEEDED}
+    # with several seeds: per seeded filter, per seed, each sample's errors
+    by_seed: dict[str, dict[int, dict[str, dict]]] = ({m: {s: {} for s in seeds} for m in modes if m in SEEDED}
+                                                      if len(seeds) > 1 else {})
     print(f"{'sample':8s} {'points':>7s} " + " ".join(f"{m:>30s}" for m in modes))
     print(f"{'':8s} {'':7s} " + " ".join(f"{'T1 / T2 / total % kappa s':>30s}" for _ in modes))
     for f in files:
@@ -98,12 +100,14 @@ def main() -> None:
                 continue
             e = filter_test_errors(labels, cloud.labels)
             e["seconds"] = time.perf_counter() - t0
-            e["sample"] = f.stem
             rows[m].append(e)
-            for seed in later.get(m, ()):
-                t1 = time.perf_counter()
-                later[m][seed].append({**filter_test_errors(run(cloud, m, seed), cloud.labels),
-                                       "seconds": time.perf_counter() - t1, "sample": f.stem})
+            if m in by_seed:
+                by_seed[m][seeds[0]][f.stem] = e
+                for seed in seeds[1:]:
+                    try:
+                        by_seed[m][seed][f.stem] = filter_test_errors(run(cloud, m, seed), cloud.labels)
+                    except SegmentationError:
+                        pass  # that seed's means leave the sample out; its range says so
             cells.append(f"{e['type_i']:5.1f} {e['type_ii']:5.1f} {e['total']:6.2f} {e['kappa']:5.3f} "
                          f"{e['seconds']:5.2f}")
         print(f"{f.stem:8s} {len(cloud):7d} " + " ".join(f"{c:>30s}" for c in cells), flush=True)
@@ -111,30 +115,32 @@ def main() -> None:
     for m in modes:
         r = rows[m]
         if r:
-            mean = {k: float(np.mean([x[k] for x in r])) for k in r[0] if k != "sample"}
+            mean = {k: float(np.mean([x[k] for x in r])) for k in r[0]}
             cells.append(f"{mean['type_i']:5.1f} {mean['type_ii']:5.1f} {mean['total']:6.2f} {mean['kappa']:5.3f} "
                          f"{mean['seconds']:5.2f}")
         else:
             cells.append(f"{'-':>30s}")
     print(f"{'mean':8s} {'':7s} " + " ".join(f"{c:>30s}" for c in cells))
     print("patchwork++: n/a (needs scans and sensor poses; airborne samples have none)")
-    for m, by_seed in later.items():
+    for m, runs in by_seed.items():
         if rows[m]:
-            _print_seeds(m, {seeds[0]: rows[m], **by_seed})
+            _print_seeds(m, runs)
 
 
-def _print_seeds(mode: str, by_seed: dict[int, list[dict]]) -> None:
-    """Each seed's mean total error and kappa, then each sample's total error over the seeds."""
-    print(f"\n{mode} over RANSAC seeds {', '.join(map(str, by_seed))}: mean total % / mean kappa")
-    means = {s: (float(np.mean([e["total"] for e in r])), float(np.mean([e["kappa"] for e in r])))
-             for s, r in by_seed.items()}
+def _print_seeds(mode: str, runs: dict[int, dict[str, dict]]) -> None:
+    """Each seed's mean total error and kappa, then each sample's total error over the seeds
+    (and how many seeds it was scored with, where a seed's filter refused it)."""
+    print(f"\n{mode} over RANSAC seeds {', '.join(map(str, runs))}: mean total % / mean kappa")
+    means = {s: (float(np.mean([e["total"] for e in r.values()])), float(np.mean([e["kappa"] for e in r.values()])))
+             for s, r in runs.items() if r}
     for s, (total, kappa) in means.items():
         print(f"  seed {s:<4d} {total:6.2f} / {kappa:.3f}")
     totals, kappas = zip(*means.values())
     print(f"  range  {min(totals):6.2f}-{max(totals):.2f} / {min(kappas):.3f}-{max(kappas):.3f}")
-    for k, e in enumerate(next(iter(by_seed.values()))):
-        values = [r[k]["total"] for r in by_seed.values()]
-        print(f"  {e['sample']:8s} {min(values):6.2f}-{max(values):.2f} %")
+    for sample in next(iter(runs.values())):
+        values = [r[sample]["total"] for r in runs.values() if sample in r]
+        scored = "" if len(values) == len(runs) else f" ({len(values)} of {len(runs)} seeds)"
+        print(f"  {sample:8s} {min(values):6.2f}-{max(values):.2f} %{scored}")
 
 
 if __name__ == "__main__":
