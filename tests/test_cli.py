@@ -520,6 +520,14 @@ def test_ctrl_c_at_random_moments(tmp_path, command, extra, complete):
         return subprocess.Popen([sys.executable, "-m", "ompl_tactical", command, "--config", str(cfg), *extra,
                                  "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
+    def reap(procs):  # a failed check leaves no process running into the next test (its pipes and
+        for proc in procs:  # Popen object then warn there, as unraisable exceptions)
+            if proc.poll() is None:
+                proc.kill()
+            proc.wait()
+            for stream in (proc.stdout, proc.stderr):
+                stream.close()
+
     for warm in (True, False):  # the first pair may build the small world's cache, compile kernels
         t0 = time.monotonic()
         reference = [start(tmp_path / f"ref{warm}{k}") for k in range(2)]
@@ -529,10 +537,7 @@ def test_ctrl_c_at_random_moments(tmp_path, command, extra, complete):
                 assert proc.returncode in (0, 1) and (tmp_path / f"ref{warm}{k}" / complete).is_file(), \
                     (command, err[-1000:])
         finally:
-            for proc in reference:
-                if proc.poll() is None:
-                    proc.kill()
-                proc.wait()
+            reap(reference)
         duration = time.monotonic() - t0
     rng = np.random.default_rng({"simulate": 1, "benchmark": 2, "demo": 3, "terrain": 4}[command])
     delays = np.sort(rng.uniform(0.5, max(1.0, 0.9 * duration), 10))
@@ -561,13 +566,8 @@ def test_ctrl_c_at_random_moments(tmp_path, command, extra, complete):
                         assert command == "simulate" and (out / complete).is_file() and "kept what was driven" in said
                 else:
                     assert (out / complete).is_file()
-        finally:  # a failed check leaves no process running into the next test (its pipes and
-            for proc, *_ in started:  # Popen object then warn there, as unraisable exceptions)
-                if proc.poll() is None:
-                    proc.kill()
-                proc.wait()
-                for stream in (proc.stdout, proc.stderr):
-                    stream.close()
+        finally:
+            reap([proc for proc, *_ in started])
         assert _leftovers(tmp_path) == [], (command, first)
     print(command, "exit codes", codes)
     assert sum(c in (130, -2) for c in codes) >= 3, codes  # the moments do land inside the work
