@@ -862,15 +862,14 @@ def _add_crests(pts: np.ndarray, terrain: np.ndarray, usable: np.ndarray, grid: 
     for _ in range(rounds):
         high = ndimage.maximum_filter(top.reshape(grid.shape), size=size, mode="constant", cval=-np.inf).reshape(-1)
         low = ndimage.minimum_filter(bottom.reshape(grid.shape), size=size, mode="constant", cval=np.inf).reshape(-1)
-        if cand is None:
-            def candidate(s: slice) -> np.ndarray:
-                k = cell_of_point[s]
-                return usable[s] & ~terrain[s] & (high[k] >= z[s] - threshold_m) & (low[k] <= z[s] - fall_m)
+        def in_window(i):  # terrain level with the returns i and terrain fall_m below them in their windows
+            k, zi = cell_of_point[i], z[i]
+            return (high[k] >= zi - threshold_m) & (low[k] <= zi - fall_m)
 
-            cand = _where_in_chunks(len(pts), candidate)
+        if cand is None:
+            cand = _where_in_chunks(len(pts), lambda s: usable[s] & ~terrain[s] & in_window(s))
         else:
-            k = cell_of_point[cand]
-            cand = cand[(high[k] >= z[cand] - threshold_m) & (low[k] <= z[cand] - fall_m)]
+            cand = cand[in_window(cand)]
         if not len(cand):
             break
         # the terrain returns within the candidates' windows, bucketed by cell (not the whole
