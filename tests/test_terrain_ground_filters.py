@@ -100,3 +100,22 @@ def test_adapter_config_is_validated():
         config_from_dict({"segmentation": {"csf": {"rigidness": 5}}})
     with pytest.raises(ConfigError, match=r"unknown field `segmentation\.patchwork\.height`"):
         config_from_dict({"segmentation": {"patchwork": {"height": 1.0}}})
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--seeds", "1,x"], "--seeds: expected comma-separated integers, got '1,x'"),
+    (["--seeds", "-1"], "--seeds: expected comma-separated integers >= 0, got '-1'"),
+    (["--draw", "-1"], "--draw must be >= 0, got -1"),
+    (["--keep", "0"], "--keep must be in (0, 1], got 0.0"),
+    (["--modes", "whole-map,nope"], "--modes: nope; expected a comma-separated list of whole-map,"),
+])
+def test_the_ground_filter_benchmark_refuses_bad_arguments(args, message):
+    """`benchmarks/ground_filters.py` names the bad option and value in one line, before it reads
+    a sample, with no traceback."""
+    import subprocess
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / "ground_filters.py"
+    proc = subprocess.run([sys.executable, str(script), *args], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 1 and message in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+    assert proc.stdout == ""
