@@ -1,5 +1,6 @@
 """The OMPL adapters, and a regression test for every binding crash worked around."""
 
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -341,7 +342,10 @@ def test_every_offered_planner_solves_a_small_field(field_map):
 def test_aorrtc_still_breaks_inside_the_benchmark(tmp_path):
     """Why AORRTC is refused: inside ompl.tools.Benchmark the binding calls our goal region's
     distanceGoal with a SpaceInformation (a TypeError here, a segfault on the built-in world).
-    Run in a child process, bypassing the refusal; when a wheel fixes it, this fails: lift it."""
+    Run in a child process, bypassing the refusal; when a wheel fixes it, this fails: lift it.
+    Up to three children: the bug is intermittent (a clean-clone CI run once saw a child finish;
+    here 20 of 20 broke: 12 TypeErrors, 8 segfaults), so one child that finishes is no fix; a
+    fixed wheel finishes all three."""
     script = textwrap.dedent(f"""
         import sys
         sys.path.insert(0, {str(Path(__file__).parent)!r})
@@ -360,8 +364,13 @@ def test_aorrtc_still_breaks_inside_the_benchmark(tmp_path):
         run_benchmark(prob, ["AORRTC"], 0.5, 2, {str(tmp_path / "b")!r}, progress=False)
         print("BENCHMARK RAN")
     """)
-    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300, cwd=tmp_path)
-    broken = out.returncode != 0 or "not subscriptable" in out.stderr or "BENCHMARK RAN" not in out.stdout
+    for _ in range(3):
+        out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300,
+                             cwd=tmp_path)
+        broken = out.returncode != 0 or "not subscriptable" in out.stderr or "BENCHMARK RAN" not in out.stdout
+        if broken:
+            break
+        shutil.rmtree(tmp_path / "b", ignore_errors=True)
     assert broken, "AORRTC now runs inside the Benchmark: lift its refusal in config.REFUSED_PLANNERS"
 
 
