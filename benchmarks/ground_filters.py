@@ -11,14 +11,17 @@ seconds, then the means. Patchwork++ needs scans and sensor poses, which these a
 samples have not: it is listed as n/a. Filters whose package is missing are skipped.
 
     python benchmarks/ground_filters.py [--modes whole-map,smrf,csf,single-plane] [--keep 0.5 [--draw 2]]
-                                        [--seeds 0,1,2,3,7]
+                                        [--seeds 0,1,2,3,7] [--plot DIR]
 
 ``--keep F`` keeps a seeded random share ``F`` of each sample's returns (the same returns for
 every filter; ``--draw D`` seeds that draw, default 1) before filtering: how each filter holds
 on a sparser survey of the same terrain, as the benchmark's samples not in ``shared/`` are
 (sites 5 and 7: 1-3.5 m spacing). ``--seeds`` runs the seeded filters (ours and single-plane:
 RANSAC) once per seed and prints, after the first seed's table, each seed's means and each
-sample's range over the seeds (SMRF and CSF draw nothing: run once).
+sample's range over the seeds (SMRF and CSF draw nothing: run once). ``--plot DIR`` writes
+``DIR/ground_filters.png`` (each filter's total error and kappa per sample and their means, the
+issue's 3 % mean and 8 % per-sample bounds dashed) and ``DIR/ground_filter_errors.png`` (per
+sample, top down, where the first filter's Type I and Type II errors lie).
 """
 
 from __future__ import annotations
@@ -64,7 +67,12 @@ def main() -> None:
     ap.add_argument("--seeds", default="0",
                     help="RANSAC seeds of ours and single-plane, comma-separated (default 0); with several, "
                          "each seed's means and each sample's range follow the first seed's table")
+    ap.add_argument("--plot", metavar="DIR", type=Path,
+                    help="write ground_filters.png (the scores) and ground_filter_errors.png (where the first "
+                         "filter errs, per sample) into DIR")
     args = ap.parse_args()
+    if args.plot is not None and args.plot.exists() and not args.plot.is_dir():
+        raise SystemExit(f"--plot: {args.plot} is a file; expected a directory")
     if not 0.0 < args.keep <= 1.0:
         raise SystemExit(f"--keep must be in (0, 1], got {args.keep}")
     if args.draw < 0:
@@ -84,6 +92,7 @@ def main() -> None:
                                                       if len(seeds) > 1 else {})
     print(f"{'sample':8s} {'points':>7s} " + " ".join(f"{m:>30s}" for m in modes))
     print(f"{'':8s} {'':7s} " + " ".join(f"{'T1 / T2 / total % kappa s':>30s}" for _ in modes))
+    panels = []  # (sample, xy, first filter's labels, truth) for --plot
     for f in files:
         cloud = read_cloud(f)
         if args.keep < 1.0:
@@ -100,7 +109,10 @@ def main() -> None:
                 continue
             e = filter_test_errors(labels, cloud.labels)
             e["seconds"] = time.perf_counter() - t0
+            e["sample"] = f.stem
             rows[m].append(e)
+            if args.plot is not None and m == modes[0]:
+                panels.append((f.stem, cloud.points[:, :2], labels, cloud.labels))
             if m in by_seed:
                 by_seed[m][seeds[0]][f.stem] = e
                 for seed in seeds[1:]:
@@ -115,7 +127,7 @@ def main() -> None:
     for m in modes:
         r = rows[m]
         if r:
-            mean = {k: float(np.mean([x[k] for x in r])) for k in r[0]}
+            mean = {k: float(np.mean([x[k] for x in r])) for k in r[0] if k != "sample"}
             cells.append(f"{mean['type_i']:5.1f} {mean['type_ii']:5.1f} {mean['total']:6.2f} {mean['kappa']:5.3f} "
                          f"{mean['seconds']:5.2f}")
         else:
@@ -125,6 +137,29 @@ def main() -> None:
     for m, runs in by_seed.items():
         if rows[m]:
             _print_seeds(m, runs)
+    if args.plot is not None:
+        _plot(args.plot, rows, panels, modes[0], args.keep)
+
+
+def _plot(out: Path, rows: dict[str, list[dict]], panels: list, first: str, keep: float) -> None:
+    """--plot: the scores chart and the first filter's error maps."""
+    from ompl_tactical.plots.segmentation_plot import (
+        plot_filter_scores,
+        plot_segmentations,
+    )
+
+    out.mkdir(parents=True, exist_ok=True)
+    thinned = "" if keep >= 1.0 else f", {keep:g} of the returns kept"
+    scores = {m: {e["sample"]: e for e in r} for m, r in rows.items() if r}
+    written = []
+    if scores:
+        written.append(plot_filter_scores(scores, out / "ground_filters.png",
+                                          title=f"ISPRS filter test, each filter's defaults{thinned}",
+                                          limits={"8 % (no sample above)": 8.0, "3 % (mean)": 3.0}))
+    if panels:
+        written.append(plot_segmentations(panels, out / "ground_filter_errors.png",
+                                          title=f"Where {first} errs on the ISPRS samples{thinned}"))
+    print("wrote " + ", ".join(str(p) for p in written))
 
 
 def _print_seeds(mode: str, runs: dict[int, dict[str, dict]]) -> None:

@@ -16,6 +16,11 @@ the steadiest figure, as ``timeit`` takes), the peak memory the largest of them.
 
     python benchmarks/scaling.py [--sizes 1,3,10] [--world-sizes 250,500] [--kind hills] [--format laz|las] [--repeat 1]
                                  [--tile-m M]   # the airborne tiles by terrain --tile-m M
+                                 [--plot scaling.png]
+
+``--plot PNG`` draws the airborne tiles' seconds per stage and in all, and the floor, against the
+number of points on log-log axes with a line of slope 1 (linear) through the total, beside the
+peak memory.
 """
 
 from __future__ import annotations
@@ -90,15 +95,20 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=1, help="runs of each command; the fastest is kept")
     ap.add_argument("--tile-m", type=float, default=None,
                     help="the airborne tiles segmented tile by tile (terrain --tile-m M; default: whole)")
+    ap.add_argument("--plot", metavar="PNG", type=Path,
+                    help="draw time per stage and peak memory against points (log-log) into this PNG")
     args = ap.parse_args(argv)
     if args.repeat < 1:
         ap.error(f"--repeat must be >= 1, got {args.repeat}")
+    if args.plot is not None and (args.plot.suffix.lower() != ".png" or not args.plot.parent.is_dir()):
+        ap.error(f"--plot: expected a .png file in an existing directory, got {args.plot}")
     from ompl_tactical.pointcloud import write_cloud
     from ompl_tactical.world.airborne import airborne_scene
 
     head = " ".join(f"{s[:7]:>7}" for s in STAGES)
     print(f"{'map':<18} {'M pts':>7} {head} {'total':>7} {'GB':>6} {'floor':>6} {'x floor':>7}")
     sizes, times = [], {s: [] for s in (*STAGES, "total")}
+    floors, peaks = [], []
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         for m in [float(v) for v in args.sizes.split(",") if v]:
@@ -116,6 +126,8 @@ def main(argv=None) -> int:
             for s in STAGES:
                 times[s].append(r["timings"].get(s, float("nan")))
             times["total"].append(r["wall"])
+            floors.append(floor)
+            peaks.append(r["peak_gb"])
             path.unlink()
         for side in [float(v) for v in args.world_sizes.split(",") if v]:
             cfg = tmp / f"world{side:g}.yaml"
@@ -130,7 +142,43 @@ def main(argv=None) -> int:
         slopes = {s: np.polyfit(x, np.log(np.maximum(v, 1e-3)), 1)[0] for s, v in times.items()}
         print("log-log slope of time against points (airborne tiles): " +
               ", ".join(f"{s} {k:.2f}" for s, k in slopes.items()))
+    if args.plot is not None:
+        if not sizes:
+            print("--plot: no airborne tile was measured (--sizes is empty): no figure")
+        else:
+            _plot(args.plot, sizes, times, floors, peaks, f"{args.kind} tiles, {args.density:g} points/m^2, "
+                                                          f"{args.format.upper()}")
+            print(f"wrote {args.plot}")
     return 0
+
+
+def _plot(path: Path, sizes: list[int], times: dict[str, list[float]], floors: list[float], peaks: list[float],
+          label: str) -> None:
+    """--plot: seconds per stage, in all and the floor against points (log-log), and the peak memory."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = np.asarray(sizes, float)
+    fig, (ax, mem) = plt.subplots(1, 2, figsize=(13, 5.5), dpi=110, gridspec_kw={"width_ratios": [3, 2]})
+    for s, v in times.items():
+        ax.loglog(n, v, "o-" if s == "total" else ".-", lw=2.5 if s == "total" else 1.2, label=s)
+    ax.loglog(n, floors, "k--", lw=1.2, label="floor: laspy read")
+    total = np.asarray(times["total"], float)
+    ax.loglog(n, total[0] * n / n[0], ":", color="#888888", label="slope 1 (linear)")
+    ax.set_xlabel("points")
+    ax.set_ylabel("seconds")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7, ncol=2)
+    ax.set_title(f"terrain, stage by stage: {label}", fontsize=9)
+    mem.loglog(n, peaks, "o-")
+    mem.set_xlabel("points")
+    mem.set_ylabel("peak resident memory [GB]")
+    mem.grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
 
 
 if __name__ == "__main__":

@@ -1,4 +1,5 @@
 import json
+import re
 import resource
 import subprocess
 import sys
@@ -45,6 +46,34 @@ def test_segment_keeps_order_frame_and_units(tmp_path, capsys):
     np.testing.assert_array_equal(np.asarray(a.Z), np.asarray(b.Z))
     assert set(np.unique(np.asarray(b.classification)).tolist()) == {1, 2}
     assert any(type(v).__name__ == "GeoKeyDirectoryVlr" for v in b.header.vlrs)
+
+
+def test_segment_figure_shows_the_errors_against_the_files_labels(tmp_path, capsys):
+    """``segment --figure``: the ISPRS measures printed and drawn, the error colours in the PNG."""
+    import matplotlib.image as mpimg
+
+    src = shared_file("4_6_crop.las")
+    fig = tmp_path / "s.png"
+    code, out, _ = _run(capsys, "segment", str(src), "--out", str(tmp_path / "s.las"), "--figure", str(fig))
+    assert code == 0 and "ISPRS filter test measures: Type I" in out and f"figure -> {fig}" in out
+    rgb = (mpimg.imread(fig)[..., :3] * 255).round().astype(int).reshape(-1, 3)
+    colours = {tuple(c) for c in np.unique(rgb, axis=0)}
+    from ompl_tactical.plots.segmentation_plot import OUTCOMES
+
+    for _, hex_colour in OUTCOMES:  # all four outcomes are on this tile, and each is drawn
+        assert tuple(int(hex_colour[k:k + 2], 16) for k in (1, 3, 5)) in colours
+
+
+@pytest.mark.parametrize("name, message", [
+    ("s.jpg", r"--figure .*s\.jpg: expected a \.png file, got extension '\.jpg'"),
+    ("nodir/s.png", r"--figure .*s\.png: no such directory"),
+])
+def test_segment_refuses_a_bad_figure_path_before_any_work(tmp_path, capsys, name, message):
+    np.save(tmp_path / "c.npy", np.random.default_rng(0).uniform(0, 10, (500, 3)))
+    code, _, err = _run(capsys, "segment", str(tmp_path / "c.npy"), "--out", str(tmp_path / "o.las"),
+                        "--figure", str(tmp_path / name))
+    assert code == 2 and re.search(message, err) and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "o.las").exists()
 
 
 def test_segment_ply_output(tmp_path, capsys):

@@ -66,6 +66,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output file, .las, .laz or .ply")
     p.add_argument("--mode", choices=SEGMENTATION_MODES,
                    help="segmentation mode (default: the configuration's, whole-map)")
+    p.add_argument("--figure", metavar="PNG",
+                   help="also draw the labels top down into this PNG; where the cloud has its own ground "
+                        "labels (LAS class 2), where they disagree: Type I (ground rejected) and Type II "
+                        "(objects accepted), with the ISPRS filter test's measures")
     _common(p)
 
     p = sub.add_parser("terrain", help="build the terrain map: voxel map, Delaunay mesh, incenters",
