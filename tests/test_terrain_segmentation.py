@@ -464,6 +464,31 @@ def test_large_roofs_inside_the_tile_are_not_ground():
     assert (labels[roof] == 1).mean() > 0.98
 
 
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_lower_roof_inside_a_higher_one_is_not_ground_a_courtyard_is(seed):
+    """A recessed section of a large hall (a lower roof enclosed by a higher one, wider than the
+    openings' windows) stands below its rim, so the plateau rule passes it; it stands a storey
+    above the ground around the hall, so it is a roof. A courtyard inside another building, at
+    street level, stays ground (ISPRS samp42's train shed: 2.43 -> 1.44 % total error). Without
+    the rule the whole recess was ground on both seeds; now 90 % (seed 0) and 100 % of it are not."""
+    r = np.random.default_rng(seed)
+    xy = r.uniform(0, 200, (40_000, 2))
+    x, y = xy[:, 0], xy[:, 1]
+    z = 0.02 * x + r.normal(0, 0.03, len(xy))  # a gentle slope
+    hall = (np.abs(x - 60) < 40) & (np.abs(y - 100) < 40)  # 80 m x 80 m, roof 10 m up
+    recess = (np.abs(x - 60) < 15) & (np.abs(y - 100) < 15)  # its middle 30 m x 30 m, 3 m lower
+    block = (np.abs(x - 150) < 30) & (np.abs(y - 100) < 30)  # a block of 60 m x 60 m, 12 m up ...
+    yard = (np.abs(x - 150) < 12) & (np.abs(y - 100) < 12)  # ... round a courtyard at street level
+    z = z + np.where(hall, np.where(recess, 7.0, 10.0), 0.0) + np.where(block & ~yard, 12.0, 0.0)
+    labels = np.where((hall | block) & ~yard, 1, 0).astype(np.int8)
+    cloud = PointCloud(points=np.column_stack([xy, z]), labels=labels, source="hall")
+    predicted = segment_cloud(cloud, seed=seed)
+    assert (predicted[recess] == 1).mean() > 0.85
+    assert (predicted[hall & ~recess] == 1).mean() > 0.97
+    assert (predicted[yard] == 0).mean() > 0.95
+    assert (predicted[labels == 0] == 0).mean() > 0.98
+
+
 def test_bridge_decks_are_objects_by_default_and_ground_on_request():
     """The benchmarks count a deck as an object; a vehicle can drive onto one
     (``bridges: ground``): smooth, raised along its sides, joined to the ground at both ends."""

@@ -34,7 +34,12 @@ returns per-point labels (0 terrain, 1 obstacle).
        not) and 2 m (a storey) above the ground within about three point spacings where
        there is ground that near (so a terrace bench or a bump on an embankment is not).
        No rim of ground around the roof is needed: a roof reaching the map's edge is
-       judged on the rim it has. *Landforms* go back to the ground: a raised area of at
+       judged on the rim it has. *Lower roofs inside higher ones* (a courtyard roof, a
+       recessed section of a large hall) are found the other way round: a piece of the
+       surface enclosed by higher returns along most of its rim, joined to no other ground
+       through steps of at most ``max_step_m``, smaller than ``max_building_m`` across, that
+       stands a storey above the ground filled in under it from the other pieces (a
+       courtyard at street level does not). *Landforms* go back to the ground: a raised area of at
        least 1000 m^2 (its cells joined through steps of at most 0.5 m), standing a storey
        above the ground around it, that meets that ground in small steps along at least a
        fifth of its rim, is an embankment, a dike or a mound, whose top the openings remove
@@ -288,7 +293,10 @@ class WholeMapSegmenter:
             reach = max(3, int(np.ceil(3 * spacing / c.cell_m)))
             roof &= ~_low_rimmed(roof, ground_cells, zmin, self.roof_height_m, reach)
         ground_cells = np.where(roof, np.nan, ground_cells)
-        raised = objects | roof
+        pits = _raised_pits(ground_cells, known, filled, zmin, spacing, c, self.roof_height_m)
+        pits &= zmin - roof_floor > self.roof_height_m
+        ground_cells = np.where(pits, np.nan, ground_cells)
+        raised = objects | roof | pits
         landform = _landforms(filled, known, raised, ground_cells, c, self.roof_height_m)
         if landform_before is not None:
             landform |= _confirmed(landform_before, raised) & raised
@@ -729,6 +737,74 @@ def _step_components(cells: np.ndarray, z: np.ndarray, max_step: float) -> np.nd
     rank[np.argsort(first_at, kind="stable")] = np.arange(1, len(first_at) + 1)
     out[cells] = rank[inverse]
     return out
+
+
+#: A piece of the surface is enclosed when at least this share of its rim (the known cells next
+#: to it, counted per contact) stands :data:`PIT_RIM_M` or more above its median height.
+PIT_ENCLOSED = 0.75
+PIT_RIM_M = 0.5
+
+
+def _raised_pits(ground_cells: np.ndarray, known: np.ndarray, filled: np.ndarray, zmin: np.ndarray,
+                 spacing: float, c: SegmentationConfig, height_m: float) -> np.ndarray:
+    """(ny, nx) bool: ground cells of *raised pits*, the lower roofs of larger buildings.
+
+    The plateau rule finds a roof standing above the ground around it; a lower roof inside a
+    higher one (a courtyard roof, a recessed part of a large hall or train shed) stands below its
+    rim and passes it. Here the ground cells are joined into pieces (cells within about a point
+    spacing of each other, through steps of at most ``max_step_m``, each gap taking the height of
+    its nearest ground cell, so no ramp is filled in across a wall); every piece but the largest
+    that is at most ``max_building_m`` across, enclosed (:data:`PIT_ENCLOSED` of its rim at least
+    :data:`PIT_RIM_M` higher than it) and standing ``height_m`` (a storey; the median of its
+    cells) above the ground filled in under it from the other pieces is a roof. A courtyard at
+    street level, a clearing or a ditch stands level with that ground and stays.
+    """
+    from scipy import ndimage
+
+    ground = np.isfinite(ground_cells)
+    out = np.zeros(ground.shape, bool)
+    if not ground.any() or ground.all():
+        return out
+    half = max(1, int(np.ceil(spacing / c.cell_m)))
+    joined = ndimage.binary_dilation(ground, structure=np.ones((2 * half + 1, 2 * half + 1), bool))
+    _, (ir, ic) = ndimage.distance_transform_edt(~ground, return_indices=True)
+    labels = _step_components(joined, ground_cells[ir, ic], c.max_step_m)
+    del ir, ic
+    n = int(labels.max())
+    if n <= 1:
+        return out
+    count = np.bincount(labels[ground], minlength=n + 1)
+    count[0] = 0
+    side = np.zeros(n + 1, np.int64)
+    for k, sl in enumerate(ndimage.find_objects(labels), start=1):
+        if sl is not None:
+            side[k] = max(sl[0].stop - sl[0].start, sl[1].stop - sl[1].start)
+    island = (count > 0) & (side * c.cell_m <= c.max_building_m)
+    island[int(np.argmax(count))] = False
+    if not island.any():
+        return out
+    index = np.flatnonzero(island)
+    in_island = island[labels] & ground
+    own = np.where(in_island, labels, 0)
+    level = np.zeros(n + 1)
+    level[index] = ndimage.median(zmin, own, index)
+    base = fill_push_pull(np.where(in_island, np.nan, ground_cells))
+    above = np.zeros(n + 1)
+    above[index] = ndimage.median(zmin - base, own, index)
+    # the rim: each contact of an island's cell with a known cell outside its piece
+    higher = np.zeros(n + 1)
+    contacts = np.zeros(n + 1)
+    ny, nx = labels.shape
+    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1), (0, -1), (-1, 0), (-1, -1), (-1, 1)):
+        here = (slice(max(0, -dr), ny - max(0, dr)), slice(max(0, -dc), nx - max(0, dc)))
+        there = (slice(max(0, dr), ny - max(0, -dr)), slice(max(0, dc), nx - max(0, -dc)))
+        lab = labels[here]
+        edge = island[lab] & (labels[there] != lab) & known[there]
+        k = lab[edge]
+        contacts += np.bincount(k, minlength=n + 1)
+        higher += np.bincount(k, weights=(filled[there][edge] >= level[k] + PIT_RIM_M), minlength=n + 1)
+    pit = island & (contacts > 0) & (higher >= PIT_ENCLOSED * np.maximum(contacts, 1)) & (above >= height_m)
+    return pit[labels] & ground
 
 
 def _low_rimmed(roof: np.ndarray, ground: np.ndarray, zmin: np.ndarray, step_m: float, reach_cells: int) -> np.ndarray:
