@@ -489,6 +489,21 @@ def test_a_lower_roof_inside_a_higher_one_is_not_ground_a_courtyard_is(seed):
     assert (predicted[labels == 0] == 0).mean() > 0.98
 
 
+def test_raised_pits_leave_steep_sparse_ground_alone():
+    """On a steep, sparse hillside town whose canopies hide the ground (the ground returns inside
+    60 disks of 4-12 m removed), the steps between ground returns break the ground into pieces and
+    the ground filled in under one from the others can miss it by a storey: the raised-pit rule is
+    kept to ground no steeper than PIT_MAX_GRADE (without that limit, Type I 0.35 -> 3.23 %)."""
+    from ompl_tactical.terrain import filter_test_errors
+
+    cloud = airborne_scene("hillside", seed=1, size_m=160.0)
+    p, ground = cloud.points, cloud.labels == 0
+    r = np.random.default_rng(1)
+    centres, radius = r.uniform(0, 160, (60, 2)), r.uniform(4, 12, 60)
+    inside = np.min(np.hypot(p[:, 0, None] - centres[:, 0], p[:, 1, None] - centres[:, 1]) - radius, axis=1) < 0
+    hidden = cloud.subset(np.flatnonzero(~(ground & inside)))
+    assert filter_test_errors(segment_cloud(hidden), hidden.labels)["type_i"] < 1.0
+
 def test_bridge_decks_are_objects_by_default_and_ground_on_request():
     """The benchmarks count a deck as an object; a vehicle can drive onto one
     (``bridges: ground``): smooth, raised along its sides, joined to the ground at both ends."""

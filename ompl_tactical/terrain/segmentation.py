@@ -293,7 +293,7 @@ class WholeMapSegmenter:
             reach = max(3, int(np.ceil(3 * spacing / c.cell_m)))
             roof &= ~_low_rimmed(roof, ground_cells, zmin, self.roof_height_m, reach)
         ground_cells = np.where(roof, np.nan, ground_cells)
-        pits = _raised_pits(ground_cells, known, filled, zmin, spacing, c, self.roof_height_m)
+        pits = _raised_pits(ground_cells, known, filled, zmin, spacing, c, self.roof_height_m, gradient)
         pits &= zmin - roof_floor > self.roof_height_m
         ground_cells = np.where(pits, np.nan, ground_cells)
         raised = objects | roof | pits
@@ -743,10 +743,13 @@ def _step_components(cells: np.ndarray, z: np.ndarray, max_step: float) -> np.nd
 #: to it, counted per contact) stands :data:`PIT_RIM_M` or more above its median height.
 PIT_ENCLOSED = 0.75
 PIT_RIM_M = 0.5
+#: Raised pits are looked for where the local ground is no steeper than this (rise over run, 17 deg).
+PIT_MAX_GRADE = 0.3
 
 
 def _raised_pits(ground_cells: np.ndarray, known: np.ndarray, filled: np.ndarray, zmin: np.ndarray,
-                 spacing: float, c: SegmentationConfig, height_m: float) -> np.ndarray:
+                 spacing: float, c: SegmentationConfig, height_m: float,
+                 gradient: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """(ny, nx) bool: ground cells of *raised pits*, the lower roofs of larger buildings.
 
     The plateau rule finds a roof standing above the ground around it; a lower roof inside a
@@ -757,7 +760,11 @@ def _raised_pits(ground_cells: np.ndarray, known: np.ndarray, filled: np.ndarray
     that is at most ``max_building_m`` across, enclosed (:data:`PIT_ENCLOSED` of its rim at least
     :data:`PIT_RIM_M` higher than it) and standing ``height_m`` (a storey; the median of its
     cells) above the ground filled in under it from the other pieces is a roof. A courtyard at
-    street level, a clearing or a ditch stands level with that ground and stays.
+    street level, a clearing or a ditch stands level with that ground and stays. Where the local
+    ground (``gradient``, the RANSAC tiles' slope) is steeper than :data:`PIT_MAX_GRADE` the rule
+    does not apply: on a steep slope the steps between ground returns a few metres apart break the
+    ground into pieces, and the ground filled in under one from the others can miss it by a storey
+    (a synthetic hillside town at 0.3 points/m^2 with opaque canopies: 3 % of its ground lost).
     """
     from scipy import ndimage
 
@@ -804,6 +811,10 @@ def _raised_pits(ground_cells: np.ndarray, known: np.ndarray, filled: np.ndarray
         contacts += np.bincount(k, minlength=n + 1)
         higher += np.bincount(k, weights=(filled[there][edge] >= level[k] + PIT_RIM_M), minlength=n + 1)
     pit = island & (contacts > 0) & (higher >= PIT_ENCLOSED * np.maximum(contacts, 1)) & (above >= height_m)
+    if gradient is not None and pit.any():
+        steep = np.zeros(n + 1)
+        steep[index] = ndimage.median(np.hypot(*gradient), own, index)
+        pit &= steep <= PIT_MAX_GRADE
     return pit[labels] & ground
 
 
