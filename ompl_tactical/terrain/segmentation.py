@@ -704,11 +704,13 @@ def _cells_where(mask: np.ndarray, values: np.ndarray) -> np.ndarray:
 STEP_KERNEL_CELLS = 250_000
 
 
-def _step_components(cells: np.ndarray, z: np.ndarray, max_step: float) -> np.ndarray:
+def _step_components(cells: np.ndarray, z: np.ndarray, max_step: float, kernel_from: int | None = None) -> np.ndarray:
     """(ny, nx) int labels (0 outside ``cells``, 1.. per component) of the cells 8-connected
     through neighbours whose ``z`` differ by at most ``max_step``, numbered in row-major order of
-    their first cell (as ``ndimage.label`` numbers)."""
-    if cells.size >= STEP_KERNEL_CELLS:
+    their first cell (as ``ndimage.label`` numbers). Grids of ``kernel_from`` cells or more
+    (default :data:`STEP_KERNEL_CELLS`) take the numba union-find, 16 bytes a cell; below, scipy's
+    connected components over the pairs (the same labels, ~150 bytes a cell)."""
+    if cells.size >= (STEP_KERNEL_CELLS if kernel_from is None else kernel_from):
         from ._segmentation_kernels import step_components
 
         return step_components(np.ascontiguousarray(cells), np.ascontiguousarray(z, dtype=np.float64),
@@ -745,6 +747,9 @@ PIT_ENCLOSED = 0.75
 PIT_RIM_M = 0.5
 #: Raised pits are looked for where the local ground is no steeper than this (rise over run, 17 deg).
 PIT_MAX_GRADE = 0.3
+#: From this many cells on, the pieces are joined by the numba union-find (the pairs' edge lists
+#: of scipy's route added ~20 MB to a 2 M point tile's peak; the same labels).
+PIT_KERNEL_CELLS = 100_000
 
 
 def _raised_pits(ground_cells: np.ndarray, known: np.ndarray, filled: np.ndarray, zmin: np.ndarray,
@@ -774,9 +779,9 @@ def _raised_pits(ground_cells: np.ndarray, known: np.ndarray, filled: np.ndarray
         return out
     half = max(1, int(np.ceil(spacing / c.cell_m)))
     joined = ndimage.binary_dilation(ground, structure=np.ones((2 * half + 1, 2 * half + 1), bool))
-    _, (ir, ic) = ndimage.distance_transform_edt(~ground, return_indices=True)
-    labels = _step_components(joined, ground_cells[ir, ic], c.max_step_m)
-    del ir, ic
+    ir, ic = ndimage.distance_transform_edt(~ground, return_distances=False, return_indices=True)
+    labels = _step_components(joined, ground_cells[ir, ic], c.max_step_m, kernel_from=PIT_KERNEL_CELLS)
+    del ir, ic, joined
     n = int(labels.max())
     if n <= 1:
         return out
