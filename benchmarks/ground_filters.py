@@ -11,12 +11,14 @@ seconds, then the means. Patchwork++ needs scans and sensor poses, which these a
 samples have not: it is listed as n/a. Filters whose package is missing are skipped.
 
     python benchmarks/ground_filters.py [--modes whole-map,smrf,csf,single-plane] [--keep 0.5 [--draw 2]]
-                                        [--seeds 0,1,2,3,7] [--plot DIR]
+                                        [--turn 45] [--seeds 0,1,2,3,7] [--plot DIR]
 
 ``--keep F`` keeps a seeded random share ``F`` of each sample's returns (the same returns for
 every filter; ``--draw D`` seeds that draw, default 1) before filtering: how each filter holds
 on a sparser survey of the same terrain, as the benchmark's samples not in ``shared/`` are
-(sites 5 and 7: 1-3.5 m spacing). ``--seeds`` runs the seeded filters (ours and single-plane:
+(sites 5 and 7: 1-3.5 m spacing). ``--turn DEG`` turns each sample about its centroid by DEG
+degrees about Z first: the survey's outline then cuts the grid at an angle, as a survey not
+aligned with the map's axes does (the scores compare the same returns). ``--seeds`` runs the seeded filters (ours and single-plane:
 RANSAC) once per seed and prints, after the first seed's table, each seed's means and each
 sample's range over the seeds (SMRF and CSF draw nothing: run once). ``--plot DIR`` writes
 ``DIR/ground_filters.png`` (each filter's total error and kappa per sample and their means, the
@@ -34,7 +36,7 @@ import numpy as np
 
 from ompl_tactical.config import SegmentationConfig
 from ompl_tactical.errors import SegmentationError
-from ompl_tactical.pointcloud import read_cloud
+from ompl_tactical.pointcloud import PointCloud, read_cloud
 from ompl_tactical.terrain import filter_test_errors, segment_cloud
 
 ISPRS = Path(__file__).resolve().parents[2] / "shared" / "data" / "isprs"
@@ -46,6 +48,17 @@ def run(cloud, mode: str, seed: int = 0):
     if mode == "whole-map+bridges":
         return segment_cloud(cloud, SegmentationConfig(bridges="ground"), seed=seed)
     return segment_cloud(cloud, mode=mode, seed=seed)
+
+
+def _turned(cloud: PointCloud, degrees: float) -> PointCloud:
+    """``cloud`` turned about its centroid by ``degrees`` about Z (labels kept)."""
+    t = np.radians(degrees)
+    p = cloud.points.copy()
+    c = p[:, :2].mean(axis=0)
+    d = p[:, :2] - c
+    p[:, 0] = c[0] + np.cos(t) * d[:, 0] - np.sin(t) * d[:, 1]
+    p[:, 1] = c[1] + np.sin(t) * d[:, 0] + np.cos(t) * d[:, 1]
+    return PointCloud(points=p, labels=cloud.labels, source=f"{cloud.source} turned {degrees:g} deg")
 
 
 def _seeds(text: str) -> list[int]:
@@ -64,6 +77,8 @@ def main() -> None:
     ap.add_argument("--keep", type=float, default=1.0,
                     help="share of each sample's returns kept (seeded random thinning; default 1: all)")
     ap.add_argument("--draw", type=int, default=1, help="the seed of --keep's thinning draw (default 1)")
+    ap.add_argument("--turn", type=float, default=0.0, metavar="DEG",
+                    help="turn each sample about its centroid by DEG degrees about Z first (default 0)")
     ap.add_argument("--seeds", default="0",
                     help="RANSAC seeds of ours and single-plane, comma-separated (default 0); with several, "
                          "each seed's means and each sample's range follow the first seed's table")
@@ -77,6 +92,8 @@ def main() -> None:
         raise SystemExit(f"--keep must be in (0, 1], got {args.keep}")
     if args.draw < 0:
         raise SystemExit(f"--draw must be >= 0, got {args.draw}")
+    if not np.isfinite(args.turn):
+        raise SystemExit(f"--turn must be a finite angle in degrees, got {args.turn}")
     seeds = _seeds(args.seeds)
     modes = [m.strip() for m in args.modes.split(",") if m.strip()]
     unknown = [m for m in modes if m not in MODES]
@@ -99,6 +116,8 @@ def main() -> None:
             kept = np.random.default_rng(args.draw).choice(len(cloud), int(round(len(cloud) * args.keep)),
                                                            replace=False)
             cloud = cloud.subset(np.sort(kept))
+        if args.turn:
+            cloud = _turned(cloud, args.turn)
         cells = []
         for m in modes:
             t0 = time.perf_counter()
@@ -138,10 +157,10 @@ def main() -> None:
         if rows[m]:
             _print_seeds(m, runs)
     if args.plot is not None:
-        _plot(args.plot, rows, panels, modes[0], args.keep)
+        _plot(args.plot, rows, panels, modes[0], args.keep, args.turn)
 
 
-def _plot(out: Path, rows: dict[str, list[dict]], panels: list, first: str, keep: float) -> None:
+def _plot(out: Path, rows: dict[str, list[dict]], panels: list, first: str, keep: float, turn: float = 0.0) -> None:
     """--plot: the scores chart and the first filter's error maps."""
     from ompl_tactical.plots.segmentation_plot import (
         plot_filter_scores,
@@ -149,7 +168,7 @@ def _plot(out: Path, rows: dict[str, list[dict]], panels: list, first: str, keep
     )
 
     out.mkdir(parents=True, exist_ok=True)
-    thinned = "" if keep >= 1.0 else f", {keep:g} of the returns kept"
+    thinned = ("" if keep >= 1.0 else f", {keep:g} of the returns kept") + (f", turned {turn:g} deg" if turn else "")
     scores = {m: {e["sample"]: e for e in r} for m, r in rows.items() if r}
     written = []
     if scores:

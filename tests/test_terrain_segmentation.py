@@ -750,3 +750,91 @@ def test_step_components(seed, ny, nx, step):
             np.testing.assert_array_equal(segmentation._step_components(cells, z, step), by_search)
         finally:
             segmentation.STEP_KERNEL_CELLS = original
+
+
+def _corner_roof_grids(ramp: bool):
+    """A 50 m roof 8 m high in the corner of a 100 m grid, parted from the ground around it by a
+    5 m band with no returns (the survey's outline cut at an angle leaves such gaps), with a 3 x 3
+    island of its own top that no rule rejected; with ``ramp``, a ramp of ground (0.2 m a cell)
+    joins the island to the ground beyond the band."""
+    from ompl_tactical.terrain.lowest_surface import fill_push_pull
+
+    n = 100
+    zmin = np.zeros((n, n))
+    block = np.zeros((n, n), bool)
+    block[:50, :50] = True
+    zmin[block] = 8.0
+    band = np.zeros((n, n), bool)
+    band[:55, :55] = True
+    band &= ~block
+    zmin[band] = np.nan
+    island = np.zeros((n, n), bool)
+    island[44:47, 20:23] = True
+    if ramp:  # from the island's edge down to the ground, 40 cells long, across the band
+        for k in range(47, 87):
+            zmin[k, 20:23] = 8.0 - 0.2 * (k - 46)
+            island[k, 20:23] = True
+    ground_cells = np.where(block & ~island, np.nan, zmin)
+    raised = block & ~island
+    return zmin, fill_push_pull(zmin), raised, ground_cells
+
+
+@pytest.mark.parametrize("ramp", [False, True])
+def test_a_roof_joined_only_to_its_own_top_is_no_landform(ramp):
+    """The landform rule's rim share counts the ground cells a raised area meets within a step;
+    a roof whose rim meets no ground but an island of its own top (ISPRS samp42 turned 15-75 deg:
+    a roof in a corner the survey's outline cuts, 5 of 5 or 20 of 20 joined) passed it and came
+    in as ground. The ground it meets must be the map's ground: a piece of it at least a
+    landform's size. Joined to the ground by a ramp, the same raised area is a landform."""
+    import ompl_tactical.terrain.segmentation as S
+
+    zmin, filled, raised, ground_cells = _corner_roof_grids(ramp)
+    landform = S._landforms(filled, np.isfinite(zmin), raised, ground_cells, SegmentationConfig(), 2.0, 1.0, 1.0)
+    assert landform[raised].mean() > 0.99 if ramp else not landform.any()
+
+
+def _turned(cloud: PointCloud, degrees: float) -> PointCloud:
+    """``cloud`` turned about its centroid by ``degrees`` about Z (labels kept)."""
+    t = np.radians(degrees)
+    p = cloud.points.copy()
+    c = p[:, :2].mean(axis=0)
+    d = p[:, :2] - c
+    p[:, 0] = c[0] + np.cos(t) * d[:, 0] - np.sin(t) * d[:, 1]
+    p[:, 1] = c[1] + np.sin(t) * d[:, 0] + np.cos(t) * d[:, 1]
+    return PointCloud(points=p, labels=cloud.labels, source=f"{cloud.source} turned {degrees:g} deg")
+
+
+@pytest.mark.slow
+def test_isprs_samples_turned_off_the_grid_axes():
+    """The survey's axes are not the buildings' or the grid's: each sample turned 15, 45 and
+    60 deg (its outline then cuts the grid's cells at an angle and leaves empty corners that the
+    fill gives the heights of what lies beside them). Measured: the six's mean 2.23 / 2.56 /
+    2.39 %, samp42 1.32 / 2.42 / 2.10 % (3.79 / 2.46 / 3.48 % when the landform rule counted a
+    roof's own top as the ground it meets, and the building-wide floor took its windows over
+    the empty corners)."""
+    from ompl_tactical.terrain import filter_test_errors
+
+    for degrees in (15, 45, 60):
+        totals = {}
+        for name in ISPRS_BOUNDS:
+            cloud = _turned(read_cloud(shared_file(f"isprs/{name}.las")), degrees)
+            totals[name] = filter_test_errors(segment_cloud(cloud), cloud.labels)["total"]
+        assert np.mean(list(totals.values())) <= 2.8 and max(totals.values()) <= 5.0, (degrees, totals)
+        assert totals["samp42"] <= 2.7, (degrees, totals)
+
+
+def test_the_survey_footprint_holds_its_gaps_not_its_corners():
+    """The cells inside a survey's outline: a gap inside it (a pond) is inside; the empty corners
+    of a survey turned to the grid's axes are not; a sparse survey's cells join up."""
+    import ompl_tactical.terrain.segmentation as S
+
+    n = 80
+    r, q = np.mgrid[:n, :n]
+    diamond = np.abs(r - 39.5) + np.abs(q - 39.5) <= 40  # a square survey turned 45 deg
+    known = diamond & (np.random.default_rng(0).random((n, n)) < 0.3)  # ~1.8 m spacing on 1 m cells
+    pond = np.hypot(r - 40, q - 40) < 8
+    known &= ~pond
+    footprint = S._survey_footprint(known, spacing=1.8, cell_m=1.0)
+    assert footprint[pond].all()
+    assert not footprint[:8, :8].any() and not footprint[-8:, -8:].any()
+    assert footprint[diamond].mean() > 0.93 and footprint[~diamond].mean() < 0.05

@@ -34,7 +34,8 @@ returns per-point labels (0 terrain, 1 obstacle).
        not) and 2 m (a storey) above the ground within about three point spacings where
        there is ground that near (so a terrace bench or a bump on an embankment is not).
        No rim of ground around the roof is needed: a roof reaching the map's edge is
-       judged on the rim it has. *Lower roofs inside higher ones* (a courtyard roof, a
+       judged on the rim it has (the survey's edge, not the grid's: a survey cut at an angle
+       to the axes leaves empty corners, which count as beyond the edge). *Lower roofs inside higher ones* (a courtyard roof, a
        recessed section of a large hall) are found the other way round: a piece of the
        surface enclosed by higher returns along most of its rim, joined to no other ground
        through steps of at most ``max_step_m``, smaller than ``max_building_m`` across, that
@@ -42,9 +43,10 @@ returns per-point labels (0 terrain, 1 obstacle).
        courtyard at street level does not). *Landforms* go back to the ground: a raised area of at
        least 1000 m^2 (its cells joined through steps of at most 0.5 m), standing a storey
        above the ground around it, that meets that ground in small steps along at least a
-       fifth of its rim, is an embankment, a dike or a mound, whose top the openings remove
-       as they would a roof: a building meets the ground through walls all round, a bridge
-       along its whole sides.
+       fifth of its rim (some of it in a piece of the ground as large as a landform, not an
+       island of a roof's own top), is an embankment, a dike or a mound, whose top the openings
+       remove as they would a roof: a building meets the ground through walls all round, a
+       bridge along its whole sides.
     4. *Classification*: every return within ``threshold_m`` plus ``threshold_slope_scalar``
        times the local slope of the ground surface is terrain (first with the wider
        ``provisional_threshold_m`` and ``provisional_slope_scalar`` band, from which the
@@ -249,7 +251,7 @@ class WholeMapSegmenter:
         c = self.config
         known = np.isfinite(zmin)
         filled = fill_push_pull(zmin)
-        roof_floor = self._building_floor(filled, c.cell_m)
+        roof_floor = self._building_floor(filled, c.cell_m, _survey_footprint(known, spacing, c.cell_m))
         removed = opening_grade(filled, c.cell_m, c.max_window_m)  # both passes' openings (one slope each)
         dem, landform = self._ground_pass(zmin, known, filled, roof_floor, removed, lo, spacing, c.opening_slope,
                                           gradient, last=c.slope_gain <= 0)
@@ -297,7 +299,7 @@ class WholeMapSegmenter:
         pits &= zmin - roof_floor > self.roof_height_m
         ground_cells = np.where(pits, np.nan, ground_cells)
         raised = objects | roof | pits
-        landform = _landforms(filled, known, raised, ground_cells, c, self.roof_height_m)
+        landform = _landforms(filled, known, raised, ground_cells, c, self.roof_height_m, known_share, spacing)
         if landform_before is not None:
             landform |= _confirmed(landform_before, raised) & raised
         terrain = landform & known
@@ -352,20 +354,31 @@ class WholeMapSegmenter:
                         self.roof_height_m)
         return terrain
 
-    def _building_floor(self, filled: np.ndarray, cell_m: float) -> np.ndarray:
+    def _building_floor(self, filled: np.ndarray, cell_m: float, footprint: np.ndarray | None = None) -> np.ndarray:
         """The lowest surface over square windows as wide as the largest building that lie
         wholly inside the map (an opening); -inf where no such window covers a cell.
 
         Windows are not allowed over the map's edge: beyond it nothing is known, and a
-        roof that reaches the edge must not look wider than it is seen.
+        roof that reaches the edge must not look wider than it is seen. The edge is the
+        survey's (``footprint``, :func:`_survey_footprint`), not the grid's: a survey whose
+        outline is not the grid's rectangle (cut along a road, or at an angle to the axes)
+        leaves empty corners that the fill gives the heights of the roofs beside them, and a
+        window over them took such a roof's own height for the floor. ISPRS samp42 turned
+        15 / 30 / 60 / 75 deg: 1.50 / 2.27 / 2.27 / 2.69 -> 1.32 / 1.98 / 2.05 / 2.16 % total
+        error (the landform rule's guard in place); unturned, the six samples, the built-in world
+        and the synthetic tiles are unchanged, samp53 at a quarter of its returns loses
+        0.2-0.3 %, its quarry at the edge of a 4.6 m spaced survey.
         """
         from scipy import ndimage
 
         half = max(1, int(np.ceil(self.config.max_building_m / 2 / cell_m)))
         size = 2 * half + 1
         eroded = ndimage.minimum_filter(filled, size=size, mode="nearest")
-        inside = np.zeros(filled.shape, bool)
-        inside[half:filled.shape[0] - half, half:filled.shape[1] - half] = True
+        if footprint is None:
+            inside = np.zeros(filled.shape, bool)
+            inside[half:filled.shape[0] - half, half:filled.shape[1] - half] = True
+        else:  # the window's centre where the whole window lies in the footprint (a square erosion)
+            inside = ndimage.minimum_filter(footprint.view(np.uint8), size=size, mode="constant", cval=0).view(bool)
         eroded = np.where(inside, eroded, -np.inf)
         return ndimage.maximum_filter(eroded, size=size, mode="constant", cval=-np.inf)
 
@@ -465,6 +478,20 @@ class WholeMapSegmenter:
         out[chunk[ok]] = np.column_stack([a, b, z0, s_b])[ok]  # chunks hold disjoint tiles
 
 
+def _survey_footprint(known: np.ndarray, spacing: float, cell_m: float) -> np.ndarray:
+    """(ny, nx) bool: the cells inside the survey's outline: the cells with a return grown by
+    two point spacings (so a sparse survey's cells join up), every hole that does not reach the
+    grid's border filled in (a data gap inside the map, a pond or a roof's shadow, is inside it;
+    the empty corners of a survey cut at an angle to the grid's axes are not), then shrunk back
+    by as much (the grid's border counts as inside: the survey may run on beyond it)."""
+    from scipy import ndimage
+
+    reach = max(1, int(np.ceil(2 * spacing / cell_m)))
+    square = np.ones((3, 3), bool)
+    inside = ndimage.binary_fill_holes(ndimage.binary_dilation(known, structure=square, iterations=reach))
+    return ndimage.binary_erosion(inside, structure=square, iterations=reach, border_value=1)
+
+
 def _cell_gradient(planes: np.ndarray, tiles: Grid, grid: Grid) -> tuple[np.ndarray, np.ndarray]:
     """(dz/dx, dz/dy) of the local ground at every cell of ``grid``: per tile, the median of
     the RANSAC planes' slopes over the 3 x 3 tiles around it (a tile across a roof's edge or a
@@ -501,12 +528,12 @@ SURFACE_STEP_M = 0.5
 #: Landforms (stage 3): a raised area at least this large (its cells joined through steps of at most
 #: SURFACE_STEP_M) ...
 LANDFORM_M2 = 1000.0
-#: ... meeting the ground within a step along at least this share of its rim.
+#: ... meeting the ground within a step along at least this share of its rim ...
 LANDFORM_JOINED = 0.2
 
 
 def _landforms(filled: np.ndarray, known: np.ndarray, raised: np.ndarray, ground_cells: np.ndarray,
-               c: SegmentationConfig, height_m: float) -> np.ndarray:
+               c: SegmentationConfig, height_m: float, known_share: float = 1.0, spacing: float = 1.0) -> np.ndarray:
     """(ny, nx) bool: raised cells that are terrain: embankments, dikes, mounds.
 
     A component of ``raised`` cells 8-connected through steps of at most :data:`SURFACE_STEP_M`
@@ -517,7 +544,16 @@ def _landforms(filled: np.ndarray, known: np.ndarray, raised: np.ndarray, ground
     least :data:`LANDFORM_JOINED` of it. A building meets the ground through walls all round
     (the six ISPRS samples' roofs of 1000 m^2 or more: at most 0.11), a bridge along its whole
     sides (samp21's: 0.14, its two ends only; and 446 m^2), a landform through its slopes (samp61's
-    embankments: 0.29-0.94).
+    embankments: 0.29-0.94). And the ground it meets must be the ground: some of the joined rim
+    must lie in a piece of the ground (:func:`_ground_pieces`) of :data:`LANDFORM_M2` or more
+    (its cells over ``known_share``, the share of cells a survey this dense has returns in).
+    Found on ISPRS samp42 turned by 15-75 deg (the survey's outline then cuts its roofs at an
+    angle): a roof in a corner met only cells of its own top that no rule had rejected, islands
+    of at most 54 m^2, which passed the share test with 5 of 5 or 20 of 20 and brought the roof
+    in as ground (1.44 -> 3.79 % at 15 deg, 3.48 % at 60); samp61's embankments, at any angle and
+    at half its returns, meet pieces of 49,000 m^2 and more (along 1-33 joined cells; the rest
+    of their joined rims, at half the returns, are isolated returns on their flanks, pieces of
+    10-60 m^2, so a majority rule lost one of them).
     """
     from scipy import ndimage
 
@@ -529,7 +565,7 @@ def _landforms(filled: np.ndarray, known: np.ndarray, raised: np.ndarray, ground
         return out
     labels = _step_components(big, filled, SURFACE_STEP_M)
     ground = np.isfinite(ground_cells)
-    base = None
+    base = pieces = None
     sizes = np.bincount(labels.ravel()) * c.cell_m ** 2
     for k, sl in enumerate(ndimage.find_objects(labels), start=1):
         if sl is None or sizes[k] < LANDFORM_M2:
@@ -540,7 +576,13 @@ def _landforms(filled: np.ndarray, known: np.ndarray, raised: np.ndarray, ground
         if not inner.any():
             continue
         ring, step = _rim_steps(mine, ground[win], filled[win], inner)
-        if not ring.any() or (np.abs(step) <= c.max_step_m).mean() < LANDFORM_JOINED:
+        joined = np.abs(step) <= c.max_step_m
+        if not ring.any() or joined.mean() < LANDFORM_JOINED:
+            continue
+        if pieces is None:  # the pieces of the ground, and their areas
+            pieces = _ground_pieces(ground_cells, spacing, c)
+            piece_m2 = np.bincount(pieces[ground], minlength=int(pieces.max()) + 1) * c.cell_m ** 2 / known_share
+        if not (joined & (piece_m2[pieces[win][ring]] >= LANDFORM_M2)).any():
             continue
         if base is None:  # the ground filled in under every raised area
             base = fill_push_pull(ground_cells)
@@ -752,6 +794,22 @@ PIT_MAX_GRADE = 0.3
 PIT_KERNEL_CELLS = 100_000
 
 
+def _ground_pieces(ground_cells: np.ndarray, spacing: float, c: SegmentationConfig) -> np.ndarray:
+    """(ny, nx) int labels (0 nowhere) of the pieces of the ground: the cells with ground
+    (``ground_cells`` finite) and those within about a point spacing of one, joined through steps
+    of at most ``max_step_m``, each gap taking the height of its nearest ground cell (so no ramp is
+    filled in across a wall)."""
+    from scipy import ndimage
+
+    ground = np.isfinite(ground_cells)
+    half = max(1, int(np.ceil(spacing / c.cell_m)))
+    joined = ndimage.binary_dilation(ground, structure=np.ones((2 * half + 1, 2 * half + 1), bool))
+    ir, ic = ndimage.distance_transform_edt(~ground, return_distances=False, return_indices=True)
+    labels = _step_components(joined, ground_cells[ir, ic], c.max_step_m, kernel_from=PIT_KERNEL_CELLS)
+    del ir, ic, joined
+    return labels
+
+
 def _raised_pits(ground_cells: np.ndarray, known: np.ndarray, filled: np.ndarray, zmin: np.ndarray,
                  spacing: float, c: SegmentationConfig, height_m: float,
                  gradient: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
@@ -777,11 +835,7 @@ def _raised_pits(ground_cells: np.ndarray, known: np.ndarray, filled: np.ndarray
     out = np.zeros(ground.shape, bool)
     if not ground.any() or ground.all():
         return out
-    half = max(1, int(np.ceil(spacing / c.cell_m)))
-    joined = ndimage.binary_dilation(ground, structure=np.ones((2 * half + 1, 2 * half + 1), bool))
-    ir, ic = ndimage.distance_transform_edt(~ground, return_distances=False, return_indices=True)
-    labels = _step_components(joined, ground_cells[ir, ic], c.max_step_m, kernel_from=PIT_KERNEL_CELLS)
-    del ir, ic, joined
+    labels = _ground_pieces(ground_cells, spacing, c)
     n = int(labels.max())
     if n <= 1:
         return out
