@@ -11,14 +11,17 @@ seconds, then the means. Patchwork++ needs scans and sensor poses, which these a
 samples have not: it is listed as n/a. Filters whose package is missing are skipped.
 
     python benchmarks/ground_filters.py [--modes whole-map,smrf,csf,single-plane] [--keep 0.5 [--draw 2]]
-                                        [--turn 45] [--seeds 0,1,2,3,7] [--plot DIR]
+                                        [--turn 45] [--part halves] [--seeds 0,1,2,3,7] [--plot DIR]
 
 ``--keep F`` keeps a seeded random share ``F`` of each sample's returns (the same returns for
 every filter; ``--draw D`` seeds that draw, default 1) before filtering: how each filter holds
 on a sparser survey of the same terrain, as the benchmark's samples not in ``shared/`` are
 (sites 5 and 7: 1-3.5 m spacing). ``--turn DEG`` turns each sample about its centroid by DEG
 degrees about Z first: the survey's outline then cuts the grid at an angle, as a survey not
-aligned with the map's axes does (the scores compare the same returns). ``--seeds`` runs the seeded filters (ours and single-plane:
+aligned with the map's axes does (the scores compare the same returns). ``--part halves`` or
+``--part quarters`` segments each half (west, east, south, north of the median) or quarter of
+each sample alone, a row each: a smaller survey whose edge cuts through buildings, quarries and
+embankments, as the benchmark's other samples are cut from their sites. ``--seeds`` runs the seeded filters (ours and single-plane:
 RANSAC) once per seed and prints, after the first seed's table, each seed's means and each
 sample's range over the seeds (SMRF and CSF draw nothing: run once). ``--plot DIR`` writes
 ``DIR/ground_filters.png`` (each filter's total error and kappa per sample and their means, the
@@ -42,12 +45,27 @@ from ompl_tactical.terrain import filter_test_errors, segment_cloud
 ISPRS = Path(__file__).resolve().parents[2] / "shared" / "data" / "isprs"
 MODES = ("whole-map", "whole-map+bridges", "smrf", "csf", "single-plane")
 SEEDED = ("whole-map", "whole-map+bridges", "single-plane")  # the filters with RANSAC draws
+PARTS = ("whole", "halves", "quarters")
 
 
 def run(cloud, mode: str, seed: int = 0):
     if mode == "whole-map+bridges":
         return segment_cloud(cloud, SegmentationConfig(bridges="ground"), seed=seed)
     return segment_cloud(cloud, mode=mode, seed=seed)
+
+
+def _parts(name: str, cloud: PointCloud, part: str) -> list[tuple[str, PointCloud]]:
+    """``cloud`` whole, or its halves west, east, south, north of its median x and y, or its
+    quarters about them, each named after the sample and the part."""
+    if part == "whole":
+        return [(name, cloud)]
+    x, y = cloud.points[:, 0], cloud.points[:, 1]
+    east, north = x >= np.median(x), y >= np.median(y)
+    if part == "halves":
+        masks = {"W": ~east, "E": east, "S": ~north, "N": north}
+    else:
+        masks = {"SW": ~east & ~north, "SE": east & ~north, "NW": ~east & north, "NE": east & north}
+    return [(f"{name}-{k}", cloud.subset(np.flatnonzero(m))) for k, m in masks.items()]
 
 
 def _turned(cloud: PointCloud, degrees: float) -> PointCloud:
@@ -77,6 +95,9 @@ def main() -> None:
     ap.add_argument("--keep", type=float, default=1.0,
                     help="share of each sample's returns kept (seeded random thinning; default 1: all)")
     ap.add_argument("--draw", type=int, default=1, help="the seed of --keep's thinning draw (default 1)")
+    ap.add_argument("--part", choices=PARTS, default="whole",
+                    help="segment each sample whole (default), or each of its halves (W, E, S, N of the median) "
+                         "or quarters alone, a row each")
     ap.add_argument("--turn", type=float, default=0.0, metavar="DEG",
                     help="turn each sample about its centroid by DEG degrees about Z first (default 0)")
     ap.add_argument("--seeds", default="0",
@@ -107,41 +128,42 @@ def main() -> None:
     # with several seeds: per seeded filter, per seed, each sample's errors
     by_seed: dict[str, dict[int, dict[str, dict]]] = ({m: {s: {} for s in seeds} for m in modes if m in SEEDED}
                                                       if len(seeds) > 1 else {})
-    print(f"{'sample':8s} {'points':>7s} " + " ".join(f"{m:>30s}" for m in modes))
-    print(f"{'':8s} {'':7s} " + " ".join(f"{'T1 / T2 / total % kappa s':>30s}" for _ in modes))
+    print(f"{'sample':10s} {'points':>7s} " + " ".join(f"{m:>30s}" for m in modes))
+    print(f"{'':10s} {'':7s} " + " ".join(f"{'T1 / T2 / total % kappa s':>30s}" for _ in modes))
     panels = []  # (sample, xy, first filter's labels, truth) for --plot
     for f in files:
-        cloud = read_cloud(f)
+        sample = read_cloud(f)
         if args.keep < 1.0:
-            kept = np.random.default_rng(args.draw).choice(len(cloud), int(round(len(cloud) * args.keep)),
+            kept = np.random.default_rng(args.draw).choice(len(sample), int(round(len(sample) * args.keep)),
                                                            replace=False)
-            cloud = cloud.subset(np.sort(kept))
+            sample = sample.subset(np.sort(kept))
         if args.turn:
-            cloud = _turned(cloud, args.turn)
-        cells = []
-        for m in modes:
-            t0 = time.perf_counter()
-            try:
-                labels = run(cloud, m, seeds[0])
-            except SegmentationError as exc:
-                cells.append(f"{'skipped: ' + str(exc)[:20]:>30s}")
-                continue
-            e = filter_test_errors(labels, cloud.labels)
-            e["seconds"] = time.perf_counter() - t0
-            e["sample"] = f.stem
-            rows[m].append(e)
-            if args.plot is not None and m == modes[0]:
-                panels.append((f.stem, cloud.points[:, :2], labels, cloud.labels))
-            if m in by_seed:
-                by_seed[m][seeds[0]][f.stem] = e
-                for seed in seeds[1:]:
-                    try:
-                        by_seed[m][seed][f.stem] = filter_test_errors(run(cloud, m, seed), cloud.labels)
-                    except SegmentationError:
-                        pass  # that seed's means leave the sample out; its range says so
-            cells.append(f"{e['type_i']:5.1f} {e['type_ii']:5.1f} {e['total']:6.2f} {e['kappa']:5.3f} "
-                         f"{e['seconds']:5.2f}")
-        print(f"{f.stem:8s} {len(cloud):7d} " + " ".join(f"{c:>30s}" for c in cells), flush=True)
+            sample = _turned(sample, args.turn)
+        for name, cloud in _parts(f.stem, sample, args.part):
+            cells = []
+            for m in modes:
+                t0 = time.perf_counter()
+                try:
+                    labels = run(cloud, m, seeds[0])
+                except SegmentationError as exc:
+                    cells.append(f"{'skipped: ' + str(exc)[:20]:>30s}")
+                    continue
+                e = filter_test_errors(labels, cloud.labels)
+                e["seconds"] = time.perf_counter() - t0
+                e["sample"] = name
+                rows[m].append(e)
+                if args.plot is not None and m == modes[0]:
+                    panels.append((name, cloud.points[:, :2], labels, cloud.labels))
+                if m in by_seed:
+                    by_seed[m][seeds[0]][name] = e
+                    for seed in seeds[1:]:
+                        try:
+                            by_seed[m][seed][name] = filter_test_errors(run(cloud, m, seed), cloud.labels)
+                        except SegmentationError:
+                            pass  # that seed's means leave the sample out; its range says so
+                cells.append(f"{e['type_i']:5.1f} {e['type_ii']:5.1f} {e['total']:6.2f} {e['kappa']:5.3f} "
+                             f"{e['seconds']:5.2f}")
+            print(f"{name:10s} {len(cloud):7d} " + " ".join(f"{c:>30s}" for c in cells), flush=True)
     cells = []
     for m in modes:
         r = rows[m]
@@ -151,7 +173,7 @@ def main() -> None:
                          f"{mean['seconds']:5.2f}")
         else:
             cells.append(f"{'-':>30s}")
-    print(f"{'mean':8s} {'':7s} " + " ".join(f"{c:>30s}" for c in cells))
+    print(f"{'mean':10s} {'':7s} " + " ".join(f"{c:>30s}" for c in cells))
     print("patchwork++: n/a (needs scans and sensor poses; airborne samples have none)")
     for m, runs in by_seed.items():
         if rows[m]:

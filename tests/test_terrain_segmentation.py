@@ -838,3 +838,45 @@ def test_the_survey_footprint_holds_its_gaps_not_its_corners():
     assert footprint[pond].all()
     assert not footprint[:8, :8].any() and not footprint[-8:, -8:].any()
     assert footprint[diamond].mean() > 0.93 and footprint[~diamond].mean() < 0.05
+
+
+def test_a_survey_narrower_than_the_largest_building_still_has_a_floor():
+    """The building-wide floor is the lowest surface over windows as wide as the largest
+    building (120 m) that lie inside the survey; a strip 80 m wide holds none, and with no floor
+    every raised area passed the roof rules' floor test (ISPRS samp42's southern half alone,
+    230 m x 100 m: the tracks between its trains taken for lower roofs, 18.9 % total error).
+    The widest window that fits is taken instead; a survey wider than 120 m keeps 120 m."""
+    import ompl_tactical.terrain.segmentation as S
+
+    seg = S.WholeMapSegmenter(SegmentationConfig())
+    for rows in (80, 200):
+        z = np.zeros((rows, 400))
+        z[20:50, 100:130] = 8.0  # a roof
+        z[:, 250:] += 3.0  # a terrace 150 m wide
+        floor = seg._building_floor(z, 1.0, np.ones(z.shape, bool))
+        assert np.isfinite(floor).all()
+        assert np.allclose(floor[20:50, 100:130], 0.0)  # the roof stands 8 m above its floor
+        assert (floor[:, 250:] == 3.0).all()  # a terrace wider than the windows is its own floor
+
+
+@pytest.mark.slow
+def test_isprs_halves_segmented_alone():
+    """A smaller survey whose edge cuts through buildings, quarries and embankments, as the
+    benchmark's other samples are cut from their sites (several smaller than 120 m across):
+    each half of each sample (west, east, south, north of its median) segmented alone, as
+    `benchmarks/ground_filters.py --part halves`. Measured: mean 2.57 % (SMRF 3.35 %); samp42's
+    southern half 2.80 % (18.9 % when a survey narrower than the largest building had no
+    building-wide floor); samp53's western half 10.3 % (SMRF 9.8 %: an upper terrace the cut
+    leaves 30 m wide beside the quarry's face, taken for a roof)."""
+    from ompl_tactical.terrain import filter_test_errors
+
+    totals = {}
+    for name in ISPRS_BOUNDS:
+        cloud = read_cloud(shared_file(f"isprs/{name}.las"))
+        x, y = cloud.points[:, 0], cloud.points[:, 1]
+        for part, mask in (("W", x < np.median(x)), ("E", x >= np.median(x)), ("S", y < np.median(y)),
+                           ("N", y >= np.median(y))):
+            half = cloud.subset(np.flatnonzero(mask))
+            totals[f"{name}-{part}"] = filter_test_errors(segment_cloud(half), half.labels)["total"]
+    assert np.mean(list(totals.values())) <= 2.9, totals
+    assert totals["samp42-S"] <= 4.0, totals

@@ -367,18 +367,25 @@ class WholeMapSegmenter:
         15 / 30 / 60 / 75 deg: 1.50 / 2.27 / 2.27 / 2.69 -> 1.32 / 1.98 / 2.05 / 2.16 % total
         error (the landform rule's guard in place); unturned, the six samples, the built-in world
         and the synthetic tiles are unchanged, samp53 at a quarter of its returns loses
-        0.2-0.3 %, its quarry at the edge of a 4.6 m spaced survey.
+        0.2-0.3 %, its quarry at the edge of a 4.6 m spaced survey. A survey narrower than the
+        largest building (a strip, a small sample) takes the widest window that fits in it:
+        with none at all, every raised area there passed the floor's test (ISPRS samp42's
+        southern half alone, 230 m x 100 m: the tracks between its trains taken for lower roofs,
+        18.9 % total error; 2.8 % now).
         """
         from scipy import ndimage
 
         half = max(1, int(np.ceil(self.config.max_building_m / 2 / cell_m)))
+        if footprint is None:
+            footprint = np.ones(filled.shape, bool)
+        # a survey narrower than the largest building: the widest window that fits in it (the
+        # chessboard distance to the outside or the grid's border), not none at all
+        room = int(ndimage.distance_transform_cdt(np.pad(footprint, 1), metric="chessboard").max()) - 1
+        half = max(1, min(half, room))
         size = 2 * half + 1
         eroded = ndimage.minimum_filter(filled, size=size, mode="nearest")
-        if footprint is None:
-            inside = np.zeros(filled.shape, bool)
-            inside[half:filled.shape[0] - half, half:filled.shape[1] - half] = True
-        else:  # the window's centre where the whole window lies in the footprint (a square erosion)
-            inside = ndimage.minimum_filter(footprint.view(np.uint8), size=size, mode="constant", cval=0).view(bool)
+        # the window's centre where the whole window lies in the footprint (a square erosion)
+        inside = ndimage.minimum_filter(footprint.view(np.uint8), size=size, mode="constant", cval=0).view(bool)
         eroded = np.where(inside, eroded, -np.inf)
         return ndimage.maximum_filter(eroded, size=size, mode="constant", cval=-np.inf)
 
