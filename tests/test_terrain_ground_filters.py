@@ -109,6 +109,7 @@ def test_adapter_config_is_validated():
     (["--keep", "0"], "--keep must be in (0, 1], got 0.0"),
     (["--modes", "whole-map,nope"], "--modes: nope; expected a comma-separated list of whole-map,"),
     (["--plot", __file__], f"--plot: {__file__} is a file; expected a directory"),
+    (["--turn", "nan"], "--turn must be a finite angle in degrees, got nan"),
 ])
 def test_the_ground_filter_benchmark_refuses_bad_arguments(args, message):
     """`benchmarks/ground_filters.py` names the bad option and value in one line, before it reads
