@@ -11,14 +11,17 @@ seconds, then the means. Patchwork++ needs scans and sensor poses, which these a
 samples have not: it is listed as n/a. Filters whose package is missing are skipped.
 
     python benchmarks/ground_filters.py [--modes whole-map,smrf,csf,single-plane] [--keep 0.5 [--draw 2]]
-                                        [--turn 45] [--part halves] [--seeds 0,1,2,3,7] [--plot DIR]
+                                        [--stripes 4] [--turn 45] [--part halves] [--seeds 0,1,2,3,7]
+                                        [--plot DIR]
 
 ``--keep F`` keeps a seeded random share ``F`` of each sample's returns (the same returns for
 every filter; ``--draw D`` seeds that draw, default 1) before filtering: how each filter holds
 on a sparser survey of the same terrain, as the benchmark's samples not in ``shared/`` are
 (sites 5 and 7: 1-3.5 m spacing). ``--turn DEG`` turns each sample about its centroid by DEG
 degrees about Z first: the survey's outline then cuts the grid at an angle, as a survey not
-aligned with the map's axes does (the scores compare the same returns). ``--part halves`` or
+aligned with the map's axes does (the scores compare the same returns). ``--stripes P`` keeps
+only stripes P/2 m wide every P m, across the axes (x + 0.3 y): a survey whose scan lines lie far
+apart, dense along them and empty between. ``--part halves`` or
 ``--part quarters`` segments each half (west, east, south, north of the median) or quarter of
 each sample alone, a row each: a smaller survey whose edge cuts through buildings, quarries and
 embankments, as the benchmark's other samples are cut from their sites. ``--seeds`` runs the seeded filters (ours and single-plane:
@@ -95,6 +98,9 @@ def main() -> None:
     ap.add_argument("--keep", type=float, default=1.0,
                     help="share of each sample's returns kept (seeded random thinning; default 1: all)")
     ap.add_argument("--draw", type=int, default=1, help="the seed of --keep's thinning draw (default 1)")
+    ap.add_argument("--stripes", type=float, default=0.0, metavar="P",
+                    help="keep only stripes P/2 m wide every P m (at an angle to the axes), as a survey whose "
+                         "scan lines lie far apart (default 0: off)")
     ap.add_argument("--part", choices=PARTS, default="whole",
                     help="segment each sample whole (default), or each of its halves (W, E, S, N of the median) "
                          "or quarters alone, a row each")
@@ -113,6 +119,8 @@ def main() -> None:
         raise SystemExit(f"--keep must be in (0, 1], got {args.keep}")
     if args.draw < 0:
         raise SystemExit(f"--draw must be >= 0, got {args.draw}")
+    if not (np.isfinite(args.stripes) and args.stripes >= 0):
+        raise SystemExit(f"--stripes must be a period >= 0 in metres, got {args.stripes}")
     if not np.isfinite(args.turn):
         raise SystemExit(f"--turn must be a finite angle in degrees, got {args.turn}")
     seeds = _seeds(args.seeds)
@@ -137,6 +145,9 @@ def main() -> None:
             kept = np.random.default_rng(args.draw).choice(len(sample), int(round(len(sample) * args.keep)),
                                                            replace=False)
             sample = sample.subset(np.sort(kept))
+        if args.stripes:
+            along = (sample.points[:, 0] + 0.3 * sample.points[:, 1]) % args.stripes
+            sample = sample.subset(np.flatnonzero(along < args.stripes / 2))
         if args.turn:
             sample = _turned(sample, args.turn)
         for name, cloud in _parts(f.stem, sample, args.part):
