@@ -71,17 +71,6 @@ def _parts(name: str, cloud: PointCloud, part: str) -> list[tuple[str, PointClou
     return [(f"{name}-{k}", cloud.subset(np.flatnonzero(m))) for k, m in masks.items()]
 
 
-def _turned(cloud: PointCloud, degrees: float) -> PointCloud:
-    """``cloud`` turned about its centroid by ``degrees`` about Z (labels kept)."""
-    t = np.radians(degrees)
-    p = cloud.points.copy()
-    c = p[:, :2].mean(axis=0)
-    d = p[:, :2] - c
-    p[:, 0] = c[0] + np.cos(t) * d[:, 0] - np.sin(t) * d[:, 1]
-    p[:, 1] = c[1] + np.sin(t) * d[:, 0] + np.cos(t) * d[:, 1]
-    return PointCloud(points=p, labels=cloud.labels, source=f"{cloud.source} turned {degrees:g} deg")
-
-
 def _seeds(text: str) -> list[int]:
     try:
         seeds = [int(v) for v in text.split(",") if v.strip()]
@@ -149,7 +138,7 @@ def main() -> None:
             along = (sample.points[:, 0] + 0.3 * sample.points[:, 1]) % args.stripes
             sample = sample.subset(np.flatnonzero(along < args.stripes / 2))
         if args.turn:
-            sample = _turned(sample, args.turn)
+            sample = sample.turned(args.turn)
         for name, cloud in _parts(f.stem, sample, args.part):
             cells = []
             for m in modes:
@@ -190,10 +179,10 @@ def main() -> None:
         if rows[m]:
             _print_seeds(m, runs)
     if args.plot is not None:
-        _plot(args.plot, rows, panels, modes[0], args.keep, args.turn)
+        _plot(args.plot, rows, panels, modes[0], args)
 
 
-def _plot(out: Path, rows: dict[str, list[dict]], panels: list, first: str, keep: float, turn: float = 0.0) -> None:
+def _plot(out: Path, rows: dict[str, list[dict]], panels: list, first: str, args: argparse.Namespace) -> None:
     """--plot: the scores chart and the first filter's error maps."""
     from ompl_tactical.plots.segmentation_plot import (
         plot_filter_scores,
@@ -201,7 +190,10 @@ def _plot(out: Path, rows: dict[str, list[dict]], panels: list, first: str, keep
     )
 
     out.mkdir(parents=True, exist_ok=True)
-    thinned = ("" if keep >= 1.0 else f", {keep:g} of the returns kept") + (f", turned {turn:g} deg" if turn else "")
+    thinned = "".join([f", {args.keep:g} of the returns kept" if args.keep < 1.0 else "",
+                       f", stripes every {args.stripes:g} m" if args.stripes else "",
+                       f", turned {args.turn:g} deg" if args.turn else "",
+                       f", {args.part} alone" if args.part != "whole" else ""])
     scores = {m: {e["sample"]: e for e in r} for m, r in rows.items() if r}
     written = []
     if scores:

@@ -545,3 +545,19 @@ def test_degenerate_large_clouds_are_refused(monkeypatch, shape, message):
            "far": np.column_stack([t, t[::-1], np.where(np.arange(len(t)) == 5, 1e300, 0.0)])}[shape]
     with pytest.raises(CloudContentError, match=message):
         prepare_cloud(xyz + 4e6)
+
+
+def test_a_turned_cloud_keeps_its_shape_labels_and_centroid():
+    """`PointCloud.turned`: a rotation about Z through the centroid (counter-clockwise), the labels
+    with their points; 90 deg takes +x to +y."""
+    xyz, labels = _ground()
+    cloud = PointCloud(points=xyz, labels=labels, source="g")
+    turned = cloud.turned(90.0)
+    c = xyz[:, :2].mean(axis=0)
+    assert np.allclose(turned.points[:, :2].mean(axis=0), c)
+    assert np.allclose(turned.points[:, 2], xyz[:, 2]) and np.array_equal(turned.labels, labels)
+    assert np.allclose(turned.points[:, 0] - c[0], -(xyz[:, 1] - c[1]))
+    assert np.allclose(turned.points[:, 1] - c[1], xyz[:, 0] - c[0])
+    d0 = np.linalg.norm(xyz[1:] - xyz[:-1], axis=1)
+    assert np.allclose(np.linalg.norm(cloud.turned(37.0).points[1:] - cloud.turned(37.0).points[:-1], axis=1), d0)
+    assert turned.source == "g turned 90 deg"

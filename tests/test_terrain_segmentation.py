@@ -793,17 +793,6 @@ def test_a_roof_joined_only_to_its_own_top_is_no_landform(ramp):
     assert landform[raised].mean() > 0.99 if ramp else not landform.any()
 
 
-def _turned(cloud: PointCloud, degrees: float) -> PointCloud:
-    """``cloud`` turned about its centroid by ``degrees`` about Z (labels kept)."""
-    t = np.radians(degrees)
-    p = cloud.points.copy()
-    c = p[:, :2].mean(axis=0)
-    d = p[:, :2] - c
-    p[:, 0] = c[0] + np.cos(t) * d[:, 0] - np.sin(t) * d[:, 1]
-    p[:, 1] = c[1] + np.sin(t) * d[:, 0] + np.cos(t) * d[:, 1]
-    return PointCloud(points=p, labels=cloud.labels, source=f"{cloud.source} turned {degrees:g} deg")
-
-
 @pytest.mark.slow
 def test_isprs_samples_turned_off_the_grid_axes():
     """The survey's axes are not the buildings' or the grid's: each sample turned 15, 45 and
@@ -817,7 +806,7 @@ def test_isprs_samples_turned_off_the_grid_axes():
     for degrees in (15, 45, 60):
         totals = {}
         for name in ISPRS_BOUNDS:
-            cloud = _turned(read_cloud(shared_file(f"isprs/{name}.las")), degrees)
+            cloud = read_cloud(shared_file(f"isprs/{name}.las")).turned(degrees)
             totals[name] = filter_test_errors(segment_cloud(cloud), cloud.labels)["total"]
         assert np.mean(list(totals.values())) <= 2.8 and max(totals.values()) <= 5.0, (degrees, totals)
         assert totals["samp42"] <= 2.7, (degrees, totals)

@@ -94,6 +94,18 @@ class PointCloud:
             notes=self.notes, las_header=self.las_header,
         )
 
+    def turned(self, degrees: float) -> PointCloud:
+        """The points and labels turned about their centroid by ``degrees`` about Z (counter-
+        clockwise): the same survey at an angle to the grid's axes. A new frame: the file's
+        offset, units, header and scan poses are not carried over."""
+        t = np.radians(degrees)
+        p = self.points.copy()
+        c = p[:, :2].mean(axis=0)
+        d = p[:, :2] - c
+        p[:, 0] = c[0] + np.cos(t) * d[:, 0] - np.sin(t) * d[:, 1]
+        p[:, 1] = c[1] + np.sin(t) * d[:, 0] + np.cos(t) * d[:, 1]
+        return PointCloud(points=p, labels=self.labels, source=f"{self.source} turned {degrees:g} deg")
+
     def subset(self, mask: np.ndarray) -> PointCloud:
         """The points selected by a boolean mask or index array, same frame."""
         return PointCloud(

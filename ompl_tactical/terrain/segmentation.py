@@ -35,10 +35,11 @@ returns per-point labels (0 terrain, 1 obstacle).
        there is ground that near (so a terrace bench or a bump on an embankment is not).
        No rim of ground around the roof is needed: a roof reaching the map's edge is
        judged on the rim it has (the survey's edge, not the grid's: a survey cut at an angle
-       to the axes leaves empty corners, which count as beyond the edge). *Lower roofs inside higher ones* (a courtyard roof, a
-       recessed section of a large hall) are found the other way round: a piece of the
-       surface enclosed by higher returns along most of its rim, joined to no other ground
-       through steps of at most ``max_step_m``, smaller than ``max_building_m`` across, that
+       to the axes leaves empty corners, which count as beyond the edge). *Lower roofs inside
+       higher ones* (a courtyard roof, a recessed section of a large hall) are found the other
+       way round: a piece of the surface enclosed by higher returns along most of its rim,
+       joined to no other ground through steps of at most ``max_step_m``, smaller than
+       ``max_building_m`` across, that
        stands a storey above the ground filled in under it from the other pieces (a
        courtyard at street level does not). *Landforms* go back to the ground: a raised area of at
        least 1000 m^2 (its cells joined through steps of at most 0.5 m), standing a storey
@@ -354,7 +355,7 @@ class WholeMapSegmenter:
                         self.roof_height_m)
         return terrain
 
-    def _building_floor(self, filled: np.ndarray, cell_m: float, footprint: np.ndarray | None = None) -> np.ndarray:
+    def _building_floor(self, filled: np.ndarray, cell_m: float, footprint: np.ndarray) -> np.ndarray:
         """The lowest surface over square windows as wide as the largest building that lie
         wholly inside the map (an opening); -inf where no such window covers a cell.
 
@@ -376,8 +377,6 @@ class WholeMapSegmenter:
         from scipy import ndimage
 
         half = max(1, int(np.ceil(self.config.max_building_m / 2 / cell_m)))
-        if footprint is None:
-            footprint = np.ones(filled.shape, bool)
         # a survey narrower than the largest building: the widest window that fits in it (the
         # chessboard distance to the outside or the grid's border), not none at all
         room = int(ndimage.distance_transform_cdt(np.pad(footprint, 1), metric="chessboard").max()) - 1
@@ -540,7 +539,7 @@ LANDFORM_JOINED = 0.2
 
 
 def _landforms(filled: np.ndarray, known: np.ndarray, raised: np.ndarray, ground_cells: np.ndarray,
-               c: SegmentationConfig, height_m: float, known_share: float = 1.0, spacing: float = 1.0) -> np.ndarray:
+               c: SegmentationConfig, height_m: float, known_share: float, spacing: float) -> np.ndarray:
     """(ny, nx) bool: raised cells that are terrain: embankments, dikes, mounds.
 
     A component of ``raised`` cells 8-connected through steps of at most :data:`SURFACE_STEP_M`
