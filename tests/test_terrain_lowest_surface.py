@@ -9,6 +9,7 @@ from ompl_tactical.terrain.grid import Grid
 from ompl_tactical.terrain.lowest_surface import (
     cell_minimum,
     fill_push_pull,
+    low_clusters,
     low_outliers,
     progressive_opening,
     shifted,
@@ -142,6 +143,8 @@ def test_shifted():
     a = np.arange(9.0).reshape(3, 3)
     s = shifted(a, 1, -1, -1.0)
     assert s[0, 1] == a[1, 0] and s[2, 0] == -1.0 and s[0, 0] == -1.0
+    # shifted by the grid's size or more (a small map, the cluster rule's 13 m reach): all fill
+    assert (shifted(a, 3, 0, -1.0) == -1.0).all() and (shifted(a, 0, -14, -1.0) == -1.0).all()
 
 
 def _flat_scene(rng, n=40000, size=100.0):
@@ -228,3 +231,76 @@ def test_low_outliers_kernel_is_the_kd_tree_rule(seed, n_low, clump, depth, spac
     finally:
         lowest_surface.KERNEL_MIN_POINTS = default
     assert np.array_equal(trees, kernel)
+
+
+def _cluster_grid(depth: float, width: int, ring: float = 0.0, street: bool = True) -> np.ndarray:
+    """A flat 80 m grid of 1 m cells (height 0) with a ``width`` x ``width`` patch at -``depth``
+    in its middle; ``ring`` > 0 puts a 24 m roof that high around the patch (a light well; the
+    street around the roof 9 m from the well, or no street: ``street`` False, roofs everywhere)."""
+    z = np.zeros((80, 80))
+    if ring:
+        z[28:52, 28:52] = ring
+        if not street:
+            z[:] = ring
+    c = 40 - width // 2
+    z[c:c + width, c:c + width] = -depth if not ring else 0.0
+    return z
+
+
+def test_low_clusters_finds_a_patch_of_lows_and_spares_wells_and_hollows():
+    """A 6 m patch 5 m down in open ground is a cluster (its cells' limit lies between it and the
+    ground); a 1.5 m deep one and a 20 m wide one are terrain (a dip, a hollow); the ground
+    seen through a 6 m light well in a roof, a street at its level within 15 m, is not; the same
+    well with roofs all round is (the rule cannot tell it from multipath)."""
+    flat = np.zeros((80, 80))
+    limit = low_clusters(_cluster_grid(5.0, 6), 1.0, 1.0, flat)
+    patch = np.zeros((80, 80), bool)
+    patch[37:43, 37:43] = True
+    assert np.all(limit[patch] == -5.0 + 1.0) and np.all(np.isneginf(limit[~patch]))
+    assert np.isneginf(low_clusters(_cluster_grid(1.5, 6), 1.0, 1.0, flat)).all()
+    assert np.isneginf(low_clusters(_cluster_grid(5.0, 20), 1.0, 1.0, flat)).all()
+    assert np.isneginf(low_clusters(_cluster_grid(0.0, 6, ring=8.0), 1.0, 1.0, flat)).all()
+    assert np.isfinite(low_clusters(_cluster_grid(0.0, 6, ring=8.0, street=False), 1.0, 1.0, flat)).any()
+
+
+def test_low_clusters_on_a_slope_and_in_a_sparse_grid():
+    """On a 20 % slope (the local grade given) a 6 m deep patch is still found (the slope's own
+    rise over the 13 m the rule looks across, 2.6 m, is allowed for) and the slope is not; with a third of the cells known (a sparse survey: NaN elsewhere) the patch is found
+    from the cells it has."""
+    rows, cols = np.mgrid[0:80, 0:80]
+    slope = 0.2 * cols.astype(float)
+    z = slope.copy()
+    z[37:43, 37:43] -= 6.0
+    grade = np.full(z.shape, 0.2)
+    assert np.isfinite(low_clusters(z, 1.0, 1.0, grade)[37:43, 37:43]).all()
+    assert np.isneginf(low_clusters(slope, 1.0, 1.0, grade)).all()
+    sparse = np.where(np.random.default_rng(0).random(z.shape) < 1 / 3, _cluster_grid(5.0, 6), np.nan)
+    limit = low_clusters(sparse, 1.0, 1.8, np.zeros(z.shape))
+    inside = np.isfinite(sparse[37:43, 37:43])
+    assert np.isfinite(limit[37:43, 37:43][inside]).all() and np.isfinite(limit).sum() == inside.sum()
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), ny=st.integers(3, 60), nx=st.integers(3, 60), empty=st.floats(0.0, 0.7),
+       spacing=st.sampled_from([0.5, 1.0, 2.5]), clusters=st.integers(0, 4))
+def test_low_clusters_kernel_equals_the_shifted_grids(seed, ny, nx, empty, spacing, clusters):
+    """Large grids find their deep cells in one numba pass (CLUSTER_KERNEL_CELLS); the limits are
+    those of the 16 shifted grids, on rough, sloped, gappy grids with pits 1-8 m deep."""
+    import ompl_tactical.terrain.lowest_surface as L
+
+    rng = np.random.default_rng(seed)
+    z = rng.normal(0, 0.2, (ny, nx)) + rng.uniform(-0.3, 0.3) * np.arange(nx)[None, :]
+    for _ in range(clusters):
+        r, c, w = rng.integers(0, ny), rng.integers(0, nx), rng.integers(1, 8)
+        z[r:r + w, c:c + w] -= rng.uniform(1.0, 8.0)
+    z[rng.random((ny, nx)) < empty] = np.nan
+    grade = np.abs(rng.normal(0.1, 0.1, (ny, nx)))
+    default = L.CLUSTER_KERNEL_CELLS
+    try:
+        got = []
+        for k in (10**12, 1):
+            L.CLUSTER_KERNEL_CELLS = k
+            got.append(low_clusters(z, 1.0, spacing, grade))
+    finally:
+        L.CLUSTER_KERNEL_CELLS = default
+    assert np.array_equal(got[0], got[1])

@@ -159,11 +159,47 @@ def test_a_break_inside_one_component_does_not_make_it_a_plateau():
     steps = np.concatenate([np.zeros(n - 1), np.full(len(inner), 2.0), [2.0]])
     raised = raised_components(pairs, steps, 1.5, n + 1, 10_000)
     assert not raised.any()
-    # a real plateau is still found: the same 100 nodes standing above 12 separate low nodes
+    # a real plateau is still found: the same 100 nodes standing above 12 low nodes of the ground
+    # (joined into one component beside it: a plateau stands above more than pits)
     low = np.column_stack([np.arange(0, 96, 8), n + 1 + np.arange(12)])
-    raised = raised_components(np.vstack([chain, low]), np.concatenate([np.zeros(n - 1), np.full(12, 2.0)]), 1.5,
-                               n + 13, 10_000)
+    ground = np.column_stack([n + 1 + np.arange(11), n + 2 + np.arange(11)])
+    raised = raised_components(np.vstack([chain, low, ground]),
+                               np.concatenate([np.zeros(n - 1), np.full(12, 2.0), np.zeros(11)]), 1.5, n + 13, 10_000)
     assert raised[:n].all() and not raised[n:].any()
+
+
+def test_a_component_standing_above_pits_only_is_no_plateau():
+    """The wide ground of a map smaller than the largest building, with patches of low returns
+    in it, stands above them all round: counted, those breaks made it a plateau (an ISPRS sample
+    with 20 clusters of low returns: 94 % of its ground rejected). A plateau must stand above
+    something PLATEAU_BASE of its size or more (the ground beside a roof); the same breaks into
+    one low component that large still make it one."""
+    from ompl_tactical.terrain.ground_surface import PLATEAU_BASE, raised_components
+
+    n = 1200
+    chain = np.column_stack([np.arange(n - 1), np.arange(1, n)])  # the ground: one component
+    low = np.column_stack([np.arange(0, 1200, 25), n + np.arange(48)])  # 48 lone low nodes (pits) in it
+    steps = np.concatenate([np.zeros(n - 1), np.full(48, 2.0)])
+    assert not raised_components(np.vstack([chain, low]), steps, 1.5, n + 48, 10_000).any()
+    # the 48 low nodes joined into one component of 60 (the ground beside a roof): a plateau
+    extra = int(np.ceil(PLATEAU_BASE * n)) - 48
+    base = np.column_stack([n + np.arange(47 + extra), n + 1 + np.arange(47 + extra)])
+    pairs = np.vstack([chain, low, base])
+    raised = raised_components(pairs, np.concatenate([steps, np.zeros(len(base))]), 1.5, n + 48 + extra, 10_000)
+    assert raised[:n].all() and not raised[n:].any()
+
+
+def test_a_small_maps_ground_with_low_clusters_stays_ground():
+    """A flat 90 m map (smaller than the largest building) with clusters of low returns in its
+    ground, whole-map segmentation: the clusters are objects, the ground is ground."""
+    from ompl_tactical.terrain import filter_test_errors
+    from ompl_tactical.world.airborne import with_low_clusters
+
+    cloud = with_low_clusters(airborne_scene("flat", seed=2, size_m=90.0), 12, seed=3, returns=20)
+    labels = segment_cloud(cloud)
+    e = filter_test_errors(labels, cloud.labels)
+    lows = slice(len(cloud) - 12 * 20, None)
+    assert e["type_i"] <= 1.0 and np.mean(labels[lows] == 1) >= 0.9, e
 
 
 @settings(max_examples=40, deadline=None)
@@ -219,8 +255,8 @@ def test_feet_kernel_equals_the_numpy_rule(seed, n, cell, min_points):
 
 
 # total error % per ISPRS sample (Sithole & Vosselman 2004), with a margin over what the
-# defaults reach (README: 2.89 / 1.31 / 2.55 / 2.43 / 4.09 / 0.90, mean 2.36; with RANSAC seeds
-# 1-7 up to 2.93 / 1.41 / 2.88 / 2.68 / 4.09 / 0.98)
+# defaults reach (README: 2.87 / 1.31 / 2.55 / 1.44 / 4.11 / 0.90, mean 2.20; with RANSAC seeds
+# 1, 2, 3 and 7 up to 2.90 / 1.41 / 2.88 / 1.52 / 4.11 / 0.96)
 ISPRS_BOUNDS = {"samp12": 3.4, "samp21": 1.8, "samp31": 3.2, "samp42": 3.0, "samp53": 4.6, "samp61": 1.4}
 
 
@@ -292,6 +328,24 @@ def test_a_sparse_surveys_roof_is_no_landform(name, keep, thinning, ransac, boun
     cloud = _thinned(name, keep, thinning)
     e = filter_test_errors(segment_cloud(cloud, seed=ransac), cloud.labels)
     assert e["total"] <= bound, e
+
+
+@pytest.mark.parametrize("clusters, bound", [(8, 3.2), (20, 4.0)])
+def test_isprs_samples_with_clusters_of_low_returns(clusters, bound):
+    """Multipath in patches (`benchmarks/ground_filters.py --low-clusters N`: clusters of 30 low
+    returns, 3-15 m down, seed 1) on the six samples. Before the cluster rule and the holes rule,
+    the mean went from 2.20 % to 14.28 % (8 clusters) and 18.91 % (20), samp21 to 69-74 %: its
+    ground, smaller than the largest building, stood above the clusters all round and came out a
+    plateau. Measured now: 2.61 % and 3.23 %, worst 4.70 % and 5.44 % (samp53); SMRF 4.54 %
+    and 9.99 %."""
+    from ompl_tactical.terrain import filter_test_errors
+    from ompl_tactical.world.airborne import with_low_clusters
+
+    totals = {}
+    for name in ISPRS_BOUNDS:
+        cloud = with_low_clusters(read_cloud(shared_file(f"isprs/{name}.las")), clusters, seed=1)
+        totals[name] = filter_test_errors(segment_cloud(cloud), cloud.labels)["total"]
+    assert max(totals.values()) <= 7.0 and np.mean(list(totals.values())) <= bound, totals
 
 
 @pytest.mark.slow

@@ -1,7 +1,12 @@
+import dataclasses
+
 import numpy as np
+import pytest
 
 from ompl_tactical.config import WorldConfig
+from ompl_tactical.errors import ConfigError
 from ompl_tactical.world import build_world, sense_world, survey_poses
+from ompl_tactical.world.airborne import airborne_scene, with_low_clusters
 
 
 def test_goal_is_offset_as_in_section_v():
@@ -52,3 +57,25 @@ def test_sensed_cloud_density_falls_with_range_and_keeps_labels(builtin):
     t = cloud.labels == 0
     dz = cloud.points[t, 2] - world.relief.height(cloud.points[t, 0], cloud.points[t, 1])
     assert np.percentile(np.abs(dz), 99) < 0.3
+
+
+def test_low_clusters_are_seeded_low_objects():
+    """`with_low_clusters`: count x returns new returns, labelled objects, 3-15 m (the default)
+    below the ground near them, within 4 m of a centre each; the same seed, the same returns;
+    refused without labelled ground, with scans, or with a negative count."""
+    base = airborne_scene("flat", seed=1, size_m=60.0)
+    out = with_low_clusters(base, 5, seed=2, returns=20)
+    n = len(base)
+    assert len(out) == n + 100 and np.array_equal(out.points[:n], base.points)
+    assert (out.labels[n:] == 1).all() and np.array_equal(out.labels[:n], base.labels)
+    low = out.points[n:].reshape(5, 20, 3)
+    assert (np.ptp(low[:, :, :2], axis=1) <= 8.0).all()
+    assert (low[:, :, 2] < -2.0).all() and (low[:, :, 2] > -16.5).all()  # flat ground at ~0
+    assert np.array_equal(with_low_clusters(base, 5, seed=2, returns=20).points, out.points)
+    assert not np.array_equal(with_low_clusters(base, 5, seed=3, returns=20).points, out.points)
+    with pytest.raises(ConfigError, match="no labelled ground"):
+        with_low_clusters(dataclasses.replace(base, labels=None), 1)
+    with pytest.raises(ConfigError, match="has scans"):
+        with_low_clusters(dataclasses.replace(base, scan_ids=np.zeros(n, np.int32)), 1)
+    with pytest.raises(ConfigError, match="`count` must be >= 0"):
+        with_low_clusters(base, -1)

@@ -498,3 +498,36 @@ def crest_returns(cand, pts, order, starts, counts, ox, oy, cell, ny, nx, reach,
                 b = (cyz * cxx - cxz * cxy) / det
                 ok = abs(mz - a * mx - b * my) <= threshold  # the plane's height at the return
         out[j] = ok
+
+
+@njit(cache=True, nogil=True)
+def deep_cells(zmin, low, dys, dxs, min_seen, depth):  # pragma: no cover (JIT)
+    """:func:`~ompl_tactical.terrain.lowest_surface.low_clusters`' deep cells in one pass, no
+    grid temporaries: each known cell of ``zmin`` (finite) whose value lies ``depth`` or more
+    below the third lowest of ``low`` read at the offsets (``dys``, ``dxs``; inf outside the
+    grid), where at least ``min_seen`` of those are finite."""
+    ny, nx = zmin.shape
+    out = np.zeros((ny, nx), np.bool_)
+    for r in range(ny):
+        for c in range(nx):
+            z = zmin[r, c]
+            if not math.isfinite(z):
+                continue
+            a = b = t = np.inf  # the three lowest, ascending
+            seen = 0
+            for k in range(dys.shape[0]):
+                rr = r + dys[k]
+                cc = c + dxs[k]
+                if rr < 0 or rr >= ny or cc < 0 or cc >= nx:
+                    continue
+                v = low[rr, cc]
+                if math.isfinite(v):
+                    seen += 1
+                if v < a:
+                    a, b, t = v, a, b
+                elif v < b:
+                    b, t = v, b
+                elif v < t:
+                    t = v
+            out[r, c] = seen >= min_seen and z <= t - depth
+    return out

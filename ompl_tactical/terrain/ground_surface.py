@@ -135,6 +135,11 @@ class GroundSurface:
         return ndimage.map_coordinates(z, [f[:, 1], f[:, 0]], order=1, mode="nearest")
 
 
+#: A plateau stands above the ground, not only above pits: the largest component it stands above
+#: has at least this share of its nodes.
+PLATEAU_BASE = 0.05
+
+
 def raised_components(pairs: np.ndarray, steps: np.ndarray, max_step: float, n_nodes: int,
                       max_nodes: int, known_share: float = 1.0) -> np.ndarray:
     """Nodes of raised plateaus, from the height steps between neighbouring nodes.
@@ -183,7 +188,9 @@ def _raised(comp: np.ndarray, n_comp: int, in_pairs: np.ndarray, high: np.ndarra
         live = ~raised[high] & ~raised[low]
         above = np.bincount(high[live], minlength=n_comp)
         below = np.bincount(low[live], minlength=n_comp)
-        new = small & ~raised & (above > below) & (above >= np.sqrt(size))
+        base = np.zeros(n_comp, np.int64)  # the largest component each stands above
+        np.maximum.at(base, high[live], size[low[live]])
+        new = small & ~raised & (above > below) & (above >= np.sqrt(size)) & (base >= PLATEAU_BASE * size)
         if not new.any():
             break
         raised |= new

@@ -16,7 +16,10 @@ opening, Pingel et al. 2013's SMRF), on a grid of cell minima:
   cell is an object when an opening lowers it by more than ``slope * r`` (a slope of
   terrain the window can hold does not exceed that; a roof, a crown or a car does);
 * :func:`low_outliers`: isolated returns far below everything around them (multipath,
-  which a minimum surface would otherwise take as the ground).
+  which a minimum surface would otherwise take as the ground);
+* :func:`low_clusters`: returns that lie together, a small patch of them, far below all the
+  cells around and below no ground within 15 m (clusters of multipath under glass or water,
+  which vouch for each other in :func:`low_outliers`' tests).
 """
 
 from __future__ import annotations
@@ -29,7 +32,22 @@ from .grid import KERNEL_MIN_POINTS, Grid
 #: (``map_coordinates``' values bit for bit; 81 -> 13 ms at 1000 x 1000 cells; smaller grids need no numba)
 UPSAMPLE_KERNEL_CELLS = 100_000
 
-__all__ = ["cell_minimum", "fill_push_pull", "progressive_opening", "opening_grade", "low_outliers", "shifted"]
+__all__ = ["cell_minimum", "fill_push_pull", "progressive_opening", "opening_grade", "low_outliers", "low_clusters",
+           "shifted"]
+
+#: :func:`low_clusters`: a patch of at least this many deep cells ...
+LOW_CLUSTER_MIN_CELLS = 3
+#: ... at most this wide (deep: below the cells this far away in most directions) ...
+LOW_CLUSTER_M = 12.0
+#: ... by at least this much, as below 90 % of the known cells around it ...
+LOW_CLUSTER_DEPTH_M = 2.0
+#: ... with fewer than LOW_CLUSTER_VOUCH of the known cells within this reach as low (allowing for
+#: the slope) is a cluster of low outliers.
+LOW_CLUSTER_REACH_M = 15.0
+LOW_CLUSTER_VOUCH = 0.02
+#: From this many cells :func:`low_clusters` finds its deep cells with a numba kernel (the same
+#: cells; 0.15 s -> ms on a 1 km map's grid), below with 16 shifted grids (no numba import).
+CLUSTER_KERNEL_CELLS = 250_000
 
 
 def cell_minimum(z: np.ndarray, flat: np.ndarray, size: int, mask: np.ndarray | None = None) -> np.ndarray:
@@ -174,6 +192,8 @@ def shifted(arr: np.ndarray, dy: int, dx: int, fill: float) -> np.ndarray:
     """out[i, j] = arr[i + dy, j + dx], ``fill`` outside the grid."""
     out = np.full(arr.shape, fill, dtype=arr.dtype)
     ny, nx = arr.shape
+    if abs(dy) >= ny or abs(dx) >= nx:  # shifted off the grid: all fill
+        return out
     out[max(0, -dy):ny - max(0, dy), max(0, -dx):nx - max(0, dx)] = \
         arr[max(0, dy):ny - max(0, -dy), max(0, dx):nx - max(0, -dx)]
     return out
@@ -275,4 +295,92 @@ def low_outliers(pts: np.ndarray, z_centred: np.ndarray, flat: np.ndarray, grid:
 
         share = np.array([vouching(i, nb) for i, nb in zip(cand, map(np.asarray, neighbours))])
     out[cand[share < 0.02]] = True
+    return out
+
+
+def low_clusters(zmin: np.ndarray, cell_m: float, spacing_m: float, grade: np.ndarray) -> np.ndarray:
+    """(ny, nx) float: per cell, the height (on ``zmin``'s scale) below which its returns are a
+    *cluster of low outliers*; -inf where none is.
+
+    Multipath returns under glass roofs or over water often come in clusters (tens of returns a
+    few metres across, several metres below the ground), which :func:`low_outliers` keeps: each
+    has company near its height. Left in, a cluster is the lowest surface there and takes the
+    ground around it down with it (the six ISPRS samples with 20 clusters of 30 returns, 3-15 m
+    down: 18.9 % mean total error, 2.20 % without them). A cell is *deep* when its lowest return
+    (``zmin``) lies :data:`LOW_CLUSTER_DEPTH_M` below the third lowest of the known cells
+    (within a point spacing) :data:`LOW_CLUSTER_M` away in 16 directions: from any cell of a
+    patch that narrow those lie outside it, and on a slope the lowest of them are downhill, so
+    a slope is never deep. Deep cells joined across gaps of about a point spacing are a
+    cluster when there are at least :data:`LOW_CLUSTER_MIN_CELLS` of them (lone lows are
+    :func:`low_outliers`'), at most :data:`LOW_CLUSTER_M` across (an area would depend on the
+    survey's density, and a cluster is often denser), 90 % of the known cells around them stand
+    that depth above their highest, and fewer than :data:`LOW_CLUSTER_VOUCH` of the known cells
+    within :data:`LOW_CLUSTER_REACH_M` lie as low, once raised by the local ground's fall to them
+    (``grade``, rise over run) and counting another cluster's cells only near this one's height:
+    the ground seen through a light well in a roof has a street at its level nearby, as in
+    :func:`low_outliers`' third test. A cluster's cells return the height half that depth above
+    its highest cell: their returns below it are the cluster.
+    """
+    from scipy import ndimage
+
+    out = np.full(zmin.shape, -np.inf)
+    known = np.isfinite(zmin)
+    if known.sum() < 9:
+        return out
+    half = max(1, int(np.ceil(spacing_m / cell_m)))
+    # the lowest known cell about a point spacing around each cell (inf where none), read at
+    # LOW_CLUSTER_M in 16 directions (from a cell of a patch that narrow, outside it); the third
+    # lowest of them, so that two other clusters in its way do not hide a cluster
+    low = ndimage.minimum_filter(np.where(known, zmin, np.inf), size=2 * half + 1, mode="constant", cval=np.inf)
+    reach_m = LOW_CLUSTER_M + cell_m
+    angles = np.arange(16) * np.pi / 8
+    dys = np.round(reach_m * np.sin(angles) / cell_m).astype(np.int64)
+    dxs = np.round(reach_m * np.cos(angles) / cell_m).astype(np.int64)
+    if zmin.size >= CLUSTER_KERNEL_CELLS:  # one numba pass, no 16 shifted grids
+        from ._segmentation_kernels import deep_cells
+
+        deep = deep_cells(np.ascontiguousarray(zmin, np.float64), low, dys, dxs, 8, LOW_CLUSTER_DEPTH_M)
+    else:
+        lows = [np.full(zmin.shape, np.inf) for _ in range(3)]  # the three lowest so far, ascending
+        seen = np.zeros(zmin.shape, np.int8)
+        for dy, dx in zip(dys, dxs):
+            there = shifted(low, int(dy), int(dx), np.inf)
+            seen += np.isfinite(there)
+            for rank in lows:
+                up = np.maximum(rank, there)
+                np.minimum(rank, there, out=rank)
+                there = up
+        deep = known & (seen >= 8) & (zmin <= lows[2] - LOW_CLUSTER_DEPTH_M)
+        del lows, seen
+    del low
+    if not deep.any():
+        return out
+    square = np.ones((2 * half + 1, 2 * half + 1), bool)
+    patches, n = ndimage.label(ndimage.binary_dilation(deep, structure=square), structure=np.ones((3, 3), bool))
+    reach = int(np.ceil(LOW_CLUSTER_REACH_M / cell_m))
+    max_cells = LOW_CLUSTER_M / cell_m
+    for k, sl in enumerate(ndimage.find_objects(patches), start=1):
+        if sl is None:
+            continue
+        win = tuple(slice(max(s.start - reach, 0), min(s.stop + reach, m)) for s, m in zip(sl, zmin.shape))
+        patch = patches[win] == k
+        mine = patch & deep[win]
+        rows, cols = np.nonzero(mine)
+        # lone lows are low_outliers' (its tests look at each return's company); across, whatever the density
+        if len(rows) < LOW_CLUSTER_MIN_CELLS or max(np.ptp(rows), np.ptp(cols)) + 1 > max_cells:
+            continue
+        z = zmin[win]
+        level = float(z[mine].max())
+        ring = ndimage.binary_dilation(patch, structure=square) & ~patch & known[win]
+        if not ring.any() or np.mean(z[ring] >= level + LOW_CLUSTER_DEPTH_M) < 0.9:
+            continue
+        distance = ndimage.distance_transform_edt(~patch) * cell_m
+        around = known[win] & ~patch & ~ring & (distance <= LOW_CLUSTER_REACH_M)
+        # another patch's cells vouch for this one only near its height (clusters lie at all depths)
+        around &= ~deep[win] | (np.abs(z - level) <= LOW_CLUSTER_DEPTH_M)
+        rise = float(np.mean(grade[win][mine]))
+        # a cell downhill is lower by the slope's fall over the distance, not a lower surface
+        if np.mean(z[around] + rise * distance[around] <= level + LOW_CLUSTER_DEPTH_M) >= LOW_CLUSTER_VOUCH:
+            continue
+        out[win][mine] = level + 0.5 * LOW_CLUSTER_DEPTH_M
     return out

@@ -94,6 +94,7 @@ from .ground_surface import GroundSurface
 from .lowest_surface import (
     cell_minimum,
     fill_push_pull,
+    low_clusters,
     low_outliers,
     opening_grade,
 )
@@ -232,11 +233,18 @@ class WholeMapSegmenter:
                     break
                 usable &= ~found
                 zmin = cell_minimum(z_centred, cell_of_point, grid.size, usable)
+        # the tiles' ground slope at every cell: steps between cells are measured from it (stage 3)
+        gradient = _cell_gradient(planes, tiles, grid)
+        if c.low_outlier_m > 0:  # clusters of lows, which vouch for each other above
+            below = low_clusters(zmin.reshape(grid.shape), c.cell_m, spacing, np.hypot(*gradient)).reshape(-1)
+            if np.isfinite(below).any():
+                idx = np.flatnonzero(np.isfinite(below)[cell_of_point] & usable)
+                usable[idx[z_centred[idx] <= below[cell_of_point[idx]]]] = False
+                zmin = cell_minimum(z_centred, cell_of_point, grid.size, usable)
+            del below
         zmin = zmin.reshape(grid.shape)
         del z_centred
         release_freed_memory()
-        # the tiles' ground slope at every cell: steps between cells are measured from it (stage 3)
-        gradient = _cell_gradient(planes, tiles, grid)
         dem = self._ground_surface(zmin, lo, spacing, gradient)
         release_freed_memory()  # the surface's grid temporaries (where glibc keeps freed blocks)
         terrain = self._classify(pts, dem, lo, grid, cell_of_point, usable, spacing, hi)

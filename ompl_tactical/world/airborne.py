@@ -33,6 +33,7 @@ Kinds (relief, then obstacle mix):
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 import numpy as np
@@ -40,7 +41,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..pointcloud.cloud import OBSTACLE, TERRAIN, PointCloud
 
-__all__ = ["AIRBORNE_KINDS", "airborne_scene"]
+__all__ = ["AIRBORNE_KINDS", "airborne_scene", "with_low_clusters"]
 
 AIRBORNE_KINDS = ("flat", "ridge", "bowl", "hills", "city", "park", "bridge", "patchy", "terraces", "steep",
                   "outliers", "sparse", "mall", "hillside")
@@ -237,3 +238,38 @@ def airborne_scene(kind: str = "city", seed: int = 0, size_m: float = 160.0,
         labels = np.concatenate([labels, np.full(k, OBSTACLE, np.int8)])
     pts[:, 2] += rng.normal(0, noise_m, len(pts))
     return PointCloud(points=pts, labels=labels, source=f"airborne:{kind}:{seed}")
+
+
+def with_low_clusters(cloud: PointCloud, count: int, seed: int = 1, returns: int = 30,
+                      depth_m: tuple[float, float] = (3.0, 15.0)) -> PointCloud:
+    """``cloud`` with ``count`` clusters of low returns added, labelled objects: multipath under
+    glass or over water, which comes in patches rather than alone. Each cluster is ``returns``
+    returns spread uniformly over a disc of radius 1.5-4 m around a ground return drawn at
+    random, each ``depth_m`` (one draw per cluster, then 0.3 m of noise) below the ground return
+    nearest it. ``cloud`` needs labels and ground (0) returns; the same ``seed``, the same
+    clusters."""
+    from scipy.spatial import cKDTree
+
+    if cloud.labels is None or not np.any(cloud.labels == TERRAIN):
+        raise ConfigError(f"{cloud.source}: low clusters go below ground returns; the cloud has no labelled ground")
+    if cloud.scan_ids is not None:
+        raise ConfigError(f"{cloud.source}: low clusters are added to airborne clouds; this one has scans")
+    if count < 0 or returns < 1:
+        raise ConfigError(f"`count` must be >= 0 and `returns` >= 1, got {count} and {returns}")
+    rng = np.random.default_rng(seed)
+    ground = cloud.points[cloud.labels == TERRAIN]
+    tree = cKDTree(ground[:, :2])
+    added = []
+    for _ in range(count):
+        centre = ground[rng.integers(len(ground)), :2]
+        radius = rng.uniform(1.5, 4.0)
+        angle = rng.uniform(0.0, 2.0 * np.pi, returns)
+        r = radius * np.sqrt(rng.uniform(0.0, 1.0, returns))
+        xy = centre + np.column_stack([r * np.cos(angle), r * np.sin(angle)])
+        _, nearest = tree.query(xy)
+        z = ground[nearest, 2] - rng.uniform(*depth_m) + rng.normal(0.0, 0.3, returns)
+        added.append(np.column_stack([xy, z]))
+    low = np.vstack(added) if added else np.empty((0, 3))
+    return dataclasses.replace(cloud, points=np.vstack([cloud.points, low]),
+                               labels=np.concatenate([cloud.labels, np.full(len(low), OBSTACLE, cloud.labels.dtype)]),
+                               source=f"{cloud.source}+{count} low clusters")
