@@ -12,7 +12,7 @@ samples have not: it is listed as n/a. Filters whose package is missing are skip
 
     python benchmarks/ground_filters.py [--modes whole-map,smrf,csf,single-plane] [--keep 0.5 [--draw 2]]
                                         [--stripes 4] [--turn 45] [--part halves] [--low-clusters 8]
-                                        [--seeds 0,1,2,3,7] [--plot DIR]
+                                        [--gaps 8] [--seeds 0,1,2,3,7] [--plot DIR]
 
 ``--keep F`` keeps a seeded random share ``F`` of each sample's returns (the same returns for
 every filter; ``--draw D`` seeds that draw, default 1) before filtering: how each filter holds
@@ -27,7 +27,9 @@ each sample alone, a row each: a smaller survey whose edge cuts through building
 embankments, as the benchmark's other samples are cut from their sites. ``--low-clusters N``
 adds N clusters of 30 low returns, 3-15 m below the ground, 1.5-4 m in radius (seeded by
 ``--draw``; objects in the scores) to each sample: multipath that comes in patches
-(:func:`~ompl_tactical.world.airborne.with_low_clusters`). ``--seeds`` runs the seeded filters (ours and single-plane:
+(:func:`~ompl_tactical.world.airborne.with_low_clusters`). ``--gaps N`` cuts N data gaps into
+each sample, discs of 5-12 m radius with no returns (water, dark roofs; seeded by ``--draw``;
+:func:`~ompl_tactical.world.airborne.with_data_gaps`). ``--seeds`` runs the seeded filters (ours and single-plane:
 RANSAC) once per seed and prints, after the first seed's table, each seed's means and each
 sample's range over the seeds (SMRF and CSF draw nothing: run once). ``--plot DIR`` writes
 ``DIR/ground_filters.png`` (each filter's total error and kappa per sample and their means, the
@@ -47,7 +49,7 @@ from ompl_tactical.config import SegmentationConfig
 from ompl_tactical.errors import SegmentationError
 from ompl_tactical.pointcloud import PointCloud, read_cloud
 from ompl_tactical.terrain import filter_test_errors, segment_cloud
-from ompl_tactical.world.airborne import with_low_clusters
+from ompl_tactical.world.airborne import with_data_gaps, with_low_clusters
 
 ISPRS = Path(__file__).resolve().parents[2] / "shared" / "data" / "isprs"
 MODES = ("whole-map", "whole-map+bridges", "smrf", "csf", "single-plane")
@@ -91,7 +93,7 @@ def main() -> None:
     ap.add_argument("--keep", type=float, default=1.0,
                     help="share of each sample's returns kept (seeded random thinning; default 1: all)")
     ap.add_argument("--draw", type=int, default=1,
-                    help="the seed of --keep's thinning draw and of --low-clusters (default 1)")
+                    help="the seed of --keep's thinning draw, of --low-clusters and --gaps (default 1)")
     ap.add_argument("--stripes", type=float, default=0.0, metavar="P",
                     help="keep only stripes P/2 m wide every P m (at an angle to the axes), as a survey whose "
                          "scan lines lie far apart (default 0: off)")
@@ -101,6 +103,9 @@ def main() -> None:
     ap.add_argument("--low-clusters", type=int, default=0, metavar="N",
                     help="add N clusters of 30 low returns 3-15 m below the ground to each sample, seeded by "
                          "--draw (multipath in patches; default 0)")
+    ap.add_argument("--gaps", type=int, default=0, metavar="N",
+                    help="cut N data gaps (discs of 5-12 m with no returns) into each sample, seeded by --draw "
+                         "(default 0)")
     ap.add_argument("--turn", type=float, default=0.0, metavar="DEG",
                     help="turn each sample about its centroid by DEG degrees about Z first (default 0)")
     ap.add_argument("--seeds", default="0",
@@ -118,6 +123,8 @@ def main() -> None:
         raise SystemExit(f"--draw must be >= 0, got {args.draw}")
     if not (np.isfinite(args.stripes) and args.stripes >= 0):
         raise SystemExit(f"--stripes must be a period >= 0 in metres, got {args.stripes}")
+    if args.gaps < 0:
+        raise SystemExit(f"--gaps must be a count >= 0, got {args.gaps}")
     if args.low_clusters < 0:
         raise SystemExit(f"--low-clusters must be a count >= 0, got {args.low_clusters}")
     if not np.isfinite(args.turn):
@@ -147,6 +154,8 @@ def main() -> None:
         if args.stripes:
             along = (sample.points[:, 0] + 0.3 * sample.points[:, 1]) % args.stripes
             sample = sample.subset(np.flatnonzero(along < args.stripes / 2))
+        if args.gaps:
+            sample = with_data_gaps(sample, args.gaps, seed=args.draw)
         if args.low_clusters:
             sample = with_low_clusters(sample, args.low_clusters, seed=args.draw)
         if args.turn:
@@ -205,6 +214,7 @@ def _plot(out: Path, rows: dict[str, list[dict]], panels: list, first: str, args
     thinned = "".join([f", {args.keep:g} of the returns kept" if args.keep < 1.0 else "",
                        f", stripes every {args.stripes:g} m" if args.stripes else "",
                        f", {args.low_clusters} low clusters" if args.low_clusters else "",
+                       f", {args.gaps} data gaps" if args.gaps else "",
                        f", turned {args.turn:g} deg" if args.turn else "",
                        f", {args.part} alone" if args.part != "whole" else ""])
     scores = {m: {e["sample"]: e for e in r} for m, r in rows.items() if r}

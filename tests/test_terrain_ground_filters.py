@@ -112,6 +112,7 @@ def test_adapter_config_is_validated():
     (["--turn", "nan"], "--turn must be a finite angle in degrees, got nan"),
     (["--stripes", "-1"], "--stripes must be a period >= 0 in metres, got -1.0"),
     (["--low-clusters", "-2"], "--low-clusters must be a count >= 0, got -2"),
+    (["--gaps", "-1"], "--gaps must be a count >= 0, got -1"),
 ])
 def test_the_ground_filter_benchmark_refuses_bad_arguments(args, message):
     """`benchmarks/ground_filters.py` names the bad option and value in one line, before it reads

@@ -6,7 +6,11 @@ import pytest
 from ompl_tactical.config import WorldConfig
 from ompl_tactical.errors import ConfigError
 from ompl_tactical.world import build_world, sense_world, survey_poses
-from ompl_tactical.world.airborne import airborne_scene, with_low_clusters
+from ompl_tactical.world.airborne import (
+    airborne_scene,
+    with_data_gaps,
+    with_low_clusters,
+)
 
 
 def test_goal_is_offset_as_in_section_v():
@@ -79,3 +83,27 @@ def test_low_clusters_are_seeded_low_objects():
         with_low_clusters(dataclasses.replace(base, scan_ids=np.zeros(n, np.int32)), 1)
     with pytest.raises(ConfigError, match="`count` must be >= 0"):
         with_low_clusters(base, -1)
+
+
+def test_data_gaps_are_seeded_discs_without_returns():
+    """`with_data_gaps`: every return within a gap's radius of its centre goes, the others stay
+    (labels with them); the same seed, the same gaps; a bad radius is refused."""
+    base = airborne_scene("city", seed=1, size_m=80.0)
+    out = with_data_gaps(base, 3, seed=4, radius_m=(6.0, 6.0))
+    gone = len(base) - len(out)
+    assert 0 < gone < 0.5 * len(base) and out.labels is not None and len(out.labels) == len(out)
+    kept = {tuple(p) for p in out.points.round(6)}
+    lost = np.array([p for p in base.points.round(6) if tuple(p) not in kept])
+    assert len(lost) == gone
+    # the lost returns form at most 3 patches (returns within 2 m joined), each at most a 12 m disc across
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    pairs = cKDTree(lost[:, :2]).query_pairs(2.0, output_type="ndarray")
+    n, patch = connected_components(coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])),
+                                               shape=(len(lost), len(lost))), directed=False)
+    assert n <= 3 and all(np.ptp(lost[patch == k, :2], axis=0).max() <= 12.0 for k in range(n))
+    assert np.array_equal(with_data_gaps(base, 3, seed=4, radius_m=(6.0, 6.0)).points, out.points)
+    with pytest.raises(ConfigError, match="`radius_m` 0 < low <= high"):
+        with_data_gaps(base, 1, radius_m=(3.0, 1.0))

@@ -41,7 +41,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..pointcloud.cloud import OBSTACLE, TERRAIN, PointCloud
 
-__all__ = ["AIRBORNE_KINDS", "airborne_scene", "with_low_clusters"]
+__all__ = ["AIRBORNE_KINDS", "airborne_scene", "with_data_gaps", "with_low_clusters"]
 
 AIRBORNE_KINDS = ("flat", "ridge", "bowl", "hills", "city", "park", "bridge", "patchy", "terraces", "steep",
                   "outliers", "sparse", "mall", "hillside")
@@ -273,3 +273,21 @@ def with_low_clusters(cloud: PointCloud, count: int, seed: int = 1, returns: int
     return dataclasses.replace(cloud, points=np.vstack([cloud.points, low]),
                                labels=np.concatenate([cloud.labels, np.full(len(low), OBSTACLE, cloud.labels.dtype)]),
                                source=f"{cloud.source}+{count} low clusters")
+
+
+def with_data_gaps(cloud: PointCloud, count: int, seed: int = 1,
+                   radius_m: tuple[float, float] = (5.0, 12.0)) -> PointCloud:
+    """``cloud`` with ``count`` data gaps cut into it: discs with no returns, as water, wet or
+    dark roofs and shadows leave in a survey. Each is centred on a return drawn at random, its
+    radius drawn from ``radius_m``; every return inside goes, whatever it is. The same ``seed``,
+    the same gaps."""
+    if count < 0 or not 0 < radius_m[0] <= radius_m[1]:
+        raise ConfigError(f"`count` must be >= 0 and `radius_m` 0 < low <= high, got {count} and {radius_m}")
+    rng = np.random.default_rng(seed)
+    xy = cloud.points[:, :2]
+    keep = np.ones(len(cloud), bool)
+    for _ in range(count):
+        centre = xy[rng.integers(len(cloud))]
+        keep &= np.hypot(xy[:, 0] - centre[0], xy[:, 1] - centre[1]) > rng.uniform(*radius_m)
+    out = cloud.subset(np.flatnonzero(keep))
+    return dataclasses.replace(out, source=f"{cloud.source}+{count} gaps")
