@@ -87,7 +87,7 @@ def test_low_clusters_are_seeded_low_objects():
 
 def test_data_gaps_are_seeded_discs_without_returns():
     """`with_data_gaps`: every return within a gap's radius of its centre goes, the others stay
-    (labels with them); the same seed, the same gaps; a bad radius is refused."""
+    (labels with them); the same seed, the same gaps; a bad radius or count is refused."""
     base = airborne_scene("city", seed=1, size_m=80.0)
     out = with_data_gaps(base, 3, seed=4, radius_m=(6.0, 6.0))
     gone = len(base) - len(out)
@@ -107,3 +107,5 @@ def test_data_gaps_are_seeded_discs_without_returns():
     assert np.array_equal(with_data_gaps(base, 3, seed=4, radius_m=(6.0, 6.0)).points, out.points)
     with pytest.raises(ConfigError, match="`radius_m` 0 < low <= high"):
         with_data_gaps(base, 1, radius_m=(3.0, 1.0))
+    with pytest.raises(ConfigError, match=r"`count` must be >= 0 and `radius_m` 0 < low <= high, got -1"):
+        with_data_gaps(base, -1)

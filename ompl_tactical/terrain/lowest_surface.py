@@ -332,10 +332,10 @@ def low_clusters(zmin: np.ndarray, cell_m: float, spacing_m: float, grade: np.nd
     # LOW_CLUSTER_M in 16 directions (from a cell of a patch that narrow, outside it); the third
     # lowest of them, so that two other clusters in its way do not hide a cluster
     low = ndimage.minimum_filter(np.where(known, zmin, np.inf), size=2 * half + 1, mode="constant", cval=np.inf)
-    reach_m = LOW_CLUSTER_M + cell_m
+    across_m = LOW_CLUSTER_M + cell_m  # from a deep cell to the cells it is compared with
     angles = np.arange(16) * np.pi / 8
-    dys = np.round(reach_m * np.sin(angles) / cell_m).astype(np.int64)
-    dxs = np.round(reach_m * np.cos(angles) / cell_m).astype(np.int64)
+    dys = np.round(across_m * np.sin(angles) / cell_m).astype(np.int64)
+    dxs = np.round(across_m * np.cos(angles) / cell_m).astype(np.int64)
     if zmin.size >= CLUSTER_KERNEL_CELLS:  # one numba pass, no 16 shifted grids
         from ._segmentation_kernels import deep_cells
 
@@ -358,7 +358,7 @@ def low_clusters(zmin: np.ndarray, cell_m: float, spacing_m: float, grade: np.nd
     square = np.ones((2 * half + 1, 2 * half + 1), bool)
     patches, n = ndimage.label(ndimage.binary_dilation(deep, structure=square), structure=np.ones((3, 3), bool))
     reach = int(np.ceil(LOW_CLUSTER_REACH_M / cell_m))
-    max_cells = LOW_CLUSTER_M / cell_m
+    max_width = LOW_CLUSTER_M / cell_m  # in cells
     for k, sl in enumerate(ndimage.find_objects(patches), start=1):
         if sl is None:
             continue
@@ -367,7 +367,7 @@ def low_clusters(zmin: np.ndarray, cell_m: float, spacing_m: float, grade: np.nd
         mine = patch & deep[win]
         rows, cols = np.nonzero(mine)
         # lone lows are low_outliers' (its tests look at each return's company); across, whatever the density
-        if len(rows) < LOW_CLUSTER_MIN_CELLS or max(np.ptp(rows), np.ptp(cols)) + 1 > max_cells:
+        if len(rows) < LOW_CLUSTER_MIN_CELLS or max(np.ptp(rows), np.ptp(cols)) + 1 > max_width:
             continue
         z = zmin[win]
         level = float(z[mine].max())

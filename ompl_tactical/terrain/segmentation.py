@@ -237,11 +237,12 @@ class WholeMapSegmenter:
         gradient = _cell_gradient(planes, tiles, grid)
         if c.low_outlier_m > 0:  # clusters of lows, which vouch for each other above
             below = low_clusters(zmin.reshape(grid.shape), c.cell_m, spacing, np.hypot(*gradient)).reshape(-1)
-            if np.isfinite(below).any():
-                idx = np.flatnonzero(np.isfinite(below)[cell_of_point] & usable)
+            in_cluster = np.isfinite(below)
+            if in_cluster.any():
+                idx = np.flatnonzero(in_cluster[cell_of_point] & usable)
                 usable[idx[z_centred[idx] <= below[cell_of_point[idx]]]] = False
                 zmin = cell_minimum(z_centred, cell_of_point, grid.size, usable)
-            del below
+            del below, in_cluster
         zmin = zmin.reshape(grid.shape)
         del z_centred
         release_freed_memory()
